@@ -1,0 +1,40 @@
+# SpiRob Predict: every target builds its own .venv (Python 3.11) from the pinned requirements.
+SHELL := /bin/bash
+PYTHON ?= python3.11
+VENV := .venv
+PY := $(VENV)/bin/python
+PKGS := spirob_description spirob_msgs_py spirob_sim spirob_hardware spirob_predictor
+STAMP := $(VENV)/.installed
+# Every ROS process stays on this machine and in its own DDS domain.
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+export ROS_DOMAIN_ID ?= 37
+export MUJOCO_GL ?= egl
+export PYTHONDONTWRITEBYTECODE := 1
+
+.PHONY: all demo test venv reproduce bench colcon clean
+
+all: test
+
+$(STAMP): requirements.txt constraints.txt $(foreach p,$(PKGS),src/$(p)/setup.py)
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade "pip>=24"
+	$(PY) -m pip install -q -r requirements.txt -c constraints.txt
+	$(PY) -m pip install -q --no-deps --no-build-isolation $(foreach p,$(PKGS),-e src/$(p))
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+demo: $(STAMP)
+	$(PY) -m spirob_predictor.demo --out demo_out
+
+test: $(STAMP)
+	$(PY) -m pytest -n 2 test
+
+bench: $(STAMP)
+	for f in bench/bench_*.py; do $(PY) $$f || exit 1; done
+
+colcon: $(STAMP)
+	$(VENV)/bin/colcon build --base-paths src --build-base build --install-base install
+
+clean:
+	rm -rf build install log demo_out

@@ -1,0 +1,1 @@
+"""History-conditioned, physics-informed flow-matching predictor of SpiRob motion, its baselines, training, evaluation and nodes."""
