@@ -5,4 +5,6 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("MUJOCO_GL", "egl")
 # One DDS domain per pytest-xdist worker (gw0 -> 60, gw1 -> 61, ...) so tests cannot cross-talk.
 _worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
-os.environ["ROS_DOMAIN_ID"] = str(60 + int(_worker.removeprefix("gw") or 0) % 40)
+# SPIROB_TEST_DOMAIN_BASE lets several suites run side by side on one machine.
+_base = int(os.environ.get("SPIROB_TEST_DOMAIN_BASE", "60"))
+os.environ["ROS_DOMAIN_ID"] = str(_base + int(_worker.removeprefix("gw") or 0))
