@@ -1,0 +1,1 @@
+"""Evaluation of probabilistic forecasters: the paper's metrics (Table I), protocol, figures and tables."""
