@@ -12,6 +12,7 @@ from __future__ import annotations
 import array
 import importlib
 import math
+import struct
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -107,8 +108,25 @@ class RosbagsFactory:
     def serialize(self, msg: Any) -> bytes:
         return bytes(self.typestore.serialize_cdr(msg, msg.__msgtype__))
 
-    def deserialize(self, data: bytes, type_name: str) -> Any:
-        return self.typestore.deserialize_cdr(data, type_name)
+    def deserialize(self, data: bytes | memoryview, type_name: str) -> Any:
+        """CDR bytes -> rosbags message, tolerating trailing bytes after the message.
+
+        rclpy's serialize_message (and so raw bytes from rclpy) can end with slack that
+        rosbags' `deserialize_cdr` rejects as a size mismatch (16 bytes per JointTrajectoryPoint
+        here); the fields themselves decode identically, so read them with the same generated
+        deserializer and ignore what follows."""
+        from rosbags.serde import SerdeError
+
+        data = memoryview(data)
+        if len(data) < 4 or bytes(data[:2]) not in (b"\x00\x00", b"\x00\x01"):
+            raise CodecError(f"{type_name}: {len(data)} bytes do not start with a CDR encapsulation header")
+        msgdef = self.typestore.get_msgdef(type_name)
+        deserialize = msgdef.deserialize_cdr_le if data[1] else msgdef.deserialize_cdr_be
+        try:
+            message, _ = deserialize(data[4:], 0, msgdef.cls, self.typestore)
+        except (SerdeError, struct.error, UnicodeDecodeError, ValueError, IndexError) as err:
+            raise CodecError(f"{type_name}: cannot deserialize {len(data)} bytes: {err}") from None
+        return message
 
 
 RCLPY = RclpyFactory()
