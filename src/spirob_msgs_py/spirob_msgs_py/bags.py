@@ -122,6 +122,10 @@ def write_execution_bag(folder: str | Path, t: Any, q: Any, u: Any, qdot: Any = 
     names = default_joint_names(q.shape[1]) if names is None else list(names)
     if len(names) != q.shape[1]:
         raise BagError(f"{len(names)} joint names for {q.shape[1]} joints")
+    for values, what in ((t, "t"), (q, "q"), (u, "u"), (qdot, "qdot")):
+        if values is not None and not np.isfinite(values).all():
+            raise BagError(f"bag {folder}: {what} holds non-finite values at rows "
+                           f"{np.flatnonzero(~np.isfinite(values.reshape(t.size, -1)).all(axis=1))[:5].tolist()}")
     stamps_ns = np.array([seconds_to_nanoseconds(s) for s in t.tolist()])
     _check_strictly_increasing(stamps_ns, f"bag {folder}: execution stamps")
     try:
@@ -221,7 +225,9 @@ def _read_topics(folder: Path, joint_topic: str, command_topic: str | None) -> d
                        else f"bag path {folder} is not a folder")
     if not (folder / "metadata.yaml").is_file():
         raise BagError(f"bag folder {folder} has no metadata.yaml (not a rosbag2 bag, or not closed)")
-    files = ", ".join(sorted(p.name for p in folder.iterdir() if p.suffix in (".mcap", ".db3"))) or "no storage file"
+    files = ", ".join(sorted(p.name for p in folder.iterdir() if p.suffix in (".mcap", ".db3")))
+    if not files:
+        raise BagError(f"bag folder {folder} has metadata.yaml but no storage file (.mcap or .db3)")
     try:
         with Reader(folder) as reader:
             topics = {c.topic: c for c in reader.connections}
