@@ -24,6 +24,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
+            'command_player = spirob_hardware.command_player:main',
         ],
     },
 )
