@@ -1,0 +1,241 @@
+"""Typed training/model configuration (config/train/*.yaml), loaded in one place.
+
+Every section is a dataclass whose ``__post_init__`` rejects bad values with a message that
+shows them; unknown YAML keys are errors (a typo must not silently fall back to a default).
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+MODEL_TYPES = ("flow", "cvae", "diffusion", "physics")
+SOLVERS = ("euler", "midpoint")
+DISTANCES = ("body", "ee", "terminal", "motion")
+
+
+class ConfigError(ValueError):
+    """A configuration file or value is wrong; the message says which and why."""
+
+
+def _check(cond: bool, message: str) -> None:
+    if not cond:
+        raise ConfigError(message)
+
+
+@dataclass
+class DataConfig:
+    """Args:
+        history_s: history length in seconds (the paper: 0.5 s -> 30 samples at 60 Hz).
+        history_steps: explicit history length L (overrides history_s; "short history" = 2).
+        rate_tolerance: largest allowed |stamp interval - dt| / dt inside a bag.
+    """
+
+    history_s: float = 0.5
+    history_steps: int | None = None
+    rate_tolerance: float = 0.05
+
+    def __post_init__(self) -> None:
+        _check(self.history_s > 0, f"data.history_s must be > 0, got {self.history_s}")
+        _check(self.history_steps is None or int(self.history_steps) >= 2,
+               f"data.history_steps must be >= 2 (the physics reference needs two configurations), got {self.history_steps}")
+        _check(0 < self.rate_tolerance < 0.5, f"data.rate_tolerance must be in (0, 0.5), got {self.rate_tolerance}")
+
+    def history_length(self, dt: float) -> int:
+        if self.history_steps is not None:
+            return int(self.history_steps)
+        return max(2, int(round(self.history_s / dt)))
+
+
+@dataclass
+class PhysicsConfig:
+    """Args:
+        substeps: linearly implicit substeps per sampling interval.
+        fit: fit stiffness, coupling, damping and actuation gains on the training split.
+        fit_transitions: at most this many training transitions used by the fit.
+        fit_rounds: rounds of the multiplicative coordinate search after least squares.
+        mechanics: path of a mechanics YAML (None: the package's nominal file).
+    """
+
+    substeps: int = 4
+    fit: bool = True
+    fit_transitions: int = 4000
+    fit_rounds: int = 3
+    mechanics: str | None = None
+
+    def __post_init__(self) -> None:
+        _check(1 <= self.substeps <= 100, f"physics.substeps must be in 1..100, got {self.substeps}")
+        _check(self.fit_transitions >= 10, f"physics.fit_transitions must be >= 10, got {self.fit_transitions}")
+        _check(self.fit_rounds >= 0, f"physics.fit_rounds must be >= 0, got {self.fit_rounds}")
+
+
+@dataclass
+class ModelConfig:
+    """Args:
+        type: "flow" | "cvae" | "diffusion" | "physics" (physics: the fitted reference alone).
+        use_physics: feed q_phys to the condition encoder (False: the "without physics" ablation).
+        gru_hidden, gru_layers: recurrent history encoder.
+        cond_dim, cond_hidden: condition encoder E_c output and hidden widths.
+        head_hidden, head_layers, time_embed_dim: the velocity field v_theta.
+    """
+
+    type: str = "flow"
+    use_physics: bool = True
+    gru_hidden: int = 256
+    gru_layers: int = 2
+    cond_dim: int = 256
+    cond_hidden: int = 384
+    head_hidden: int = 512
+    head_layers: int = 4
+    time_embed_dim: int = 64
+
+    def __post_init__(self) -> None:
+        _check(self.type in MODEL_TYPES, f"model.type must be one of {MODEL_TYPES}, got {self.type!r}")
+        for name in ("gru_hidden", "gru_layers", "cond_dim", "cond_hidden", "head_hidden", "head_layers",
+                     "time_embed_dim"):
+            _check(int(getattr(self, name)) >= 1, f"model.{name} must be >= 1, got {getattr(self, name)}")
+        _check(self.time_embed_dim % 2 == 0, f"model.time_embed_dim must be even, got {self.time_embed_dim}")
+
+
+@dataclass
+class SamplingConfig:
+    """Args:
+        steps: ODE steps per transition at inference (the paper: 40 Euler steps).
+        solver: "euler" | "midpoint".
+        truncate: draw the Gaussian source inside [-1, 1] by rejection (the paper's physical data).
+    """
+
+    steps: int = 40
+    solver: str = "euler"
+    truncate: bool = False
+
+    def __post_init__(self) -> None:
+        _check(self.steps >= 1, f"sampling.steps must be >= 1, got {self.steps}")
+        _check(self.solver in SOLVERS, f"sampling.solver must be one of {SOLVERS}, got {self.solver!r}")
+
+
+@dataclass
+class TrainConfig:
+    """Args:
+        seed: one seed for initialisation, shuffling and noise (same seed -> same run).
+        batch_size: one-step transitions per optimiser step (global, split over ranks).
+        lr, weight_decay, grad_clip: AdamW settings and global gradient-norm clip.
+        min_lr_scale: stage 1 decays the rate by a cosine from lr to lr * min_lr_scale.
+        rollout_lr_scale: stage 2 runs at lr * rollout_lr_scale.
+        stage1_epochs: epochs of one-step flow matching (eq. 10).
+        rollout_windows: stage 2's progressively extended rollout windows H (transitions).
+        rollout_epochs: stage 2 epochs per window.
+        rollout_steps_per_epoch: optimiser steps per stage-2 epoch.
+        rollout_batch: recorded histories per stage-2 step; rollout_samples: K (>= 2).
+        rollout_sample_steps: ODE steps per transition inside training rollouts (paper: 40).
+        geo_weights: w_r for body, ee, terminal, motion (eq. 16).
+        lambda_geo: fixed weight of L_geo; None: calibrated from training-set gradient norms
+            so that lambda_geo |grad L_geo| = geo_grad_ratio |grad L_FM|.
+        calibration_batches: training batches averaged by that calibration.
+        val_starts, val_horizon, val_samples, val_sample_steps: the dev-split validation
+            (body Energy Score in mm of val_samples rollouts over val_horizon transitions
+            from val_starts fixed dev histories), which selects the best checkpoint.
+        debug_steps: with --debug, optimiser steps per epoch (and one epoch per stage).
+        log_every: steps between progress-bar postfix updates.
+    """
+
+    seed: int = 0
+    batch_size: int = 256
+    lr: float = 1e-3
+    weight_decay: float = 1e-5
+    grad_clip: float = 1.0
+    min_lr_scale: float = 0.1
+    rollout_lr_scale: float = 0.3
+    stage1_epochs: int = 20
+    rollout_windows: list[int] = field(default_factory=lambda: [2, 4, 8])
+    rollout_epochs: int = 1
+    rollout_steps_per_epoch: int = 60
+    rollout_batch: int = 32
+    rollout_samples: int = 4
+    rollout_sample_steps: int = 4
+    geo_weights: dict[str, float] = field(default_factory=lambda: {"body": 1.0, "ee": 0.5, "terminal": 0.5,
+                                                                  "motion": 0.5})
+    lambda_geo: float | None = None
+    geo_grad_ratio: float = 1.0
+    calibration_batches: int = 4
+    val_starts: int = 32
+    val_horizon: int = 60
+    val_samples: int = 8
+    val_sample_steps: int = 10
+    debug_steps: int = 3
+    log_every: int = 10
+
+    def __post_init__(self) -> None:
+        for name in ("batch_size", "rollout_batch", "rollout_sample_steps", "calibration_batches", "val_starts",
+                     "val_horizon", "val_sample_steps", "debug_steps", "log_every", "rollout_steps_per_epoch"):
+            _check(int(getattr(self, name)) >= 1, f"train.{name} must be >= 1, got {getattr(self, name)}")
+        _check(self.stage1_epochs >= 0 and self.rollout_epochs >= 0,
+               f"train epochs must be >= 0, got stage1 {self.stage1_epochs}, rollout {self.rollout_epochs}")
+        _check(self.rollout_samples >= 2, f"train.rollout_samples (K) must be >= 2, got {self.rollout_samples}")
+        _check(self.val_samples >= 2, f"train.val_samples must be >= 2, got {self.val_samples}")
+        _check(all(int(h) >= 1 for h in self.rollout_windows),
+               f"train.rollout_windows must be positive, got {self.rollout_windows}")
+        _check(self.lr > 0 and self.weight_decay >= 0 and self.grad_clip > 0,
+               f"need lr > 0, weight_decay >= 0, grad_clip > 0; got {self.lr}, {self.weight_decay}, {self.grad_clip}")
+        _check(0 < self.min_lr_scale <= 1 and 0 < self.rollout_lr_scale <= 1,
+               f"train.min_lr_scale and rollout_lr_scale must be in (0, 1], got {self.min_lr_scale}, {self.rollout_lr_scale}")
+        unknown = sorted(set(self.geo_weights) - set(DISTANCES))
+        _check(not unknown, f"train.geo_weights has unknown distances {unknown}; known {DISTANCES}")
+        self.geo_weights = {r: float(self.geo_weights.get(r, 0.0)) for r in DISTANCES}
+        _check(all(w >= 0 for w in self.geo_weights.values()), f"train.geo_weights must be >= 0, got {self.geo_weights}")
+        _check(self.lambda_geo is None or self.lambda_geo >= 0, f"train.lambda_geo must be >= 0 or null, got {self.lambda_geo}")
+        _check(self.geo_grad_ratio >= 0, f"train.geo_grad_ratio must be >= 0, got {self.geo_grad_ratio}")
+
+
+@dataclass
+class ExperimentConfig:
+    """One training run: data, physics reference, model, sampling and training settings."""
+
+    name: str = "flow"
+    data: DataConfig = field(default_factory=DataConfig)
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
+    sampling: SamplingConfig = field(default_factory=SamplingConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = "config") -> "ExperimentConfig":
+        return _build(cls, data, source)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "ExperimentConfig":
+        path = Path(path)
+        if not path.is_file():
+            raise ConfigError(f"config file not found: {path}")
+        try:
+            data = yaml.safe_load(path.read_text())
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{path}: not valid YAML ({exc})") from None
+        if not isinstance(data, dict):
+            raise ConfigError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
+        return cls.from_dict(data, str(path))
+
+
+def _build(cls, data: Any, where: str):
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: expected a mapping, got {data!r}")
+    known = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise ConfigError(f"{where}: unknown keys {unknown}; known {sorted(known)}")
+    kwargs = {}
+    for name, value in data.items():
+        default = known[name].default_factory() if callable(known[name].default_factory) else None
+        if is_dataclass(default):
+            kwargs[name] = _build(type(default), value or {}, f"{where}.{name}")
+        else:
+            kwargs[name] = value
+    try:
+        return cls(**kwargs)
+    except TypeError as exc:
+        raise ConfigError(f"{where}: {exc}") from None

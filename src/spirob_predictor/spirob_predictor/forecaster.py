@@ -1,0 +1,145 @@
+"""Forecasters: the contract's interface (contracts.md) over a learned transition model or
+the physics reference alone.
+
+Time index t, history length L: q_hist [B, L, n] = q_{t-L+1..t}; u_hist [B, L, 2] =
+u_{t-L..t-1}; u_now [B, 2] = u_t; u_future [H, 2] with u_future[0] = u_t. All float32, CPU.
+K trajectories run as one batch of K * B rows, each appending its own predictions to its own
+history and recomputing its own physics reference; the condition is computed once per
+transition, and the only Python loops are over time and ODE steps.
+"""
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import torch
+
+from spirob_description import RobotDescription
+
+from .config import SamplingConfig
+from .models.transition import TransitionModel
+from .physics.reference import PhysicsReference
+
+
+@runtime_checkable
+class Forecaster(Protocol):
+    dt: float
+    history_length: int
+    robot: RobotDescription
+
+    def one_step(self, q_hist: torch.Tensor, u_hist: torch.Tensor, u_now: torch.Tensor, n_samples: int,
+                 generator: torch.Generator | None = None) -> torch.Tensor:
+        """[n_samples, B, n] draws of q_{t+1}."""
+
+    def rollout(self, q_hist: torch.Tensor, u_hist: torch.Tensor, u_future: torch.Tensor, n_samples: int,
+                generator: torch.Generator | None = None) -> torch.Tensor:
+        """[n_samples, H, n] = q_{t+1..t+H} from one history q_hist [L, n], u_hist [L, 2]."""
+
+
+def _check_history(q_hist: torch.Tensor, u_hist: torch.Tensor, history_length: int, n: int) -> None:
+    if q_hist.ndim != 3 or q_hist.shape[1:] != (history_length, n):
+        raise ValueError(f"q_hist must be [B, {history_length}, {n}], got {tuple(q_hist.shape)}")
+    if u_hist.shape != (q_hist.shape[0], history_length, 2):
+        raise ValueError(f"u_hist must be [B, {history_length}, 2], got {tuple(u_hist.shape)}")
+    for name, x in (("q_hist", q_hist), ("u_hist", u_hist)):
+        if not torch.isfinite(x).all():
+            raise ValueError(f"{name} contains NaN or inf")
+
+
+def physics_condition(physics: PhysicsReference, q_hist: torch.Tensor, u_now: torch.Tensor, dt: float) -> torch.Tensor:
+    """q_phys_{t+1} [B, n] from the two latest configurations, outside the autograd graph."""
+    return physics.next_configuration(q_hist[:, -1], q_hist[:, -2], u_now, dt)
+
+
+def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: float, q_hist: torch.Tensor,
+                      u_hist: torch.Tensor, u_future: torch.Tensor, n_samples: int,
+                      generator: torch.Generator | None = None, steps: int = 40, solver: str = "euler",
+                      truncate: bool = False) -> torch.Tensor:
+    """K = n_samples trajectories per history: q_hist [B, L, n], u_hist [B, L, 2], u_future
+    [B, H, 2] -> [K, B, H, n]. Differentiable through the sampled transitions and histories
+    (the trainer's stage 2); wrap in ``torch.no_grad`` for inference."""
+    k, (b, horizon) = n_samples, u_future.shape[:2]
+    qh = q_hist.repeat(k, 1, 1)  # row r = sample r // B of history r % B
+    uh = u_hist.repeat(k, 1, 1)
+    uf = u_future.repeat(k, 1, 1)
+    out = []
+    for j in range(horizon):
+        u_now = uf[:, j]
+        q_phys = physics_condition(physics, qh, u_now, dt) if model.uses_physics else None
+        q_next = model.sample_next(qh, uh, u_now, q_phys, generator, steps, solver, truncate)
+        out.append(q_next)
+        qh = torch.cat([qh[:, 1:], q_next[:, None]], 1)
+        uh = torch.cat([uh[:, 1:], u_now[:, None]], 1)
+    return torch.stack(out, 1).reshape(k, b, horizon, -1)
+
+
+class GenerativeForecaster:
+    """A trained transition model (Flow, later CVAE/diffusion) as a Forecaster.
+
+    ``steps``, ``solver`` and ``truncate`` default to the checkpoint's sampling config and
+    may be changed on the object or per call (the speed benchmark sweeps them).
+    """
+
+    def __init__(self, model: TransitionModel, physics: PhysicsReference, dt: float, history_length: int,
+                 robot: RobotDescription, sampling: SamplingConfig | None = None, model_type: str = "flow") -> None:
+        self.model = model.eval()
+        self.physics = physics
+        self.dt = float(dt)
+        self.history_length = int(history_length)
+        self.robot = robot
+        self.model_type = model_type
+        sampling = sampling or SamplingConfig()
+        self.steps, self.solver, self.truncate = sampling.steps, sampling.solver, sampling.truncate
+
+    def _sampling(self, steps, solver, truncate):
+        return (self.steps if steps is None else steps, self.solver if solver is None else solver,
+                self.truncate if truncate is None else truncate)
+
+    @torch.no_grad()
+    def one_step(self, q_hist, u_hist, u_now, n_samples, generator=None, steps=None, solver=None, truncate=None):
+        _check_history(q_hist, u_hist, self.history_length, self.robot.n_joints)
+        if u_now.shape != (q_hist.shape[0], 2):
+            raise ValueError(f"u_now must be [B, 2], got {tuple(u_now.shape)}")
+        steps, solver, truncate = self._sampling(steps, solver, truncate)
+        return recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_now[:, None], n_samples,
+                                 generator, steps, solver, truncate)[:, :, 0]
+
+    @torch.no_grad()
+    def rollout(self, q_hist, u_hist, u_future, n_samples, generator=None, steps=None, solver=None, truncate=None):
+        _check_history(q_hist[None], u_hist[None], self.history_length, self.robot.n_joints)
+        if u_future.ndim != 2 or u_future.shape[1] != 2 or u_future.shape[0] < 1:
+            raise ValueError(f"u_future must be [H >= 1, 2], got {tuple(u_future.shape)}")
+        steps, solver, truncate = self._sampling(steps, solver, truncate)
+        return recursive_rollout(self.model, self.physics, self.dt, q_hist[None], u_hist[None], u_future[None],
+                                 n_samples, generator, steps, solver, truncate)[:, 0]
+
+
+class PhysicsForecaster:
+    """The fitted structural reference alone: deterministic, n_samples identical copies."""
+
+    model_type = "physics"
+
+    def __init__(self, physics: PhysicsReference, dt: float, history_length: int, robot: RobotDescription) -> None:
+        self.physics = physics
+        self.dt = float(dt)
+        self.history_length = int(history_length)
+        self.robot = robot
+
+    def _limit(self, q: torch.Tensor) -> torch.Tensor:
+        return torch.clamp(q, self.physics.lower.to(q.dtype), self.physics.upper.to(q.dtype))
+
+    @torch.no_grad()
+    def one_step(self, q_hist, u_hist, u_now, n_samples, generator=None):
+        _check_history(q_hist, u_hist, self.history_length, self.robot.n_joints)
+        q_next = self._limit(physics_condition(self.physics, q_hist, u_now, self.dt))
+        return q_next[None].expand(n_samples, -1, -1).clone()
+
+    @torch.no_grad()
+    def rollout(self, q_hist, u_hist, u_future, n_samples, generator=None):
+        _check_history(q_hist[None], u_hist[None], self.history_length, self.robot.n_joints)
+        q_prev, q_t = q_hist[-2:-1], q_hist[-1:]
+        out = []
+        for j in range(u_future.shape[0]):
+            q_next = self._limit(self.physics.next_configuration(q_t, q_prev, u_future[j:j + 1], self.dt))
+            out.append(q_next[0])
+            q_prev, q_t = q_t, q_next
+        return torch.stack(out)[None].expand(n_samples, -1, -1).clone()

@@ -1,0 +1,44 @@
+"""The generative head interface: everything of a predictor except how z is drawn given c.
+
+Flow, CVAE and diffusion differ only here. z is the normalized increment of eq. 9, [B, D]
+with D = 23; c is the condition of eq. 8, [B, C].
+"""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import torch
+from torch import nn
+
+
+def source_noise(shape: tuple[int, ...], generator: torch.Generator | None, truncate: bool,
+                 dtype: torch.dtype = torch.float32) -> torch.Tensor:
+    """Standard Gaussian draws; with ``truncate``, each coordinate rejection-sampled into [-1, 1]
+    (redrawn until inside: about 0.32 of the entries need a new draw per round)."""
+    z = torch.randn(shape, generator=generator, dtype=dtype)
+    if truncate:
+        outside = z.abs() > 1.0
+        while bool(outside.any()):
+            redraw = torch.randn(int(outside.sum()), generator=generator, dtype=dtype)
+            z[outside] = redraw
+            outside = z.abs() > 1.0
+    return z
+
+
+class GenerativeHead(nn.Module, ABC):
+    """p(z | c). ``loss`` trains it; ``sample`` draws differentiably (gradients reach c)."""
+
+    def __init__(self, dim: int, cond_dim: int) -> None:
+        super().__init__()
+        self.dim = dim
+        self.cond_dim = cond_dim
+
+    @abstractmethod
+    def loss(self, z1: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+        """Scalar training loss for targets z1 [B, D] under conditions c [B, C]."""
+
+    @abstractmethod
+    def sample(self, c: torch.Tensor, generator: torch.Generator | None = None, steps: int = 40,
+               solver: str = "euler", truncate: bool = False) -> torch.Tensor:
+        """One draw z [B, D] per condition row; ``steps``/``solver`` are the sampler's
+        (ignored by heads that draw in one pass), ``truncate`` limits the source to [-1, 1]."""

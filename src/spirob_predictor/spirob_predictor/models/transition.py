@@ -1,0 +1,63 @@
+"""The learned one-interval transition: history + command + physics reference -> q_{t+1}.
+
+It owns the normalizer (buffers, saved in the checkpoint) and the joint limits, and combines
+the history/condition encoders with one generative head; CVAE and diffusion reuse all of it.
+"""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from ..config import ModelConfig
+from ..data.normalizer import Normalizer
+from .heads import FlowHead, GenerativeHead
+from .history_encoder import ConditionEncoder, HistoryEncoder
+
+
+def build_head(cfg: ModelConfig, dim: int) -> GenerativeHead:
+    if cfg.type == "flow":
+        return FlowHead(dim, cfg.cond_dim, cfg.head_hidden, cfg.head_layers, cfg.time_embed_dim)
+    raise ValueError(f"no generative head for model type {cfg.type!r} (known here: flow)")
+
+
+class TransitionModel(nn.Module):
+    """Shapes as in history_encoder.py; ``lower``/``upper`` [n] are the joint limits of eq. 12."""
+
+    def __init__(self, cfg: ModelConfig, normalizer: Normalizer, lower: torch.Tensor, upper: torch.Tensor) -> None:
+        super().__init__()
+        n = lower.shape[0]
+        self.cfg = cfg
+        self.normalizer = normalizer
+        self.register_buffer("lower", torch.as_tensor(lower, dtype=torch.float32).clone())
+        self.register_buffer("upper", torch.as_tensor(upper, dtype=torch.float32).clone())
+        self.history_encoder = HistoryEncoder(n, cfg.gru_hidden, cfg.gru_layers)
+        self.condition_encoder = ConditionEncoder(n, cfg.gru_hidden, cfg.cond_hidden, cfg.cond_dim, cfg.use_physics)
+        self.head = build_head(cfg, n)
+
+    @property
+    def uses_physics(self) -> bool:
+        return self.cfg.use_physics
+
+    def condition(self, q_hist, u_hist, u_now, q_phys) -> torch.Tensor:
+        """c_t [B, C] (eq. 8)."""
+        history = self.history_encoder(q_hist, u_hist, self.normalizer)
+        return self.condition_encoder(history, q_hist[:, -1], u_now, q_phys, self.normalizer)
+
+    def loss(self, q_hist, u_hist, u_now, q_phys, q_next, generator=None) -> torch.Tensor:
+        """The head's one-step loss on z1 = (q_{t+1} - q_t - mu) / sigma (eqs. 9-10)."""
+        z1 = self.normalizer.delta_to_z(q_next - q_hist[:, -1])
+        return self.head.loss(z1, self.condition(q_hist, u_hist, u_now, q_phys), generator)
+
+    def project(self, q: torch.Tensor) -> torch.Tensor:
+        """Pi of eq. 12: clip every joint to its limits."""
+        return torch.maximum(torch.minimum(q, self.upper), self.lower)
+
+    def sample_next(self, q_hist, u_hist, u_now, q_phys, generator=None, steps: int = 40, solver: str = "euler",
+                    truncate: bool = False) -> torch.Tensor:
+        """One draw of q_{t+1} [B, n] per row (eqs. 11-12), differentiable."""
+        z = self.head.sample(self.condition(q_hist, u_hist, u_now, q_phys), generator, steps, solver, truncate)
+        return self.project(q_hist[:, -1] + self.normalizer.z_to_delta(z))
+
+
+def count_parameters(module: nn.Module) -> int:
+    return sum(p.numel() for p in module.parameters() if p.requires_grad)

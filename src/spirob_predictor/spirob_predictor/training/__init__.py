@@ -1,0 +1,1 @@
+"""Training: losses, the two-stage trainer, data parallelism, the spirob-train CLI."""

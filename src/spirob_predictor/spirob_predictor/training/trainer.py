@@ -1,0 +1,332 @@
+"""The training loop: stage 1 one-step flow matching (eq. 10), stage 2 progressively longer
+rollouts with L = L_FM + lambda_geo L_geo (eq. 17); dev validation, best checkpoint, resume.
+
+Reproducibility: the model is initialised from ``seed``; every epoch draws its batches from
+a generator seeded by (seed, epoch) and its noise from (seed, epoch, rank), and the learning
+rate is a function of (epoch, step), so a resumed run continues exactly as an uninterrupted
+one. Gradients flow through sampled transitions and histories; the physics reference is
+recomputed without gradients (``PhysicsReference`` runs under ``torch.no_grad``).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from spirob_description import NominalMechanics, forward_kinematics
+
+from ..checkpoint import save_checkpoint
+from ..config import ConfigError, ExperimentConfig
+from ..data.dataset import TransitionSet, load_dataset
+from ..data.normalizer import Normalizer
+from ..forecaster import recursive_rollout
+from ..models.transition import TransitionModel, count_parameters
+from ..physics.fit import fit_physics, one_step_rmse_mm
+from ..physics.reference import PhysicsParams, PhysicsReference
+from .distributed import DistContext
+from .losses import GeometricLoss, body_distance, fair_energy_score
+
+
+@dataclass
+class Phase:
+    kind: str  # "one_step" | "rollout"
+    horizon: int = 1
+
+
+def _seed(*parts: int) -> int:
+    value = 0
+    for p in parts:
+        value = (value * 1_000_003 + int(p) + 17) % (2**62)
+    return value
+
+
+def _generator(*parts: int) -> torch.Generator:
+    return torch.Generator().manual_seed(_seed(*parts))
+
+
+def state_path_for(out: Path) -> Path:
+    return out.with_name(out.stem + ".state.pt")
+
+
+class Trainer:
+    """One run of ``spirob-train``. ``run()`` trains and returns a summary dict."""
+
+    def __init__(self, cfg: ExperimentConfig, data_root: str | Path, out: str | Path, *, debug: bool = False,
+                 resume: bool = False, progress: bool = True, log: Callable[[str], None] = print) -> None:
+        self.cfg, self.debug, self.progress = cfg, debug, progress
+        self.out = Path(out)
+        self.state_path = state_path_for(self.out)
+        self.dist = DistContext.from_env()
+        self.log = log if self.dist.is_main else (lambda _msg: None)
+        if self.dist.active:
+            torch.set_num_threads(max(1, torch.get_num_threads() // self.dist.world))
+        tc = cfg.train
+        dataset = load_dataset(data_root, ("train", "dev"), cfg.data.rate_tolerance)
+        self.robot, self.dt = dataset.robot, dataset.dt
+        self.history_length = cfg.data.history_length(self.dt)
+        self.train_set = TransitionSet(dataset.splits["train"], self.history_length, "train")
+        self.dev_set = TransitionSet(dataset.splits["dev"], self.history_length, "dev")
+        self.mechanics = NominalMechanics.load(cfg.physics.mechanics)
+        self.physics = PhysicsReference(self.robot, self.mechanics, substeps=cfg.physics.substeps)
+        self.phases = self._phases()
+        self.resume_state = self._read_state() if resume else None
+        self.fit_report = self._fit_physics()
+        self.log(f"data: {len(dataset.splits['train'])} train / {len(dataset.splits['dev'])} dev executions, "
+                 f"{len(self.train_set.samples)} train transitions, dt {self.dt * 1e3:.3f} ms, L {self.history_length}")
+        self.model: TransitionModel | None = None
+        if cfg.model.type == "physics":
+            return
+        torch.manual_seed(tc.seed)
+        self.model = TransitionModel(cfg.model, self._fit_normalizer(), torch.as_tensor(self.robot.lower),
+                                     torch.as_tensor(self.robot.upper))
+        self.dist.broadcast_parameters(self.model)
+        self.n_parameters = count_parameters(self.model)
+        self.log(f"model {cfg.model.type}: {self.n_parameters:,} parameters ({self.n_parameters / 1e6:.2f} M)")
+        self.optimizer = torch.optim.AdamW(self.model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
+        norm = self.model.normalizer
+        self.geo_loss = GeometricLoss(tc.geo_weights, float(norm.pos_scale), float(norm.vel_scale), self.dt)
+        self.q_phys_train = self._physics_condition(self.train_set) if cfg.model.use_physics else None
+        self.epoch, self.best_val, self.lambda_geo, self.history = 0, math.inf, tc.lambda_geo, []
+        if self.resume_state is not None:
+            self._restore(self.resume_state)
+
+    # --- setup -----------------------------------------------------------------------
+    def _phases(self) -> list[Phase]:
+        tc = self.cfg.train
+        if self.debug:
+            return [Phase("one_step")] * min(1, tc.stage1_epochs) + [Phase("rollout", tc.rollout_windows[0])] * min(
+                1, tc.rollout_epochs)
+        return [Phase("one_step")] * tc.stage1_epochs + [
+            Phase("rollout", int(h)) for h in tc.rollout_windows for _ in range(tc.rollout_epochs)]
+
+    def _fit_physics(self) -> dict:
+        if self.resume_state is not None:
+            self.physics.params = PhysicsParams.from_dict(self.resume_state["physics_params"])
+            return self.resume_state["fit"]
+        ts = self.train_set
+        rng = np.random.default_rng(_seed(self.cfg.train.seed, 7))
+        rows = ts.samples.numpy()
+        rows = torch.as_tensor(np.sort(rng.choice(rows, min(len(rows), self.cfg.physics.fit_transitions), replace=False)))
+        q_prev, q_t, q_next, u_t = ts.q[rows - 1], ts.q[rows], ts.q[rows + 1], ts.u[rows]
+        if not self.cfg.physics.fit:
+            err = one_step_rmse_mm(self.physics, q_prev, q_t, u_t, q_next, self.dt)
+            return {"params": self.physics.params.to_dict(), "nominal_rmse_mm": err, "fitted_rmse_mm": err,
+                    "transitions": int(len(rows))}
+        report = fit_physics(self.physics, q_prev, q_t, q_next, u_t, self.dt, self.cfg.physics.fit_rounds)
+        self.log(f"physics fit on {report.transitions} train transitions: one-step RMSE nominal "
+                 f"{report.nominal_rmse_mm:.3f} mm, least squares {report.least_squares_rmse_mm:.3f} mm, "
+                 f"fitted {report.fitted_rmse_mm:.3f} mm; params {report.params.to_dict()}")
+        return report.to_dict()
+
+    def _fit_normalizer(self) -> Normalizer:
+        ts = self.train_set
+        t = ts.samples
+        q, q_next, q_prev = ts.q[t], ts.q[t + 1], ts.q[t - 1]
+        pos = forward_kinematics(q, self.robot)
+        vel = (pos - forward_kinematics(q_prev, self.robot)) / self.dt
+        return Normalizer.fit(q, q_next - q, ts.u[t], pos, vel)
+
+    def _physics_condition(self, ts: TransitionSet) -> torch.Tensor:
+        """q_phys_{t+1} for every sample row (rows elsewhere stay NaN), computed once."""
+        out = torch.full_like(ts.q, float("nan"))
+        for chunk in torch.split(ts.samples, 4096):
+            out[chunk] = self.physics.next_configuration(ts.q[chunk], ts.q[chunk - 1], ts.u[chunk], self.dt)
+        return out
+
+    # --- state -----------------------------------------------------------------------
+    def _read_state(self) -> dict | None:
+        if not self.state_path.is_file():
+            raise FileNotFoundError(f"--resume: no training state {self.state_path} (run without --resume first)")
+        state = torch.load(self.state_path, map_location="cpu", weights_only=True)
+        if state.get("config") != self.cfg.to_dict() or state.get("debug") != self.debug:
+            raise ConfigError(f"--resume: {self.state_path} was written by a run with another config or --debug setting")
+        return state
+
+    def _restore(self, state: dict) -> None:
+        self.model.load_state_dict(state["model"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.epoch, self.best_val = int(state["epoch"]), float(state["best_val"])
+        self.lambda_geo, self.history = state["lambda_geo"], list(state["history"])
+        self.log(f"resumed after epoch {self.epoch} (best dev ES {self.best_val:.3f} mm)")
+
+    def _save_state(self) -> None:
+        state = {"config": self.cfg.to_dict(), "debug": self.debug, "model": self.model.state_dict(),
+                 "optimizer": self.optimizer.state_dict(), "epoch": self.epoch, "best_val": self.best_val,
+                 "lambda_geo": self.lambda_geo, "history": self.history,
+                 "physics_params": self.physics.params.to_dict(), "fit": self.fit_report}
+        tmp = self.state_path.with_name(self.state_path.name + ".tmp")
+        torch.save(state, tmp)
+        tmp.replace(self.state_path)
+
+    def _save_checkpoint(self, extra: dict) -> None:
+        save_checkpoint(self.out, config=self.cfg, state_dict=None if self.model is None else self.model.state_dict(),
+                        dt=self.dt, history_length=self.history_length, physics_params=self.physics.params,
+                        mechanics=self.mechanics, robot=self.robot, fit=self.fit_report, train=extra)
+
+    # --- steps -----------------------------------------------------------------------
+    def _lr(self, epoch: int, step: int, steps: int) -> float:
+        tc = self.cfg.train
+        if self.phases[epoch].kind == "rollout":
+            return tc.lr * tc.rollout_lr_scale
+        n1 = sum(p.kind == "one_step" for p in self.phases)
+        progress = (epoch + step / max(steps, 1)) / max(n1, 1)
+        return tc.lr * (tc.min_lr_scale + (1 - tc.min_lr_scale) * 0.5 * (1 + math.cos(math.pi * min(progress, 1.0))))
+
+    def _fm_loss(self, rows: torch.Tensor, noise: torch.Generator) -> torch.Tensor:
+        q_hist, u_hist, u_now, q_next = self.train_set.one_step(rows)
+        q_phys = None if self.q_phys_train is None else self.q_phys_train[rows]
+        return self.model.loss(q_hist, u_hist, u_now, q_phys, q_next, noise)
+
+    def _geo_loss(self, rows: torch.Tensor, horizon: int, noise: torch.Generator):
+        tc, sc = self.cfg.train, self.cfg.sampling
+        q_hist, u_hist, u_future, q_future = self.train_set.window(rows, horizon)
+        q_pred = recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, tc.rollout_samples,
+                                   noise, tc.rollout_sample_steps, sc.solver, sc.truncate)
+        fk = lambda q: forward_kinematics(q, self.robot)  # noqa: E731
+        return self.geo_loss(fk(q_pred), fk(q_future), fk(q_hist[:, -1]))
+
+    def _optimizer_step(self, loss: torch.Tensor, lr: float) -> float:
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        params = [p for p in self.model.parameters() if p.requires_grad]
+        self.dist.average_gradients(params)
+        norm = torch.nn.utils.clip_grad_norm_(params, self.cfg.train.grad_clip)
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr
+        self.optimizer.step()
+        return float(norm)
+
+    def _grad_norm(self, loss: torch.Tensor) -> float:
+        params = [p for p in self.model.parameters() if p.requires_grad]
+        grads = torch.autograd.grad(loss, params, allow_unused=True)
+        return float(torch.sqrt(sum(g.pow(2).sum() for g in grads if g is not None)))
+
+    def _calibrate_lambda(self, horizon: int) -> float:
+        """lambda_geo so that its gradient norm is geo_grad_ratio times L_FM's on training batches."""
+        tc = self.cfg.train
+        data, noise = _generator(tc.seed, 99), _generator(tc.seed, 99, self.dist.rank)
+        starts = self.train_set.window_starts(horizon)
+        fm_norms, geo_norms = [], []
+        for _ in range(tc.calibration_batches):
+            rows = self.dist.shard(self.train_set.samples[torch.randint(len(self.train_set.samples), (tc.batch_size,),
+                                                                        generator=data)])
+            fm_norms.append(self._grad_norm(self._fm_loss(rows, noise)))
+            rows = self.dist.shard(starts[torch.randint(len(starts), (tc.rollout_batch,), generator=data)])
+            geo_norms.append(self._grad_norm(self._geo_loss(rows, horizon, noise)[0]))
+        fm, geo = self.dist.mean(np.mean(fm_norms)), self.dist.mean(np.mean(geo_norms))
+        value = tc.geo_grad_ratio * fm / max(geo, 1e-12)
+        self.log(f"lambda_geo calibrated: |grad L_FM| {fm:.4g}, |grad L_geo| {geo:.4g} -> lambda_geo {value:.4g}")
+        return value
+
+    def _run_epoch(self, epoch: int) -> dict:
+        tc, phase = self.cfg.train, self.phases[epoch]
+        data, noise = _generator(tc.seed, epoch), _generator(tc.seed, epoch, self.dist.rank)
+        samples = self.train_set.samples
+        if phase.kind == "one_step":
+            order = samples[torch.randperm(len(samples), generator=data)]
+            steps = self.cfg.train.debug_steps if self.debug else max(1, len(order) // tc.batch_size)
+        else:
+            if self.lambda_geo is None:
+                self.lambda_geo = self._calibrate_lambda(phase.horizon)
+            starts = self.train_set.window_starts(phase.horizon)
+            if len(starts) == 0:
+                raise ConfigError(f"rollout window {phase.horizon} is longer than every training execution allows")
+            steps = self.cfg.train.debug_steps if self.debug else tc.rollout_steps_per_epoch
+        sums: dict[str, float] = {}
+        bar = tqdm(range(steps), desc=f"epoch {epoch + 1}/{len(self.phases)} {phase.kind} H={phase.horizon}",
+                   disable=not (self.progress and self.dist.is_main), leave=False)
+        for step in bar:
+            lr = self._lr(epoch, step, steps)
+            if phase.kind == "one_step":
+                rows = order[(step * tc.batch_size) % len(order):][:tc.batch_size]
+                fm = self._fm_loss(self.dist.shard(rows), noise)
+                loss, parts = fm, {"fm": float(fm.detach())}
+            else:
+                rows = samples[torch.randint(len(samples), (tc.batch_size,), generator=data)]
+                fm = self._fm_loss(self.dist.shard(rows), noise)
+                starts_rows = starts[torch.randint(len(starts), (tc.rollout_batch,), generator=data)]
+                geo, geo_parts = self._geo_loss(self.dist.shard(starts_rows), phase.horizon, noise)
+                loss = fm + self.lambda_geo * geo
+                parts = {"fm": float(fm.detach()), "geo": float(geo.detach()), **geo_parts}
+            parts["grad_norm"] = self._optimizer_step(loss, lr)
+            for key, value in parts.items():
+                sums[key] = sums.get(key, 0.0) + value
+            if step % tc.log_every == 0:
+                bar.set_postfix({k: f"{v:.4f}" for k, v in parts.items() if k in ("fm", "geo")})
+        return {k: v / steps for k, v in sums.items()}
+
+    @torch.no_grad()
+    def validate(self) -> float:
+        """Body Energy Score (mm) of rollouts from fixed dev histories: the selection metric."""
+        tc = self.cfg.train
+        horizon = min(tc.val_horizon, 5) if self.debug else tc.val_horizon
+        starts = self.dev_set.window_starts(horizon)
+        while len(starts) == 0 and horizon > 1:
+            horizon //= 2
+            starts = self.dev_set.window_starts(horizon)
+        n = min(4 if self.debug else tc.val_starts, len(starts))
+        rows = starts[torch.linspace(0, len(starts) - 1, n).round().long()]
+        q_hist, u_hist, u_future, q_future = self.dev_set.window(rows, horizon)
+        q_pred = recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, tc.val_samples,
+                                   _generator(tc.seed, 424242), tc.val_sample_steps, self.cfg.sampling.solver,
+                                   self.cfg.sampling.truncate)
+        pred = forward_kinematics(q_pred, self.robot) * 1e3
+        obs = forward_kinematics(q_future, self.robot) * 1e3
+        return float(fair_energy_score(pred, obs, body_distance).mean())
+
+    def _finalize_checkpoint(self, minutes: float) -> None:
+        """Record the run's total time in the best checkpoint (or write the last model if no
+        epoch ever produced a finite dev score)."""
+        if not self.out.is_file():
+            self._save_checkpoint({"epoch": self.epoch, "dev_es_mm": math.nan, "history": self.history,
+                                   "lambda_geo": self.lambda_geo, "parameters": self.n_parameters})
+        data = torch.load(self.out, map_location="cpu", weights_only=True)
+        data["train"].update({"minutes": minutes, "epochs": len(self.phases), "full_history": self.history})
+        tmp = self.out.with_name(self.out.name + ".tmp")
+        torch.save(data, tmp)
+        tmp.replace(self.out)
+
+    # --- run -------------------------------------------------------------------------
+    def run(self) -> dict:
+        t0 = time.time()
+        if self.model is None:
+            if self.dist.is_main:
+                self._save_checkpoint({"minutes": 0.0})
+            self.log(f"physics-only checkpoint written to {self.out}")
+            return {"out": str(self.out), "model_type": "physics", "fit": self.fit_report}
+        self.model.train()
+        while self.epoch < len(self.phases):
+            e0 = time.time()
+            stats = self._run_epoch(self.epoch)
+            self.model.eval()
+            val = self.validate() if self.dist.is_main else math.nan
+            self.model.train()
+            self.epoch += 1
+            record = {"epoch": self.epoch, "phase": self.phases[self.epoch - 1].kind,
+                      "horizon": self.phases[self.epoch - 1].horizon, "dev_es_mm": val,
+                      "seconds": time.time() - e0, **stats}
+            self.history.append(record)
+            improved = self.dist.is_main and val < self.best_val
+            if improved:
+                self.best_val = val
+            if self.dist.is_main:
+                if improved:
+                    self._save_checkpoint({"epoch": self.epoch, "dev_es_mm": val, "history": self.history,
+                                           "lambda_geo": self.lambda_geo, "parameters": self.n_parameters})
+                self._save_state()
+            self.log(f"epoch {self.epoch}/{len(self.phases)} {record['phase']} H={record['horizon']}: "
+                     + ", ".join(f"{k} {v:.4f}" for k, v in stats.items())
+                     + f"; dev ES {val:.3f} mm{' (best)' if improved else ''}; {record['seconds']:.1f} s")
+        self.dist.barrier()
+        minutes = (time.time() - t0) / 60
+        if self.dist.is_main:
+            self._finalize_checkpoint(minutes)
+        self.log(f"done in {minutes:.2f} min; best dev ES {self.best_val:.3f} mm -> {self.out}")
+        return {"out": str(self.out), "model_type": self.cfg.model.type, "best_dev_es_mm": self.best_val,
+                "minutes": minutes, "parameters": self.n_parameters, "history": self.history, "fit": self.fit_report}
