@@ -123,6 +123,7 @@ class J60Driver:
         self.stats = LoopStats()
         self.commands_received = self.commands_rejected = self.commands_limited = 0
         self.last_reject_reason = ""
+        self.callback_errors, self.last_callback_error = 0, ""
         self._command: _Command | None = None
         self._lock = threading.Lock()
         self._ramp_down = threading.Event()
@@ -237,6 +238,13 @@ class J60Driver:
                 self.last_reject_reason = str(exc)
                 raise
             self._command = _Command(values, float(stamp_s), time.monotonic())
+
+    def reject_command(self, reason: str) -> None:
+        """Count a command that could not even be decoded (the node's codec said why)."""
+        with self._lock:
+            self.commands_received += 1
+            self.commands_rejected += 1
+            self.last_reject_reason = reason
 
     def _targets(self, now: float, dt: float) -> tuple[tuple[float, float], Source, bool]:
         """Tensions for this cycle before limits; ramps move at most ramp_rate * dt."""
@@ -369,7 +377,11 @@ class J60Driver:
                 report = CycleReport(self.clock(), (0.0, 0.0), Source.DISABLED, report.feedback,
                                      report.tension_n, False, True)
             if on_cycle is not None:
-                on_cycle(report)
+                try:
+                    on_cycle(report)
+                except Exception as exc:  # noqa: BLE001 - a publishing error must not stop the motors' loop
+                    self.callback_errors += 1
+                    self.last_callback_error = f"{type(exc).__name__}: {exc}"
             next_s += period
             delay = next_s - time.monotonic()
             if delay > 0:
@@ -402,6 +414,7 @@ class J60Driver:
             "command_age_s": f"{age:.3f}", "commands_received": str(self.commands_received),
             "commands_rejected": str(self.commands_rejected), "commands_limited": str(self.commands_limited),
             "last_reject_reason": self.last_reject_reason, "fault_reason": self.fault_reason,
+            "callback_errors": str(self.callback_errors), "last_callback_error": self.last_callback_error,
         }
         if bus is not None:
             values.update({f"bus_{k}": str(v) for k, v in vars(bus).items()})
