@@ -25,6 +25,7 @@ setup(
     entry_points={
         'console_scripts': [
             'command_player = spirob_hardware.command_player:main',
+            'j60_driver_node = spirob_hardware.j60_driver_node:main',
         ],
     },
 )
