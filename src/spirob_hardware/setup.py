@@ -26,6 +26,7 @@ setup(
         'console_scripts': [
             'command_player = spirob_hardware.command_player:main',
             'j60_driver_node = spirob_hardware.j60_driver_node:main',
+            'camera_node = spirob_hardware.camera_node:main',
         ],
     },
 )
