@@ -1,0 +1,380 @@
+"""The paper's prediction protocol ("Prediction Protocol", "Experimental Protocol").
+
+Test executions are grouped into repeats of one nominal command by comparing their command
+arrays (never by reading the ``execution.yaml`` sidecar: its hidden parameters are for
+analysis only). Per command group:
+
+- one-step queries: at a set of query times, each repeat's *own* measured history predicts
+  its next configuration (K samples); Shape/EE/ES/M90/S90 with H = 1 against that repeat's
+  measured next configuration, averaged equally over repeats and query times;
+- recursive forecast: K trajectories from the *common* history (the repeats' histories
+  averaged at each time step) under the prescribed nominal commands for ``horizon_s``
+  (5 s: 300 steps at 60 Hz, 100 at 20 Hz), scored against all N repeats, with the metrics
+  also reported on the leading 1-s and 2-s prefixes of the same ensemble.
+
+Index convention (contracts.md): q_hist = q_{s-L+1..s}, u_hist = u_{s-L..s-1}, u_future =
+u_{s..s+H-1}, the rollout predicts q_{s+1..s+H}; so the first usable start is s = L.
+"""
+from __future__ import annotations
+
+import os
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol, Sequence
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from spirob_description import RobotDescription, forward_kinematics
+
+from .metrics import DEFAULT_COV_REG_MM, ForecastMetrics, forecast_metrics
+
+
+class ForecasterLike(Protocol):
+    """The forecaster interface of contracts.md (spirob_predictor.forecaster.Forecaster)."""
+
+    dt: float
+    history_length: int
+    robot: RobotDescription
+
+    def one_step(self, q_hist, u_hist, u_now, n_samples: int, generator=None) -> torch.Tensor: ...
+
+    def rollout(self, q_hist, u_hist, u_future, n_samples: int, generator=None) -> torch.Tensor: ...
+
+
+@dataclass(frozen=True)
+class Execution:
+    """One recorded execution: stamps t [T] (s), joint angles q [T, n] (rad), commands u [T, 2] (N)."""
+
+    name: str
+    t: np.ndarray
+    q: np.ndarray
+    u: np.ndarray
+
+    def __post_init__(self) -> None:
+        t, q, u = (np.asarray(a, np.float64) for a in (self.t, self.q, self.u))
+        if t.ndim != 1 or q.ndim != 2 or u.ndim != 2 or u.shape[1] != 2:
+            raise ValueError(f"execution {self.name}: need t [T], q [T, n], u [T, 2], got "
+                             f"{t.shape}, {q.shape}, {u.shape}")
+        if not (len(t) == len(q) == len(u)):
+            raise ValueError(f"execution {self.name}: lengths differ (t {len(t)}, q {len(q)}, u {len(u)})")
+        for label, a in (("t", t), ("q", q), ("u", u)):
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"execution {self.name}: {label} holds NaN or inf")
+        if len(t) > 1 and np.any(np.diff(t) <= 0):
+            raise ValueError(f"execution {self.name}: stamps are not strictly increasing")
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "q", q)
+        object.__setattr__(self, "u", u)
+
+
+@dataclass(frozen=True)
+class CommandGroup:
+    """The repeats of one nominal command: same command array, same length."""
+
+    label: str
+    executions: tuple[Execution, ...]
+
+    @property
+    def u(self) -> np.ndarray:
+        return self.executions[0].u
+
+    @property
+    def t(self) -> np.ndarray:
+        """Stamps relative to each execution's start (the first repeat's)."""
+        t = self.executions[0].t
+        return t - t[0]
+
+    @property
+    def q(self) -> np.ndarray:
+        """Stacked joint angles [N, T, n]."""
+        return np.stack([e.q for e in self.executions])
+
+    @property
+    def dt(self) -> float:
+        return float(np.median(np.diff(self.executions[0].t)))
+
+
+def load_executions(split_folder: str | Path, robot: RobotDescription,
+                    progress: bool = True) -> list[Execution]:
+    """Every rosbag2 execution folder directly under ``split_folder`` (sorted by name).
+
+    Reads only the bags (joint states, tendon commands); the sidecar is never opened.
+    Raises FileNotFoundError / ValueError with the folder's name on a bad split.
+    """
+    from spirob_msgs_py.bags import read_bag_arrays
+
+    root = Path(split_folder)
+    if not root.is_dir():
+        raise FileNotFoundError(f"data folder {root} does not exist")
+    folders = sorted(p for p in root.iterdir() if (p / "metadata.yaml").is_file())
+    if not folders:
+        raise ValueError(f"{root} holds no rosbag2 execution folder (no */metadata.yaml)")
+    out = []
+    for folder in tqdm(folders, desc="reading bags", disable=not progress, leave=False):
+        arrays = read_bag_arrays(folder, joint_names=list(robot.joint_names))
+        out.append(Execution(folder.name, arrays.t, arrays.q, arrays.u))
+    return out
+
+
+def _repeat_stem(name: str) -> str:
+    """'curl_chirp_r03' -> 'curl_chirp': a name without its trailing repeat number."""
+    return re.sub(r"[_\-.]*(?:r|rep|repeat|run)?[_\-]?[0-9]+$", "", name, flags=re.IGNORECASE)
+
+
+def _group_label(names: Sequence[str], index: int) -> str:
+    """The execution names' shared stem (repeat numbers stripped), else command_<i>."""
+    stems = {_repeat_stem(n) for n in names}
+    stem = stems.pop() if len(stems) == 1 else os.path.commonprefix(list(names)).rstrip("_-.0123456789")
+    stem = re.sub(r"[^A-Za-z0-9_\-]+", "_", stem).strip("_-")
+    return stem or f"command_{index + 1}"
+
+
+def group_by_command(executions: Sequence[Execution], atol: float = 1e-9) -> list[CommandGroup]:
+    """Repeats with identical nominal commands (equal length, |u - u'| <= atol everywhere)."""
+    groups: list[list[Execution]] = []
+    for ex in executions:
+        for g in groups:
+            ref = g[0].u
+            if ref.shape == ex.u.shape and np.allclose(ref, ex.u, rtol=0.0, atol=atol):
+                g.append(ex)
+                break
+        else:
+            groups.append([ex])
+    labels = [_group_label([e.name for e in g], i) for i, g in enumerate(groups)]
+    if len(set(labels)) != len(labels):  # shared stems across commands: number them
+        labels = [f"command_{i + 1}" for i in range(len(groups))]
+    return [CommandGroup(label, tuple(g)) for label, g in zip(labels, groups)]
+
+
+@dataclass
+class ProtocolConfig:
+    """How a forecaster is queried and scored.
+
+    Args:
+        n_samples: K, sampled trajectories per query (paper: 64).
+        horizon_s: recursive-forecast horizon (paper: 5 s).
+        prefix_horizons_s: shorter horizons scored on the same ensemble's leading steps.
+        start_index: rollout start s (the last history index); None = the earliest, L.
+        n_queries: one-step query times per command, evenly spaced over the usable range.
+        figure_queries: how many of them (evenly chosen) the one-step figure shows.
+        cov_reg_mm: S90 covariance regularisation (0.5 mm in simulation, 0.556 physical).
+        rmse_per_repeat: RMSE per repeat then averaged (physical protocol) instead of
+            mean-vs-mean (Table I).
+        seed: torch generator seed for sampling.
+        max_batch: most one-step queries (repeats x query times) per forecaster call.
+    """
+
+    n_samples: int = 64
+    horizon_s: float = 5.0
+    prefix_horizons_s: tuple[float, ...] = (1.0, 2.0)
+    start_index: int | None = None
+    n_queries: int = 20
+    figure_queries: int = 3
+    cov_reg_mm: float = DEFAULT_COV_REG_MM
+    rmse_per_repeat: bool = False
+    seed: int = 0
+    max_batch: int = 64
+
+    def __post_init__(self) -> None:
+        if self.n_samples < 2:
+            raise ValueError(f"n_samples must be >= 2 (the fair ES needs two samples), got {self.n_samples}")
+        if not (np.isfinite(self.horizon_s) and self.horizon_s > 0):
+            raise ValueError(f"horizon_s must be > 0, got {self.horizon_s}")
+        if any(not (0 < h < self.horizon_s) for h in self.prefix_horizons_s):
+            raise ValueError(f"prefix_horizons_s must lie in (0, {self.horizon_s}), got {self.prefix_horizons_s}")
+        if self.start_index is not None and self.start_index < 1:
+            raise ValueError(f"start_index must be >= 1, got {self.start_index}")
+        if self.n_queries < 1 or self.figure_queries < 1:
+            raise ValueError(f"n_queries and figure_queries must be >= 1, got {self.n_queries}, {self.figure_queries}")
+        if self.max_batch < 1:
+            raise ValueError(f"max_batch must be >= 1, got {self.max_batch}")
+
+
+def horizon_name(seconds: float) -> str:
+    """'5s', '1s', '0.5s': the key of a rollout horizon in metrics.json."""
+    return f"{seconds:g}s"
+
+
+@dataclass
+class OneStepResult:
+    """Next-step predictions from each repeat's own history at the query indices.
+
+    predicted_q [K, N, Q, n], measured_q [N, Q, n] (= q_{s+1}), current_q [N, Q, n] (= q_s),
+    query_index [Q] (s), query_time_s [Q].
+    """
+
+    predicted_q: np.ndarray
+    measured_q: np.ndarray
+    current_q: np.ndarray
+    query_index: np.ndarray
+    query_time_s: np.ndarray
+
+
+@dataclass
+class RolloutResult:
+    """The recursive forecast: predicted_q [K, H, n] and measured_q [N, H, n] of q_{s+1..s+H},
+    t_s [H] (stamps from the execution start), the common history q_hist [L, n], the start s
+    and the wall time of the rollout call."""
+
+    predicted_q: np.ndarray
+    measured_q: np.ndarray
+    t_s: np.ndarray
+    q_hist: np.ndarray
+    start_index: int
+    seconds: float
+
+
+@dataclass
+class GroupEvaluation:
+    """Everything evaluated for one command group."""
+
+    group: CommandGroup
+    metrics: dict[str, ForecastMetrics]
+    one_step: OneStepResult
+    rollout: RolloutResult
+    figure_query_positions: list[int] = field(default_factory=list)
+
+
+def _history(q: np.ndarray, u: np.ndarray, s: int, length: int):
+    """q_{s-L+1..s} [.., L, n] and u_{s-L..s-1} [.., L, 2] for q [.., T, n], u [T, 2]."""
+    return q[..., s - length + 1:s + 1, :], u[s - length:s]
+
+
+def _to_numpy(x, expected: tuple[int, ...], what: str) -> np.ndarray:
+    arr = x.detach().cpu().numpy().astype(np.float64) if isinstance(x, torch.Tensor) else np.asarray(x, np.float64)
+    if arr.shape != expected:
+        raise ValueError(f"forecaster.{what} returned shape {arr.shape}, expected {expected}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"forecaster.{what} returned NaN or inf")
+    return arr
+
+
+def check_compatible(forecaster: ForecasterLike, group: CommandGroup, dt_rtol: float = 0.02) -> None:
+    """Refuse a forecaster whose sampling interval or joint count differs from the data's."""
+    n = group.executions[0].q.shape[1]
+    if forecaster.robot.n_joints != n:
+        raise ValueError(f"forecaster predicts {forecaster.robot.n_joints} joints, data has {n}")
+    if abs(group.dt - forecaster.dt) > dt_rtol * forecaster.dt:
+        raise ValueError(f"data of command {group.label!r} is sampled every {group.dt:.5f} s, "
+                         f"the forecaster every {forecaster.dt:.5f} s")
+
+
+def query_indices(length: int, n_steps: int, n_queries: int) -> np.ndarray:
+    """n_queries evenly spaced one-step query indices s in [L, T-2] (unique, sorted)."""
+    lo, hi = length, n_steps - 2
+    if hi < lo:
+        raise ValueError(f"executions of {n_steps} samples are too short for a history of {length}")
+    return np.unique(np.linspace(lo, hi, n_queries).round().astype(int))
+
+
+def one_step_queries(forecaster: ForecasterLike, group: CommandGroup, indices: np.ndarray,
+                     n_samples: int, generator: torch.Generator | None = None,
+                     max_batch: int = 64) -> OneStepResult:
+    """Next-step samples from every repeat's own history at every query index (batched)."""
+    length = forecaster.history_length
+    q = group.q  # [N, T, n]
+    n_rep, _, n_j = q.shape
+    cases = [(r, s) for r in range(n_rep) for s in indices]
+    out = np.empty((n_samples, len(cases), n_j))
+    for start in range(0, len(cases), max_batch):
+        batch = cases[start:start + max_batch]
+        q_hist = np.stack([q[r, s - length + 1:s + 1] for r, s in batch])
+        u_hist = np.stack([group.u[s - length:s] for _, s in batch])
+        u_now = np.stack([group.u[s] for _, s in batch])
+        as_t = lambda a: torch.as_tensor(a, dtype=torch.float32)  # noqa: E731
+        with torch.no_grad():
+            pred = forecaster.one_step(as_t(q_hist), as_t(u_hist), as_t(u_now), n_samples, generator=generator)
+        out[:, start:start + len(batch)] = _to_numpy(pred, (n_samples, len(batch), n_j), "one_step")
+    idx = np.asarray(indices)
+    return OneStepResult(
+        predicted_q=out.reshape(n_samples, n_rep, len(idx), n_j),
+        measured_q=q[:, idx + 1], current_q=q[:, idx], query_index=idx, query_time_s=group.t[idx])
+
+
+def recursive_forecast(forecaster: ForecasterLike, group: CommandGroup, horizon_steps: int,
+                       n_samples: int, start_index: int | None = None,
+                       generator: torch.Generator | None = None) -> RolloutResult:
+    """K trajectories from the repeats' mean history under the group's nominal commands."""
+    length = forecaster.history_length
+    s = length if start_index is None else start_index
+    q = group.q
+    n_steps = q.shape[1]
+    if s < length:
+        raise ValueError(f"rollout start {s} leaves no room for a history of {length} samples")
+    if s + horizon_steps > n_steps - 1:
+        raise ValueError(f"command {group.label!r}: {n_steps} samples cannot hold a history of {length}, "
+                         f"start {s} and a horizon of {horizon_steps} steps "
+                         f"({horizon_steps * group.dt:.2f} s); shorten --horizon or the start")
+    q_hist, u_hist = _history(q.mean(0), group.u, s, length)
+    u_future = group.u[s:s + horizon_steps]
+    as_t = lambda a: torch.as_tensor(a, dtype=torch.float32)  # noqa: E731
+    tic = time.perf_counter()
+    with torch.no_grad():
+        pred = forecaster.rollout(as_t(q_hist), as_t(u_hist), as_t(u_future), n_samples, generator=generator)
+    seconds = time.perf_counter() - tic
+    pred = _to_numpy(pred, (n_samples, horizon_steps, q.shape[2]), "rollout")
+    return RolloutResult(predicted_q=pred, measured_q=q[:, s + 1:s + 1 + horizon_steps],
+                         t_s=group.t[s + 1:s + 1 + horizon_steps], q_hist=q_hist, start_index=s,
+                         seconds=seconds)
+
+
+def one_step_metrics(result: OneStepResult, robot: RobotDescription, cov_reg_mm: float,
+                     rmse_per_repeat: bool = False) -> ForecastMetrics:
+    """H = 1 metrics of each (repeat, query) against that repeat's next state, averaged."""
+    pred = forward_kinematics(result.predicted_q, robot)  # [K, N, Q, J, 2]
+    meas = forward_kinematics(result.measured_q, robot)  # [N, Q, J, 2]
+    items = [forecast_metrics(pred[:, r, i][:, None], meas[r, i][None, None], cov_reg_mm=cov_reg_mm,
+                              rmse_per_repeat=rmse_per_repeat)
+             for r in range(meas.shape[0]) for i in range(meas.shape[1])]
+    return ForecastMetrics.mean(items)
+
+
+def rollout_metrics(result: RolloutResult, robot: RobotDescription, dt: float, horizons_s: Sequence[float],
+                    cov_reg_mm: float, rmse_per_repeat: bool = False) -> dict[str, ForecastMetrics]:
+    """Metrics of the leading round(h / dt) steps of the rollout, for each horizon h."""
+    pred = forward_kinematics(result.predicted_q, robot)
+    meas = forward_kinematics(result.measured_q, robot)
+    out = {}
+    for h in horizons_s:
+        steps = min(pred.shape[1], max(1, int(round(h / dt))))
+        out[horizon_name(h)] = forecast_metrics(pred[:, :steps], meas[:, :steps], cov_reg_mm=cov_reg_mm,
+                                                rmse_per_repeat=rmse_per_repeat)
+    return out
+
+
+def horizon_steps(dt: float, seconds: float) -> int:
+    """Transitions in ``seconds`` at interval dt (300 for 5 s at 60 Hz, 100 at 20 Hz)."""
+    return max(1, int(round(seconds / dt)))
+
+
+def evaluate_group(forecaster: ForecasterLike, group: CommandGroup, config: ProtocolConfig,
+                   generator: torch.Generator | None = None) -> GroupEvaluation:
+    """One-step and recursive evaluation of one command group (metrics keyed by horizon)."""
+    check_compatible(forecaster, group)
+    dt = forecaster.dt
+    length = forecaster.history_length
+    steps = horizon_steps(dt, config.horizon_s)
+    indices = query_indices(length, group.q.shape[1], config.n_queries)
+    one = one_step_queries(forecaster, group, indices, config.n_samples, generator, config.max_batch)
+    roll = recursive_forecast(forecaster, group, steps, config.n_samples, config.start_index, generator)
+    metrics = {"one_step": one_step_metrics(one, forecaster.robot, config.cov_reg_mm, config.rmse_per_repeat)}
+    metrics.update(rollout_metrics(roll, forecaster.robot, dt, [*config.prefix_horizons_s, config.horizon_s],
+                                   config.cov_reg_mm, config.rmse_per_repeat))
+    shown = np.unique(np.linspace(0, len(indices) - 1, min(config.figure_queries, len(indices))).round().astype(int))
+    return GroupEvaluation(group, metrics, one, roll, shown.tolist())
+
+
+def evaluate_forecaster(forecaster: ForecasterLike, groups: Sequence[CommandGroup], config: ProtocolConfig,
+                        progress: bool = True) -> tuple[list[GroupEvaluation], dict[str, ForecastMetrics]]:
+    """Evaluate every command group; also the equal-weight mean over commands per horizon."""
+    if not groups:
+        raise ValueError("no command group to evaluate")
+    generator = torch.Generator().manual_seed(config.seed)
+    results = [evaluate_group(forecaster, g, config, generator)
+               for g in tqdm(groups, desc="evaluating commands", disable=not progress)]
+    mean = {h: ForecastMetrics.mean([r.metrics[h] for r in results]) for h in results[0].metrics}
+    return results, mean

@@ -1,0 +1,120 @@
+"""spirob-evaluate end to end on synthetic bags (test forecaster injected) and spirob-tables
+collecting result folders into the paper's tables."""
+import json
+
+import numpy as np
+import pytest
+
+from spirob_predictor.evaluation import cli, tables
+from test_eval_support import RandomWalkForecaster, write_split
+
+
+@pytest.fixture(scope="module")
+def split(tmp_path_factory):
+    return write_split(tmp_path_factory.mktemp("cli") / "synthetic" / "test", repeats=3, steps=120)
+
+
+def _loader(sigma_scale=1.0, calls=None):
+    def load(checkpoint, physics, sampling):
+        if calls is not None:
+            calls.append((checkpoint, physics, sampling))
+        return RandomWalkForecaster(sigma_scale=1e-9 if physics else sigma_scale)
+    return load
+
+
+def _evaluate(split, out, *extra, sigma_scale=1.0, calls=None):
+    argv = ["--checkpoint", "ckpt.pt", "--data", str(split), "--out", str(out), "--samples", "16",
+            "--queries", "4", "--no-progress", *extra]
+    return cli.run(argv, loader=_loader(sigma_scale, calls))
+
+
+def test_evaluate_writes_every_output(split, tmp_path):
+    out = tmp_path / "results" / "flow_friction_variation"
+    calls = []
+    assert _evaluate(split, out, "--steps", "8", "--solver", "midpoint", "--truncate", calls=calls) == 0
+    assert calls == [("ckpt.pt", False, {"steps": 8, "solver": "midpoint", "truncate": True})]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert set(metrics["commands"]) == {"chirp", "curl"}
+    assert metrics["horizons"] == {"one_step": 1, "1s": 20, "2s": 40, "5s": 100}
+    keys = {"shape_mm", "ee_mm", "es_mm", "spread_ratio", "m90_pct", "s90_pct"}
+    for block in [metrics["mean"], *(c["metrics"] for c in metrics["commands"].values())]:
+        assert set(block) == {"one_step", "1s", "2s", "5s"}
+        assert all(set(m) == keys for m in block.values())
+    curl = metrics["commands"]["curl"]
+    assert curl["n_repeats"] == 3 and curl["executions"] == ["curl_r00", "curl_r01", "curl_r02"]
+    mean_es = np.mean([c["metrics"]["5s"]["es_mm"] for c in metrics["commands"].values()])
+    assert metrics["mean"]["5s"]["es_mm"] == pytest.approx(mean_es)
+    assert metrics["timing"]["next_step_ms"] > 0 and metrics["timing"]["rollout_5s_s"] > 0
+    with np.load(out / "ensembles_curl.npz") as data:
+        assert data["predicted"].shape == (16, 100, 23, 2) and data["measured"].shape == (3, 100, 23, 2)
+        assert data["t"].shape == (100,) and np.all(np.diff(data["t"]) > 0)
+        assert np.abs(data["measured"]).max() < 0.5  # metres, not mm
+    for name in ("fig_one_step_curl.png", "fig_one_step_chirp.png", "fig_rollout_curl.png", "fig_rollout_chirp.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    table = (out / "table.md").read_text()
+    assert "| mean | paper | 0.449 | 0.318 |" in table  # paper's Flow, friction variation, Table II
+    assert f"{metrics['mean']['5s']['es_mm']:.3f}" in table
+    assert (out / "command.txt").read_text().startswith("spirob-evaluate --checkpoint ckpt.pt --data ")
+
+
+def test_physics_flag_reaches_the_loader(split, tmp_path):
+    calls = []
+    out = tmp_path / "physics_friction_variation"
+    assert _evaluate(split, out, "--physics", calls=calls) == 0
+    assert calls[0][1] is True
+    assert json.loads((out / "metrics.json").read_text())["model"] == "physics"
+
+
+@pytest.mark.parametrize("extra,message", [
+    (["--samples", "1"], "--samples >= 2"),
+    (["--horizon", "9"], "cannot hold a history"),
+])
+def test_bad_arguments_exit_2(split, tmp_path, capsys, extra, message):
+    argv = ["--checkpoint", "c", "--data", str(split), "--out", str(tmp_path / "o"), "--no-progress", *extra]
+    assert cli.run(argv, loader=_loader()) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_missing_data_and_checkpoint_exit_2(tmp_path, capsys):
+    assert cli.run(["--checkpoint", "c", "--data", str(tmp_path / "nope"), "--out", str(tmp_path / "o")],
+                   loader=_loader()) == 2
+    assert "does not exist" in capsys.readouterr().err
+    (tmp_path / "d").mkdir()
+    assert cli.run(["--checkpoint", str(tmp_path / "none.pt"), "--data", str(tmp_path / "d"),
+                    "--out", str(tmp_path / "o")]) == 2
+    assert "none.pt" in capsys.readouterr().err
+
+
+def test_tables_put_ours_next_to_the_papers(split, tmp_path):
+    results = tmp_path / "results"
+    for variant, scale in (("flow", 1.0), ("cvae", 3.0), ("flow_no_physics", 2.0)):
+        assert _evaluate(split, results / f"{variant}_actuation_disturbance", sigma_scale=scale) == 0
+    (results / "cvae_actuation_disturbance" / "timing.json").write_text(
+        json.dumps({"n_params": 2_210_000, "training_min": 17.5, "next_step_ms": 12.25, "rollout_5s_s": 1.5}))
+    (results / "unrelated").mkdir()
+    out = tables.write_tables(results, results / "README-tables.md")
+    text = out.read_text()
+    flow = json.loads((results / "flow_actuation_disturbance" / "metrics.json").read_text())["mean"]
+    assert f"| Actuation disturbances | Flow | ours | {flow['one_step']['shape_mm']:.3f} |" in text
+    assert "|  |  | paper | 0.103 | 0.068 |" in text  # Table II, Flow, actuation
+    assert "|  |  | paper | 8.785 | 13.438 | 9.290 | 1.119 | 70.3 | 79.0 |" in text  # Table III
+    assert "| Internal friction variation | Flow | ours | not run |" in text
+    assert "| Actuation disturbances | Without physics | ours |" in text  # Table IV
+    assert "|  | CVAE | ours (this machine) | 2.21 | 17.50 | 12.250 | 1.500 |" not in text  # friction only
+    assert "|  |  | paper (M4 Max) | ≈ 2.2 | 30.94 | 21.600 | 4.940 |" in text
+    assert (results / "fig_fans_side_by_side.png").read_bytes()[:4] == b"\x89PNG"
+    summary = json.loads((results / "tables.json").read_text())
+    assert set(summary) == {"flow_actuation_disturbance", "cvae_actuation_disturbance",
+                            "flow_no_physics_actuation_disturbance"}
+    assert summary["cvae_actuation_disturbance"]["timing"]["training_min"] == 17.5
+    assert tables.main(["--results", str(results), "--out", str(tmp_path / "t.md"), "--no-figure"]) == 0
+    assert tables.main(["--results", str(tmp_path / "missing")]) == 2
+
+
+def test_result_names_parse_into_variant_and_scenario():
+    assert tables.parse_result_name("flow_short_history_friction_variation") == ("flow_short_history",
+                                                                                "friction_variation")
+    assert tables.parse_result_name("physics_actuation_disturbance") == ("physics", "actuation_disturbance")
+    assert tables.parse_result_name("flow_physical") == ("flow", "physical")
+    assert tables.parse_result_name("mystery_friction_variation") is None

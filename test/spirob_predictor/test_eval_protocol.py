@@ -1,0 +1,130 @@
+"""The prediction protocol on synthetic bags: grouping by command, one-step queries from each
+repeat's own history, the 5-s rollout from the mean history, metrics per horizon."""
+import builtins
+
+import numpy as np
+import pytest
+import torch
+
+from spirob_description import default_robot
+from spirob_predictor.evaluation import protocol as P
+from test_eval_support import DT, HISTORY, RandomWalkForecaster, command_profile, write_split
+
+
+@pytest.fixture(scope="module")
+def split(tmp_path_factory):
+    return write_split(tmp_path_factory.mktemp("eval") / "synthetic" / "test", repeats=4, steps=130)
+
+
+@pytest.fixture(scope="module")
+def groups(split):
+    return P.group_by_command(P.load_executions(split, default_robot(), progress=False))
+
+
+def test_groups_by_command_arrays_without_reading_the_sidecar(split, monkeypatch):
+    real_open = builtins.open
+
+    def guarded_open(file, *args, **kwargs):
+        assert "execution.yaml" not in str(file), "the predictor side opened execution.yaml"
+        return real_open(file, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "open", guarded_open)
+    groups = P.group_by_command(P.load_executions(split, default_robot(), progress=False))
+    assert [g.label for g in groups] == ["chirp", "curl"]  # folder order: chirp_r00.. first
+    assert [len(g.executions) for g in groups] == [4, 4]
+    assert np.allclose(groups[1].u, command_profile(0, 130))
+    assert groups[0].dt == pytest.approx(DT) and groups[0].t[0] == 0.0
+
+
+def test_identical_prefixes_do_not_merge_commands():
+    t = np.arange(50) * DT
+    u = command_profile(0, 50)
+    late = u.copy()
+    late[-1] += 1e-6  # identical except the last sample
+    ex = [P.Execution("a_1", t, np.zeros((50, 23)), u), P.Execution("a_2", t, np.zeros((50, 23)), late),
+          P.Execution("a_3", t, np.zeros((50, 23)), u)]
+    groups = P.group_by_command(ex)
+    assert [len(g.executions) for g in groups] == [2, 1]
+    assert [g.label for g in groups] == ["command_1", "command_2"]  # both stems 'a': numbered
+
+
+def test_rollout_starts_from_the_mean_history_under_nominal_commands(groups):
+    seen = {}
+
+    class Recording(RandomWalkForecaster):
+        def rollout(self, q_hist, u_hist, u_future, n_samples, generator=None):
+            seen.update(q_hist=q_hist.numpy(), u_hist=u_hist.numpy(), u_future=u_future.numpy())
+            return super().rollout(q_hist, u_hist, u_future, n_samples, generator)
+
+    g = groups[1]
+    res = P.recursive_forecast(Recording(), g, horizon_steps=100, n_samples=8)
+    s = HISTORY
+    assert np.allclose(seen["q_hist"], g.q.mean(0)[1:s + 1], atol=1e-6)
+    assert np.allclose(seen["u_hist"], g.u[:s], atol=1e-6)
+    assert np.allclose(seen["u_future"], g.u[s:s + 100], atol=1e-6)
+    assert res.predicted_q.shape == (8, 100, 23) and res.measured_q.shape == (4, 100, 23)
+    assert np.array_equal(res.measured_q, g.q[:, s + 1:s + 101])
+    assert res.t_s[0] == pytest.approx((s + 1) * DT)
+
+
+def test_one_step_queries_use_each_repeats_own_history(groups):
+    g = groups[0]
+    idx = P.query_indices(HISTORY, g.q.shape[1], 5)
+    res = P.one_step_queries(RandomWalkForecaster(sigma_scale=1e-6), g, idx, n_samples=4, max_batch=3)
+    assert res.predicted_q.shape == (4, 4, len(idx), 23)
+    # With (almost) no noise the prediction is each repeat's own q_t plus the drift.
+    expected = g.q[:, idx] + 2e-3 * (g.u[idx, 0] - g.u[idx, 1])[None, :, None]
+    assert np.allclose(res.predicted_q[0], expected, atol=1e-5)
+    assert np.array_equal(res.measured_q, g.q[:, idx + 1])
+
+
+def test_calibrated_forecaster_scores_better_than_an_overdispersed_one(groups):
+    config = P.ProtocolConfig(n_samples=32, n_queries=8)
+    good, mean_good = P.evaluate_forecaster(RandomWalkForecaster(), groups, config, progress=False)
+    _, mean_wide = P.evaluate_forecaster(RandomWalkForecaster(sigma_scale=4.0), groups, config, progress=False)
+    assert set(mean_good) == {"one_step", "1s", "2s", "5s"}
+    one, wide = mean_good["one_step"], mean_wide["one_step"]
+    assert one.es_mm < wide.es_mm and 75.0 < one.s90_pct < 99.0 and wide.s90_pct > 99.0
+    assert np.isnan(one.spread_ratio)  # one repeat per one-step query: D undefined
+    assert mean_wide["5s"].spread_ratio > 2.0 * mean_good["5s"].spread_ratio
+    assert mean_good["1s"].es_mm < mean_good["5s"].es_mm  # errors grow with horizon
+    assert good[0].rollout.predicted_q.shape == (32, 100, 23)
+
+
+def test_seeded_evaluation_is_reproducible(groups):
+    config = P.ProtocolConfig(n_samples=8, n_queries=3, seed=7)
+    a = P.evaluate_forecaster(RandomWalkForecaster(), groups[:1], config, progress=False)[1]
+    b = P.evaluate_forecaster(RandomWalkForecaster(), groups[:1], config, progress=False)[1]
+    assert {h: m.to_dict() for h, m in a.items()} == {h: m.to_dict() for h, m in b.items()}
+
+
+def test_mismatched_rate_and_short_recordings_are_refused(groups):
+    with pytest.raises(ValueError, match="sampled every 0.05000 s, the forecaster every 0.01667 s"):
+        P.evaluate_group(RandomWalkForecaster(dt=1 / 60), groups[0], P.ProtocolConfig(n_samples=4))
+    with pytest.raises(ValueError, match="cannot hold a history of 10, start 10 and a horizon of 200"):
+        P.recursive_forecast(RandomWalkForecaster(), groups[0], horizon_steps=200, n_samples=4)
+
+
+def test_bad_forecaster_output_is_reported(groups):
+    class Broken(RandomWalkForecaster):
+        def rollout(self, q_hist, u_hist, u_future, n_samples, generator=None):
+            out = super().rollout(q_hist, u_hist, u_future, n_samples, generator)
+            out[0, 3, 4] = torch.nan
+            return out
+
+    with pytest.raises(ValueError, match="rollout returned NaN"):
+        P.recursive_forecast(Broken(), groups[0], horizon_steps=20, n_samples=4)
+
+
+def test_bad_splits_and_configs_are_refused(tmp_path):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        P.load_executions(tmp_path / "missing", default_robot())
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ValueError, match="no rosbag2 execution folder"):
+        P.load_executions(tmp_path / "empty", default_robot())
+    with pytest.raises(ValueError, match="n_samples must be >= 2"):
+        P.ProtocolConfig(n_samples=1)
+    with pytest.raises(ValueError, match=r"prefix_horizons_s must lie in \(0, 5.0\)"):
+        P.ProtocolConfig(prefix_horizons_s=(6.0,))
+    with pytest.raises(ValueError, match="lengths differ"):
+        P.Execution("x", np.arange(3.0), np.zeros((4, 23)), np.zeros((3, 2)))
