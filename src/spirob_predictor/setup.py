@@ -25,6 +25,8 @@ setup(
     entry_points={
         'console_scripts': [
             'spirob-train = spirob_predictor.training.cli:main',
+            'spirob-evaluate = spirob_predictor.evaluation.cli:main',
+            'spirob-tables = spirob_predictor.evaluation.tables:main',
         ],
     },
 )
