@@ -49,6 +49,7 @@ class NodeProcess:
         param_file = Path(self._dir.name) / "params.yaml"
         param_file.write_text(yaml.safe_dump({"/**": {"ros__parameters": params or {}}}))
         self.log_path = Path(self._dir.name) / "output.log"
+        self._final_output: str | None = None
         self._log = self.log_path.open("w")
         cmd = [str(BIN / executable), "--ros-args", "--params-file", str(param_file), "-r", f"__ns:={namespace}",
                *(extra_args or [])]
@@ -56,6 +57,9 @@ class NodeProcess:
                                      cwd=cwd)
 
     def output(self) -> str:
+        """Everything the node printed so far (also after close())."""
+        if self._final_output is not None:
+            return self._final_output
         self._log.flush()
         return self.log_path.read_text()
 
@@ -81,6 +85,8 @@ class NodeProcess:
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait()
+        if self._final_output is None:
+            self._final_output = self.output()
         self._log.close()
         self._dir.cleanup()
 

@@ -27,6 +27,9 @@ setup(
             'spirob-train = spirob_predictor.training.cli:main',
             'spirob-evaluate = spirob_predictor.evaluation.cli:main',
             'spirob-tables = spirob_predictor.evaluation.tables:main',
+            'recorder_node = spirob_predictor.nodes.recorder_node:main',
+            'player_node = spirob_predictor.nodes.player_node:main',
+            'ensemble_monitor = spirob_predictor.nodes.ensemble_monitor_node:main',
         ],
     },
 )

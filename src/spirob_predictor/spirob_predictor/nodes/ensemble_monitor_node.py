@@ -1,0 +1,125 @@
+"""`ros2 run spirob_predictor ensemble_monitor`: an example consumer of `prediction/ensemble`.
+
+Decodes each ensemble with `spirob_msgs_py.codecs.decode_ensemble` (what any other node should
+do) and logs the tip's 90 % region a few horizon times ahead: the radius around the sample
+mean that holds 90 % of the samples, and the area of the Gaussian 90 % ellipse. A malformed
+message is counted and reported in diagnostics, never a crash.
+"""
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import PointCloud2
+
+from spirob_msgs_py import topics
+from spirob_msgs_py.codecs import CodecError, Ensemble, decode_ensemble
+from spirob_msgs_py.qos import ensemble_qos
+
+from . import diagnostic_array
+
+
+@dataclass(frozen=True)
+class TipRegion:
+    """Spread of one link's sampled positions at one horizon time (SI units)."""
+
+    t_s: float  # time after the ensemble stamp of the step used
+    mean_xy: np.ndarray  # [2] m
+    radius_m: float  # `level` quantile of the distance to the mean
+    ellipse_area_m2: float  # area of the Gaussian `level` ellipse (chi-square, 2 dof)
+
+
+def tip_regions(ensemble: Ensemble, at_s: Sequence[float], level: float = 0.9, link: int = -1) -> list[TipRegion]:
+    """Region of `link` (default: the tip) at the ensemble steps nearest to each time in `at_s`.
+
+    Times beyond the horizon (more than half a step past its end) are left out."""
+    if not 0 < level < 1:
+        raise ValueError(f"level must be in (0, 1), got {level}")
+    times = ensemble.times
+    half_step = 0.5 * (times[1] - times[0]) if times.size > 1 else 0.0
+    chi2 = -2.0 * np.log1p(-level)  # chi-square quantile with 2 degrees of freedom
+    regions = []
+    for t in at_s:
+        if t > times[-1] + half_step:
+            continue
+        h = int(np.argmin(np.abs(times - t)))
+        xy = ensemble.positions[:, h, link, :]  # [K, 2]
+        mean = xy.mean(axis=0)
+        radius = float(np.quantile(np.linalg.norm(xy - mean, axis=1), level))
+        cov = np.cov(xy, rowvar=False) if xy.shape[0] > 1 else np.zeros((2, 2))
+        area = float(np.pi * chi2 * np.sqrt(max(np.linalg.det(cov), 0.0)))
+        regions.append(TipRegion(float(times[h]), mean, radius, area))
+    return regions
+
+
+class EnsembleMonitor(Node):
+    """Subscription -> decode -> tip_regions -> log line and diagnostics."""
+
+    def __init__(self) -> None:
+        super().__init__("ensemble_monitor")
+        self.report_times = list(self._param("report_times_s", [1.0, 3.0, 5.0], "horizon times to report (s)"))
+        self.level = self._param("level", 0.9, "probability mass of the region")
+        self.link = self._param("link", -1, "link index to follow (-1 = tip)")
+        if not 0 < self.level < 1:
+            raise ValueError(f"level must be in (0, 1), got {self.level}")
+        self.received = 0
+        self.rejected = 0
+        self.last_error = ""
+        self.last_summary = ""
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self.create_subscription(PointCloud2, topics.PREDICTION_ENSEMBLE, self.on_ensemble, ensemble_qos())
+        self.create_timer(self._param("diagnostics_period_s", 1.0, "diagnostics period (s)"), self.on_diagnostics)
+
+    def _param(self, name: str, default, description: str):
+        return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
+
+    def on_ensemble(self, msg: PointCloud2) -> None:
+        try:
+            ensemble = decode_ensemble(msg)
+            regions = tip_regions(ensemble, self.report_times, self.level, self.link)
+        except (CodecError, IndexError) as err:
+            self.rejected += 1
+            self.last_error = str(err)
+            self.get_logger().warning(f"rejected an ensemble: {err}")
+            return
+        self.received += 1
+        k, h, n = ensemble.angles.shape
+        parts = [f"t={r.t_s:.2f}s r{self.level * 100:.0f}={r.radius_m * 1e3:.1f}mm "
+                 f"area={r.ellipse_area_m2 * 1e6:.0f}mm2" for r in regions]
+        self.last_summary = "; ".join(parts)
+        self.get_logger().info(f"ensemble @ {ensemble.stamp_s:.3f} s (K={k}, H={h}, n={n}): {self.last_summary}")
+
+    def on_diagnostics(self) -> None:
+        level = DiagnosticStatus.WARN if self.rejected else DiagnosticStatus.OK
+        message = f"{self.rejected} rejected: {self.last_error}" if self.rejected else "ok"
+        values = {"received": self.received, "rejected": self.rejected, "last": self.last_summary}
+        self.diag_pub.publish(diagnostic_array(self, "ensemble", level, message, values))
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = EnsembleMonitor()
+    except ValueError as err:
+        print(f"ensemble_monitor: {err}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

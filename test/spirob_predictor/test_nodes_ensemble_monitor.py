@@ -1,0 +1,63 @@
+"""ensemble_monitor: the tip region statistics, and the node decoding real ensembles over DDS
+while surviving a malformed one."""
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from ros_helpers import NodeProcess, TestNode
+from sensor_msgs.msg import PointCloud2
+
+from spirob_msgs_py.codecs import Ensemble, encode_ensemble
+from spirob_msgs_py.qos import ensemble_qos
+from spirob_predictor.nodes.ensemble_monitor_node import tip_regions
+
+DT = 1 / 60
+
+
+def gaussian_ensemble(k, sigma_per_s, h=300, n=23, seed=0):
+    """Tip spread grows linearly with time: sigma(t) = sigma_per_s * t, isotropic."""
+    rng = np.random.default_rng(seed)
+    times = (np.arange(h) + 1) * DT
+    positions = np.zeros((k, h, n, 2))
+    positions[:] = np.array([0.3, 0.1])
+    positions[:, :, -1, :] += rng.normal(size=(k, h, 2)) * (sigma_per_s * times)[None, :, None]
+    return positions, np.zeros((k, h, n)), times
+
+
+def test_tip_regions_match_the_gaussian_90_percent_region():
+    positions, angles, times = gaussian_ensemble(20000, 0.01)
+    regions = tip_regions(Ensemble(positions, angles, times, 0.0), [1.0, 3.0, 5.0, 9.0])
+    assert [round(r.t_s, 6) for r in regions] == [1.0, 3.0, 5.0]  # 9 s is past the horizon
+    chi2 = -2 * np.log(0.1)
+    for r in regions:
+        sigma = 0.01 * r.t_s
+        np.testing.assert_allclose(r.radius_m, sigma * np.sqrt(chi2), rtol=0.03)
+        np.testing.assert_allclose(r.ellipse_area_m2, np.pi * chi2 * sigma**2, rtol=0.05)
+        np.testing.assert_allclose(r.mean_xy, [0.3, 0.1], atol=5 * sigma / np.sqrt(20000))
+
+
+def test_monitor_node_reports_regions_and_survives_a_malformed_ensemble():
+    positions, angles, times = gaussian_ensemble(16, 0.02)
+    with TestNode() as test:
+        pub = test.node.create_publisher(PointCloud2, "prediction/ensemble", ensemble_qos())
+        diagnostics = test.collect(DiagnosticArray, "diagnostics", 50)
+
+        def values():
+            for array in reversed(diagnostics):
+                for status in array.status:
+                    if status.name.startswith("ensemble_monitor"):
+                        return {kv.key: kv.value for kv in status.values}
+            return {}
+
+        with NodeProcess("ensemble_monitor", {"report_times_s": [1.0, 5.0]}) as node:
+            test.spin_until(lambda: pub.get_subscription_count() >= 1, 10.0, "the monitor's subscription", node)
+            pub.publish(encode_ensemble(12.5, positions, angles, times))
+            bad = encode_ensemble(12.6, positions, angles, times)
+            bad.data = bad.data[: len(bad.data) // 2]  # truncated payload
+            pub.publish(bad)
+            test.spin_until(lambda: values().get("received") == "1" and values().get("rejected") == "1", 10.0,
+                            "diagnostics with one ensemble received and one rejected", node)
+            assert node.running()
+            assert node.stop() == 0
+        out = node.output()
+    assert "ensemble @ 12.500 s (K=16, H=300, n=23)" in out
+    assert "t=1.00s r90=" in out and "t=5.00s r90=" in out
+    assert "rejected an ensemble" in out
