@@ -77,12 +77,12 @@ def _p(name, times, tensions, description, chirp=None, duration=6.0) -> TensionP
 
 
 _CURL_TIMES = (0.0, 0.1, 3.0, 4.2, 6.0)
-_CURL_T1 = ((0.5, 0.5), (0.5, 0.5), (7.0, 0.5), (7.0, 0.5), (3.0, 1.5))
+_CURL_T1 = ((0.5, 0.5), (0.5, 0.5), (4.0, 0.5), (4.0, 0.5), (2.0, 1.5))
 
 PROFILES: dict[str, TensionProfile] = {p.name: p for p in [
     # Simulation, friction_variation: a common curling procedure, once plain, once with a chirp.
     _p("curl", _CURL_TIMES, _CURL_T1,
-       "curling procedure: tendon 1 ramps 0.5 -> 7 N from 0.1 s to 3 s, holds, partly releases"),
+       "curling procedure: tendon 1 ramps 0.5 -> 4 N from 0.1 s to 3 s, holds, partly releases"),
     _p("curl_chirp", _CURL_TIMES, _CURL_T1,
        "the curling procedure with a 1.2 N chirp (0.3 -> 2 Hz) on tendon 1 from 0.3 s",
        chirp=Chirp(0, 1.2, 0.3, 2.0, 0.3, 6.0)),

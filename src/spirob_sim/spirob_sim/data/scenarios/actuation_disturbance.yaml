@@ -1,0 +1,1 @@
+../../../../../config/scenarios/actuation_disturbance.yaml

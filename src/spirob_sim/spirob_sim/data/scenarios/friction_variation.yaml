@@ -1,0 +1,1 @@
+../../../../../config/scenarios/friction_variation.yaml
