@@ -10,14 +10,14 @@ from torch import nn
 
 from ..config import ModelConfig
 from ..data.normalizer import Normalizer
-from .heads import FlowHead, GenerativeHead
+from .heads import HEADS, GenerativeHead
 from .history_encoder import ConditionEncoder, HistoryEncoder
 
 
 def build_head(cfg: ModelConfig, dim: int) -> GenerativeHead:
-    if cfg.type == "flow":
-        return FlowHead(dim, cfg.cond_dim, cfg.head_hidden, cfg.head_layers, cfg.time_embed_dim)
-    raise ValueError(f"no generative head for model type {cfg.type!r} (known here: flow)")
+    if cfg.type not in HEADS:
+        raise ValueError(f"no generative head for model type {cfg.type!r} (known: {sorted(HEADS)})")
+    return HEADS[cfg.type](cfg, dim)
 
 
 class TransitionModel(nn.Module):

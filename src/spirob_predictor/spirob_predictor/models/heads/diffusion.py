@@ -1,0 +1,81 @@
+"""Conditional diffusion head (the paper's diffusion baseline, Ho et al. 2020; DDIM sampling).
+
+Same target z (eq. 9), condition c and network as the Flow: the Flow head's MLP over
+[z, time embedding, c] is reused unchanged as the noise predictor eps_theta(z_t, t / T | c), so
+the two models have identical parameter counts and only the objective and sampler differ.
+
+- Schedule: cosine (Nichol & Dhariwal 2021), alpha_bar(t) = f(t) / f(0),
+  f(t) = cos^2(((t / T) + s) / (1 + s) * pi / 2), s = 0.008, betas clipped at 0.999;
+  T = ``timesteps`` (100) training steps, t = 1..T.
+- Training (DDPM, epsilon prediction): z_t = sqrt(ab_t) z + sqrt(1 - ab_t) eps with t uniform
+  in 1..T, loss (1 / D) E || eps_theta(z_t, t | c) - eps ||^2.
+- Sampling: deterministic DDIM (eta = 0) on ``steps`` (40) evenly spaced timesteps from T to 0,
+  from a Gaussian (optionally truncated to [-1, 1]) source. Every step is differentiable, so
+  Energy-Score rollout training passes through the sampler. The predicted clean sample is
+  clipped to +-``clip_x0`` (normalized units; the target has unit marginal std) because at
+  t = T the cosine schedule's sqrt(ab_T) is ~5e-4 and would amplify any epsilon error by
+  ~2000 (the standard ``clip_sample`` of DDPM/DDIM implementations). ``solver`` does not apply.
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+
+from .base import source_noise
+from .flow import FlowHead
+
+
+def cosine_alpha_bar(timesteps: int, s: float = 0.008, max_beta: float = 0.999) -> torch.Tensor:
+    """alpha_bar [T + 1] for t = 0..T (alpha_bar[0] = 1), float64, from clipped cosine betas."""
+    t = torch.arange(timesteps + 1, dtype=torch.float64) / timesteps
+    f = torch.cos((t + s) / (1 + s) * math.pi / 2) ** 2
+    betas = torch.clamp(1 - f[1:] / f[:-1], max=max_beta)
+    return torch.cat([torch.ones(1, dtype=torch.float64), torch.cumprod(1 - betas, 0)])
+
+
+class DiffusionHead(FlowHead):
+    """Args: as FlowHead (the network), plus ``timesteps`` T and ``clip_x0`` (see module doc)."""
+
+    def __init__(self, dim: int, cond_dim: int, hidden: int = 512, layers: int = 4, time_embed_dim: int = 64,
+                 timesteps: int = 100, clip_x0: float = 10.0) -> None:
+        super().__init__(dim, cond_dim, hidden, layers, time_embed_dim)
+        if timesteps < 2 or clip_x0 <= 0:
+            raise ValueError(f"diffusion needs timesteps >= 2 and clip_x0 > 0, got {timesteps}, {clip_x0}")
+        self.timesteps = int(timesteps)
+        self.clip_x0 = float(clip_x0)
+        # Not a buffer: a pure function of T, so checkpoints stay independent of it.
+        self._alpha_bar = cosine_alpha_bar(self.timesteps).float()
+
+    def eps(self, z_t: torch.Tensor, t: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+        """eps_theta(z_t [B, D], integer t [B] in 1..T, c [B, C]) -> [B, D]."""
+        return self.velocity(z_t, t.to(z_t.dtype) / self.timesteps, c)
+
+    def loss(self, z1: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+        """DDPM epsilon-prediction loss (1 / D) E || eps_theta(z_t, t | c) - eps ||^2."""
+        t = torch.randint(1, self.timesteps + 1, (z1.shape[0],), generator=generator)
+        eps = torch.randn(z1.shape, generator=generator, dtype=z1.dtype)
+        ab = self._alpha_bar.to(z1.dtype)[t][:, None]
+        z_t = ab.sqrt() * z1 + (1 - ab).sqrt() * eps
+        return (self.eps(z_t, t, c) - eps).pow(2).mean()
+
+    def schedule(self, steps: int) -> list[int]:
+        """The DDIM timesteps T = t_0 > t_1 > ... > t_steps = 0, evenly spaced."""
+        if not 1 <= steps <= self.timesteps:
+            raise ValueError(f"DDIM steps must be in 1..{self.timesteps} (the training timesteps), got {steps}")
+        return [int(round(x)) for x in torch.linspace(self.timesteps, 0, steps + 1, dtype=torch.float64)]
+
+    def sample(self, c: torch.Tensor, generator: torch.Generator | None = None, steps: int = 40,
+               solver: str = "euler", truncate: bool = False) -> torch.Tensor:
+        """Deterministic DDIM (eta = 0) with ``steps`` network evaluations."""
+        grid = self.schedule(steps)
+        z = source_noise((c.shape[0], self.dim), generator, truncate, c.dtype)
+        ab = self._alpha_bar.to(c.dtype)
+        c_features = self.c_in(c)
+        times = self._time(torch.tensor(grid[:-1], dtype=c.dtype) / self.timesteps)
+        for i, (t, t_next) in enumerate(zip(grid[:-1], grid[1:])):
+            eps = self._velocity(z, times[i], c_features)
+            x0 = ((z - (1 - ab[t]).sqrt() * eps) / ab[t].sqrt()).clamp(-self.clip_x0, self.clip_x0)
+            eps = (z - ab[t].sqrt() * x0) / (1 - ab[t]).sqrt()  # consistent with the clipped x0
+            z = ab[t_next].sqrt() * x0 + (1 - ab[t_next]).sqrt() * eps
+        return z
