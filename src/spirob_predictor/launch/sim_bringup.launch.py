@@ -1,0 +1,60 @@
+"""Simulation bring-up on a lab machine (ROS 2 Jazzy with launch_ros):
+
+    ros2 launch spirob_predictor sim_bringup.launch.py profile:=curl record:=true
+
+sim_node (MuJoCo, real time) <- command_player (profile + plan) ; predictor_node publishes
+prediction/ensemble and prediction/markers ; ensemble_monitor logs the tip's 90 % region ;
+recorder_node (optional) records the session into a bag. Everything lives in `namespace`.
+Parameters come from each package's config/<node>.yaml; launch arguments override a few.
+Here (pip ROS, no launch) `make demo` brings up the same nodes itself.
+"""
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
+
+
+def text(argument):
+    """A launch argument as a string parameter (YAML would turn '' into null)."""
+    return ParameterValue(LaunchConfiguration(argument), value_type=str)
+
+
+def params(package, node):
+    """[config/<node>.yaml of `package`] if the package installs one, else []."""
+    path = os.path.join(get_package_share_directory(package), 'config', f'{node}.yaml')
+    return [path] if os.path.isfile(path) else []
+
+
+def generate_launch_description():
+    ns = LaunchConfiguration('namespace')
+    sim_time = {'use_sim_time': LaunchConfiguration('use_sim_time')}
+    return LaunchDescription([
+        DeclareLaunchArgument('namespace', default_value='spirob', description='namespace of every node'),
+        DeclareLaunchArgument('use_sim_time', default_value='false',
+                              description='follow /clock (set when sim_node runs faster than real time)'),
+        DeclareLaunchArgument('profile', default_value='curl', description='command profile of command_player'),
+        DeclareLaunchArgument('checkpoint', default_value='', description="predictor checkpoint ('' = shipped)"),
+        DeclareLaunchArgument('record', default_value='true', description='run recorder_node'),
+        DeclareLaunchArgument('bag', default_value='', description="recorder output folder ('' = dated name)"),
+        Node(package='spirob_sim', executable='sim_node', name='sim_node', namespace=ns, output='screen',
+             parameters=params('spirob_sim', 'sim_node') + [sim_time]),
+        Node(package='spirob_hardware', executable='command_player', name='command_player', namespace=ns,
+             output='screen',
+             parameters=params('spirob_hardware', 'command_player')
+             + [sim_time, {'profile': text('profile')}]),
+        Node(package='spirob_predictor', executable='predictor_node', name='predictor_node', namespace=ns,
+             output='screen',
+             parameters=params('spirob_predictor', 'predictor_node')
+             + [sim_time, {'checkpoint': text('checkpoint')}]),
+        Node(package='spirob_predictor', executable='ensemble_monitor', name='ensemble_monitor', namespace=ns,
+             output='screen', parameters=params('spirob_predictor', 'ensemble_monitor') + [sim_time]),
+        Node(package='spirob_predictor', executable='recorder_node', name='recorder_node', namespace=ns,
+             output='screen', condition=IfCondition(LaunchConfiguration('record')),
+             parameters=params('spirob_predictor', 'recorder_node')
+             + [sim_time, {'output': text('bag')}]),
+    ])
