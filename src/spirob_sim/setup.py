@@ -24,6 +24,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
+            'spirob-dataset = spirob_sim.dataset:main',
         ],
     },
 )

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -178,13 +177,10 @@ NOMINAL = ScenarioConfig(name="nominal", profiles=("curl",), description="nomina
 def _scenario_texts() -> dict[str, tuple[str, str]]:
     """name -> (YAML text, source) of the scenario files shipped with the package (links to
     the workspace's config/scenarios/)."""
-    out = {}
-    folder = resources.files("spirob_sim").joinpath("data/scenarios")
-    if folder.is_dir():
-        for entry in folder.iterdir():
-            if entry.name.endswith(".yaml"):
-                out[entry.name[:-5]] = (entry.read_text(), f"config/scenarios/{entry.name}")
-    return out
+    folder = Path(__file__).resolve().parent / "data" / "scenarios"  # not importlib.resources: a
+    # test folder of the same name can shadow the package as a namespace package
+    return {entry.stem: (entry.read_text(), f"config/scenarios/{entry.name}")
+            for entry in sorted(folder.glob("*.yaml"))}
 
 
 def scenario_names() -> list[str]:
