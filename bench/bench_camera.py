@@ -78,12 +78,14 @@ def evaluate(frames, hidden: tuple[int, ...], calibration: CameraCalibration) ->
     robot = default_robot()
     pipeline = CameraPipeline(calibration, robot)
     radius_px = calibration.marker_radius_m / calibration.m_per_px
-    marker_err, angle_err, link_sq, link_rms, times, swaps, lost = [], [], [], [], [], 0, 0
+    marker_err, angle_err, link_sq, link_rms, times, cpu, swaps, lost = [], [], [], [], [], [], 0, 0
     for t, gray, q_true in tqdm(frames, desc=f"tracking, hidden {list(hidden)}", leave=False):
         true_xy = marker_positions(q_true, robot)
         if hidden:
             gray = occlude(gray, calibration.base_to_pixel(true_xy[list(hidden)]), radius_px)
+        cpu_start = time.process_time()
         frame = pipeline.process(gray, t)
+        cpu.append(time.process_time() - cpu_start)
         times.append(frame.processing_s)
         if not frame.ok:
             lost += 1
@@ -106,6 +108,7 @@ def evaluate(frames, hidden: tuple[int, ...], calibration: CameraCalibration) ->
         "link_rms_mm": float(np.sqrt(np.mean(np.concatenate(link_sq)))) * 1e3 if link_sq else float("nan"),
         "link_rms_worst_frame_mm": float(link_rms.max()),
         "ms_mean": float(times.mean()), "ms_p95": float(np.percentile(times, 95)), "ms_max": float(times.max()),
+        "cpu_ms_mean": float(np.mean(cpu)) * 1e3,
     }
 
 
@@ -138,17 +141,19 @@ def main() -> int:
     source = f"MuJoCo sim, profile {args.profile}" if renderer == "sim" else "OpenCV stand-in, scripted curl"
     print(f"camera pipeline on {len(frames)} frames ({source}, {calibration.width_px}x{calibration.height_px}, "
           f"{calibration.mm_per_px} mm/px, {calibration.rate_hz:g} Hz; rendering took {render_s:.1f} s)")
+    load = os.getloadavg()[0]
+    print(f"load average {load:.2f} on {os.cpu_count()} cores (wall times include waiting for the CPU)")
     rows = [("all 18 markers", evaluate(frames, (), calibration)),
-            (f"markers {args.hidden} hidden", evaluate(frames, tuple(args.hidden), calibration))]
+            ("3 hidden " + ",".join(map(str, args.hidden)), evaluate(frames, tuple(args.hidden), calibration))]
     header = (f"{'case':<24} {'lost':>5} {'wrongID':>7} {'marker mm':>16} {'joint deg':>15} "
-              f"{'link RMS mm':>17} {'ms/frame':>20}")
+              f"{'link RMS mm':>17} {'ms/frame (wall)':>20} {'cpu ms':>7}")
     print(header)
     print(f"{'':<24} {'':>5} {'':>7} {'mean / p95':>16} {'rms / max':>15} {'all / worst frame':>17} "
-          f"{'mean / p95 / max':>20}")
+          f"{'mean / p95 / max':>20} {'mean':>7}")
     for name, r in rows:
         print(f"{name:<24} {r['lost']:>5} {r['wrong_id']:>7} {r['marker_mean_mm']:>7.3f} / {r['marker_p95_mm']:<6.3f} "
               f"{r['angle_rms_deg']:>6.2f} / {r['angle_max_deg']:<6.2f} {r['link_rms_mm']:>7.3f} / "
-              f"{r['link_rms_worst_frame_mm']:<7.3f} {r['ms_mean']:>5.2f} / {r['ms_p95']:>5.2f} / {r['ms_max']:<5.2f}")
+              f"{r['link_rms_worst_frame_mm']:<7.3f} {r['ms_mean']:>5.2f} / {r['ms_p95']:>5.2f} / {r['ms_max']:<6.2f} {r['cpu_ms_mean']:>7.2f}")
     full, hidden = rows[0][1], rows[1][1]
     goals = [("link-centre RMS <= 1 mm (all markers)", full["link_rms_mm"] <= 1.0),
              ("<= 10 ms per frame (mean, all markers)", full["ms_mean"] <= 10.0),

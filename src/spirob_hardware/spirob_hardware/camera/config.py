@@ -29,7 +29,10 @@ class DetectorConfig:
         min_area_fraction, max_area_fraction: accepted blob area relative to the nominal disc
             area pi r^2 (px^2); smaller is noise, larger is a reflection or two merged markers.
         max_elongation: largest accepted ratio of the blob's principal axes (a disc: 1).
-        roi_margin_px: pixels around a blob whose weights enter the sub-pixel centroid.
+        window_margin_px: the sub-pixel centroid weighs the pixels within the marker radius
+            plus this margin (the anti-aliased and blurred fringe) of the blob's centre.
+        centroid_floor_fraction: window pixels below this fraction of the blob's peak carry no
+            weight (keeps the edge of the thin tip, which the top-hat lets through, out).
     """
 
     tophat_kernel_px: int = 9
@@ -38,7 +41,8 @@ class DetectorConfig:
     min_area_fraction: float = 0.25
     max_area_fraction: float = 4.0
     max_elongation: float = 2.2
-    roi_margin_px: int = 2
+    window_margin_px: float = 1.5
+    centroid_floor_fraction: float = 0.3
 
     def __post_init__(self) -> None:
         if self.tophat_kernel_px < 3 or self.tophat_kernel_px % 2 == 0:
@@ -54,8 +58,11 @@ class DetectorConfig:
                              f"max_area_fraction {self.max_area_fraction}")
         if not self.max_elongation >= 1:
             raise ValueError(f"DetectorConfig.max_elongation must be >= 1, got {self.max_elongation}")
-        if self.roi_margin_px < 0:
-            raise ValueError(f"DetectorConfig.roi_margin_px must be >= 0, got {self.roi_margin_px}")
+        if not 0 <= self.centroid_floor_fraction < 1:
+            raise ValueError(f"DetectorConfig.centroid_floor_fraction must be in [0, 1), got "
+                             f"{self.centroid_floor_fraction}")
+        if not (math.isfinite(self.window_margin_px) and self.window_margin_px >= 0):
+            raise ValueError(f"DetectorConfig.window_margin_px must be >= 0, got {self.window_margin_px}")
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ the sub-pixel information that a binary centroid throws away.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import cv2
@@ -63,42 +64,71 @@ class MarkerDetector:
         if peak <= threshold:
             return _empty(0)
         mask = (tophat > threshold).astype(np.uint8)
-        n_labels, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        n_labels, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
         areas = stats[1:, cv2.CC_STAT_AREA]
         keep = np.flatnonzero((areas >= self.min_area_px) & (areas <= self.max_area_px)) + 1
         rejected = (n_labels - 1) - keep.size
-        height, width = gray.shape
-        m = cfg.roi_margin_px
-        uv, area, contrast = [], [], []
-        for label in keep:
-            x, y, w, h = (int(v) for v in stats[label, :4])
-            x0, y0, x1, y1 = max(x - m, 0), max(y - m, 0), min(x + w + m, width), min(y + h + m, height)
-            roi_labels = labels[y0:y1, x0:x1]
-            weights = tophat[y0:y1, x0:x1].astype(np.float64)
-            # Pixels of other blobs never count; the margin's own noise floor is removed.
-            own = (roi_labels == label) | (roi_labels == 0)
-            floor = float(np.median(weights[roi_labels == 0])) if (roi_labels == 0).any() else 0.0
-            weights = np.where(own, np.clip(weights - floor, 0.0, None), 0.0)
-            total = weights.sum()
-            if total <= 0:
-                rejected += 1
-                continue
-            vv, uu = np.mgrid[y0:y1, x0:x1]
-            cu = float((weights * uu).sum() / total)
-            cv = float((weights * vv).sum() / total)
-            du, dv = uu - cu, vv - cv
-            cov = np.array([[(weights * du * du).sum(), (weights * du * dv).sum()],
-                            [(weights * du * dv).sum(), (weights * dv * dv).sum()]]) / total
-            eig = np.linalg.eigvalsh(cov)
-            if eig[0] <= 0 or math.sqrt(eig[1] / eig[0]) > cfg.max_elongation:
-                rejected += 1
-                continue
-            uv.append((cu, cv))
-            area.append(float(stats[label, cv2.CC_STAT_AREA]))
-            contrast.append(float(weights.max() + floor))
-        if not uv:
+        if keep.size == 0:
             return _empty(rejected)
-        return Detections(np.array(uv), np.array(area), np.array(contrast), int(rejected))
+        radius = self.marker_radius_px + cfg.window_margin_px
+        centres = centroids[keep]
+        for _ in range(2):  # re-centre once: the window must not lean towards the binary centroid
+            centres, cov, peak, ok = _weighted_centroids(tophat, labels, keep, centres, radius,
+                                                         cfg.centroid_floor_fraction)
+        eig = np.linalg.eigvalsh(cov)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            round_enough = (eig[:, 0] > 0) & (np.sqrt(eig[:, 1] / eig[:, 0]) <= cfg.max_elongation)
+        good = ok & round_enough
+        rejected += int((~good).sum())
+        uv = centres[good]
+        area = stats[keep[good], cv2.CC_STAT_AREA].astype(float)
+        contrast = peak[good]
+        return Detections(uv, area, contrast, int(rejected))
+
+
+def _weighted_centroids(tophat: np.ndarray, labels: np.ndarray, blob_labels: np.ndarray, centres: np.ndarray,
+                        radius: float, floor_fraction: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Top-hat-weighted centroids [K, 2], covariances [K, 2, 2], peaks [K] and ok flags [K] over
+    a disc window of ``radius`` around each of the K ``centres`` (all blobs at once).
+
+    Pixels of other blobs never count, and the window keeps the faint fringes of close
+    neighbours (tip markers are about 8 px apart) out; each window's background level (median
+    outside the disc) is removed so noise does not pull towards the window centre.
+    """
+    height, width = tophat.shape
+    half = int(math.ceil(radius)) + 1
+    offsets = np.arange(-half, half + 1)
+    corner = np.rint(centres).astype(np.intp)
+    us = corner[:, 0, None] + offsets  # [K, S]
+    vs = corner[:, 1, None] + offsets
+    inside_image = ((vs >= 0) & (vs < height))[:, :, None] & ((us >= 0) & (us < width))[:, None, :]
+    rows, cols = np.clip(vs, 0, height - 1)[:, :, None], np.clip(us, 0, width - 1)[:, None, :]
+    values = tophat[rows, cols].astype(np.float64)  # [K, S, S]
+    window_labels = labels[rows, cols]
+    du = us[:, None, :] - centres[:, 0, None, None]
+    dv = vs[:, :, None] - centres[:, 1, None, None]
+    in_disc = (du ** 2 + dv ** 2 <= radius ** 2) & inside_image
+    background = ~in_disc & (window_labels == 0) & inside_image
+    with warnings.catch_warnings():  # a window without background pixels has no floor: 0
+        warnings.simplefilter("ignore", RuntimeWarning)
+        floor = np.nanmedian(np.where(background, values, np.nan).reshape(len(centres), -1), axis=1)
+    peaks = values.reshape(len(centres), -1).max(axis=1)
+    floor = np.maximum(np.nan_to_num(floor), floor_fraction * peaks)[:, None, None]
+    own = in_disc & ((window_labels == blob_labels[:, None, None]) | (window_labels == 0))
+    weights = np.where(own, np.clip(values - floor, 0.0, None), 0.0)
+    total = weights.sum(axis=(1, 2))
+    ok = total > 0
+    safe = np.where(ok, total, 1.0)
+    mu_u = (weights * us[:, None, :]).sum(axis=(1, 2)) / safe
+    mu_v = (weights * vs[:, :, None]).sum(axis=(1, 2)) / safe
+    eu = us[:, None, :] - mu_u[:, None, None]
+    ev = vs[:, :, None] - mu_v[:, None, None]
+    cuu = (weights * eu * eu).sum(axis=(1, 2)) / safe
+    cuv = (weights * eu * ev).sum(axis=(1, 2)) / safe
+    cvv = (weights * ev * ev).sum(axis=(1, 2)) / safe
+    cov = np.stack([np.stack([cuu, cuv], -1), np.stack([cuv, cvv], -1)], -2)
+    mu = np.where(ok[:, None], np.stack([mu_u, mu_v], -1), centres)
+    return mu, cov, peaks, ok
 
 
 def _empty(rejected: int) -> Detections:

@@ -121,10 +121,19 @@ class CameraPipeline:
         if len(detections) < tracker.min_valid_markers:
             return None, f"lost: {len(detections)} marker-like blobs (< {tracker.min_valid_markers})"
         xy = self.calibration.pixel_to_base(detections.uv)
+        tracked = None
         if self._trusted:
-            fit = self._track(detections.uv, xy, self._predict(stamp_s))
-            if self._acceptable(fit):
-                return fit, "tracking"
+            q_pred = self._predict(stamp_s)
+            tracked = self._track(detections.uv, xy, q_pred)
+            if self._acceptable(tracked) and tracked.n_valid == min(self.n_markers, len(detections)):
+                return tracked, "tracking"
+            # Blobs left over: markers whose joints moved farther than the gates allow (fast
+            # motion next to a hidden marker). The chain walk names them; fit with its identities.
+            chain = self._acquire(detections.uv, xy, tracked.reconstruction.q, q_pred)
+            best = max((f for f in (tracked, chain) if self._acceptable(f)),
+                       key=lambda f: (f.n_valid, -f.reconstruction.residual_px), default=None)
+            if best is not None:
+                return best, "tracking"
         fit = self._acquire(detections.uv, xy)
         if self._acceptable(fit):
             return fit, "acquired"
@@ -145,15 +154,20 @@ class CameraPipeline:
         first = self._solve(xy, index, q_pred, q_pred)
         return self._refine(uv, xy, first, q_pred)
 
-    def _acquire(self, uv: np.ndarray, xy: np.ndarray) -> _Fit:
+    def _acquire(self, uv: np.ndarray, xy: np.ndarray, q_init: np.ndarray | None = None,
+                 q_prior: np.ndarray | None = None) -> _Fit:
+        """Identify markers by walking the chain from the base, then fit. Without ``q_init``
+        (no trustworthy pose) the fit starts from a link-by-link guess and has no temporal term."""
         tolerance = 3.0 * self.calibration.m_per_px
         index = acquire_chain(xy, self.robot, tolerance)
-        valid = index != NONE
-        measured = np.where(valid[:, None], xy[np.where(valid, index, 0)], 0.0)
-        guess = angles_from_chain(measured, valid, self.robot)
-        iterations = self.config.reconstructor.acquire_iterations
-        first = self._solve(xy, index, guess, None, iterations, temporal_weight=0.0)
-        return self._refine(uv, xy, first, None, iterations, temporal_weight=0.0)
+        if q_init is None:
+            valid = index != NONE
+            measured = np.where(valid[:, None], xy[np.where(valid, index, 0)], 0.0)
+            q_init = angles_from_chain(measured, valid, self.robot)
+        iterations = self.config.reconstructor.acquire_iterations if q_prior is None else None
+        temporal = 0.0 if q_prior is None else None
+        first = self._solve(xy, index, q_init, q_prior, iterations, temporal_weight=temporal)
+        return self._refine(uv, xy, first, q_prior, iterations, temporal_weight=temporal)
 
     def _refine(self, uv: np.ndarray, xy: np.ndarray, fit: _Fit, q_prior: np.ndarray | None,
                 iterations: int | None = None, temporal_weight: float | None = None) -> _Fit:

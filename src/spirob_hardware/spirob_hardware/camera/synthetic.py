@@ -57,20 +57,11 @@ class SyntheticCamera:
             corners = np.array([start + normal * half_widths[i, 0], end + normal * half_widths[i, 1],
                                 end - normal * half_widths[i, 1], start - normal * half_widths[i, 0]])
             cv2.fillConvexPoly(big, self._to_big(corners), st.body, cv2.LINE_8, shift=4)
-        uv = self.marker_pixels(q)
-        radius = cal.marker_radius_m / cal.m_per_px * s
-        for k, (u, v) in enumerate(uv):
-            if k in hidden:
-                continue
-            centre = self._to_big(np.array([[u, v]]), pixel=True)[0]
-            cv2.circle(big, (int(centre[0]), int(centre[1])), int(round(radius * 16)), st.marker, -1,
-                       cv2.LINE_8, shift=4)
-            if k in half_covered:
-                top_left = self._to_big(np.array([[u - 2 * radius / s, v - 2 * radius / s]]), pixel=True)[0]
-                bottom_right = self._to_big(np.array([[u, v + 2 * radius / s]]), pixel=True)[0]
-                cv2.rectangle(big, tuple(int(c) for c in top_left), tuple(int(c) for c in bottom_right),
-                              st.body, -1, cv2.LINE_8, shift=4)
         image = cv2.resize(big, (cal.width_px, cal.height_px), interpolation=cv2.INTER_AREA)
+        radius = cal.marker_radius_m / cal.m_per_px
+        for k, (u, v) in enumerate(self.marker_pixels(q)):
+            if k not in hidden:
+                _paint_disc(image, u, v, radius, st.marker, cover_left=k in half_covered)
         if st.blur_sigma_px > 0:
             image = cv2.GaussianBlur(image, (0, 0), st.blur_sigma_px)
         if st.noise_sigma > 0:
@@ -78,12 +69,33 @@ class SyntheticCamera:
             image = image + rng.normal(0.0, st.noise_sigma, image.shape).astype(np.float32)
         return np.clip(np.rint(image), 0, 255).astype(np.uint8)
 
-    def _to_big(self, points: np.ndarray, pixel: bool = False) -> np.ndarray:
-        """Base points (m) or pixels -> supersampled fixed-point (4 fractional bits) vertices.
+    def _to_big(self, points: np.ndarray) -> np.ndarray:
+        """Base points (m) -> supersampled fixed-point (4 fractional bits) vertices.
 
         Pixel centre u maps to supersampled coordinate (u + 0.5) * s - 0.5, so area
-        averaging by INTER_AREA puts the disc back at exactly u.
+        averaging by INTER_AREA puts the shape back at exactly u.
         """
-        uv = points if pixel else self.calibration.base_to_pixel(points)
+        uv = self.calibration.base_to_pixel(points)
         s = self.style.supersample
         return np.rint(((uv + 0.5) * s - 0.5) * 16).astype(np.int32)
+
+
+_SUB = (np.arange(16) + 0.5) / 16 - 0.5  # 16 x 16 sample points per pixel
+
+
+def _paint_disc(image: np.ndarray, u: float, v: float, radius: float, level: float, cover_left: bool) -> None:
+    """Blend a disc into ``image`` by its exact (16 x 16 sampled) area coverage of each pixel;
+    ``cover_left`` keeps only the half right of the centre (the other half is occluded)."""
+    u0, v0 = int(np.floor(u - radius - 1)), int(np.floor(v - radius - 1))
+    u1, v1 = int(np.ceil(u + radius + 1)) + 1, int(np.ceil(v + radius + 1)) + 1
+    u0, v0, u1, v1 = max(u0, 0), max(v0, 0), min(u1, image.shape[1]), min(v1, image.shape[0])
+    if u0 >= u1 or v0 >= v1:
+        return
+    pu = np.arange(u0, u1)[None, :, None, None] + _SUB[None, None, None, :]
+    pv = np.arange(v0, v1)[:, None, None, None] + _SUB[None, None, :, None]
+    inside = (pu - u) ** 2 + (pv - v) ** 2 <= radius ** 2
+    if cover_left:
+        inside &= pu >= u
+    coverage = inside.mean(axis=(2, 3))
+    patch = image[v0:v1, u0:u1]
+    patch += coverage.astype(np.float32) * (level - patch)
