@@ -1,6 +1,7 @@
 """spirob-evaluate end to end on synthetic bags (test forecaster injected) and spirob-tables
 collecting result folders into the paper's tables."""
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +16,7 @@ def split(tmp_path_factory):
 
 
 def _loader(sigma_scale=1.0, calls=None):
-    def load(checkpoint, physics, sampling):
+    def load(checkpoint, physics, sampling, data):
         if calls is not None:
             calls.append((checkpoint, physics, sampling))
         return RandomWalkForecaster(sigma_scale=1e-9 if physics else sigma_scale)
@@ -60,7 +61,7 @@ def test_evaluate_writes_every_output(split, tmp_path):
 def test_physics_flag_reaches_the_loader(split, tmp_path):
     calls = []
     out = tmp_path / "physics_friction_variation"
-    assert _evaluate(split, out, "--physics", calls=calls) == 0
+    assert _evaluate(split, out, "--physics", "--no-figures", calls=calls) == 0
     assert calls[0][1] is True
     assert json.loads((out / "metrics.json").read_text())["model"] == "physics"
 
@@ -89,7 +90,8 @@ def test_missing_data_and_checkpoint_exit_2(tmp_path, capsys):
 def test_tables_put_ours_next_to_the_papers(split, tmp_path):
     results = tmp_path / "results"
     for variant, scale in (("flow", 1.0), ("cvae", 3.0), ("flow_no_physics", 2.0)):
-        assert _evaluate(split, results / f"{variant}_actuation_disturbance", sigma_scale=scale) == 0
+        assert _evaluate(split, results / f"{variant}_actuation_disturbance", "--no-figures", sigma_scale=scale) == 0
+    assert not list(results.glob("*/fig_*.png"))
     (results / "cvae_actuation_disturbance" / "timing.json").write_text(
         json.dumps({"n_params": 2_210_000, "training_min": 17.5, "next_step_ms": 12.25, "rollout_5s_s": 1.5}))
     (results / "unrelated").mkdir()
@@ -118,3 +120,32 @@ def test_result_names_parse_into_variant_and_scenario():
     assert tables.parse_result_name("physics_actuation_disturbance") == ("physics", "actuation_disturbance")
     assert tables.parse_result_name("flow_physical") == ("flow", "physical")
     assert tables.parse_result_name("mystery_friction_variation") is None
+
+
+def test_real_tiny_checkpoint_end_to_end(tmp_path):
+    """spirob-train (tiny Flow, debug) -> spirob-evaluate (model and --physics) -> spirob-tables."""
+    from spirob_predictor.training import cli as train_cli
+
+    data = tmp_path / "synthetic"
+    for seed, split in enumerate(("train", "dev", "test")):
+        write_split(data / split, repeats=2, steps=100, seed=seed)
+    ckpt = tmp_path / "flow_tiny.pt"
+    config = Path(__file__).resolve().parents[2] / "config" / "train" / "flow_tiny.yaml"
+    assert train_cli.main(["--config", str(config), "--data", str(data), "--out", str(ckpt), "--debug",
+                           "--no-progress"]) == 0
+    results = tmp_path / "results"
+    common = ["--data", str(data / "test"), "--samples", "4", "--queries", "2", "--horizon", "2", "--no-progress",
+              "--no-figures"]
+    assert cli.run(["--checkpoint", str(ckpt), "--out", str(results / "flow_friction_variation"),
+                    "--steps", "2", *common]) == 0
+    assert cli.run(["--checkpoint", str(ckpt), "--physics", "--out", str(results / "physics_friction_variation"),
+                    *common]) == 0
+    flow = json.loads((results / "flow_friction_variation" / "metrics.json").read_text())
+    physics = json.loads((results / "physics_friction_variation" / "metrics.json").read_text())
+    assert flow["model"] == "flow" and flow["steps"] == 2 and flow["timing"]["n_params"] > 0
+    assert flow["timing"]["training_min"] >= 0
+    assert physics["model"] == "physics" and physics["mean"]["2s"]["spread_ratio"] == 0.0  # deterministic
+    text = tables.write_tables(results, results / "README-tables.md", figure=False).read_text()
+    assert f"| Internal friction variation | Flow | ours | {flow['mean']['one_step']['shape_mm']:.3f} |" in text
+    # A 2-s evaluation fills no 5-s table cell: they say n/a rather than another horizon's value.
+    assert "| Internal friction variation | Physics reference (deterministic) | ours | n/a | n/a |" in text

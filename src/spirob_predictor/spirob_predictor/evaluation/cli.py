@@ -35,12 +35,13 @@ class UsageError(Exception):
     """A bad argument or input: reported on stderr with exit code 2."""
 
 
-def _default_loader(checkpoint: str, physics: bool, sampling: dict) -> ForecasterLike:
+def _default_loader(checkpoint: str, physics: bool, sampling: dict, data: Path) -> ForecasterLike:
     """Load a forecaster through ``spirob_predictor.checkpoint.load_forecaster``.
 
     Sampling options (steps, solver, truncate) go to ``load_forecaster`` where it accepts
     them, else onto the forecaster's attributes of the same names. ``physics`` wraps the
-    checkpoint's fitted physics reference in a deterministic ``PhysicsForecaster``.
+    checkpoint's fitted physics reference in a deterministic ``PhysicsForecaster``. The
+    checkpoint's robot must match the data's robot.yaml (``data`` is the split folder).
     """
     try:
         from spirob_predictor import checkpoint as ckpt
@@ -49,8 +50,11 @@ def _default_loader(checkpoint: str, physics: bool, sampling: dict) -> Forecaste
     if not Path(checkpoint).is_file():
         raise UsageError(f"checkpoint {checkpoint} does not exist")
     accepted = inspect.signature(ckpt.load_forecaster).parameters
+    options = {k: v for k, v in sampling.items() if k in accepted}
+    if "robot" in accepted and (data.parent / "robot.yaml").is_file():
+        options["robot"] = data
     try:
-        forecaster = ckpt.load_forecaster(checkpoint, **{k: v for k, v in sampling.items() if k in accepted})
+        forecaster = ckpt.load_forecaster(checkpoint, **options)
     except (ValueError, KeyError, RuntimeError) as exc:
         raise UsageError(f"cannot load checkpoint {checkpoint}: {exc}") from exc
     if physics:
@@ -68,6 +72,19 @@ def _default_loader(checkpoint: str, physics: bool, sampling: dict) -> Forecaste
             raise UsageError(f"the {type(forecaster).__name__} of {checkpoint} has no sampling option {key!r}")
         setattr(forecaster, key, value)
     return forecaster
+
+
+def _training_minutes(checkpoint: str) -> float | None:
+    """The wall minutes spirob-train recorded in the checkpoint (Table V), if readable."""
+    if not Path(checkpoint).is_file():
+        return None
+    try:
+        from spirob_predictor.checkpoint import read_checkpoint
+
+        minutes = read_checkpoint(checkpoint).get("train", {}).get("minutes")
+    except (ImportError, ValueError):
+        return None
+    return float(minutes) if minutes is not None else None
 
 
 def _parameter_count(forecaster) -> int | None:
@@ -132,6 +149,8 @@ def _write_outputs(out: Path, args, forecaster: ForecasterLike, results: list[Gr
                             predicted=forward_kinematics(r.rollout.predicted_q, robot),
                             measured=forward_kinematics(r.rollout.measured_q, robot),
                             t=r.rollout.t_s)
+        if args.no_figures:
+            continue
         shown = r.figure_query_positions
         one = r.one_step
         plot_one_step(one.predicted_q[:, :, shown], one.measured_q[:, shown], one.current_q[:, shown],
@@ -165,13 +184,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--start", type=int, default=None, help="rollout start index (default: history length)")
     p.add_argument("--cov-reg-mm", type=float, default=0.5, help="S90 regularisation (0.5 sim, 0.556 physical)")
     p.add_argument("--rmse-per-repeat", action="store_true", help="physical protocol: RMSE per repeat, averaged")
+    p.add_argument("--no-figures", action="store_true", help="metrics, tables and ensembles only")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
 
 
 def run(argv: Sequence[str] | None = None,
-        loader: Callable[[str, bool, dict], ForecasterLike] = _default_loader) -> int:
-    """Entry point body; ``loader(checkpoint, physics, sampling_options)`` builds the forecaster."""
+        loader: Callable[[str, bool, dict, Path], ForecasterLike] = _default_loader) -> int:
+    """Entry point body; ``loader(checkpoint, physics, sampling_options, data_folder)`` builds the forecaster."""
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     try:
@@ -189,7 +209,7 @@ def run(argv: Sequence[str] | None = None,
         if not data.is_dir():
             raise UsageError(f"data folder {data} does not exist")
         sampling = {"steps": args.steps, "solver": args.solver, "truncate": args.truncate}
-        forecaster = loader(args.checkpoint, args.physics, sampling)
+        forecaster = loader(args.checkpoint, args.physics, sampling, data)
         robot_yaml = data.parent / "robot.yaml"
         if robot_yaml.is_file() and not forecaster.robot.matches(RobotDescription.load_yaml(robot_yaml)):
             raise UsageError(f"the checkpoint's robot differs from the data's {robot_yaml}")
@@ -207,6 +227,9 @@ def run(argv: Sequence[str] | None = None,
     n_params = _parameter_count(forecaster)
     if n_params is not None:
         timing["n_params"] = n_params
+    minutes = None if args.physics else _training_minutes(args.checkpoint)
+    if minutes is not None:
+        timing["training_min"] = minutes
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     metrics = _metrics_json(args, forecaster, results, mean, config, timing)

@@ -145,10 +145,12 @@ def plot_rollout(predicted_q: np.ndarray, measured_q: np.ndarray, t_s: np.ndarra
     lims = np.concatenate([pred[drawn].reshape(-1, 2), meas.reshape(-1, 2), np.zeros((1, 2))]) * _MM
     lo, hi = lims.min(0) - 10, lims.max(0) + 10
     top = float(np.clip(3.0 * (hi[1] - lo[1]) / (hi[0] - lo[0]), 1.2, 4.0))  # snapshot row height (in)
-    fig = plt.figure(figsize=(3.0 * len(steps), top + 4.6))
-    grid = fig.add_gridspec(2, 4 * len(steps), height_ratios=[top, 3.6])
+    fig = plt.figure(figsize=(3.0 * len(steps), top + 4.6), layout="constrained")
+    upper, lower = fig.subfigures(2, 1, height_ratios=[top + 0.4, 3.8])
+    snapshot_axes = upper.subplots(1, len(steps), squeeze=False)[0]
+    bottom_axes = lower.subplots(1, 4)
     for i, step in enumerate(steps):
-        ax = fig.add_subplot(grid[0, 4 * i:4 * i + 4])
+        ax = snapshot_axes[i]
         _bodies(ax, start, "0.6", 0.8, 0.8)
         ax.lines[-1].set_linestyle(":")
         _bodies(ax, pred[drawn, step], PREDICTED, 0.2, 0.8, "predicted")
@@ -160,10 +162,9 @@ def plot_rollout(predicted_q: np.ndarray, measured_q: np.ndarray, t_s: np.ndarra
         ax.tick_params(labelsize=7)
         if i == 0:
             ax.legend(loc="best", fontsize=7)
-    width = len(steps)  # the bottom row: 4 panels, each a quarter of the width
     tip_p, tip_m = pred[:, :, -1] * _MM, meas[:, :, -1] * _MM
     for j, (coord, name) in enumerate([(0, "tip x (mm)"), (1, "tip y (mm)")]):
-        ax = fig.add_subplot(grid[1, j * width:(j + 1) * width])
+        ax = bottom_axes[j]
         q05, q95 = np.quantile(tip_p[..., coord], [0.05, 0.95], axis=0)
         ax.fill_between(t_s, q05, q95, color=PREDICTED, alpha=0.3, label="predicted 5-95 %")
         ax.plot(t_s, tip_p[..., coord].mean(0), color=PREDICTED, lw=1.2, label="predicted mean")
@@ -173,7 +174,7 @@ def plot_rollout(predicted_q: np.ndarray, measured_q: np.ndarray, t_s: np.ndarra
         ax.set_ylabel(name)
         if j == 0:
             ax.legend(loc="best", fontsize=7)
-    ax = fig.add_subplot(grid[1, 2 * width:3 * width])
+    ax = bottom_axes[2]
     for data, color, label in ((pred, PREDICTED, "predicted"), (meas, "k", "measured")):
         if data.shape[0] > 1:
             spread = np.sqrt(np.mean(np.sum((data - data.mean(0)) ** 2, -1), -1)) * _MM  # [S, H]
@@ -181,7 +182,7 @@ def plot_rollout(predicted_q: np.ndarray, measured_q: np.ndarray, t_s: np.ndarra
     ax.set_xlabel("t (s)")
     ax.set_ylabel("body distance to the mean (mm)")
     ax.legend(loc="best", fontsize=7)
-    ax = fig.add_subplot(grid[1, 3 * width:4 * width])
+    ax = bottom_axes[3]
     for i in drawn:
         ax.plot(tip_p[i, :, 0], tip_p[i, :, 1], color=PREDICTED, alpha=0.2, lw=0.6)
     for n in range(tip_m.shape[0]):
@@ -191,7 +192,6 @@ def plot_rollout(predicted_q: np.ndarray, measured_q: np.ndarray, t_s: np.ndarra
     ax.set_ylabel("tip y (mm)")
     ax.set_title("tip paths", fontsize=9)
     fig.suptitle(title)
-    fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=100)
     plt.close(fig)
