@@ -22,7 +22,7 @@ def rig():
     assert emulator.error is None
 
 
-def ask(bus, cmd, motor=1, value=None, timeout=0.05):
+def ask(bus, cmd, motor=1, value=None, timeout=0.2):
     payload = p.encode_request(cmd, value) if cmd is not Command.CONTROL_MOTOR else value
     return bus.ask(Request(cmd, motor, payload), timeout)
 
@@ -89,7 +89,10 @@ def test_fault_injection_no_reply_late_malformed_wrong_id_over_temperature(rig):
     faults.no_reply = False
     faults.reply_delay_s = 0.02
     assert ask(bus, Command.GET_STATUS_WORD, timeout=0.005) is None
-    time.sleep(0.03)
+    end = time.monotonic() + 2.0
+    while emulator.pending_replies and time.monotonic() < end:
+        time.sleep(0.001)
+    time.sleep(0.01)  # the late frame is on the bus before the next request drains it
     faults.reply_delay_s = 0.0
     assert ask(bus, Command.GET_STATUS_WORD) is not None
     assert bus.counters.late == 1

@@ -67,7 +67,7 @@ def change_state(test: TestNode, transition: int, process=None) -> bool:
 
 def test_executable_with_emulator_follows_commands_ramps_and_reports():
     params = dict(emulate=True, channel=f"node-{uuid.uuid4().hex[:6]}", loop_rate_hz=500.0,
-                  command_timeout_s=0.4, diagnostics_rate_hz=5.0)
+                  command_timeout_s=0.4, diagnostics_rate_hz=5.0, can_timeout_ms=250)  # 250: a loaded test host
     with NodeProcess("j60_driver_node", params) as proc, TestNode("j60_test") as test:
         rig = Rig(test)
         assert change_state(test, Transition.TRANSITION_CONFIGURE, proc)
@@ -103,6 +103,9 @@ def test_executable_with_emulator_follows_commands_ramps_and_reports():
         assert change_state(test, Transition.TRANSITION_DEACTIVATE, proc)
         rig.until(lambda: efforts(rig.applied)[-1] == (0.0, 0.0), "the disabled message", process=proc)
         down = [e[0] for e in efforts(rig.applied)[n:-1]]
+        rig.until(lambda: diag_values(rig.diag, "j60_driver")[1].get("state") != "active", "state after deactivate",
+                  process=proc)
+        assert diag_values(rig.diag, "j60_driver")[1]["state"] == "configured", diag_values(rig.diag, "j60_driver")
         assert down[-1] < 0.5 + LSB_N and all(b <= a + 1e-9 for a, b in zip(down, down[1:]))
         assert proc.stop() == 0, proc.output()
 
@@ -115,7 +118,8 @@ def in_process():
     context = rclpy.Context()
     rclpy.init(context=context)
     overrides = [Parameter(k, value=v) for k, v in dict(
-        channel=channel, loop_rate_hz=500.0, diagnostics_rate_hz=10.0, missed_reply_limit=10).items()]
+        channel=channel, loop_rate_hz=500.0, diagnostics_rate_hz=10.0, missed_reply_limit=25,
+        can_timeout_ms=250).items()]
     node = J60DriverNode(context=context, parameter_overrides=overrides)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
@@ -124,6 +128,9 @@ def in_process():
     with TestNode("j60_fault_test") as test:
         yield node, emulator, Rig(test)
     node.trigger_shutdown()
+    end = time.monotonic() + 1.0
+    while emulator.motor(1).enabled and time.monotonic() < end:
+        time.sleep(0.005)
     executor.shutdown()
     node.destroy_node()
     rclpy.try_shutdown(context=context)
@@ -142,7 +149,7 @@ def test_missed_replies_fault_disables_motors_and_reports(in_process):
     rig.until(lambda: emulator.motor(1).tension > 5.0, "tension")
     emulator.motor(1).faults.no_reply = True
     rig.until(lambda: rig.applied and efforts(rig.applied)[-1] == (0.0, 0.0), "fault: applied zero")
-    assert not emulator.motor(1).enabled and not emulator.motor(2).enabled
+    rig.until(lambda: not emulator.motor(1).enabled and not emulator.motor(2).enabled, "motors disabled")
     rig.until(lambda: diag_values(rig.diag, "j60_driver")[0] is not None
               and diag_values(rig.diag, "j60_driver")[0].level == b"\x02", "ERROR diagnostics")
     status, values = diag_values(rig.diag, "j60_driver")
@@ -163,7 +170,7 @@ def test_foreign_and_malformed_frames_counted_over_temperature_faults(in_process
     for i in range(10):
         emulator.send_raw(0x555, bytes([i, i]))
     emulator.motor(2).faults.malformed_reply = True
-    time.sleep(0.01)
+    rig.until(lambda: node.driver.bus.counters.malformed >= 1, "a malformed reply")
     emulator.motor(2).faults.malformed_reply = False
     rig.until(lambda: int(diag_values(rig.diag, "j60_driver")[1].get("bus_foreign", 0)) >= 10
               and int(diag_values(rig.diag, "j60_driver")[1].get("bus_malformed", 0)) >= 1, "counted bad frames")
@@ -175,7 +182,8 @@ def test_foreign_and_malformed_frames_counted_over_temperature_faults(in_process
     assert float(motor["temperature_c"]) > 100 and motor["status_word"] == "0x0008"
     node.trigger_deactivate()
     node.trigger_activate()  # the fault persists: activation is refused, motors stay disabled
-    assert node._state_machine.current_state[1] == "inactive" and not emulator.motor(1).enabled
+    assert node._state_machine.current_state[1] == "inactive"
+    rig.until(lambda: not emulator.motor(1).enabled and not emulator.motor(2).enabled, "motors disabled")
 
 
 def test_configure_fails_without_motors_and_bad_parameters_are_refused():

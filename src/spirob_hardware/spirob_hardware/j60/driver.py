@@ -16,7 +16,7 @@ import collections
 import math
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import Callable, Sequence
 
@@ -131,6 +131,7 @@ class J60Driver:
         self._thread: threading.Thread | None = None
         self._last_cycle_s: float | None = None
         self._last_publish_s = -math.inf
+        self._last_source: Source | None = None
         self._next_status_s = 0.0
         self._status_turn = 0
 
@@ -180,6 +181,7 @@ class J60Driver:
         self.fault_reason = ""
         self._ramp_down.clear()
         self._last_cycle_s = None
+        self._last_source = None
         self._next_status_s = time.monotonic() + 1.0 / self.config.status_poll_hz
         self.state = DriverState.ACTIVE
 
@@ -215,7 +217,7 @@ class J60Driver:
         if self.bus is None:
             return
         replies = self.bus.exchange([Request(Command.DISABLE_MOTOR, m.motor_id) for m in self.motors],
-                                    self.config.reply_timeout_s)[1]
+                                    5 * self.config.reply_timeout_s)[1]
         for motor, reply in zip(self.motors, replies):
             self._count_reply(motor, reply is not None)
 
@@ -304,10 +306,11 @@ class J60Driver:
                         for fb, d in zip(feedback, self.config.directions))
         if self.state is DriverState.FAULT:
             source, limited = Source.DISABLED, (0.0, 0.0)
-        publish = (new or self.state is DriverState.FAULT
+        publish = (new or source is not self._last_source
                    or now - self._last_publish_s >= 1.0 / self.config.publish_rate_hz)
         if publish:
             self._last_publish_s = now
+        self._last_source = source
         return CycleReport(stamp, limited, source, tuple(feedback), tension, new, publish)
 
     def _poll_status(self) -> None:
@@ -366,17 +369,18 @@ class J60Driver:
         next_s = time.monotonic()
         while not self._stop.is_set() and self.state is DriverState.ACTIVE:
             try:
-                report = self.step()
+                reports = [self.step()]
             except Exception as exc:  # noqa: BLE001 - a dead loop must leave the motors disabled
                 self._fault(f"loop error: {type(exc).__name__}: {exc}")
-                report = CycleReport(self.clock(), (0.0, 0.0), Source.DISABLED, (None, None),
-                                     (math.nan, math.nan), False, True)
-            if self._ramp_down.is_set() and self._ramp_finished():
+                reports = [CycleReport(self.clock(), (0.0, 0.0), Source.DISABLED, (None, None),
+                                       (math.nan, math.nan), False, True)]
+            if self.state is DriverState.ACTIVE and self._ramp_down.is_set() and self._ramp_finished():
+                last = reports[0] = replace(reports[0], publish=True)  # the ramp's end is always published
                 self.disable()
                 self.state = DriverState.CONFIGURED
-                report = CycleReport(self.clock(), (0.0, 0.0), Source.DISABLED, report.feedback,
-                                     report.tension_n, False, True)
-            if on_cycle is not None:
+                reports.append(CycleReport(self.clock(), (0.0, 0.0), Source.DISABLED, last.feedback,
+                                           last.tension_n, False, True))
+            for report in reports if on_cycle is not None else ():
                 try:
                     on_cycle(report)
                 except Exception as exc:  # noqa: BLE001 - a publishing error must not stop the motors' loop
@@ -437,16 +441,20 @@ class J60Driver:
         return reports
 
     # ------------------------------------------------------------------ helpers
-    def _ask(self, motor: MotorHealth, command: Command, payload: bytes = b"") -> bytes:
+    def _ask(self, motor: MotorHealth, command: Command, payload: bytes = b"", attempts: int = 3) -> bytes:
+        """A transition's request: idempotent, so a miss is retried (a busy host, not the motor,
+        is the usual cause) with a longer wait than the loop's."""
         if self.bus is None:
             raise J60DriverError("bus not open")
-        reply = self.bus.ask(Request(command, motor.motor_id, payload), self.config.reply_timeout_s)
-        self._count_reply(motor, reply is not None)
-        if reply is None:
-            raise J60DriverError(f"motor {motor.motor_id} ({motor.tendon}) did not answer {command.name} "
-                                 f"within {1e3 * self.config.reply_timeout_s:.1f} ms on "
-                                 f"{self.config.interface}:{self.config.channel}")
-        return reply
+        timeout_s = 5 * self.config.reply_timeout_s
+        for _ in range(attempts):
+            reply = self.bus.ask(Request(command, motor.motor_id, payload), timeout_s)
+            self._count_reply(motor, reply is not None)
+            if reply is not None:
+                return reply
+        raise J60DriverError(f"motor {motor.motor_id} ({motor.tendon}) did not answer {command.name} "
+                             f"({attempts} tries, {1e3 * timeout_s:.0f} ms each) on "
+                             f"{self.config.interface}:{self.config.channel}")
 
     def _ack(self, motor: MotorHealth, command: Command) -> None:
         if not p.decode_ack(self._ask(motor, command)):

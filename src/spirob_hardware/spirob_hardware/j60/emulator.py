@@ -269,6 +269,11 @@ class J60Emulator:
         self.stop()
 
     @property
+    def pending_replies(self) -> int:
+        """Delayed replies not sent yet."""
+        return len(self._scheduled)
+
+    @property
     def running(self) -> bool:
         return self._thread is not None and self._thread.is_alive()
 
@@ -290,10 +295,14 @@ class J60Emulator:
                 with self.lock:
                     for m in self.motors:
                         m.advance(now - self._last_advance)
-                        m.check_watchdog(now)
                     self._last_advance = now
-                    if msg is not None:
+                    # Everything already queued counts as received now: if this thread was
+                    # starved, the host was not silent, and the watchdog must not trip.
+                    while msg is not None:
                         self._dispatch(msg, now)
+                        msg = self._bus.recv(timeout=0.0)
+                    for m in self.motors:
+                        m.check_watchdog(now)
                 while self._scheduled and self._scheduled[0][0] <= time.monotonic():
                     self._bus.send(heapq.heappop(self._scheduled)[2])
         except BaseException as exc:  # noqa: BLE001 - surfaced to tests via .error
