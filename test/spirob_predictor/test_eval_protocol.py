@@ -36,6 +36,13 @@ def test_groups_by_command_arrays_without_reading_the_sidecar(split, monkeypatch
     assert groups[0].dt == pytest.approx(DT) and groups[0].t[0] == 0.0
 
 
+def test_group_labels_come_from_folder_names_without_repeat_numbers():
+    t = np.arange(40) * DT  # the two commands part after 1 s
+    ex = [P.Execution(name, t, np.zeros((40, 23)), command_profile(kind, 40))
+          for name, kind in (("000_curl", 0), ("001_curl_chirp", 1), ("002_curl", 0), ("003_curl_chirp", 1))]
+    assert [g.label for g in P.group_by_command(ex)] == ["curl", "curl_chirp"]
+
+
 def test_identical_prefixes_do_not_merge_commands():
     t = np.arange(50) * DT
     u = command_profile(0, 50)

@@ -121,7 +121,8 @@ def load_executions(split_folder: str | Path, robot: RobotDescription,
 
 
 def _repeat_stem(name: str) -> str:
-    """'curl_chirp_r03' -> 'curl_chirp': a name without its trailing repeat number."""
+    """'curl_chirp_r03' or '004_curl_chirp' -> 'curl_chirp': a name without its repeat/index number."""
+    name = re.sub(r"^[0-9]+[_\-.]+", "", name)
     return re.sub(r"[_\-.]*(?:r|rep|repeat|run)?[_\-]?[0-9]+$", "", name, flags=re.IGNORECASE)
 
 
