@@ -43,13 +43,16 @@ class PlayerNode(Node):
         self.publish_clock = self._param("publish_clock", False, "publish the bag's log time on /clock")
         self.start_delay_s = self._param("start_delay_s", 1.0, "wait this long before the first message, so "
                                          "subscribers can connect (s)")
+        self.wait_for_subscribers = self._param(
+            "wait_for_subscribers", 0, "before starting, wait until every replayed topic has this many subscribers")
         depth = self._param("qos_depth", 1000, "publisher queue depth (reliable)")
         diagnostics_s = self._param("diagnostics_period_s", 1.0, "diagnostics period (s)")
         if not bag:
             raise ValueError("parameter 'bag' is required: the rosbag2 folder to replay")
-        if depth < 1 or self.start_delay_s < 0 or diagnostics_s <= 0:
-            raise ValueError(f"need qos_depth >= 1, start_delay_s >= 0, diagnostics_period_s > 0; got {depth}, "
-                             f"{self.start_delay_s}, {diagnostics_s}")
+        if depth < 1 or self.start_delay_s < 0 or diagnostics_s <= 0 or self.wait_for_subscribers < 0:
+            raise ValueError(f"need qos_depth >= 1, start_delay_s >= 0, diagnostics_period_s > 0, "
+                             f"wait_for_subscribers >= 0; got {depth}, {self.start_delay_s}, {diagnostics_s}, "
+                             f"{self.wait_for_subscribers}")
         self.playback = BagPlayback(bag, listed or (), rate)
         self.publishers_by_topic = {}
         for topic in self.playback.topics:
@@ -74,6 +77,11 @@ class PlayerNode(Node):
 
     def play(self, executor) -> None:
         """Publish every message at its time (spinning in between); once, or forever with `loop`."""
+        if self.wait_for_subscribers:
+            self.get_logger().info(f"waiting for {self.wait_for_subscribers} subscriber(s) on every topic")
+            while any(pub.get_subscription_count() < self.wait_for_subscribers
+                      for pub in self.publishers_by_topic.values()):
+                executor.spin_once(timeout_sec=0.05)
         start = time.monotonic() + self.start_delay_s
         while True:
             for topic, stamp_ns, data in self.playback.messages():
