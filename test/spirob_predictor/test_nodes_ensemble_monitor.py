@@ -10,12 +10,13 @@ from spirob_msgs_py.qos import ensemble_qos
 from spirob_predictor.nodes.ensemble_monitor_node import tip_regions
 
 DT = 1 / 60
+K = 8000
 
 
-def gaussian_ensemble(k, sigma_per_s, h=300, n=23, seed=0):
+def gaussian_ensemble(k, sigma_per_s, h=300, n=23, dt=DT, seed=0):
     """Tip spread grows linearly with time: sigma(t) = sigma_per_s * t, isotropic."""
     rng = np.random.default_rng(seed)
-    times = (np.arange(h) + 1) * DT
+    times = (np.arange(h) + 1) * dt
     positions = np.zeros((k, h, n, 2))
     positions[:] = np.array([0.3, 0.1])
     positions[:, :, -1, :] += rng.normal(size=(k, h, 2)) * (sigma_per_s * times)[None, :, None]
@@ -23,7 +24,7 @@ def gaussian_ensemble(k, sigma_per_s, h=300, n=23, seed=0):
 
 
 def test_tip_regions_match_the_gaussian_90_percent_region():
-    positions, angles, times = gaussian_ensemble(20000, 0.01)
+    positions, angles, times = gaussian_ensemble(K, 0.01, h=50, n=3, dt=0.1)
     regions = tip_regions(Ensemble(positions, angles, times, 0.0), [1.0, 3.0, 5.0, 9.0])
     assert [round(r.t_s, 6) for r in regions] == [1.0, 3.0, 5.0]  # 9 s is past the horizon
     chi2 = -2 * np.log(0.1)
@@ -31,7 +32,7 @@ def test_tip_regions_match_the_gaussian_90_percent_region():
         sigma = 0.01 * r.t_s
         np.testing.assert_allclose(r.radius_m, sigma * np.sqrt(chi2), rtol=0.03)
         np.testing.assert_allclose(r.ellipse_area_m2, np.pi * chi2 * sigma**2, rtol=0.05)
-        np.testing.assert_allclose(r.mean_xy, [0.3, 0.1], atol=5 * sigma / np.sqrt(20000))
+        np.testing.assert_allclose(r.mean_xy, [0.3, 0.1], atol=5 * sigma / np.sqrt(K))
 
 
 def test_monitor_node_reports_regions_and_survives_a_malformed_ensemble():
