@@ -43,11 +43,16 @@ class CameraNode(Node):
         self.rate_hz = float(p("rate_hz", 20.0, "camera rate (Hz): device grab rate; images closer in time are skipped"))
         initial_q = list(p("initial_q", [], "known start configuration (23 rad); [] = acquire from the image"))
         self.frame_id = str(p("frame_id", BASE_FRAME, "frame of the published markers"))
+        queue_depth = int(p("image_queue_depth", 30, "images the subscription holds while a frame is processed"))
+        start_delay = float(p("start_delay_s", 0.0, "wait this long before grabbing from the device (s)"))
         diagnostics_period = float(p("diagnostics_period_s", 1.0, "diagnostics publish period (s)"))
         settings = {name: p(name, default, "camera pipeline setting (spirob_hardware.camera.config)")
                     for name, default in flat_defaults().items()}
-        if not self.rate_hz > 0 or not diagnostics_period > 0:
-            raise ValueError(f"rate_hz ({self.rate_hz}) and diagnostics_period_s ({diagnostics_period}) must be > 0")
+        if queue_depth < 1:
+            raise ValueError(f"image_queue_depth must be >= 1, got {queue_depth}")
+        if not self.rate_hz > 0 or not diagnostics_period > 0 or not start_delay >= 0:
+            raise ValueError(f"rate_hz ({self.rate_hz}) and diagnostics_period_s ({diagnostics_period}) must be > 0, "
+                             f"start_delay_s ({start_delay}) >= 0")
         self.robot = default_robot()
         self.calibration = CameraCalibration.load(calibration_file or None)
         self.pipeline = CameraPipeline(self.calibration, self.robot, CameraPipelineConfig.from_flat(settings),
@@ -65,10 +70,10 @@ class CameraNode(Node):
         self.capture = None
         if device:
             self.capture = _open_capture(device)
-            self.create_timer(1.0 / self.rate_hz, self.on_grab)
+            self.grab_timer = self.create_timer(start_delay, self.on_start_grabbing)
             source = f"device {device!r} at {self.rate_hz:g} Hz"
         else:
-            self.create_subscription(Image, topics.CAMERA_IMAGE, self.on_image, sensor_qos(10))
+            self.create_subscription(Image, topics.CAMERA_IMAGE, self.on_image, sensor_qos(queue_depth))
             source = f"topic {self.resolve_topic_name(topics.CAMERA_IMAGE)}"
         self.create_timer(diagnostics_period, self.on_diagnostics)
         self.get_logger().info(f"tracking {len(self.marker_ids)} markers from {source}, "
@@ -89,6 +94,10 @@ class CameraNode(Node):
             return
         self.track(gray, stamp)
 
+    def on_start_grabbing(self) -> None:
+        self.grab_timer.cancel()
+        self.grab_timer = self.create_timer(1.0 / self.rate_hz, self.on_grab)
+
     def on_grab(self) -> None:
         grabbed, frame = self.capture.read()
         stamp = self.get_clock().now().nanoseconds * 1e-9
@@ -104,10 +113,12 @@ class CameraNode(Node):
 
     # ------------------------------------------------------------------ processing
     def track(self, gray: np.ndarray, stamp: float) -> None:
-        if self.last_stamp is not None and self.last_stamp < stamp < self.last_stamp + 0.9 / self.rate_hz:
-            self.counts["skipped"] += 1  # faster than the camera rate: keep 20 Hz
-            return
         try:
+            self.pipeline.check_frame(gray, stamp)
+            decimate = self.capture is None and self.last_stamp is not None  # a device is grabbed at rate_hz
+            if decimate and stamp < self.last_stamp + 0.9 / self.rate_hz:
+                self.counts["skipped"] += 1  # an image topic faster than the camera rate: keep rate_hz
+                return
             frame = self.pipeline.process(gray, stamp)
         except FrameError as err:
             self.reject(str(err))

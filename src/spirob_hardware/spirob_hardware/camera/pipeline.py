@@ -99,6 +99,15 @@ class CameraPipeline:
     def process(self, gray: np.ndarray, stamp_s: float) -> CameraFrame:
         """Track one mono8 frame taken at ``stamp_s``; FrameError for frames it cannot take."""
         start = time.perf_counter()
+        self.check_frame(gray, stamp_s)
+        self._last_stamp = stamp_s
+        detections = self.detector.detect(gray)
+        fit, status = self._fit(detections, stamp_s)
+        frame = self._result(detections, fit, status, stamp_s)
+        return replace(frame, processing_s=time.perf_counter() - start)
+
+    def check_frame(self, gray: np.ndarray, stamp_s: float) -> None:
+        """FrameError unless ``process`` can take this frame (size, dtype, a stamp after the last)."""
         cal = self.calibration
         if gray.shape != (cal.height_px, cal.width_px) or gray.dtype != np.uint8:
             raise FrameError(f"image must be {cal.width_px}x{cal.height_px} mono8 (the calibration's size), "
@@ -107,11 +116,6 @@ class CameraPipeline:
             raise FrameError(f"image stamp must be finite, got {stamp_s!r}")
         if self._last_stamp is not None and stamp_s <= self._last_stamp:
             raise FrameError(f"image stamp {stamp_s:.6f} s is not after the previous {self._last_stamp:.6f} s")
-        self._last_stamp = stamp_s
-        detections = self.detector.detect(gray)
-        fit, status = self._fit(detections, stamp_s)
-        frame = self._result(detections, fit, status, stamp_s)
-        return replace(frame, processing_s=time.perf_counter() - start)
 
     # ------------------------------------------------------------------ internals
     def _fit(self, detections: Detections, stamp_s: float) -> tuple[_Fit | None, str]:
