@@ -120,9 +120,7 @@ class Simulator:
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         spec = mujoco.mjtState.mjSTATE_PHYSICS
-        if key in _SETTLED:
-            mujoco.mj_setState(m, d, _SETTLED[key], spec)
-        else:
+        if key not in _SETTLED:
             d.qpos[self._hinge_q] = q0
             d.ctrl[self._actuator] = tensions
             n_steps = int(round(settle_s / self.options.timestep_s))
@@ -132,6 +130,8 @@ class Simulator:
             state = np.empty(mujoco.mj_stateSize(m, spec))
             mujoco.mj_getState(m, d, state, spec)
             _SETTLED[key] = state
+            mujoco.mj_resetData(m, d)  # so a fresh and a cached start are bit-identical (warm start)
+        mujoco.mj_setState(m, d, _SETTLED[key], spec)
         d.time = 0.0
         d.ctrl[self._actuator] = tensions
         mujoco.mj_forward(m, d)
