@@ -16,6 +16,8 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- mujoco (pip, 4.0.x) and rosbags (pip) have no rosdep keys: requirements.txt pins them. -->
 
   <test_depend>python3-pytest</test_depend>
 
