@@ -3,9 +3,11 @@ publishes joint_states and markers close to the truth with the images' stamps; b
 diagnostics, not a crash; bad parameters exit with code 2."""
 import array
 import time
+from pathlib import Path
 
 import cv2
 import numpy as np
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from ros_helpers import NodeProcess, TestNode, run_node
 from sensor_msgs.msg import Image, JointState, PointCloud2
@@ -42,6 +44,13 @@ def diagnostic_values(arrays):
     return [({kv.key: kv.value for kv in s.values}, s) for a in arrays for s in a.status]
 
 
+def shipped_parameters(**overrides):
+    """config/camera_node.yaml's parameters (what the launch files load), with overrides."""
+    text = (Path(__file__).parents[2] / "src/spirob_hardware/config/camera_node.yaml").read_text()
+    (params,) = [v["ros__parameters"] for v in yaml.safe_load(text).values()]
+    return {**params, **overrides}
+
+
 def test_camera_node_turns_image_messages_into_joint_states_and_markers():
     camera = SyntheticCamera()
     rng = np.random.default_rng(0)
@@ -53,7 +62,7 @@ def test_camera_node_turns_image_messages_into_joint_states_and_markers():
         markers = test.collect(PointCloud2, "markers", sensor_qos())
         diagnostics = test.collect(DiagnosticArray, "diagnostics", 50)
         publisher = test.node.create_publisher(Image, "camera/image_raw", sensor_qos(100))
-        with NodeProcess("camera_node", {"diagnostics_period_s": 0.5}) as node:
+        with NodeProcess("camera_node", shipped_parameters(diagnostics_period_s=0.5)) as node:
             test.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0, "camera_node's subscription", node)
             for k, (stamp, q) in enumerate(zip(stamps, truths)):
                 pixels = camera.render(q, rng=rng)
