@@ -18,6 +18,10 @@ from spirob_predictor.physics.reference import PhysicsParams, PhysicsReference
 
 DT = 1.0 / 60.0
 
+# One intra-op thread per test process: with pytest -n 2 on two shared cores, OpenMP threads
+# that wait for each other make small tensor ops 5-10 times slower.
+torch.set_num_threads(1)
+
 
 def synthetic_execution(rng: np.random.Generator, steps: int = 90, dt: float = DT):
     """(t, q, u) of one execution with hidden per-execution mechanics."""

@@ -101,7 +101,8 @@ def load_forecaster(path: str | Path, robot: RobotDescription | str | Path | Non
         raise CheckpointError(f"checkpoint {path}: invalid content: {err}") from None
     if robot is not None:
         check_robot(ckpt_robot, robot, str(path))
-    physics = PhysicsReference(ckpt_robot, mechanics, params, substeps=config.physics.substeps)
+    physics = PhysicsReference(ckpt_robot, mechanics, params, substeps=config.physics.substeps,
+                               armature_kgm2=config.physics.armature_kgm2)
     dt, history_length = float(data["dt"]), int(data["history_length"])
     if data["model_type"] == "physics":
         return PhysicsForecaster(physics, dt, history_length, ckpt_robot)

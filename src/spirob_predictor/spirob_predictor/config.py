@@ -57,6 +57,7 @@ class PhysicsConfig:
         fit_transitions: at most this many training transitions used by the fit.
         fit_rounds: rounds of the multiplicative coordinate search after least squares.
         mechanics: path of a mechanics YAML (None: the package's nominal file).
+        armature_kgm2: rotor-like inertia added to every hinge of the reference (0: none).
     """
 
     substeps: int = 4
@@ -64,8 +65,10 @@ class PhysicsConfig:
     fit_transitions: int = 4000
     fit_rounds: int = 3
     mechanics: str | None = None
+    armature_kgm2: float = 0.0
 
     def __post_init__(self) -> None:
+        _check(self.armature_kgm2 >= 0, f"physics.armature_kgm2 must be >= 0, got {self.armature_kgm2}")
         _check(1 <= self.substeps <= 100, f"physics.substeps must be in 1..100, got {self.substeps}")
         _check(self.fit_transitions >= 10, f"physics.fit_transitions must be >= 10, got {self.fit_transitions}")
         _check(self.fit_rounds >= 0, f"physics.fit_rounds must be >= 0, got {self.fit_rounds}")
@@ -77,23 +80,25 @@ class ModelConfig:
         type: "flow" | "cvae" | "diffusion" | "physics" (physics: the fitted reference alone).
         use_physics: feed q_phys to the condition encoder (False: the "without physics" ablation).
         gru_hidden, gru_layers: recurrent history encoder.
-        cond_dim, cond_hidden: condition encoder E_c output and hidden widths.
+        cond_dim, cond_hidden, cond_layers: condition encoder E_c output width, hidden width and
+            number of hidden layers (computed once per transition, so cheap to make wide).
         head_hidden, head_layers, time_embed_dim: the velocity field v_theta.
     """
 
     type: str = "flow"
     use_physics: bool = True
-    gru_hidden: int = 256
-    gru_layers: int = 2
+    gru_hidden: int = 192
+    gru_layers: int = 1
     cond_dim: int = 256
-    cond_hidden: int = 384
-    head_hidden: int = 512
+    cond_hidden: int = 704
+    cond_layers: int = 3
+    head_hidden: int = 384
     head_layers: int = 4
     time_embed_dim: int = 64
 
     def __post_init__(self) -> None:
         _check(self.type in MODEL_TYPES, f"model.type must be one of {MODEL_TYPES}, got {self.type!r}")
-        for name in ("gru_hidden", "gru_layers", "cond_dim", "cond_hidden", "head_hidden", "head_layers",
+        for name in ("gru_hidden", "gru_layers", "cond_dim", "cond_hidden", "cond_layers", "head_hidden", "head_layers",
                      "time_embed_dim"):
             _check(int(getattr(self, name)) >= 1, f"model.{name} must be >= 1, got {getattr(self, name)}")
         _check(self.time_embed_dim % 2 == 0, f"model.time_embed_dim must be even, got {self.time_embed_dim}")

@@ -31,12 +31,16 @@ class ConditionEncoder(nn.Module):
     normalized increment (q_phys - q_t - mu_Delta) / sigma_Delta, the target's own scale;
     ``use_physics=False`` drops it (the "without physics" ablation)."""
 
-    def __init__(self, n_joints: int, history_dim: int, hidden: int, cond_dim: int, use_physics: bool) -> None:
+    def __init__(self, n_joints: int, history_dim: int, hidden: int, cond_dim: int, use_physics: bool,
+                 layers: int = 2) -> None:
         super().__init__()
         self.use_physics = use_physics
         in_dim = history_dim + 2 + (n_joints if use_physics else 0)
-        self.mlp = nn.Sequential(nn.Linear(in_dim, hidden), nn.SiLU(), nn.Linear(hidden, hidden), nn.SiLU(),
-                                 nn.Linear(hidden, cond_dim))
+        widths = [in_dim] + [hidden] * layers
+        mods: list[nn.Module] = []
+        for a, b in zip(widths[:-1], widths[1:]):
+            mods += [nn.Linear(a, b), nn.SiLU()]
+        self.mlp = nn.Sequential(*mods, nn.Linear(widths[-1], cond_dim))
 
     def forward(self, history: torch.Tensor, q_t: torch.Tensor, u_now: torch.Tensor, q_phys: torch.Tensor | None,
                 norm: Normalizer) -> torch.Tensor:

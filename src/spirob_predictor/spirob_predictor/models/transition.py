@@ -31,7 +31,8 @@ class TransitionModel(nn.Module):
         self.register_buffer("lower", torch.as_tensor(lower, dtype=torch.float32).clone())
         self.register_buffer("upper", torch.as_tensor(upper, dtype=torch.float32).clone())
         self.history_encoder = HistoryEncoder(n, cfg.gru_hidden, cfg.gru_layers)
-        self.condition_encoder = ConditionEncoder(n, cfg.gru_hidden, cfg.cond_hidden, cfg.cond_dim, cfg.use_physics)
+        self.condition_encoder = ConditionEncoder(n, cfg.gru_hidden, cfg.cond_hidden, cfg.cond_dim, cfg.use_physics,
+                                                  cfg.cond_layers)
         self.head = build_head(cfg, n)
 
     @property

@@ -69,9 +69,12 @@ class PhysicsReference:
     """The nominal model of one robot; all methods take batches [..., n] (any leading shape)."""
 
     def __init__(self, robot: RobotDescription, mechanics: NominalMechanics | None = None,
-                 params: PhysicsParams | None = None, substeps: int = 4) -> None:
+                 params: PhysicsParams | None = None, substeps: int = 4, armature_kgm2: float = 0.0) -> None:
         if substeps < 1:
             raise ValueError(f"substeps must be >= 1, got {substeps}")
+        if not (np.isfinite(armature_kgm2) and armature_kgm2 >= 0):
+            raise ValueError(f"armature_kgm2 must be finite and >= 0, got {armature_kgm2}")
+        self.armature = float(armature_kgm2)
         self.robot = robot
         self.mechanics = mechanics or NominalMechanics.load()
         self.params = params or PhysicsParams()
@@ -97,9 +100,11 @@ class PhysicsReference:
         self.limit_gain = float(mech.limit_stiffness_gain)
         idx = torch.arange(self.n)
         self._below = (idx[None, :] <= idx[:, None]).to(dt64)  # [i, k]: joint k moves link i
-        # Rotational part of M: sum_{i >= max(k, l)} I_i.
+        # sum_{i >= max(k, l)} I_i.
         self._mass_flat = self.mass.repeat_interleave(2)  # matches the (i, x) flattening
-        self._m_rot = torch.einsum("i,ik,il->kl", self.inertia, self._below, self._below)
+        # Rotational part of M plus any rotor-like inertia on each hinge (armature).
+        self._m_rot = (torch.einsum("i,ik,il->kl", self.inertia, self._below, self._below)
+                       + self.armature * torch.eye(self.n, dtype=dt64))
 
     # --- terms of eq. 7 --------------------------------------------------------------
     def _points(self, q: torch.Tensor):

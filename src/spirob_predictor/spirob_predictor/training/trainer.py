@@ -73,7 +73,8 @@ class Trainer:
         self.train_set = TransitionSet(dataset.splits["train"], self.history_length, "train")
         self.dev_set = TransitionSet(dataset.splits["dev"], self.history_length, "dev")
         self.mechanics = NominalMechanics.load(cfg.physics.mechanics)
-        self.physics = PhysicsReference(self.robot, self.mechanics, substeps=cfg.physics.substeps)
+        self.physics = PhysicsReference(self.robot, self.mechanics, substeps=cfg.physics.substeps,
+                                        armature_kgm2=cfg.physics.armature_kgm2)
         self.phases = self._phases()
         self.resume_state = self._read_state() if resume else None
         self.fit_report = self._fit_physics()
@@ -293,15 +294,18 @@ class Trainer:
         tmp.replace(self.out)
 
     # --- run -------------------------------------------------------------------------
-    def run(self) -> dict:
+    def run(self, max_epochs: int | None = None) -> dict:
+        """Train to the end of the schedule (or stop after ``max_epochs`` more epochs, leaving a
+        state that ``resume`` continues from)."""
         t0 = time.time()
+        stop = len(self.phases) if max_epochs is None else min(len(self.phases), self.epoch + max_epochs)
         if self.model is None:
             if self.dist.is_main:
                 self._save_checkpoint({"minutes": 0.0})
             self.log(f"physics-only checkpoint written to {self.out}")
             return {"out": str(self.out), "model_type": "physics", "fit": self.fit_report}
         self.model.train()
-        while self.epoch < len(self.phases):
+        while self.epoch < stop:
             e0 = time.time()
             stats = self._run_epoch(self.epoch)
             self.model.eval()
@@ -325,7 +329,7 @@ class Trainer:
                      + f"; dev ES {val:.3f} mm{' (best)' if improved else ''}; {record['seconds']:.1f} s")
         self.dist.barrier()
         minutes = (time.time() - t0) / 60
-        if self.dist.is_main:
+        if self.dist.is_main and self.epoch == len(self.phases):
             self._finalize_checkpoint(minutes)
         self.log(f"done in {minutes:.2f} min; best dev ES {self.best_val:.3f} mm -> {self.out}")
         return {"out": str(self.out), "model_type": self.cfg.model.type, "best_dev_es_mm": self.best_val,

@@ -11,10 +11,15 @@ the two models have identical parameter counts and only the objective and sample
   in 1..T, loss (1 / D) E || eps_theta(z_t, t | c) - eps ||^2.
 - Sampling: deterministic DDIM (eta = 0) on ``steps`` (40) evenly spaced timesteps from T to 0,
   from a Gaussian (optionally truncated to [-1, 1]) source. Every step is differentiable, so
-  Energy-Score rollout training passes through the sampler. The predicted clean sample is
-  clipped to +-``clip_x0`` (normalized units; the target has unit marginal std) because at
-  t = T the cosine schedule's sqrt(ab_T) is ~5e-4 and would amplify any epsilon error by
-  ~2000 (the standard ``clip_sample`` of DDPM/DDIM implementations). ``solver`` does not apply.
+  Energy-Score rollout training passes through the sampler. ``solver`` does not apply.
+- Clean-sample clipping (the ``clip_sample`` of DDPM/DDIM implementations, e.g. Diffusion
+  Policy's clip to the normalized data range): at t = T the cosine schedule's sqrt(ab_T) is
+  ~5e-4, so x0 = (z_T - sqrt(1 - ab_T) eps) / sqrt(ab_T) turns an epsilon error of 0.08 (what a
+  small network reaches) into an x0 error of ~160. Each DDIM step therefore clips x0 per
+  dimension to the range of the training targets seen by ``loss`` (running min/max buffers,
+  widened by ``clip_margin`` of the range; +-``clip_x0`` before any training) and recomputes
+  epsilon from the clipped x0. On a toy conditional Gaussian (true std 0.3, 1500 steps of
+  training) this brings the 40-step sample std from 0.47 (clip at +-10) to 0.33.
 """
 from __future__ import annotations
 
@@ -35,24 +40,40 @@ def cosine_alpha_bar(timesteps: int, s: float = 0.008, max_beta: float = 0.999) 
 
 
 class DiffusionHead(FlowHead):
-    """Args: as FlowHead (the network), plus ``timesteps`` T and ``clip_x0`` (see module doc)."""
+    """Args: as FlowHead (the network), plus ``timesteps`` T, ``clip_x0`` and ``clip_margin``
+    (see the module doc)."""
 
     def __init__(self, dim: int, cond_dim: int, hidden: int = 512, layers: int = 4, time_embed_dim: int = 64,
-                 timesteps: int = 100, clip_x0: float = 10.0) -> None:
+                 timesteps: int = 100, clip_x0: float = 10.0, clip_margin: float = 0.1) -> None:
         super().__init__(dim, cond_dim, hidden, layers, time_embed_dim)
-        if timesteps < 2 or clip_x0 <= 0:
-            raise ValueError(f"diffusion needs timesteps >= 2 and clip_x0 > 0, got {timesteps}, {clip_x0}")
+        if timesteps < 2 or clip_x0 <= 0 or clip_margin < 0:
+            raise ValueError(f"diffusion needs timesteps >= 2, clip_x0 > 0, clip_margin >= 0; got {timesteps}, "
+                             f"{clip_x0}, {clip_margin}")
         self.timesteps = int(timesteps)
-        self.clip_x0 = float(clip_x0)
+        self.clip_x0, self.clip_margin = float(clip_x0), float(clip_margin)
         # Not a buffer: a pure function of T, so checkpoints stay independent of it.
         self._alpha_bar = cosine_alpha_bar(self.timesteps).float()
+        self.register_buffer("target_min", torch.full((dim,), math.inf))
+        self.register_buffer("target_max", torch.full((dim,), -math.inf))
+
+    def clip_range(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """Per-dimension [low, high] for the clean-sample estimate."""
+        if not bool(torch.isfinite(self.target_min).all()):
+            return -torch.full((self.dim,), self.clip_x0), torch.full((self.dim,), self.clip_x0)
+        pad = self.clip_margin * (self.target_max - self.target_min)
+        return self.target_min - pad, self.target_max + pad
 
     def eps(self, z_t: torch.Tensor, t: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
         """eps_theta(z_t [B, D], integer t [B] in 1..T, c [B, C]) -> [B, D]."""
         return self.velocity(z_t, t.to(z_t.dtype) / self.timesteps, c)
 
     def loss(self, z1: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        """DDPM epsilon-prediction loss (1 / D) E || eps_theta(z_t, t | c) - eps ||^2."""
+        """DDPM epsilon-prediction loss (1 / D) E || eps_theta(z_t, t | c) - eps ||^2; in training
+        mode it also widens the running target range used to clip x0."""
+        if self.training and torch.is_grad_enabled():
+            with torch.no_grad():
+                self.target_min.copy_(torch.minimum(self.target_min, z1.min(0).values))
+                self.target_max.copy_(torch.maximum(self.target_max, z1.max(0).values))
         t = torch.randint(1, self.timesteps + 1, (z1.shape[0],), generator=generator)
         eps = torch.randn(z1.shape, generator=generator, dtype=z1.dtype)
         ab = self._alpha_bar.to(z1.dtype)[t][:, None]
@@ -63,7 +84,7 @@ class DiffusionHead(FlowHead):
         """The DDIM timesteps T = t_0 > t_1 > ... > t_steps = 0, evenly spaced."""
         if not 1 <= steps <= self.timesteps:
             raise ValueError(f"DDIM steps must be in 1..{self.timesteps} (the training timesteps), got {steps}")
-        return [int(round(x)) for x in torch.linspace(self.timesteps, 0, steps + 1, dtype=torch.float64)]
+        return torch.linspace(self.timesteps, 0, steps + 1, dtype=torch.float64).round().long().tolist()
 
     def sample(self, c: torch.Tensor, generator: torch.Generator | None = None, steps: int = 40,
                solver: str = "euler", truncate: bool = False) -> torch.Tensor:
@@ -71,11 +92,12 @@ class DiffusionHead(FlowHead):
         grid = self.schedule(steps)
         z = source_noise((c.shape[0], self.dim), generator, truncate, c.dtype)
         ab = self._alpha_bar.to(c.dtype)
+        low, high = (x.to(c.dtype) for x in self.clip_range())
         c_features = self.c_in(c)
         times = self._time(torch.tensor(grid[:-1], dtype=c.dtype) / self.timesteps)
         for i, (t, t_next) in enumerate(zip(grid[:-1], grid[1:])):
             eps = self._velocity(z, times[i], c_features)
-            x0 = ((z - (1 - ab[t]).sqrt() * eps) / ab[t].sqrt()).clamp(-self.clip_x0, self.clip_x0)
+            x0 = ((z - (1 - ab[t]).sqrt() * eps) / ab[t].sqrt()).clamp(low, high)
             eps = (z - ab[t].sqrt() * x0) / (1 - ab[t]).sqrt()  # consistent with the clipped x0
             z = ab[t_next].sqrt() * x0 + (1 - ab[t_next]).sqrt() * eps
         return z

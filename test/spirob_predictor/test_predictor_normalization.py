@@ -1,0 +1,80 @@
+"""Normalizer (eq. 9) round trips, joint-limit projection (eq. 12), truncated source, configs."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+
+from spirob_description import default_robot
+from spirob_predictor.config import ConfigError, ExperimentConfig
+from spirob_predictor.data.normalizer import Normalizer
+from spirob_predictor.models.heads import source_noise
+from spirob_predictor.models.transition import TransitionModel
+
+CONFIGS = Path(__file__).resolve().parents[2] / "config" / "train"
+
+
+def _fitted() -> Normalizer:
+    gen = torch.Generator().manual_seed(0)
+    q = torch.randn(200, 23, generator=gen) * 0.2
+    delta = torch.randn(200, 23, generator=gen) * torch.linspace(1e-3, 1e-2, 23) + 0.003
+    delta[:, 5] = 0.0  # a joint that never moved
+    u = torch.rand(200, 2, generator=gen) * 5
+    pos = torch.randn(200, 23, 2, generator=gen)
+    return Normalizer.fit(q, delta, u, pos, pos * 3)
+
+
+def test_round_trip_and_state_dict():
+    norm = _fitted()
+    delta = torch.randn(50, 23) * 0.01
+    assert torch.allclose(norm.z_to_delta(norm.delta_to_z(delta)), delta, atol=1e-7)
+    assert (norm.delta_std > 0).all() and torch.isfinite(norm.delta_to_z(delta)).all()
+    other = Normalizer(23)
+    other.load_state_dict(norm.state_dict())
+    assert torch.equal(other.delta_to_z(delta), norm.delta_to_z(delta))
+    assert float(other.vel_scale) == pytest.approx(3 * float(other.pos_scale), rel=0.05)
+
+
+def test_normalizer_refuses_non_finite_data():
+    q = torch.zeros(10, 23)
+    q[3, 2] = float("nan")
+    with pytest.raises(ValueError, match="finite"):
+        Normalizer.fit(q, q, torch.zeros(10, 2), torch.zeros(10, 23, 2), torch.zeros(10, 23, 2))
+
+
+def test_joint_limit_projection_clips_each_joint():
+    robot = default_robot()
+    model = TransitionModel(ExperimentConfig.load(CONFIGS / "flow_tiny.yaml").model, _fitted(),
+                            torch.as_tensor(robot.lower), torch.as_tensor(robot.upper))
+    q = torch.tensor([[-2.0] * 11 + [0.1] + [2.0] * 11])
+    out = model.project(q)
+    assert torch.allclose(out[0, :11], torch.as_tensor(robot.lower[:11], dtype=torch.float32))
+    assert torch.allclose(out[0, 12:], torch.as_tensor(robot.upper[12:], dtype=torch.float32))
+    assert float(out[0, 11]) == pytest.approx(0.1)
+
+
+def test_truncated_source_stays_inside_unit_box():
+    gen = torch.Generator().manual_seed(1)
+    z = source_noise((4000, 23), gen, truncate=True)
+    assert z.abs().max() <= 1.0 and z.std() < 0.6  # a truncated N(0, 1) has std ~0.54
+    assert source_noise((4000, 23), gen, truncate=False).abs().max() > 2.0
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in CONFIGS.glob("*.yaml")))
+def test_committed_configs_load(name):
+    cfg = ExperimentConfig.load(CONFIGS / name)
+    assert cfg.train.rollout_samples >= 2
+
+
+def test_config_errors_name_the_bad_value(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("model:\n  type: gan\n")
+    with pytest.raises(ConfigError, match="gan"):
+        ExperimentConfig.load(bad)
+    bad.write_text("train:\n  rollout_samples: 1\n")
+    with pytest.raises(ConfigError, match="rollout_samples"):
+        ExperimentConfig.load(bad)
+    bad.write_text("model:\n  hiden: 3\n")
+    with pytest.raises(ConfigError, match="hiden"):
+        ExperimentConfig.load(bad)

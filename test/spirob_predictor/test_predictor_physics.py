@@ -1,0 +1,110 @@
+"""The nominal structural reference (eqs. 7-8): inertia and Coriolis terms against autograd
+Lagrangian mechanics, tendon torques, joint limits, the fit, and one step against MuJoCo."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from spirob_description import NominalMechanics, default_robot, forward_kinematics
+from spirob_predictor.physics.fit import fit_physics, one_step_rmse_mm
+from spirob_predictor.physics.reference import PhysicsParams, PhysicsReference
+
+ROBOT = default_robot()
+
+
+def _kinetic_energy(physics, q, qd):
+    jac = torch.autograd.functional.jacobian(lambda x: forward_kinematics(x, ROBOT), q)  # [n, 2, n]
+    v = jac @ qd
+    w = torch.cumsum(qd, 0)
+    return 0.5 * (physics.mass * v.pow(2).sum(-1)).sum() + 0.5 * (physics.inertia * w**2).sum()
+
+
+def test_mass_matrix_and_bias_match_lagrangian_mechanics():
+    physics = PhysicsReference(ROBOT)
+    gen = torch.Generator().manual_seed(1)
+    q = (torch.rand(23, generator=gen, dtype=torch.float64) - 0.5) * 0.8
+    qd = torch.randn(23, generator=gen, dtype=torch.float64)
+    m = physics.mass_matrix(q)
+    assert torch.allclose(0.5 * qd @ m @ qd, _kinetic_energy(physics, q, qd), rtol=1e-10)
+    assert torch.allclose(m, m.T) and torch.linalg.eigvalsh(m).min() > 0
+    # C(q, qd) qd = Mdot qd - 1/2 d/dq (qd^T M qd)
+    dm = torch.autograd.functional.jacobian(physics.mass_matrix, q)  # [n, n, n]: dM_kl / dq_m
+    expected = torch.einsum("klm,m,l->k", dm, qd, qd) - 0.5 * torch.einsum("klm,k,l->m", dm, qd, qd)
+    assert torch.allclose(physics.bias_torque(q, qd), expected, atol=1e-9 * float(expected.abs().max()))
+
+
+def test_tendon_one_curls_positive_and_limits_hold():
+    physics = PhysicsReference(ROBOT, substeps=4)
+    q = torch.zeros(2, 23, dtype=torch.float64)
+    qd = torch.zeros_like(q)
+    u = torch.tensor([[8.0, 0.5], [0.5, 8.0]], dtype=torch.float64)
+    for _ in range(120):
+        q, qd = physics.integrate(q, qd, u, 1 / 60)
+    assert (q[0] > 0.1).all() and (q[1] < -0.1).all()
+    assert (q <= physics.upper + 1e-12).all() and (q >= physics.lower - 1e-12).all()
+    assert torch.allclose(q[0], -q[1], atol=1e-9)  # mirror-symmetric routing
+    # The reference is no part of the autograd graph.
+    q_in = torch.zeros(1, 23, requires_grad=True)
+    out = physics.next_configuration(q_in, q_in, torch.ones(1, 2), 1 / 60)
+    assert not out.requires_grad and out.dtype == torch.float32
+
+
+def test_fit_recovers_scaled_mechanics_from_transitions():
+    truth = PhysicsParams(stiffness_scale=1.4, coupling_scale=1.0, damping_scale=0.6, actuation_gain=[0.85, 1.0])
+    generator = PhysicsReference(ROBOT, params=truth, substeps=4)
+    rng = np.random.default_rng(0)
+    dt, runs, steps = 1 / 60, 16, 24
+    peak = torch.as_tensor(rng.uniform(1.0, 6.0, (runs, 2)))
+    q = torch.zeros(runs, 23, dtype=torch.float64)
+    qd = torch.zeros_like(q)
+    traj, cmd = [q], []
+    for k in range(steps):
+        u = 0.5 + peak * min(1.0, k / 12)
+        q, qd = generator.integrate(q, qd, u, dt)
+        traj.append(q)
+        cmd.append(u)
+    traj, cmd = torch.stack(traj, 1), torch.stack(cmd, 1)  # [runs, steps + 1, n], [runs, steps, 2]
+    q_prev, q_t, q_next = (traj[:, k:steps - 1 + k].reshape(-1, 23) for k in range(3))
+    u_t = cmd[:, 1:].reshape(-1, 2)
+    true_err = one_step_rmse_mm(generator, q_prev, q_t, u_t, q_next, dt)
+    physics = PhysicsReference(ROBOT, substeps=4)
+    report = fit_physics(physics, q_prev, q_t, q_next, u_t, dt, rounds=2)
+    assert report.fitted_rmse_mm < 0.6 * report.nominal_rmse_mm
+    assert report.fitted_rmse_mm < 1.5 * true_err
+    assert one_step_rmse_mm(physics, q_prev, q_t, u_t, q_next, dt) == pytest.approx(report.fitted_rmse_mm)
+
+
+def test_one_step_matches_mujoco_without_friction():
+    """Nominal, frictionless mechanics, no floor: the reference against MuJoCo one interval."""
+    mujoco = pytest.importorskip("mujoco")
+    from spirob_sim.mjcf import MjcfOptions, build_mjcf
+
+    mech = dataclasses.replace(NominalMechanics.load(), joint_frictionloss_base_nm=0.0, tendon_frictionloss_n=0.0)
+    dt, sub = 1 / 60, 64
+    options = MjcfOptions(timestep_s=dt / sub, surface_contacts=False, limit_solref=(2 * dt / sub, 1.0))
+    armature = float(getattr(options, "joint_armature_kgm2", 0.0))  # the simulator's hinge armature
+    model = mujoco.MjModel.from_xml_string(build_mjcf(ROBOT, mech, options=options))
+    data = mujoco.MjData(model)
+    hinge_q = [model.joint(n).qposadr[0] for n in ROBOT.joint_names]
+    hinge_v = [model.joint(n).dofadr[0] for n in ROBOT.joint_names]
+    actuators = [model.actuator(f"tension_{k + 1}").id for k in range(2)]
+    physics = PhysicsReference(ROBOT, mech, substeps=16, armature_kgm2=armature)
+    rng = np.random.default_rng(3)
+    errors, motions = [], []
+    for _ in range(6):
+        q0 = rng.uniform(-0.25, 0.25, 23)
+        qd0 = rng.normal(0, 0.3, 23)
+        u = rng.uniform(0.5, 6.0, 2)
+        mujoco.mj_resetData(model, data)
+        data.qpos[hinge_q], data.qvel[hinge_v], data.ctrl[actuators] = q0, qd0, u
+        mujoco.mj_step(model, data, nstep=sub)
+        q_mj = data.qpos[hinge_q].copy()
+        q_ref, _ = physics.integrate(torch.as_tensor(q0), torch.as_tensor(qd0), torch.as_tensor(u), dt)
+        p_ref = forward_kinematics(q_ref.numpy(), ROBOT)
+        errors.append(np.sqrt(((p_ref - forward_kinematics(q_mj, ROBOT)) ** 2).sum(-1).mean()))
+        motions.append(np.sqrt(((forward_kinematics(q0, ROBOT) - forward_kinematics(q_mj, ROBOT)) ** 2).sum(-1).mean()))
+    # The one-step error is a small fraction of the one-step motion.
+    assert np.mean(errors) < 0.1 * np.mean(motions), (errors, motions)

@@ -1,0 +1,185 @@
+"""End to end on generated bags: spirob-train (tiny config) -> checkpoint -> Forecaster;
+refusals of bad bags and mismatched checkpoints; reproducibility, resume and DDP sync."""
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from spirob_description import default_robot
+from spirob_msgs_py.bags import write_execution_bag
+from spirob_predictor.checkpoint import CheckpointError, load_forecaster, read_checkpoint
+from spirob_predictor.config import ExperimentConfig
+from spirob_predictor.data.dataset import DatasetError, TransitionSet, load_dataset, load_split
+from spirob_predictor.forecaster import Forecaster, GenerativeForecaster, PhysicsForecaster
+from spirob_predictor.training.cli import main as train_main
+from spirob_predictor.training.trainer import Trainer, state_path_for
+
+from conftest import synthetic_execution
+
+ROOT = Path(__file__).resolve().parents[2]
+TINY = ROOT / "config" / "train" / "flow_tiny.yaml"
+
+
+@pytest.fixture(scope="module")
+def tiny_checkpoint(synthetic_dataset, tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("tiny") / "flow_tiny.pt"
+    rc = train_main(["--config", str(TINY), "--data", str(synthetic_dataset), "--out", str(out), "--debug",
+                     "--no-progress"])
+    assert rc == 0 and out.is_file()
+    return out
+
+
+def _test_history(root: Path, length: int):
+    test = TransitionSet(load_dataset(root, ("test",)).splits["test"], length, "test")
+    rows = test.window_starts(12)[:3]
+    return test.window(rows, 12)
+
+
+def test_tiny_model_trains_and_samples_end_to_end(tiny_checkpoint, synthetic_dataset):
+    fc = load_forecaster(tiny_checkpoint, robot=synthetic_dataset)
+    assert isinstance(fc, GenerativeForecaster) and isinstance(fc, Forecaster)
+    data = read_checkpoint(tiny_checkpoint)
+    assert data["dt"] == pytest.approx(1 / 60, rel=1e-3) and data["history_length"] == fc.history_length == 6
+    assert data["state_dict"]["normalizer.delta_std"].shape == (23,) and data["train"]["minutes"] >= 0
+    q_hist, u_hist, u_future, q_future = _test_history(synthetic_dataset, fc.history_length)
+    gen = torch.Generator().manual_seed(0)
+    one = fc.one_step(q_hist, u_hist, u_future[:, 0], 5, generator=gen)
+    assert one.shape == (5, 3, 23) and torch.isfinite(one).all()
+    roll = fc.rollout(q_hist[0], u_hist[0], u_future[0], 4, generator=torch.Generator().manual_seed(1))
+    assert roll.shape == (4, 12, 23) and torch.isfinite(roll).all()
+    lower, upper = torch.as_tensor(fc.robot.lower, dtype=torch.float32), torch.as_tensor(fc.robot.upper, dtype=torch.float32)
+    assert (roll >= lower).all() and (roll <= upper).all()
+    assert (roll[0] - roll[1]).abs().max() > 0  # each trajectory samples its own path
+    again = fc.rollout(q_hist[0], u_hist[0], u_future[0], 4, generator=torch.Generator().manual_seed(1))
+    assert torch.equal(roll, again)
+    for solver in ("euler", "midpoint"):
+        out = fc.rollout(q_hist[0], u_hist[0], u_future[0, :2], 2, steps=3, solver=solver, truncate=True)
+        assert out.shape == (2, 2, 23) and torch.isfinite(out).all()
+    with pytest.raises(ValueError, match="q_hist"):
+        fc.one_step(q_hist[:, 1:], u_hist, u_future[:, 0], 2)
+
+
+def test_physics_only_checkpoint_is_deterministic(synthetic_dataset, tmp_path):
+    cfg = yaml.safe_load(TINY.read_text())
+    cfg["model"] = {"type": "physics"}
+    path = tmp_path / "physics.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    out = tmp_path / "physics.pt"
+    assert train_main(["--config", str(path), "--data", str(synthetic_dataset), "--out", str(out), "--no-progress"]) == 0
+    fc = load_forecaster(out)
+    assert isinstance(fc, PhysicsForecaster)
+    q_hist, u_hist, u_future, q_future = _test_history(synthetic_dataset, fc.history_length)
+    roll = fc.rollout(q_hist[0], u_hist[0], u_future[0], 3)
+    assert roll.shape == (3, 12, 23) and torch.equal(roll[0], roll[2])
+    # The reference follows the recorded motion far better than standing still.
+    err = (roll[0] - q_future[0]).abs().mean()
+    still = (q_hist[0, -1] - q_future[0]).abs().mean()
+    assert err < 0.5 * still
+
+
+def _write_bad(root: Path, kind: str) -> Path:
+    root.mkdir(parents=True)
+    default_robot().save_yaml(root / "robot.yaml")
+    rng = np.random.default_rng(5)
+    t, q, u = synthetic_execution(rng, steps=40)
+    names = None
+    if kind == "irregular":
+        t = t.copy()
+        t[20:] += 0.004  # one interval 24% long
+    if kind == "names":
+        names = [f"joint_{i}" for i in range(1, 23)] + ["elbow"]
+    write_execution_bag(root / "train" / "exec_000", t, q, u, names=names)
+    return root
+
+
+@pytest.mark.parametrize("kind, message", [("irregular", "irregular sampling"), ("names", "elbow")])
+def test_bad_bags_are_refused(tmp_path, kind, message, capsys):
+    root = _write_bad(tmp_path / kind, kind)
+    with pytest.raises(DatasetError, match=message):
+        load_split(root / "train", default_robot())
+    rc = train_main(["--config", str(TINY), "--data", str(root), "--out", str(tmp_path / "x.pt"), "--no-progress"])
+    assert rc == 2 and message in capsys.readouterr().err
+
+
+def test_checkpoint_refusals(tiny_checkpoint, tmp_path):
+    with pytest.raises(CheckpointError, match="not found"):
+        load_forecaster(tmp_path / "missing.pt")
+    corrupt = tmp_path / "corrupt.pt"
+    corrupt.write_bytes(tiny_checkpoint.read_bytes()[:1000])
+    with pytest.raises(CheckpointError, match="corrupt"):
+        load_forecaster(corrupt)
+    other = tmp_path / "other_robot"
+    other.mkdir()
+    robot = default_robot().to_dict()
+    robot["link_lengths_m"] = [x * 1.1 for x in robot["link_lengths_m"]]
+    (other / "robot.yaml").write_text(yaml.safe_dump(robot))
+    with pytest.raises(CheckpointError, match="another robot"):
+        load_forecaster(tiny_checkpoint, robot=other)
+
+
+def _weights(path: Path) -> dict:
+    return torch.load(path, map_location="cpu", weights_only=True)["model"]
+
+
+def test_fixed_seed_reproduces_and_resume_continues_exactly(synthetic_dataset, tmp_path):
+    cfg = ExperimentConfig.load(TINY)
+    full = Trainer(cfg, synthetic_dataset, tmp_path / "full.pt", progress=False, log=lambda m: None)
+    full.run()
+    first = Trainer(cfg, synthetic_dataset, tmp_path / "part.pt", progress=False, log=lambda m: None)
+    first.run(max_epochs=3)  # stops inside stage 2, after lambda_geo calibration
+    assert not (tmp_path / "part.pt").is_file() or read_checkpoint(tmp_path / "part.pt")["train"].get("epoch", 0) <= 3
+    resumed = Trainer(cfg, synthetic_dataset, tmp_path / "part.pt", resume=True, progress=False, log=lambda m: None)
+    assert resumed.epoch == 3
+    resumed.run()
+    a, b = _weights(state_path_for(tmp_path / "full.pt")), _weights(state_path_for(tmp_path / "part.pt"))
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    assert full.lambda_geo == resumed.lambda_geo and full.best_val == resumed.best_val
+    # --resume refuses a state written under another config.
+    cfg.train.lr *= 2
+    with pytest.raises(ValueError, match="another config"):
+        Trainer(cfg, synthetic_dataset, tmp_path / "part.pt", resume=True, progress=False, log=lambda m: None)
+
+
+DDP_SCRIPT = """
+import sys, torch
+torch.set_num_threads(1)
+from spirob_predictor.config import ExperimentConfig
+from spirob_predictor.training.trainer import Trainer
+cfg, data, out = ExperimentConfig.load(sys.argv[1]), sys.argv[2], sys.argv[3]
+trainer = Trainer(cfg, data, out + "/flow.pt", debug=True, progress=False)
+initial = {k: v.clone() for k, v in trainer.model.state_dict().items()}
+trainer.run()
+torch.save({"initial": initial, "final": trainer.model.state_dict(), "world": trainer.dist.world},
+           f"{out}/rank{trainer.dist.rank}.pt")
+trainer.dist.close()
+"""
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_data_parallel_ranks_stay_in_sync(synthetic_dataset, tmp_path):
+    script = tmp_path / "ddp_train.py"
+    script.write_text(DDP_SCRIPT)
+    env = {**os.environ, "MASTER_ADDR": "127.0.0.1", "OMP_NUM_THREADS": "1"}
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nnodes", "1", "--nproc_per_node", "2",
+           "--master_addr", "127.0.0.1", "--master_port", str(_free_port()), str(script), str(TINY),
+           str(synthetic_dataset), str(tmp_path)]
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    r0, r1 = (torch.load(tmp_path / f"rank{r}.pt", weights_only=True) for r in (0, 1))
+    assert r0["world"] == r1["world"] == 2
+    assert all(torch.equal(r0["final"][k], r1["final"][k]) for k in r0["final"])
+    assert any(not torch.equal(r0["final"][k], r0["initial"][k]) for k in r0["final"])
+    assert (tmp_path / "flow.pt").is_file()
