@@ -25,10 +25,15 @@ $(STAMP): requirements.txt constraints.txt $(foreach p,$(PKGS),src/$(p)/setup.py
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m spirob_predictor.demo --out demo_out
+	$(PY) -m spirob_sim.demo_shapes --out demo_out
 
 test: $(STAMP)
 	$(PY) -m pytest -n 2 test
+
+# The paper's comparison (issue 4): datasets, every model on both scenarios, evaluation, tables.
+# Resumable: finished models are skipped, so the work can be spread over several sessions.
+reproduce: $(STAMP)
+	$(PY) -m spirob_predictor.reproduce
 
 bench: $(STAMP)
 	for f in bench/bench_*.py; do $(PY) $$f || exit 1; done
