@@ -81,3 +81,29 @@ def test_command_player_refuses_a_bad_csv_with_exit_code_2(tmp_path):
     assert code == 2
     assert "row 3" in output or "row 2" in output
     assert ">= 0 N" in output
+
+
+def test_command_player_follows_sim_time():
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+
+    profile = get_profile("curl")
+    with TestNode() as test:
+        clock_pub = test.node.create_publisher(Clock, "/clock", 10)
+        commands = test.collect(JointState, "tendon_command", command_qos(1000))
+        diagnostics = test.collect(DiagnosticArray, "diagnostics", 10)
+        sim_ns = 500 * 10**9  # the simulated clock starts at 500 s
+        with NodeProcess("command_player", {"profile": "curl", "use_sim_time": True, "rate_hz": 50.0}) as node:
+            def tick():
+                nonlocal sim_ns
+                sim_ns += 10_000_000
+                clock_pub.publish(Clock(clock=Time(sec=sim_ns // 10**9, nanosec=sim_ns % 10**9)))
+                test.spin_for(0.01)
+                return len(commands) >= 20 and start_stamp(diagnostics) is not None
+            test.spin_until(tick, 20.0, "20 commands on sim time", node)
+            assert node.stop() == 0, node.output()
+    stamps = np.array([decode_tendon_command(m)[0] for m in commands])
+    assert stamps.min() >= 500.0 and stamps.max() <= sim_ns * 1e-9 + 1e-9  # sim time, not wall time
+    start = start_stamp(diagnostics)
+    tensions = np.stack([decode_tendon_command(m)[1] for m in commands])
+    np.testing.assert_allclose(tensions, profile(np.clip(stamps - start, 0, None)), atol=1e-4)

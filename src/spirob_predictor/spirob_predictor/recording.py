@@ -175,17 +175,24 @@ class BagPlayback:
         return (self.end_ns - self.start_ns) * 1e-9
 
     def messages(self) -> Iterator[tuple[str, int, bytes]]:
-        """(topic, log time ns, serialized data) in log-time order. BagError if truncated."""
+        """(topic, log time ns, serialized data) in log-time order.
+
+        BagError if the storage fails, or if fewer messages come out than metadata.yaml counts
+        (rosbags skips zeroed or damaged chunks silently; a replay must not)."""
+        expected = sum(t.count for t in self.topics)
+        count = 0
         try:
             with Reader(self.folder) as reader:
                 conns = [c for c in reader.connections if c.topic in self._topic_names]
                 for conn, stamp, data in reader.messages(connections=conns):
+                    count += 1
                     yield conn.topic, stamp, bytes(data)
-        except BagError:
-            raise
         except Exception as exc:
-            raise BagError(f"bag {self.folder} is unreadable (truncated or corrupt?): "
-                                 f"{type(exc).__name__}: {exc}") from None
+            raise BagError(f"bag {self.folder} is unreadable (truncated or corrupt?) after {count} messages: "
+                           f"{type(exc).__name__}: {exc}") from None
+        if count != expected:
+            raise BagError(f"bag {self.folder} is damaged: metadata counts {expected} messages on "
+                           f"{sorted(self._topic_names)}, only {count} could be read")
 
     def due_s(self, stamp_ns: int) -> float:
         """Seconds after the playback start at which the message logged at `stamp_ns` is due."""
