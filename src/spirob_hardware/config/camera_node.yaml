@@ -28,8 +28,8 @@
       max_detections: 60
     reconstructor:
       marker_sigma_px: 0.3
-      smoothness_weight: 0.3
+      smoothness_weight: 10.0   # joints without their own marker follow their neighbours
       temporal_weight: 0.05
       max_iterations: 12
-      tolerance_rad: 1.0e-6
+      tolerance_rad: 1.0e-4
       acquire_iterations: 60

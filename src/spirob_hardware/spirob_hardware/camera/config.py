@@ -108,10 +108,10 @@ class ReconstructorConfig:
     """
 
     marker_sigma_px: float = 0.3
-    smoothness_weight: float = 0.3
+    smoothness_weight: float = 10.0
     temporal_weight: float = 0.05
     max_iterations: int = 12
-    tolerance_rad: float = 1e-6
+    tolerance_rad: float = 1e-4
     acquire_iterations: int = 60
 
     def __post_init__(self) -> None:

@@ -9,7 +9,6 @@ the sub-pixel information that a binary centroid throws away.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
 import cv2
@@ -109,11 +108,13 @@ def _weighted_centroids(tophat: np.ndarray, labels: np.ndarray, blob_labels: np.
     dv = vs[:, :, None] - centres[:, 1, None, None]
     in_disc = (du ** 2 + dv ** 2 <= radius ** 2) & inside_image
     background = ~in_disc & (window_labels == 0) & inside_image
-    with warnings.catch_warnings():  # a window without background pixels has no floor: 0
-        warnings.simplefilter("ignore", RuntimeWarning)
-        floor = np.nanmedian(np.where(background, values, np.nan).reshape(len(centres), -1), axis=1)
-    peaks = values.reshape(len(centres), -1).max(axis=1)
-    floor = np.maximum(np.nan_to_num(floor), floor_fraction * peaks)[:, None, None]
+    # Median of each window's background pixels (lower median; none -> 0), without nanmedian's cost.
+    k = len(centres)
+    ordered = np.sort(np.where(background, values, np.inf).reshape(k, -1), axis=1)
+    count = background.reshape(k, -1).sum(axis=1)
+    floor = np.where(count > 0, ordered[np.arange(k), np.maximum(count - 1, 0) // 2], 0.0)
+    peaks = values.reshape(k, -1).max(axis=1)
+    floor = np.maximum(floor, floor_fraction * peaks)[:, None, None]
     own = in_disc & ((window_labels == blob_labels[:, None, None]) | (window_labels == 0))
     weights = np.where(own, np.clip(values - floor, 0.0, None), 0.0)
     total = weights.sum(axis=(1, 2))
