@@ -27,7 +27,8 @@ def test_player_replays_an_execution_with_its_stamps_in_order(tmp_path):
         joints = test.collect(JointState, "/spirob/joint_states", sensor_qos(1000))
         commands = test.collect(JointState, "/spirob/tendon_command", command_qos(1000))
         clock = test.collect(Clock, "/clock", 1000)
-        params = {"bag": str(bag), "rate": 3.0, "publish_clock": True, "start_delay_s": 1.0}
+        params = {"bag": str(bag), "rate": 3.0, "publish_clock": True, "wait_for_subscribers": 1,
+                  "start_delay_s": 0.2}
         with NodeProcess("player_node", params) as player:
             test.spin_until(lambda: not player.running(), 15.0, "the player to finish")
             assert player.wait() == 0, player.output()
@@ -47,7 +48,9 @@ def test_player_loops_until_interrupted(tmp_path):
     bag, t, _, _ = execution(tmp_path, steps=30)
     with TestNode() as test:
         joints = test.collect(JointState, "/spirob/joint_states", sensor_qos(1000))
-        with NodeProcess("player_node", {"bag": str(bag), "rate": 5.0, "loop": True, "start_delay_s": 1.0}) as player:
+        test.collect(JointState, "/spirob/tendon_command", command_qos(1000))  # the player waits for both
+        with NodeProcess("player_node", {"bag": str(bag), "rate": 5.0, "loop": True, "wait_for_subscribers": 1,
+                                         "start_delay_s": 0.2}) as player:
             test.spin_until(lambda: len(joints) >= 3 * len(t), 15.0, "three passes", player)
             assert player.stop() == 0, player.output()
     stamps = np.array([stamp_to_nanoseconds(m.header.stamp) for m in joints[:3 * len(t)]]) * 1e-9

@@ -44,7 +44,7 @@ class PlayerNode(Node):
         self.start_delay_s = self._param("start_delay_s", 1.0, "wait this long before the first message, so "
                                          "subscribers can connect (s)")
         self.wait_for_subscribers = self._param(
-            "wait_for_subscribers", 0, "before starting, wait until every replayed topic has this many subscribers")
+            "wait_for_subscribers", 0, "before starting, wait until every replayed topic (and /clock) has this many subscribers")
         depth = self._param("qos_depth", 1000, "publisher queue depth (reliable)")
         diagnostics_s = self._param("diagnostics_period_s", 1.0, "diagnostics period (s)")
         if not bag:
@@ -79,8 +79,8 @@ class PlayerNode(Node):
         """Publish every message at its time (spinning in between); once, or forever with `loop`."""
         if self.wait_for_subscribers:
             self.get_logger().info(f"waiting for {self.wait_for_subscribers} subscriber(s) on every topic")
-            while any(pub.get_subscription_count() < self.wait_for_subscribers
-                      for pub in self.publishers_by_topic.values()):
+            publishers = [*self.publishers_by_topic.values(), *([self.clock_pub] if self.clock_pub else [])]
+            while any(pub.get_subscription_count() < self.wait_for_subscribers for pub in publishers):
                 executor.spin_once(timeout_sec=0.05)
         start = time.monotonic() + self.start_delay_s
         while True:
