@@ -153,7 +153,8 @@ def main() -> int:
     for name, r in rows:
         print(f"{name:<24} {r['lost']:>5} {r['wrong_id']:>7} {r['marker_mean_mm']:>7.3f} / {r['marker_p95_mm']:<6.3f} "
               f"{r['angle_rms_deg']:>6.2f} / {r['angle_max_deg']:<6.2f} {r['link_rms_mm']:>7.3f} / "
-              f"{r['link_rms_worst_frame_mm']:<7.3f} {r['ms_mean']:>5.2f} / {r['ms_p95']:>5.2f} / {r['ms_max']:<6.2f} {r['cpu_ms_mean']:>7.2f}")
+              f"{r['link_rms_worst_frame_mm']:<7.3f} {r['ms_mean']:>5.2f} / {r['ms_p95']:>5.2f} / {r['ms_max']:<6.2f} "
+              f"{r['cpu_ms_mean']:>7.2f}")
     full, hidden = rows[0][1], rows[1][1]
     goals = [("link-centre RMS <= 1 mm (all markers)", full["link_rms_mm"] <= 1.0),
              ("<= 10 ms per frame (mean, all markers)", full["ms_mean"] <= 10.0),

@@ -40,7 +40,7 @@ class CameraNode(Node):
         p = self._param
         calibration_file = p("calibration_file", "", "camera calibration YAML ('' = spirob_description's)")
         device = str(p("device", "", "cv2.VideoCapture index or video file; '' = subscribe to camera/image_raw"))
-        self.rate_hz = float(p("rate_hz", 20.0, "camera rate (Hz): device grab rate; images closer in time are skipped"))
+        self.rate_hz = float(p("rate_hz", 20.0, "camera rate (Hz): device grab rate; faster images are skipped"))
         # A parameter file's `initial_q: []` arrives as "not set" (None).
         initial_q = list(p("initial_q", [], "known start configuration (23 rad); [] = acquire from the image") or [])
         self.frame_id = str(p("frame_id", BASE_FRAME, "frame of the published markers"))
