@@ -125,7 +125,6 @@ class CameraPipeline:
         if len(detections) < tracker.min_valid_markers:
             return None, f"lost: {len(detections)} marker-like blobs (< {tracker.min_valid_markers})"
         xy = self.calibration.pixel_to_base(detections.uv)
-        tracked = None
         if self._trusted:
             q_pred = self._predict(stamp_s)
             tracked = self._track(detections.uv, xy, q_pred)
