@@ -142,7 +142,7 @@ def test_cvae_free_bits_floor_the_kl_penalty():
     assert (kl >= 0).all() and kl.shape == (8, 4)
     floored = torch.clamp(kl.mean(0), min=0.5).sum()
     assert float(head.loss(z, c, torch.Generator().manual_seed(0)).detach()) == pytest.approx(
-        float((nll.mean() + floored) / D), rel=1e-5)
+        float((nll.mean() + floored).detach() / D), rel=1e-5)
     assert float(floored) >= 4 * 0.5
 
 

@@ -1,0 +1,419 @@
+"""The paper's simulation comparison by one command: datasets, training, evaluation, tables.
+
+    python -m spirob_predictor.reproduce [--scenarios friction_variation,actuation_disturbance]
+        [--models flow,cvae,diffusion,flow_short_history,flow_no_physics] [--quick]
+        [--data SCENARIO=FOLDER ...] [--results results] [--force]
+
+Per scenario: generate the dataset with ``spirob-dataset`` (skipped when the folder already
+holds robot.yaml and train/dev/test, or when ``--data`` names a folder of your own bags).
+Per model and scenario: train (``spirob-train``'s Trainer, config ``config/train/<base>.yaml``;
+the ablations are the Flow config with one override each, so nothing else can differ), then
+evaluate (``spirob-evaluate``) into ``results/<model>_<scenario>/``, measure Table V's timings
+into its ``timing.json`` and finally regenerate the tables (``spirob-tables``' code) into
+``results/README-tables.md``. A model whose checkpoint, training record, metrics and timing
+exist for the same effective config is skipped, so training can be spread over sessions; an
+interrupted training resumes from its state file. Every trained configuration is appended to
+``results/tuning.json`` / ``tuning.md`` (what was tried per model). All seeds are fixed.
+
+``--quick`` runs the ``*_tiny.yaml`` configs for a few steps (``--debug`` training) on small
+datasets: a smoke test of the whole pipeline in about a minute, not results.
+Exit codes: 0 done, 2 bad arguments or inputs (a message says which), 1 a stage failed.
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import datetime as _dt
+import hashlib
+import json
+import shlex
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+import torch
+import yaml
+
+from spirob_description import forward_kinematics
+from spirob_msgs_py.bags import read_bag_arrays
+
+from .checkpoint import load_forecaster
+from .config import ConfigError, ExperimentConfig
+from .evaluation import cli
+from .evaluation.tables import SCENARIOS, write_tables
+from .training.trainer import Trainer, state_path_for
+
+SIM_SCENARIOS = ("friction_variation", "actuation_disturbance")
+#: Table-level model name -> (base config name, overrides of the base config).
+MODELS: dict[str, tuple[str, dict]] = {
+    "flow": ("flow", {}),
+    "cvae": ("cvae", {}),
+    "diffusion": ("diffusion", {}),
+    "flow_short_history": ("flow", {"data": {"history_steps": 2}}),
+    "flow_no_physics": ("flow", {"model": {"use_physics": False}}),
+}
+#: train.* keys that make up the training budget: equal for every model (checked).
+BUDGET_KEYS = ("seed", "batch_size", "stage1_epochs", "rollout_windows", "rollout_epochs", "rollout_steps_per_epoch",
+               "rollout_batch", "rollout_samples", "rollout_sample_steps", "val_starts", "val_horizon", "val_samples",
+               "val_sample_steps", "debug_steps")
+#: Table V's timing setup: 64 states / trajectories, 300 transitions.
+TIMING_SAMPLES, TIMING_HORIZON = 64, 300
+
+
+class ReproduceError(Exception):
+    """Bad arguments or inputs; reported with exit code 2."""
+
+
+@dataclass
+class Settings:
+    """One reproduce run (the parsed command line)."""
+
+    scenarios: list[str]
+    models: list[str]
+    quick: bool = False
+    bags: Path = Path("bags")
+    results: Path = Path("results")
+    checkpoints: Path = Path("bags/checkpoints")
+    config_dir: Path = Path("config/train")
+    data: dict[str, Path] = field(default_factory=dict)
+    force: bool = False
+    seed: int = 0
+    samples: int = 64
+    counts: tuple[int, int, int] = (64, 16, 32)
+    progress: bool = True
+
+    @property
+    def suffix(self) -> str:
+        return "_tiny" if self.quick else ""
+
+
+# --- configs ---------------------------------------------------------------------------
+def _merge(base: dict, overrides: dict) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in overrides.items():
+        out[key] = _merge(out.get(key) or {}, value) if isinstance(value, dict) else value
+    return out
+
+
+def config_sha(config_dict: dict) -> str:
+    return hashlib.sha256(json.dumps(config_dict, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def model_config(settings: Settings, model: str, scenario: str):
+    """(ExperimentConfig, config file) of ``model``: its base file plus the model's overrides."""
+    base, overrides = MODELS[model]
+    path = settings.config_dir / f"{base}{settings.suffix}.yaml"
+    try:
+        raw = ExperimentConfig.load(path).to_dict()
+        cfg = ExperimentConfig.from_dict(_merge(raw, {**overrides, "name": f"{model}_{scenario}"}), str(path))
+    except ConfigError as exc:
+        raise ReproduceError(str(exc)) from None
+    return cfg, path
+
+
+def check_budgets(settings: Settings, scenario: str) -> None:
+    """Every model must train with the Flow's budget (epochs, steps, batches, samples)."""
+    reference, ref_path = model_config(settings, "flow", scenario)
+    for model in settings.models:
+        cfg, path = model_config(settings, model, scenario)
+        differ = [k for k in BUDGET_KEYS if getattr(cfg.train, k) != getattr(reference.train, k)]
+        if differ:
+            raise ReproduceError(f"{path} trains with another budget than {ref_path}: train.{differ} differ "
+                                 f"({[getattr(cfg.train, k) for k in differ]} vs "
+                                 f"{[getattr(reference.train, k) for k in differ]}); every model gets the same budget")
+
+
+# --- stages ----------------------------------------------------------------------------
+def _complete_dataset(folder: Path) -> bool:
+    return (folder / "robot.yaml").is_file() and all((folder / s).is_dir() for s in ("train", "dev", "test"))
+
+
+def ensure_dataset(settings: Settings, scenario: str, log: Callable[[str], None]) -> Path:
+    """The dataset folder of ``scenario``: the user's (``--data``), an existing one, or generated."""
+    if scenario in settings.data:
+        folder = settings.data[scenario]
+        if not _complete_dataset(folder):
+            raise ReproduceError(f"--data {scenario}={folder}: need robot.yaml and train/, dev/, test/ bag folders")
+        return folder
+    folder = settings.bags / (f"quick_{scenario}" if settings.quick else scenario)
+    if _complete_dataset(folder):
+        log(f"[{scenario}] dataset {folder} exists: kept")
+        return folder
+    if scenario not in SIM_SCENARIOS:
+        raise ReproduceError(f"no dataset for scenario {scenario!r}: pass --data {scenario}=FOLDER")
+    exe = shutil.which("spirob-dataset") or shutil.which("spirob-dataset", path=str(Path(sys.executable).parent))
+    if exe is None:
+        raise ReproduceError("spirob-dataset is not installed (package spirob_sim); generate the dataset or pass "
+                             f"--data {scenario}=FOLDER")
+    train, dev, test = settings.counts
+    cmd = [exe, "--scenario", scenario, "--out", str(folder), "--train", str(train), "--dev", str(dev),
+           "--test", str(test), "--seed", str(settings.seed)]
+    log(f"[{scenario}] generating dataset: {shlex.join(cmd)}")
+    if subprocess.run(cmd).returncode != 0 or not _complete_dataset(folder):
+        raise RuntimeError(f"spirob-dataset failed for {scenario} (command: {shlex.join(cmd)})")
+    return folder
+
+
+def _read_json(path: Path) -> dict | None:
+    try:
+        return json.loads(path.read_text()) if path.is_file() else None
+    except json.JSONDecodeError:
+        return None
+
+
+def train_model(settings: Settings, cfg, data: Path, checkpoint: Path, record_path: Path,
+                log: Callable[[str], None]) -> dict:
+    """Train (resuming an interrupted run of the same config) and write the training record."""
+
+    resume = state_path_for(checkpoint).is_file() and not settings.force
+    t0 = time.time()
+    try:
+        trainer = Trainer(cfg, data, checkpoint, debug=settings.quick, resume=resume, progress=settings.progress, log=log)
+    except ConfigError:
+        if not resume:
+            raise
+        log(f"state {state_path_for(checkpoint)} is from another config: training afresh")
+        trainer = Trainer(cfg, data, checkpoint, debug=settings.quick, resume=False, progress=settings.progress,
+                          log=log)
+    setup_s = time.time() - t0
+    try:
+        summary = trainer.run()
+    finally:
+        trainer.dist.close()
+    epoch_s = sum(float(h.get("seconds", 0.0)) for h in summary.get("history", []))
+    record = {"config_sha": config_sha(cfg.to_dict()), "model_type": cfg.model.type,
+              "parameters": int(summary.get("parameters", 0)),
+              "training_min": (setup_s + epoch_s) / 60, "best_dev_es_mm": summary.get("best_dev_es_mm"),
+              "epochs": len(summary.get("history", [])), "debug": settings.quick,
+              "finished": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+              "torch_threads": torch.get_num_threads(), "config": cfg.to_dict()}
+    record_path.parent.mkdir(parents=True, exist_ok=True)
+    record_path.write_text(json.dumps(record, indent=2))
+    return record
+
+
+def evaluate_model(settings: Settings, cfg, data: Path, checkpoint: Path, out: Path, scenario: str,
+                   physics: bool = False) -> None:
+    """spirob-evaluate on the test split; ``physics``: the checkpoint's fitted reference alone."""
+
+    argv = ["--checkpoint", str(checkpoint), "--data", str(data / "test"), "--out", str(out),
+            "--samples", str(settings.samples), "--steps", str(cfg.sampling.steps), "--solver", cfg.sampling.solver,
+            "--seed", str(settings.seed)]
+    if cfg.sampling.truncate:
+        argv.append("--truncate")
+    if physics:
+        argv.append("--physics")
+    if settings.quick:
+        argv += ["--queries", "3"]
+    if scenario == "physical":
+        argv += ["--cov-reg-mm", "0.556", "--rmse-per-repeat"]
+    if not settings.progress:
+        argv.append("--no-progress")
+    if cli.run(argv) != 0:
+        raise RuntimeError(f"spirob-evaluate failed: spirob-evaluate {shlex.join(argv)}")
+
+
+def _median_seconds(fn: Callable[[], object], repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        tic = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - tic)
+    return float(np.median(times))
+
+
+def measure_timing(checkpoint: Path, data: Path, n_samples: int = TIMING_SAMPLES, horizon: int = TIMING_HORIZON,
+                   repeats: int = 5, seed: int = 0) -> dict:
+    """Table V: next-step latency (ms) for ``n_samples`` states from one measured history
+    (median of ``repeats`` after a warm-up) and the wall time (s) of ``n_samples`` x ``horizon``
+    recursive trajectories, both including conditioning, sampling and forward kinematics."""
+    forecaster = load_forecaster(checkpoint)
+    bags = sorted(p for p in (data / "test").iterdir() if (p / "metadata.yaml").is_file())
+    arrays = read_bag_arrays(bags[0], joint_names=list(forecaster.robot.joint_names))
+    length = forecaster.history_length
+    q = torch.as_tensor(arrays.q, dtype=torch.float32)
+    u = torch.as_tensor(arrays.u, dtype=torch.float32)
+    q_hist, u_hist = q[1:length + 1], u[:length]
+    u_future = u[length:length + horizon]
+    if len(u_future) < horizon:  # hold the last command beyond the recording
+        u_future = torch.cat([u_future, u_future[-1:].expand(horizon - len(u_future), 2)])
+    generator = torch.Generator().manual_seed(seed)
+
+    def next_step():
+        forward_kinematics(forecaster.one_step(q_hist[None], u_hist[None], u_future[:1], n_samples, generator)[:, 0],
+                           forecaster.robot)
+
+    def five_seconds():
+        forward_kinematics(forecaster.rollout(q_hist, u_hist, u_future, n_samples, generator), forecaster.robot)
+
+    next_step()  # warm-up
+    model = getattr(forecaster, "model", None)
+    return {"next_step_ms": 1e3 * _median_seconds(next_step, repeats),
+            "rollout_5s_s": _median_seconds(five_seconds, 1),
+            "n_samples": n_samples, "horizon_steps": horizon, "device": "cpu",
+            "torch_threads": torch.get_num_threads(), "steps": getattr(forecaster, "steps", None),
+            "solver": getattr(forecaster, "solver", None),
+            **({"n_params": sum(p.numel() for p in model.parameters())} if model is not None else {})}
+
+
+# --- tuning log --------------------------------------------------------------------------
+def update_tuning_log(results: Path, model: str, scenario: str, config_file: Path, record: dict) -> None:
+    """Append one trained configuration to results/tuning.json and re-render tuning.md."""
+    log_path = results / "tuning.json"
+    entries = (_read_json(log_path) or {}).get("entries", [])
+    entry = {"model": model, "scenario": scenario, "config_file": str(config_file), "config_sha": record["config_sha"],
+             "parameters": record["parameters"], "training_min": round(record["training_min"], 3),
+             "best_dev_es_mm": record["best_dev_es_mm"], "debug": record["debug"], "finished": record["finished"],
+             "model_section": record["config"]["model"],
+             "optimiser": {k: record["config"]["train"][k] for k in ("lr", "weight_decay", "grad_clip")}}
+    entries = [e for e in entries if (e["model"], e["scenario"], e["config_sha"]) !=
+               (model, scenario, record["config_sha"])] + [entry]
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    log_path.write_text(json.dumps({"entries": entries}, indent=2))
+    lines = ["# Configurations tried per model", "",
+             "Written by `python -m spirob_predictor.reproduce` (one row per trained configuration; "
+             "`results/tuning.json` holds the full model sections). Every model trains with the Flow's budget "
+             f"(train.{{{', '.join(BUDGET_KEYS)}}} equal, checked before training); only the generative head, or "
+             "for the ablations the one ablated input, differs.", ""]
+    for name in MODELS:
+        rows = [e for e in entries if e["model"] == name]
+        if not rows:
+            continue
+        shas = sorted({e["config_sha"] for e in rows})
+        lines += [f"## {name}: {len(shas)} configuration(s) tried", "",
+                  "| scenario | config | sha | params | lr | train (min) | best dev ES (mm) | debug | finished |",
+                  "|---|---|---|---:|---:|---:|---:|---|---|"]
+        for e in rows:
+            dev = e["best_dev_es_mm"]
+            lines.append(f"| {e['scenario']} | `{e['config_file']}` | {e['config_sha']} | {e['parameters']:,} | "
+                         f"{e['optimiser']['lr']:g} | {e['training_min']:.2f} | "
+                         f"{'n/a' if dev is None else f'{dev:.3f}'} | {e['debug']} | {e['finished']} |")
+        lines.append("")
+    (results / "tuning.md").write_text("\n".join(lines))
+
+
+# --- the run -----------------------------------------------------------------------------
+def run_one(settings: Settings, model: str, scenario: str, data: Path, log: Callable[[str], None]) -> str:
+    """Train, evaluate and time one model on one scenario; returns what was done."""
+    cfg, config_file = model_config(settings, model, scenario)
+    name = f"{model}_{scenario}"
+    out = settings.results / name
+    checkpoint = settings.checkpoints / f"{name}.pt"
+    record_path = out / "training.json"
+    sha = config_sha(cfg.to_dict())
+    record = _read_json(record_path)
+    trained = (not settings.force and checkpoint.is_file() and record is not None
+               and record.get("config_sha") == sha and record.get("debug") == settings.quick)
+    evaluated = trained and (out / "metrics.json").is_file() and (out / "timing.json").is_file()
+    if evaluated:
+        log(f"[{name}] checkpoint and results exist for config {sha}: skipped")
+        return "skipped"
+    if not trained:
+        if record is not None and record.get("config_sha") != sha:
+            log(f"[{name}] config changed ({record.get('config_sha')} -> {sha}): retraining")
+        log(f"[{name}] training {config_file} ({'quick' if settings.quick else 'full'}) -> {checkpoint}")
+        record = train_model(settings, cfg, data, checkpoint, record_path, log)
+        update_tuning_log(settings.results, model, scenario, config_file, record)
+        log(f"[{name}] trained in {record['training_min']:.2f} min, {record['parameters']:,} parameters")
+    log(f"[{name}] evaluating on {data / 'test'} -> {out}")
+    evaluate_model(settings, cfg, data, checkpoint, out, scenario)
+    horizon = 20 if settings.quick else TIMING_HORIZON
+    timing = measure_timing(checkpoint, data, horizon=horizon, seed=settings.seed)
+    timing["training_min"] = record["training_min"]
+    (out / "timing.json").write_text(json.dumps(timing, indent=2))
+    (out / "config.yaml").write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
+    log(f"[{name}] next step {timing['next_step_ms']:.2f} ms ({TIMING_SAMPLES} states), "
+        f"{timing['n_samples']} x {horizon} rollout {timing['rollout_5s_s']:.2f} s")
+    if model == "flow":  # Table III's deterministic physics-reference row, from the Flow's fit
+        log(f"[physics_{scenario}] evaluating the Flow checkpoint's fitted physics reference")
+        evaluate_model(settings, cfg, data, checkpoint, settings.results / f"physics_{scenario}", scenario, physics=True)
+    return "trained and evaluated" if not trained else "evaluated"
+
+
+def reproduce(settings: Settings, log: Callable[[str], None] = print) -> dict[str, str]:
+    """Every (model, scenario) of ``settings``, then the tables; returns {name: what was done}."""
+    torch.manual_seed(settings.seed)
+    for scenario in settings.scenarios:
+        check_budgets(settings, scenario)
+    done = {}
+    for scenario in settings.scenarios:
+        data = ensure_dataset(settings, scenario, log)
+        for model in settings.models:
+            done[f"{model}_{scenario}"] = run_one(settings, model, scenario, data, log)
+    tables = write_tables(settings.results, settings.results / "README-tables.md")
+    log(f"tables -> {tables}")
+    return done
+
+
+def _csv(value: str, known: Sequence[str], what: str) -> list[str]:
+    items = [v.strip() for v in value.split(",") if v.strip()]
+    unknown = [v for v in items if v not in known]
+    if unknown or not items:
+        raise argparse.ArgumentTypeError(f"unknown {what} {unknown or value!r}; known: {', '.join(known)}")
+    return items
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m spirob_predictor.reproduce", description=__doc__.split("\n\n")[0])
+    p.add_argument("--scenarios", type=lambda v: _csv(v, list(SCENARIOS), "scenario"), default=list(SIM_SCENARIOS),
+                   help="comma-separated (default: both simulated scenarios)")
+    p.add_argument("--models", type=lambda v: _csv(v, list(MODELS), "model"), default=list(MODELS),
+                   help=f"comma-separated (default: {','.join(MODELS)})")
+    p.add_argument("--quick", action="store_true", help="tiny configs, a few steps, small datasets (smoke test)")
+    p.add_argument("--data", action="append", default=[], metavar="SCENARIO=FOLDER",
+                   help="use this dataset folder (robot.yaml, train/, dev/, test/) instead of generating one")
+    p.add_argument("--bags", type=Path, default=Path("bags"), help="where generated datasets go")
+    p.add_argument("--results", type=Path, default=Path("results"), help="results folder (tables, per-model folders)")
+    p.add_argument("--checkpoints", type=Path, default=None, help="checkpoint folder (default: <bags>/checkpoints)")
+    p.add_argument("--config-dir", type=Path, default=Path("config/train"), help="training configs")
+    p.add_argument("--force", action="store_true", help="retrain and re-evaluate even where results exist")
+    p.add_argument("--seed", type=int, default=0, help="dataset and evaluation seed")
+    p.add_argument("--samples", type=int, default=None, help="K trajectories in evaluation (default 64; quick 8)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    return p
+
+
+def settings_from_args(args: argparse.Namespace) -> Settings:
+    data = {}
+    for item in args.data:
+        scenario, sep, folder = item.partition("=")
+        if not sep or not folder:
+            raise ReproduceError(f"--data expects SCENARIO=FOLDER, got {item!r}")
+        data[scenario] = Path(folder)
+    unused = sorted(set(data) - set(args.scenarios))
+    if unused:
+        raise ReproduceError(f"--data names scenarios {unused} that --scenarios {args.scenarios} does not run")
+    samples = args.samples if args.samples is not None else (8 if args.quick else 64)
+    if samples < 2:
+        raise ReproduceError(f"--samples must be >= 2, got {samples}")
+    if not args.config_dir.is_dir():
+        raise ReproduceError(f"config folder {args.config_dir} does not exist (run from the repository root)")
+    return Settings(scenarios=args.scenarios, models=args.models, quick=args.quick, bags=args.bags,
+                    results=args.results, checkpoints=args.checkpoints or args.bags / "checkpoints",
+                    config_dir=args.config_dir, data=data, force=args.force, seed=args.seed, samples=samples,
+                    counts=(4, 2, 4) if args.quick else (64, 16, 32), progress=not args.no_progress)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        settings = settings_from_args(args)
+        done = reproduce(settings)
+    except (ReproduceError, ValueError, FileNotFoundError) as exc:  # incl. ConfigError, DatasetError
+        print(f"reproduce: error: {exc}", file=sys.stderr)
+        return 2
+    except RuntimeError as exc:
+        print(f"reproduce: failed: {exc}", file=sys.stderr)
+        return 1
+    for name, what in done.items():
+        print(f"{name}: {what}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
