@@ -1,13 +1,10 @@
 """The camera pipeline on frames rendered by spirob_sim's MuJoCo camera (the real renderer the
 sim node publishes): joint angles of a simulated curl reconstructed within the goals."""
 import numpy as np
-import pytest
-
 from spirob_description import forward_kinematics, get_profile, marker_positions
 from spirob_hardware.camera import CameraPipeline
 from spirob_hardware.camera.image import image_to_gray
-
-simulator = pytest.importorskip("spirob_sim.simulator")
+from spirob_sim import simulator
 
 
 def test_pipeline_tracks_a_rendered_simulated_curl():
