@@ -107,3 +107,12 @@ def test_command_player_follows_sim_time():
     start = start_stamp(diagnostics)
     tensions = np.stack([decode_tendon_command(m)[1] for m in commands])
     np.testing.assert_allclose(tensions, profile(np.clip(stamps - start, 0, None)), atol=1e-4)
+
+
+def test_command_player_refuses_bad_parameters_with_exit_code_2():
+    code, output = run_node("command_player", {"rate_hz": 60})  # an integer where a double is declared
+    assert code == 2 and "rate_hz" in output and "DOUBLE" in output
+    code, output = run_node("command_player", {"profile": "no_such_profile"})
+    assert code == 2 and "unknown command profile 'no_such_profile'" in output
+    code, output = run_node("command_player", {"plan_rate_hz": 500.0})
+    assert code == 2 and "plan_rate_hz" in output

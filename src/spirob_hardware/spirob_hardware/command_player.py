@@ -12,6 +12,7 @@ import sys
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -99,7 +100,7 @@ def main(args=None) -> int:
     rclpy.init(args=args)
     try:
         node = CommandPlayer()
-    except (ValueError, KeyError, FileNotFoundError) as err:
+    except (ValueError, KeyError, FileNotFoundError, ParameterException) as err:
         print(f"command_player: {err.args[0] if isinstance(err, KeyError) else err}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2

@@ -15,6 +15,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
@@ -107,7 +108,7 @@ def main(args=None) -> int:
     rclpy.init(args=args)
     try:
         node = EnsembleMonitor()
-    except ValueError as err:
+    except (ValueError, ParameterException) as err:
         print(f"ensemble_monitor: {err}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2

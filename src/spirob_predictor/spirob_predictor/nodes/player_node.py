@@ -17,6 +17,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -118,7 +119,7 @@ def main(args=None) -> int:
     rclpy.init(args=args)
     try:
         node = PlayerNode()
-    except (ValueError, OSError) as err:  # BagError is a ValueError
+    except (ValueError, OSError, ParameterException) as err:  # BagError is a ValueError
         print(f"player_node: {err}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2

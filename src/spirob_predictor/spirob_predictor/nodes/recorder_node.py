@@ -20,6 +20,7 @@ import time
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -149,7 +150,7 @@ def main(args=None) -> int:
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     try:
         node = RecorderNode()
-    except (ValueError, OSError) as err:  # BagError is a ValueError
+    except (ValueError, OSError, ParameterException) as err:  # BagError is a ValueError
         print(f"recorder_node: {err}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
