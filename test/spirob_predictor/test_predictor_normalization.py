@@ -78,3 +78,12 @@ def test_config_errors_name_the_bad_value(tmp_path):
     bad.write_text("model:\n  hiden: 3\n")
     with pytest.raises(ConfigError, match="hiden"):
         ExperimentConfig.load(bad)
+
+
+def test_variant_configs_override_only_what_differs():
+    base = ExperimentConfig.load(CONFIGS / "flow.yaml")
+    short = ExperimentConfig.load(CONFIGS / "flow_short_history.yaml")
+    no_physics = ExperimentConfig.load(CONFIGS / "flow_no_physics.yaml")
+    assert short.data.history_length(1 / 60) == 2 and base.data.history_length(1 / 60) == 30
+    assert not no_physics.model.use_physics and base.model.use_physics
+    assert short.model == base.model and no_physics.train == base.train

@@ -58,11 +58,12 @@ class Trainer:
     """One run of ``spirob-train``. ``run()`` trains and returns a summary dict."""
 
     def __init__(self, cfg: ExperimentConfig, data_root: str | Path, out: str | Path, *, debug: bool = False,
-                 resume: bool = False, progress: bool = True, log: Callable[[str], None] = print) -> None:
+                 resume: bool = False, progress: bool = True, log: Callable[[str], None] | None = None) -> None:
         self.cfg, self.debug, self.progress = cfg, debug, progress
         self.out = Path(out)
         self.state_path = state_path_for(self.out)
         self.dist = DistContext.from_env()
+        log = log or (lambda msg: print(msg, flush=True))
         self.log = log if self.dist.is_main else (lambda _msg: None)
         if self.dist.active:
             torch.set_num_threads(max(1, torch.get_num_threads() // self.dist.world))

@@ -1,0 +1,51 @@
+# The paper-size Flow predictor (about 2.2 M parameters), sized for this project's 2-core CPU
+# budget (one scenario, 64 x 6 s executions at 60 Hz, in about 12-15 min).
+# Departures from the paper forced by CPU time are marked "CPU:".
+name: flow
+data:
+  history_s: 0.5            # 30 samples at 60 Hz (the paper's 0.5-s history)
+physics:
+  substeps: 4
+  fit: true
+  fit_transitions: 2000
+  fit_rounds: 2
+model:
+  type: flow
+  use_physics: true
+  gru_hidden: 192           # one GRU layer: the recurrent pass over L = 30 dominates training cost
+  gru_layers: 1
+  cond_dim: 256
+  cond_hidden: 704
+  cond_layers: 3
+  head_hidden: 384
+  head_layers: 4
+  time_embed_dim: 64
+sampling:
+  steps: 40                 # the paper: 40 Euler steps per transition at inference
+  solver: euler
+  truncate: false           # true for physical data (the paper's [-1, 1] rejection sampling)
+train:
+  seed: 0
+  batch_size: 256
+  lr: 0.001
+  weight_decay: 1.0e-5
+  grad_clip: 1.0
+  min_lr_scale: 0.1
+  rollout_lr_scale: 0.3
+  stage1_epochs: 40         # CPU: fewer epochs than a GPU run would use
+  rollout_windows: [4, 8, 16, 30]  # CPU: windows up to 30 transitions (0.5 s), not 5 s
+  rollout_epochs: 1
+  rollout_steps_per_epoch: 50
+  rollout_batch: 32
+  rollout_samples: 4        # K rollouts per history in the geometric Energy Score
+  rollout_sample_steps: 4   # CPU: 4 Euler steps inside training rollouts (the paper: 40)
+  geo_weights: {body: 1.0, ee: 0.5, terminal: 0.5, motion: 0.5}
+  lambda_geo: null          # calibrated from training-set gradient norms
+  geo_grad_ratio: 1.0
+  calibration_batches: 4
+  val_starts: 16
+  val_horizon: 60
+  val_samples: 8
+  val_sample_steps: 10      # CPU: dev validation with 10 Euler steps
+  debug_steps: 3
+  log_every: 10
