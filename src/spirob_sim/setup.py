@@ -25,6 +25,7 @@ setup(
     entry_points={
         'console_scripts': [
             'spirob-dataset = spirob_sim.dataset:main',
+            'sim_node = spirob_sim.sim_node:main',
         ],
     },
 )

@@ -1,0 +1,217 @@
+"""`ros2 run spirob_sim sim_node`: the MuJoCo SpiRob as a ROS 2 node (default namespace /spirob).
+
+Steps spirob_sim.Simulator one sampling interval (1/60 s) at a time, paced by the wall clock
+(`real_time_factor`, 0 = as fast as possible; with `publish_clock` the simulated time goes out
+on /clock for nodes running with use_sim_time). After every step it publishes, all with the
+same stamp = `start_time_s` + simulated time of the measurement:
+- `joint_states` (joint_1..joint_23: position, velocity),
+- `tendon_state` (tendon_1, tendon_2: position = tendon length m, velocity m/s, effort = the
+  nominal tension applied over the last step; never the hidden disturbed tension),
+- `markers` (ground-truth PointCloud2, id = index in the robot's marker list, all valid),
+- every n-th step, with `publish_camera`, `camera/image_raw` (rgb8 640x480, top-down).
+It applies the latest valid `tendon_command`; a missing or stale one is held, then decays to
+the pretension (spirob_sim.sim_runtime.CommandHold). Rejected commands, command age, pacing
+and step time are reported on `diagnostics`.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import fields
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import Image, JointState, PointCloud2
+from std_msgs.msg import Header
+
+from spirob_description import TENDON_NAMES
+from spirob_msgs_py import topics
+from spirob_msgs_py.codecs import (RCLPY, decode_tendon_command, encode_joint_state, encode_markers,
+                                   seconds_to_nanoseconds)
+from spirob_msgs_py.qos import command_qos, sensor_qos
+
+from .scenarios import load_scenario
+from .sim_runtime import CommandHold, CommandHoldConfig, SimNodeConfig, StepPacer
+from .simulator import SimState, Simulator
+
+
+class SimNode(Node):
+    """Steady-clock tick -> due steps -> Simulator.step(held command) -> publish; diagnostics."""
+
+    def __init__(self) -> None:
+        super().__init__("sim_node", namespace=topics.NAMESPACE)
+        self.config = cfg = SimNodeConfig(**{f.name: self._param(f.name, f.default, f.metadata["description"])
+                                             for f in fields(SimNodeConfig)})
+        self.sim = Simulator(load_scenario(cfg.scenario), cfg.seed)
+        state = self.restart()
+        self.pacer = StepPacer(self.sim.dt, cfg.real_time_factor)
+        self.camera_every = cfg.camera_every(self.sim.scenario.sample_rate_hz)
+        self.start_time_s = cfg.start_time_s if cfg.start_time_s >= 0 else time.time()
+        self.marker_ids = np.arange(len(self.sim.robot.marker_links))
+        self.counts = {"steps": 0, "frames": 0, "commands": 0, "rejected": 0, "diverged": 0}
+        self.last_rejection = ""
+        self.rejected_since_report = False
+        self.step_ms: list[float] = []
+        self.render_ms: list[float] = []
+        self.last_command_stamp = -np.inf
+        self.joint_pub = self.create_publisher(JointState, topics.JOINT_STATES, sensor_qos())
+        self.tendon_pub = self.create_publisher(JointState, topics.TENDON_STATE, sensor_qos())
+        self.marker_pub = self.create_publisher(PointCloud2, topics.MARKERS, sensor_qos())
+        self.image_pub = self.create_publisher(Image, topics.CAMERA_IMAGE, sensor_qos(10)) if cfg.publish_camera else None
+        self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10) if cfg.publish_clock else None
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self.create_subscription(JointState, topics.TENDON_COMMAND, self.on_command, command_qos())
+        steady = Clock(clock_type=ClockType.STEADY_TIME)  # pacing never follows /clock, which we publish
+        self.create_timer(self.pacer.tick_period_s, self.on_tick, clock=steady)
+        self.create_timer(cfg.diagnostics_period_s, self.on_diagnostics, clock=steady)
+        self.publish_state(state)
+        self.get_logger().info(f"scenario {self.sim.scenario.name} seed {cfg.seed}: {1 / self.sim.dt:g} Hz, "
+                               f"real_time_factor {cfg.real_time_factor:g}, clock={cfg.publish_clock}, "
+                               f"camera={cfg.publish_camera}, t = 0 at stamp {self.start_time_s:.3f}")
+
+    def restart(self) -> SimState:
+        """Settle into the initial configuration (t = 0); the initial tensions hold until a command."""
+        cfg = self.config
+        state = self.sim.reset(cfg.initial_q or None, cfg.initial_tensions or None,
+                               cfg.settle_s if cfg.settle_s >= 0 else None)
+        self.hold = CommandHold(CommandHoldConfig(self.sim.mechanics.pretension_n, cfg.command_timeout_s,
+                                                  cfg.decay_time_s), state.command_tension_n)
+        self.last_report = (time.monotonic(), 0.0)
+        return state
+
+    def _param(self, name: str, default, description: str):
+        descriptor = ParameterDescriptor(description=description, dynamic_typing=True)
+        value = self.declare_parameter(name, list(default) if isinstance(default, tuple) else default,
+                                       descriptor).value
+        return default if value is None else value  # a YAML `[]` arrives as "not set"
+
+    # ------------------------------------------------------------------ input
+    def on_command(self, msg: JointState) -> None:
+        try:
+            stamp, tensions = decode_tendon_command(msg)
+            tensions = self.sim.check_tensions(tensions)
+            if stamp < self.last_command_stamp:
+                raise ValueError(f"out-of-order stamp {stamp:.6f} s < previous {self.last_command_stamp:.6f} s")
+        except ValueError as err:  # CodecError included
+            self.counts["rejected"] += 1
+            self.last_rejection = f"tendon_command rejected: {err}"
+            self.rejected_since_report = True
+            self.get_logger().warn(self.last_rejection, throttle_duration_sec=2.0)
+            self.on_diagnostics()
+            return
+        self.last_command_stamp = stamp
+        self.hold.receive(self.sim.time, tensions)
+        self.counts["commands"] += 1
+
+    # ------------------------------------------------------------------ stepping
+    def on_tick(self) -> None:
+        for _ in range(self.pacer.due(time.monotonic())):
+            t_s = self.sim.time
+            started = time.perf_counter()
+            try:
+                state = self.sim.step(self.hold.at(t_s).tensions_n)
+            except FloatingPointError as err:
+                self.counts["diverged"] += 1
+                self.last_rejection = f"{err}; restarted from the initial configuration"
+                self.get_logger().error(self.last_rejection)
+                state = self.restart()
+                self.start_time_s += t_s + self.sim.dt  # stamps keep increasing across the restart
+            self.step_ms.append((time.perf_counter() - started) * 1e3)
+            self.counts["steps"] += 1
+            self.publish_state(state)
+
+    def publish_state(self, state: SimState) -> None:
+        stamp = self.start_time_s + state.t_s
+        if self.clock_pub is not None:
+            self.clock_pub.publish(ClockMsg(clock=_time_msg(stamp)))
+        robot = self.sim.robot
+        self.joint_pub.publish(encode_joint_state(stamp, robot.joint_names, state.q, state.qdot))
+        self.tendon_pub.publish(encode_joint_state(stamp, TENDON_NAMES, state.tendon_length_m,
+                                                   state.tendon_velocity_mps, state.command_tension_n))
+        self.marker_pub.publish(encode_markers(stamp, state.marker_xy_m, self.marker_ids,
+                                               np.ones(len(self.marker_ids), bool), self.config.frame_id))
+        if self.image_pub is not None and self.counts["steps"] % self.camera_every == 0:
+            started = time.perf_counter()
+            rgb = self.sim.render()
+            self.render_ms.append((time.perf_counter() - started) * 1e3)
+            height, width = rgb.shape[:2]
+            self.image_pub.publish(Image(header=Header(stamp=_time_msg(stamp), frame_id=self.config.frame_id),
+                                         height=height, width=width, encoding="rgb8", is_bigendian=0,
+                                         step=3 * width, data=RCLPY.uint8s(rgb.tobytes())))
+            self.counts["frames"] += 1
+
+    # ------------------------------------------------------------------ diagnostics
+    def on_diagnostics(self) -> None:
+        wall, sim_t = time.monotonic(), self.sim.time
+        elapsed = wall - self.last_report[0]
+        achieved = (sim_t - self.last_report[1]) / elapsed if elapsed > 0 else 0.0
+        self.last_report = (wall, sim_t)
+        hold = self.hold.at(sim_t)
+        requested = self.config.real_time_factor
+        status = DiagnosticStatus(name=f"{self.get_name()}: simulation", hardware_id="spirob_sim")
+        problems = []
+        if self.rejected_since_report:
+            problems.append(self.last_rejection)
+        if hold.stale:
+            problems.append(f"no command for {hold.age_s:.2f} s (timeout {self.config.command_timeout_s:g} s): "
+                            + ("decaying to the pretension" if hold.state == "decaying" else "at the pretension"))
+        if requested > 0 and 0 < elapsed and achieved < 0.8 * requested and self.counts["steps"] > 0:
+            problems.append(f"real-time factor {achieved:.2f} below the requested {requested:g}")
+        status.level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
+        status.message = "; ".join(problems) or (f"command {hold.state}" if hold.state == "commanded"
+                                                  else "waiting for tendon_command, holding the initial tensions")
+        self.rejected_since_report = False
+        values = {"sim_time_s": f"{sim_t:.6f}", "stamp_s": f"{self.start_time_s + sim_t:.6f}",
+                  "real_time_factor": f"{achieved:.3f}", "real_time_factor_requested": f"{requested:g}",
+                  "step_ms_mean": _mean(self.step_ms), "step_ms_max": _mean(self.step_ms, np.max),
+                  "render_ms_mean": _mean(self.render_ms), "command_state": hold.state,
+                  "command_age_s": f"{hold.age_s:.3f}", "tension_1_n": f"{hold.tensions_n[0]:.4f}",
+                  "tension_2_n": f"{hold.tensions_n[1]:.4f}", "steps_dropped": str(self.pacer.dropped),
+                  "last_rejection": self.last_rejection, **{k: str(v) for k, v in self.counts.items()}}
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        self.step_ms.clear()
+        self.render_ms.clear()
+        header = Header(stamp=_time_msg(self.start_time_s + sim_t))
+        self.diag_pub.publish(DiagnosticArray(header=header, status=[status]))
+
+    def destroy_node(self) -> None:
+        self.sim.close()
+        super().destroy_node()
+
+
+def _time_msg(seconds: float) -> Time:
+    sec, nanosec = divmod(seconds_to_nanoseconds(seconds), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def _mean(values: list[float], reduce=np.mean) -> str:
+    return f"{float(reduce(values)):.3f}" if values else "nan"
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = SimNode()
+    except (ValueError, TypeError, KeyError, FileNotFoundError) as err:
+        print(f"sim_node: {err.args[0] if isinstance(err, KeyError) else err}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,206 @@
+"""ROS-free policies of the sim node: what tension to apply when commands stop, and how many
+simulator steps are due so that simulated time follows the wall clock.
+
+- ``CommandHold``: the last accepted command applies for ``timeout_s`` after it arrived (a
+  zero-order hold between messages); past that it is stale and ramps linearly to the
+  pretension over ``decay_time_s``, then stays there. Before the first command the initial
+  (settle) tensions play the part of the last command. Ages are in simulated time, measured
+  from when a command arrived, so the policy does not depend on the sender's clock.
+- ``StepPacer``: with a real-time factor r > 0 the simulated time is r times the wall time
+  since the start; a tick that finds more steps due than ``max_steps_per_tick`` runs that many
+  and drops the rest of the backlog (the simulation falls behind instead of spiralling), and
+  says how many it dropped. With r = 0 every tick runs ``max_steps_per_tick`` steps (as fast
+  as possible).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+# Command states, as diagnostics report them.
+WAITING = "waiting"  # no command yet: the initial tensions apply
+COMMANDED = "commanded"  # the last command is at most timeout_s old: it applies
+DECAYING = "decaying"  # stale: ramping from the last command to the pretension
+PRETENSION = "pretension"  # stale for longer than the decay: the pretension applies
+
+
+@dataclass(frozen=True)
+class CommandHoldConfig:
+    """Args:
+        pretension_n: tension a stale command decays to (NominalMechanics.pretension_n).
+        timeout_s: a command older than this is stale (s, > 0).
+        decay_time_s: duration of the linear ramp from a stale command to the pretension (s, >= 0).
+    """
+
+    pretension_n: float
+    timeout_s: float = 0.5
+    decay_time_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.pretension_n) and self.pretension_n >= 0):
+            raise ValueError(f"pretension_n must be finite and >= 0, got {self.pretension_n}")
+        if not (math.isfinite(self.timeout_s) and self.timeout_s > 0):
+            raise ValueError(f"command_timeout_s must be finite and > 0, got {self.timeout_s}")
+        if not (math.isfinite(self.decay_time_s) and self.decay_time_s >= 0):
+            raise ValueError(f"decay_time_s must be finite and >= 0, got {self.decay_time_s}")
+
+
+@dataclass(frozen=True)
+class HoldOutput:
+    """The tensions to apply at one instant and why."""
+
+    tensions_n: np.ndarray  # (2,)
+    state: str  # WAITING, COMMANDED, DECAYING or PRETENSION
+    age_s: float  # time since the last command arrived (since the start while WAITING)
+
+    @property
+    def stale(self) -> bool:
+        """True once the last command (or the initial tensions) is older than the timeout."""
+        return self.state in (DECAYING, PRETENSION)
+
+
+class CommandHold:
+    """Hold the last command, then decay to the pretension (see the module docstring)."""
+
+    def __init__(self, config: CommandHoldConfig, initial_tensions_n, t_s: float = 0.0) -> None:
+        self.config = config
+        self._last = _two_finite(initial_tensions_n, "initial tensions")
+        self._last_t = float(t_s)
+        self.received = 0
+
+    def receive(self, t_s: float, tensions_n) -> None:
+        """A validated command arrived at (simulated) time ``t_s``."""
+        self._last = _two_finite(tensions_n, "command tensions")
+        self._last_t = float(t_s)
+        self.received += 1
+
+    def at(self, t_s: float) -> HoldOutput:
+        """What applies at time ``t_s`` (>= the last arrival)."""
+        cfg = self.config
+        age = max(float(t_s) - self._last_t, 0.0)
+        if age <= cfg.timeout_s:
+            return HoldOutput(self._last.copy(), COMMANDED if self.received else WAITING, age)
+        into_decay = age - cfg.timeout_s
+        if cfg.decay_time_s == 0 or into_decay >= cfg.decay_time_s:
+            return HoldOutput(np.full(2, cfg.pretension_n), PRETENSION, age)
+        fraction = into_decay / cfg.decay_time_s
+        tensions = self._last + (cfg.pretension_n - self._last) * fraction
+        return HoldOutput(tensions, DECAYING, age)
+
+
+def _two_finite(values, what: str) -> np.ndarray:
+    arr = np.asarray(values, dtype=float)
+    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{what} must be 2 finite values, got {np.asarray(values).tolist()}")
+    return arr.copy()
+
+
+class StepPacer:
+    """Simulator steps due per tick (see the module docstring).
+
+    Args:
+        dt_s: simulated time per step.
+        real_time_factor: simulated seconds per wall second; 0 = as fast as possible.
+        max_steps_per_tick: most steps one tick runs (catch-up limit, and the batch at r = 0).
+    """
+
+    def __init__(self, dt_s: float, real_time_factor: float, max_steps_per_tick: int = 4) -> None:
+        if not (math.isfinite(dt_s) and dt_s > 0):
+            raise ValueError(f"dt_s must be finite and > 0, got {dt_s}")
+        if not (math.isfinite(real_time_factor) and real_time_factor >= 0):
+            raise ValueError(f"real_time_factor must be finite and >= 0 (0 = as fast as possible), "
+                             f"got {real_time_factor}")
+        if int(max_steps_per_tick) != max_steps_per_tick or max_steps_per_tick < 1:
+            raise ValueError(f"max_steps_per_tick must be a positive integer, got {max_steps_per_tick}")
+        self.dt_s = float(dt_s)
+        self.real_time_factor = float(real_time_factor)
+        self.max_steps_per_tick = int(max_steps_per_tick)
+        self.steps = 0  # steps handed out
+        self.dropped = 0  # steps skipped because ticks came too late
+        self._origin_wall_s: float | None = None
+        self._origin_steps = 0
+
+    @property
+    def tick_period_s(self) -> float:
+        """Timer period that asks once per step (1 ms when as fast as possible)."""
+        return 1e-3 if self.real_time_factor == 0 else max(self.dt_s / self.real_time_factor, 1e-3)
+
+    def due(self, wall_s: float) -> int:
+        """Steps to run now (and count as run). The first call starts the clock and runs none."""
+        if self.real_time_factor == 0:
+            self.steps += self.max_steps_per_tick
+            return self.max_steps_per_tick
+        if self._origin_wall_s is None:
+            self._origin_wall_s = float(wall_s)
+            return 0
+        target = self._origin_steps + math.floor(
+            (wall_s - self._origin_wall_s) * self.real_time_factor / self.dt_s + 1e-9)
+        n = max(target - self.steps, 0)
+        if n > self.max_steps_per_tick:
+            self.dropped += n - self.max_steps_per_tick
+            n = self.max_steps_per_tick
+            # Re-anchor: from now on simulated time follows the wall clock from this point.
+            self._origin_wall_s = float(wall_s)
+            self._origin_steps = self.steps + n
+        self.steps += n
+        return n
+
+
+def _describe(default, description: str):
+    """A config field whose description becomes the ROS parameter's description."""
+    return field(default=default, metadata={"description": description})
+
+
+@dataclass(frozen=True)
+class SimNodeConfig:
+    """The sim node's parameters (config/sim_node.yaml); each field is one ROS parameter.
+
+    Args: see each field's description (``fields(SimNodeConfig)[i].metadata``).
+    """
+
+    scenario: str = _describe("nominal", "scenario name (nominal, friction_variation, actuation_disturbance) "
+                                         "or a scenario YAML path")
+    seed: int = _describe(0, "draws the scenario's hidden parameters and disturbances")
+    initial_q: tuple = _describe((), "start configuration before settling (23 rad); [] = the scenario's q0")
+    initial_tensions: tuple = _describe((), "tensions (2 N) to settle under before t = 0 and to hold until the "
+                                            "first command; [] = the pretension")
+    settle_s: float = _describe(-1.0, "settle time before t = 0 (s); < 0 = the scenario's (about 3 s curls "
+                                      "the robot under initial_tensions)")
+    real_time_factor: float = _describe(1.0, "simulated seconds per wall second; 0 = as fast as possible")
+    publish_clock: bool = _describe(False, "publish the simulated time on /clock (for use_sim_time nodes)")
+    publish_camera: bool = _describe(False, "render and publish camera/image_raw (rgb8, top-down)")
+    camera_rate_hz: float = _describe(20.0, "camera rate (Hz): one frame every round(60 / rate) steps")
+    command_timeout_s: float = _describe(0.5, "a command older than this (simulated s) is stale")
+    decay_time_s: float = _describe(1.0, "a stale command ramps linearly to the pretension over this time (s)")
+    start_time_s: float = _describe(-1.0, "stamp of simulated t = 0 (s since the epoch); < 0 = system time at "
+                                          "start. Every stamp (and /clock) is start_time_s + simulated t")
+    frame_id: str = _describe("spirob_base", "frame of the published markers and images")
+    diagnostics_period_s: float = _describe(1.0, "diagnostics period (wall s)")
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "initial_q", tuple(float(v) for v in (self.initial_q or ())))
+        object.__setattr__(self, "initial_tensions", tuple(float(v) for v in (self.initial_tensions or ())))
+        if len(self.initial_tensions) not in (0, 2):
+            raise ValueError(f"initial_tensions must be [] or 2 values (N), got {list(self.initial_tensions)}")
+        positive = {"camera_rate_hz": self.camera_rate_hz, "diagnostics_period_s": self.diagnostics_period_s}
+        for name, value in positive.items():
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value}")
+        if not (math.isfinite(self.real_time_factor) and self.real_time_factor >= 0):
+            raise ValueError(f"real_time_factor must be finite and >= 0 (0 = as fast as possible), "
+                             f"got {self.real_time_factor}")
+        if not (math.isfinite(self.settle_s) and math.isfinite(self.start_time_s)):
+            raise ValueError(f"settle_s ({self.settle_s}) and start_time_s ({self.start_time_s}) must be finite")
+
+    def camera_every(self, sample_rate_hz: float) -> int:
+        """Render every n-th step so that frames come at about camera_rate_hz."""
+        if self.camera_rate_hz > sample_rate_hz:
+            raise ValueError(f"camera_rate_hz ({self.camera_rate_hz}) cannot exceed the simulator's rate "
+                             f"({sample_rate_hz} Hz)")
+        return max(1, round(sample_rate_hz / self.camera_rate_hz))
+
+
+__all__ = ["SimNodeConfig", "CommandHoldConfig", "CommandHold", "HoldOutput", "StepPacer",
+           "WAITING", "COMMANDED", "DECAYING", "PRETENSION"]

@@ -1,0 +1,110 @@
+"""The sim node's ROS-free policies: command hold then linear decay to the pretension, wall-clock
+step pacing with a catch-up limit, and the parameter config's checks."""
+import numpy as np
+import pytest
+
+from spirob_sim.sim_runtime import (COMMANDED, DECAYING, PRETENSION, WAITING, CommandHold, CommandHoldConfig,
+                                    SimNodeConfig, StepPacer)
+
+PRE = 0.5
+
+
+def make_hold(timeout_s=0.5, decay_time_s=1.0, initial=(PRE, PRE)):
+    return CommandHold(CommandHoldConfig(PRE, timeout_s, decay_time_s), initial)
+
+
+def test_initial_tensions_hold_until_a_command_then_the_command_holds_until_the_timeout():
+    hold = make_hold(initial=(3.0, PRE))
+    out = hold.at(0.2)
+    assert out.state == WAITING and not out.stale and np.array_equal(out.tensions_n, [3.0, PRE])
+    hold.receive(1.0, [4.0, 1.0])
+    for t in (1.0, 1.25, 1.5):  # zero-order hold up to and including the timeout
+        out = hold.at(t)
+        assert out.state == COMMANDED and not out.stale
+        assert np.array_equal(out.tensions_n, [4.0, 1.0])
+        assert out.age_s == pytest.approx(t - 1.0)
+
+
+def test_a_stale_command_ramps_linearly_to_the_pretension_then_stays_there():
+    hold = make_hold(timeout_s=0.5, decay_time_s=1.0)
+    hold.receive(2.0, [4.5, 0.0])  # one above, one below the pretension
+    quarter = hold.at(2.0 + 0.5 + 0.25)
+    assert quarter.state == DECAYING and quarter.stale
+    np.testing.assert_allclose(quarter.tensions_n, [4.5 - 4.0 * 0.25, 0.0 + 0.5 * 0.25])
+    later = hold.at(2.0 + 0.5 + 0.75)
+    assert np.all(np.abs(later.tensions_n - PRE) < np.abs(quarter.tensions_n - PRE))  # monotone approach
+    for t in (3.5, 10.0):
+        out = hold.at(t)
+        assert out.state == PRETENSION and out.stale and np.array_equal(out.tensions_n, [PRE, PRE])
+    hold.receive(10.0, [2.0, 2.0])  # a fresh command ends the decay at once
+    assert hold.at(10.1).state == COMMANDED and np.array_equal(hold.at(10.1).tensions_n, [2.0, 2.0])
+    assert hold.received == 2
+
+
+def test_without_waiting_commands_the_initial_curl_tensions_decay_too_and_zero_decay_jumps():
+    waiting = make_hold(initial=(3.0, PRE)).at(0.9)
+    assert waiting.state == DECAYING and 0.5 < waiting.tensions_n[0] < 3.0
+    jump = make_hold(decay_time_s=0.0)
+    jump.receive(0.0, [3.0, 3.0])
+    assert jump.at(0.5).state == COMMANDED and jump.at(0.5 + 1e-9).state == PRETENSION
+
+
+@pytest.mark.parametrize("kwargs, shown", [({"timeout_s": 0.0}, "0.0"), ({"decay_time_s": -1.0}, "-1.0"),
+                                           ({"pretension_n": float("nan")}, "nan")])
+def test_hold_config_refuses_bad_values_and_shows_them(kwargs, shown):
+    with pytest.raises(ValueError, match=shown):
+        CommandHoldConfig(**{"pretension_n": PRE, **kwargs})
+
+
+def test_hold_refuses_non_finite_or_misshaped_tensions():
+    hold = make_hold()
+    for bad in ([np.nan, 1.0], [1.0], [1.0, 2.0, 3.0]):
+        with pytest.raises(ValueError, match="2 finite values"):
+            hold.receive(0.0, bad)
+    assert hold.received == 0
+
+
+def test_pacer_follows_the_wall_clock_times_the_real_time_factor():
+    dt = 1 / 60
+    pacer = StepPacer(dt, 1.0)
+    assert pacer.due(100.0) == 0  # starts the clock
+    assert pacer.due(100.0 + 2.5 * dt) == 2
+    assert pacer.due(100.0 + 3.0 * dt) == 1
+    assert pacer.due(100.0 + 3.5 * dt) == 0
+    assert pacer.steps == 3 and pacer.dropped == 0
+    double = StepPacer(dt, 2.0)
+    double.due(0.0)
+    assert double.due(dt) == 2 and double.tick_period_s == pytest.approx(dt / 2)
+
+
+def test_pacer_drops_a_backlog_beyond_the_catch_up_limit_and_re_anchors():
+    dt = 0.01
+    pacer = StepPacer(dt, 1.0, max_steps_per_tick=4)
+    pacer.due(0.0)
+    assert pacer.due(0.105) == 4 and pacer.dropped == 6  # 10 due, 4 run
+    assert pacer.due(0.105 + 0.0201) == 2  # follows the wall clock again from the late tick
+    assert pacer.steps == 6
+
+
+def test_pacer_as_fast_as_possible_runs_a_full_batch_every_tick():
+    pacer = StepPacer(1 / 60, 0.0, max_steps_per_tick=3)
+    assert [pacer.due(0.0), pacer.due(0.0)] == [3, 3] and pacer.tick_period_s == pytest.approx(1e-3)
+
+
+@pytest.mark.parametrize("args, shown", [((0.0, 1.0), "dt_s"), ((0.01, -1.0), "-1.0"), ((0.01, 1.0, 0), "0")])
+def test_pacer_refuses_bad_arguments(args, shown):
+    with pytest.raises(ValueError, match=shown):
+        StepPacer(*args)
+
+
+def test_sim_node_config_checks_and_camera_decimation():
+    config = SimNodeConfig(initial_q=None, initial_tensions=[3, 0.5])  # YAML [] -> None; ints -> floats
+    assert config.initial_q == () and config.initial_tensions == (3.0, 0.5)
+    assert config.camera_every(60.0) == 3 and SimNodeConfig(camera_rate_hz=60.0).camera_every(60.0) == 1
+    with pytest.raises(ValueError, match="120"):
+        SimNodeConfig(camera_rate_hz=120.0).camera_every(60.0)
+    for bad, shown in (({"initial_tensions": [1.0, 2.0, 3.0]}, "initial_tensions"),
+                       ({"real_time_factor": -0.5}, "-0.5"), ({"diagnostics_period_s": 0.0}, "diagnostics"),
+                       ({"settle_s": float("inf")}, "inf")):
+        with pytest.raises(ValueError, match=shown):
+            SimNodeConfig(**bad)
