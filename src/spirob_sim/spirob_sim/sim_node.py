@@ -70,7 +70,7 @@ class SimNode(Node):
         self.create_subscription(JointState, topics.TENDON_COMMAND, self.on_command, command_qos())
         steady = Clock(clock_type=ClockType.STEADY_TIME)  # pacing never follows /clock, which we publish
         self.create_timer(self.pacer.tick_period_s, self.on_tick, clock=steady)
-        self.create_timer(cfg.diagnostics_period_s, self.on_diagnostics, clock=steady)
+        self.create_timer(cfg.diagnostics_period_s, self.on_diagnostics, clock=steady)  # periodic
         self.publish_state(state)
         self.get_logger().info(f"scenario {self.sim.scenario.name} seed {cfg.seed}: {1 / self.sim.dt:g} Hz, "
                                f"real_time_factor {cfg.real_time_factor:g}, clock={cfg.publish_clock}, "
@@ -84,6 +84,7 @@ class SimNode(Node):
         self.hold = CommandHold(CommandHoldConfig(self.sim.mechanics.pretension_n, cfg.command_timeout_s,
                                                   cfg.decay_time_s), state.command_tension_n)
         self.last_report = (time.monotonic(), 0.0)
+        self.achieved_rtf = float("nan")
         return state
 
     def _param(self, name: str, default, description: str):
@@ -104,7 +105,7 @@ class SimNode(Node):
             self.last_rejection = f"tendon_command rejected: {err}"
             self.rejected_since_report = True
             self.get_logger().warn(self.last_rejection, throttle_duration_sec=2.0)
-            self.on_diagnostics()
+            self.on_diagnostics(periodic=False)
             return
         self.last_command_stamp = stamp
         self.hold.receive(self.sim.time, tensions)
@@ -148,11 +149,14 @@ class SimNode(Node):
             self.counts["frames"] += 1
 
     # ------------------------------------------------------------------ diagnostics
-    def on_diagnostics(self) -> None:
+    def on_diagnostics(self, periodic: bool = True) -> None:
+        """Report now; the real-time factor is measured over the periods between periodic reports."""
         wall, sim_t = time.monotonic(), self.sim.time
-        elapsed = wall - self.last_report[0]
-        achieved = (sim_t - self.last_report[1]) / elapsed if elapsed > 0 else 0.0
-        self.last_report = (wall, sim_t)
+        if periodic:
+            elapsed = wall - self.last_report[0]
+            self.achieved_rtf = (sim_t - self.last_report[1]) / elapsed if elapsed > 0 else float("nan")
+            self.last_report = (wall, sim_t)
+        achieved = self.achieved_rtf
         hold = self.hold.at(sim_t)
         requested = self.config.real_time_factor
         status = DiagnosticStatus(name=f"{self.get_name()}: simulation", hardware_id="spirob_sim")
@@ -162,10 +166,10 @@ class SimNode(Node):
         if hold.stale:
             problems.append(f"no command for {hold.age_s:.2f} s (timeout {self.config.command_timeout_s:g} s): "
                             + ("decaying to the pretension" if hold.state == "decaying" else "at the pretension"))
-        if requested > 0 and 0 < elapsed and achieved < 0.8 * requested and self.counts["steps"] > 0:
+        if requested > 0 and achieved < 0.8 * requested:  # False while NaN (not measured yet)
             problems.append(f"real-time factor {achieved:.2f} below the requested {requested:g}")
         status.level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
-        status.message = "; ".join(problems) or (f"command {hold.state}" if hold.state == "commanded"
+        status.message = "; ".join(problems) or ("tendon_command fresh" if hold.state == "commanded"
                                                   else "waiting for tendon_command, holding the initial tensions")
         self.rejected_since_report = False
         values = {"sim_time_s": f"{sim_t:.6f}", "stamp_s": f"{self.start_time_s + sim_t:.6f}",
@@ -176,8 +180,9 @@ class SimNode(Node):
                   "tension_2_n": f"{hold.tensions_n[1]:.4f}", "steps_dropped": str(self.pacer.dropped),
                   "last_rejection": self.last_rejection, **{k: str(v) for k, v in self.counts.items()}}
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        self.step_ms.clear()
-        self.render_ms.clear()
+        if periodic:
+            self.step_ms.clear()
+            self.render_ms.clear()
         header = Header(stamp=_time_msg(self.start_time_s + sim_t))
         self.diag_pub.publish(DiagnosticArray(header=header, status=[status]))
 

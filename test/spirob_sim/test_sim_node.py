@@ -1,0 +1,192 @@
+"""sim_node over DDS (real node in a subprocess, real MuJoCo): the streams it publishes and their
+stamps, a tendon_1 command curls the robot toward +y, /clock, a stale command holds then decays
+to the pretension, bad commands are rejected with a diagnostic, SIGINT exits 0, bad
+parameters exit 2."""
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from ros_helpers import NodeProcess, TestNode, run_node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Image, JointState, PointCloud2
+
+from spirob_description import NominalMechanics, default_robot, marker_positions
+from spirob_msgs_py.codecs import (decode_joint_state, decode_markers, encode_joint_state, encode_tendon_command,
+                                   stamp_to_seconds)
+from spirob_msgs_py.qos import command_qos, sensor_qos
+
+DT = 1 / 60
+ROBOT = default_robot()
+PRETENSION = NominalMechanics.load().pretension_n
+TIMEOUT_S = 20.0  # generous: the machine is shared and overloaded
+OK, WARN = DiagnosticStatus.OK[0], DiagnosticStatus.WARN[0]  # levels are bytes in rclpy
+
+
+def statuses(diagnostics):
+    """(level, message, values) of every sim_node status received."""
+    return [(s.level[0], s.message, {kv.key: kv.value for kv in s.values})
+            for array in diagnostics for s in array.status]
+
+
+def tendon_efforts(messages):
+    """(stamps [N], efforts [N, 2]) of tendon_state messages."""
+    return (np.array([stamp_to_seconds(m.header.stamp) for m in messages]),
+            np.array([list(m.effort) for m in messages]))
+
+
+def wait_for_command_subscription(test, node):
+    test.spin_until(lambda: bool(test.node.get_subscriptions_info_by_topic("/spirob/tendon_command")),
+                    TIMEOUT_S, "sim_node's tendon_command subscription", node)
+
+
+def test_sim_node_publishes_joint_states_tendon_state_markers_and_camera_then_exits_0_on_sigint():
+    with TestNode() as test:
+        joints = test.collect(JointState, "joint_states", sensor_qos())
+        tendons = test.collect(JointState, "tendon_state", sensor_qos())
+        markers = test.collect(PointCloud2, "markers", sensor_qos())
+        images = test.collect(Image, "camera/image_raw", sensor_qos(10))
+        with NodeProcess("sim_node", {"publish_camera": True, "camera_rate_hz": 20.0}) as node:
+            test.spin_until(lambda: len(joints) >= 45 and len(images) >= 3 and len(markers) >= 10, TIMEOUT_S,
+                            "45 joint states, 10 marker clouds and 3 images", node)
+            assert node.stop() == 0, node.output()
+    samples = [decode_joint_state(m, ROBOT.joint_names) for m in joints]  # 23 names (raises otherwise)
+    assert all(list(m.name) == ROBOT.joint_names for m in joints)
+    q = np.stack([s.position for s in samples])
+    assert q.shape[1] == 23 and np.all(np.isfinite(q)) and all(np.all(np.isfinite(s.velocity)) for s in samples)
+    stamps = np.array([s.stamp_s for s in samples])
+    np.testing.assert_allclose(np.diff(stamps), DT, atol=2e-6)  # one message per 1/60 s of sim time, none lost
+    # tendon_state: lengths, velocities, the nominal tension (the pretension: no command was sent)
+    assert all(list(m.name) == ["tendon_1", "tendon_2"] for m in tendons)
+    _, efforts = tendon_efforts(tendons)
+    np.testing.assert_allclose(efforts, PRETENSION)
+    assert all(len(m.position) == 2 and 0.05 < min(m.position) for m in tendons)
+    # ground-truth markers: all valid and where the description puts them for the joint angles
+    by_stamp = dict(zip(np.round(stamps, 6), q))
+    checked = 0
+    for msg in markers:
+        cloud = decode_markers(msg)
+        assert cloud.xy.shape == (len(ROBOT.marker_links), 2) and cloud.valid.all()
+        assert cloud.ids.tolist() == list(range(len(ROBOT.marker_links)))
+        q_same = by_stamp.get(round(cloud.stamp_s, 6))
+        if q_same is not None:
+            np.testing.assert_allclose(cloud.xy, marker_positions(q_same, ROBOT), atol=2e-3)
+            checked += 1
+    assert checked >= 5
+    # camera: rgb8 640x480 with white marker discs, stamped like the joint states
+    for image in images:
+        assert (image.width, image.height, image.encoding, image.step) == (640, 480, "rgb8", 3 * 640)
+        rgb = np.frombuffer(bytes(image.data), np.uint8).reshape(480, 640, 3)
+        white = np.all(rgb > 220, axis=2)
+        assert white.sum() > 10 * len(ROBOT.marker_links)
+    image_stamps = np.array([stamp_to_seconds(i.header.stamp) for i in images])
+    np.testing.assert_allclose(np.diff(image_stamps), 3 * DT, atol=2e-6)  # every 3rd step: 20 Hz
+
+
+def test_sim_node_tendon_1_command_curls_toward_plus_y_and_publishes_clock():
+    params = {"real_time_factor": 0.0, "publish_clock": True, "command_timeout_s": 1000.0}
+    with TestNode() as test:
+        joints = test.collect(JointState, "joint_states", sensor_qos())
+        tendons = test.collect(JointState, "tendon_state", sensor_qos())
+        clocks = test.collect(Clock, "/clock", 1000)
+        command_pub = test.node.create_publisher(JointState, "tendon_command", command_qos())
+        with NodeProcess("sim_node", params) as node:
+            wait_for_command_subscription(test, node)
+            test.spin_until(lambda: len(joints) > 0, TIMEOUT_S, "a first joint state", node)
+            q_start = decode_joint_state(joints[-1], ROBOT.joint_names).position
+            command_pub.publish(encode_tendon_command(1.0, [4.0, PRETENSION]))
+            curled = lambda: decode_joint_state(joints[-1], ROBOT.joint_names).position.sum() > q_start.sum() + 1.0
+            test.spin_until(lambda: curled() and len(clocks) >= 30, TIMEOUT_S,
+                            "the joint angles to sum > 1 rad more (curl) and 30 /clock messages", node)
+            assert node.stop() == 0, node.output()
+    q_end = decode_joint_state(joints[-1], ROBOT.joint_names).position
+    assert q_end.sum() > q_start.sum() + 1.0 and np.mean(q_end > q_start) > 0.5  # most joints bend positive
+    assert marker_positions(q_end, ROBOT)[-1, 1] > 0.02  # the tip moved toward +y
+    _, efforts = tendon_efforts(tendons)
+    assert np.any(np.all(efforts == [4.0, PRETENSION], axis=1))  # tendon_state reports the nominal command
+    clock_s = np.array([c.clock.sec + c.clock.nanosec * 1e-9 for c in clocks])
+    assert len(clock_s) >= 30 and np.all(np.diff(clock_s) > 0)
+    joint_stamps = {round(stamp_to_seconds(m.header.stamp), 6) for m in joints}
+    assert len(joint_stamps & set(np.round(clock_s, 6))) > 10  # /clock = the joint states' sim-time stamps
+
+
+def test_sim_node_stale_command_holds_then_decays_to_the_pretension_and_says_so():
+    timeout_s, decay_s, tension = 0.3, 0.6, 3.0
+    params = {"command_timeout_s": timeout_s, "decay_time_s": decay_s, "diagnostics_period_s": 0.1}
+    with TestNode() as test:
+        tendons = test.collect(JointState, "tendon_state", sensor_qos())
+        diagnostics = test.collect(DiagnosticArray, "diagnostics", 100)
+        command_pub = test.node.create_publisher(JointState, "tendon_command", command_qos())
+        with NodeProcess("sim_node", params) as node:
+            wait_for_command_subscription(test, node)
+            test.spin_until(lambda: len(tendons) > 0, TIMEOUT_S, "a first tendon state", node)
+            command_pub.publish(encode_tendon_command(1.0, [tension, tension]))
+
+            def released():
+                stamps, efforts = tendon_efforts(tendons)
+                sent = np.flatnonzero(efforts[:, 0] == tension)
+                return sent.size > 0 and np.any(efforts[sent[0]:, 0] == PRETENSION)
+
+            test.spin_until(released, TIMEOUT_S, "the command, then the pretension on tendon_state", node)
+            test.spin_until(lambda: any(v.get("command_state") == "pretension" for _, _, v in statuses(diagnostics)),
+                            TIMEOUT_S, "a diagnostic at the pretension", node)
+            assert node.stop() == 0, node.output()
+    stamps, efforts = tendon_efforts(tendons)
+    first = np.flatnonzero(efforts[:, 0] == tension)[0]
+    stamps, efforts = stamps[first:], efforts[first:, 0]
+    held = stamps[efforts == tension]
+    decaying = (efforts < tension) & (efforts > PRETENSION)
+    released_at = stamps[efforts == PRETENSION][0]
+    assert held[-1] - held[0] == pytest.approx(timeout_s, abs=1.5 * DT)  # hold for the timeout
+    assert np.all(stamps[decaying] > held[-1]) and np.all(stamps[decaying] < released_at)
+    assert np.all(np.diff(efforts[stamps <= released_at]) <= 0)  # then down, monotonically
+    slope = np.polyfit(stamps[decaying], efforts[decaying], 1)[0]
+    assert slope == pytest.approx((PRETENSION - tension) / decay_s, rel=0.03)  # a linear ramp
+    assert released_at - held[-1] == pytest.approx(decay_s, abs=1.5 * DT)
+    assert np.all(efforts[stamps >= released_at] == PRETENSION)
+    seen = statuses(diagnostics)
+    commanded = [i for i, (_, _, v) in enumerate(seen) if v["command_state"] == "commanded"]
+    assert commanded and all("no command for" not in seen[i][1] for i in commanded)
+    # OK while fresh (unless this overloaded machine made the node lag behind real time: it says so)
+    assert all(seen[i][0] == OK or seen[i][1].startswith("real-time factor") for i in commanded)
+    stale = [i for i, (_, _, v) in enumerate(seen)
+             if v["command_state"] in ("decaying", "pretension") and i > commanded[0]]
+    assert stale and all(seen[i][0] == WARN and "no command for" in seen[i][1] for i in stale)  # WARN when stale
+    assert all(float(seen[i][2]["command_age_s"]) > timeout_s for i in stale)
+
+
+def test_sim_node_rejects_bad_commands_with_a_diagnostic_and_keeps_running():
+    bad_commands = {
+        "NaN": encode_joint_state(1.0, ["tendon_1", "tendon_2"], None, effort=[1.0, 1.0]),
+        "negative": encode_tendon_command(2.0, [-1.0, 1.0]),
+        "tendon_3": encode_joint_state(3.0, ["tendon_1", "tendon_3"], None, effort=[1.0, 1.0]),
+        "too strong": encode_tendon_command(4.0, [1.0, 1e4]),
+    }
+    bad_commands["NaN"].effort[0] = float("nan")  # the encoder refuses NaN: put it in afterwards
+    with TestNode() as test:
+        joints = test.collect(JointState, "joint_states", sensor_qos())
+        tendons = test.collect(JointState, "tendon_state", sensor_qos())
+        diagnostics = test.collect(DiagnosticArray, "diagnostics", 100)
+        command_pub = test.node.create_publisher(JointState, "tendon_command", command_qos())
+        with NodeProcess("sim_node", {"real_time_factor": 0.0, "diagnostics_period_s": 0.2}) as node:
+            wait_for_command_subscription(test, node)
+            for count, msg in enumerate(bad_commands.values(), start=1):
+                command_pub.publish(msg)
+                test.spin_until(lambda: any(v["rejected"] == str(count) for _, _, v in statuses(diagnostics)),
+                                TIMEOUT_S, f"{count} rejected commands in diagnostics", node)
+            n_before = len(joints)
+            test.spin_until(lambda: len(joints) > n_before + 30, TIMEOUT_S, "joint states after the rejections", node)
+            assert node.running()
+            assert node.stop() == 0, node.output()
+    rejections = [(level, message) for level, message, v in statuses(diagnostics) if "rejected" in message]
+    assert len(rejections) >= len(bad_commands) and all(level == WARN for level, _ in rejections)
+    text = " ".join(message for _, message in rejections)
+    for shown in ("nan", "-1.0", "tendon_3", "10000.0"):
+        assert shown in text.lower(), text
+    _, efforts = tendon_efforts(tendons)
+    np.testing.assert_allclose(efforts, PRETENSION)  # nothing of the bad commands was applied
+
+
+@pytest.mark.parametrize("params, shown", [({"scenario": "no_such_scenario"}, "unknown scenario"),
+                                           ({"initial_tensions": [1.0, 2.0, 3.0]}, "initial_tensions")])
+def test_sim_node_refuses_bad_parameters_with_exit_code_2(params, shown):
+    code, output = run_node("sim_node", params)
+    assert code == 2 and shown in output, output
