@@ -2,6 +2,8 @@
 stamps, a tendon_1 command curls the robot toward +y, /clock, a stale command holds then decays
 to the pretension, bad commands are rejected with a diagnostic, SIGINT exits 0, bad
 parameters exit 2."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -15,6 +17,7 @@ from spirob_msgs_py.codecs import (decode_joint_state, decode_markers, encode_jo
 from spirob_msgs_py.qos import command_qos, sensor_qos
 
 DT = 1 / 60
+SHIPPED_PARAMS = Path(__file__).resolve().parents[2] / "src/spirob_sim/config/sim_node.yaml"
 ROBOT = default_robot()
 PRETENSION = NominalMechanics.load().pretension_n
 TIMEOUT_S = 20.0  # generous: the machine is shared and overloaded
@@ -108,6 +111,22 @@ def test_sim_node_tendon_1_command_curls_toward_plus_y_and_publishes_clock():
     assert len(joint_stamps & set(np.round(clock_s, 6))) > 10  # /clock = the joint states' sim-time stamps
 
 
+def test_sim_node_starts_curled_under_initial_tensions_in_a_named_scenario():
+    params = {"scenario": "actuation_disturbance", "seed": 3, "initial_tensions": [4.0, PRETENSION],
+              "command_timeout_s": 30.0}
+    with TestNode() as test:
+        joints = test.collect(JointState, "joint_states", sensor_qos())
+        tendons = test.collect(JointState, "tendon_state", sensor_qos())
+        with NodeProcess("sim_node", params) as node:
+            test.spin_until(lambda: len(joints) >= 10 and len(tendons) >= 10, TIMEOUT_S, "10 joint and tendon states",
+                            node)
+            assert node.stop() == 0, node.output()
+    q = np.stack([decode_joint_state(m, ROBOT.joint_names).position for m in joints])
+    assert np.all(q.sum(axis=1) > 1.0) and np.all(marker_positions(q, ROBOT)[:, -1, 1] > 0.02)  # curled to +y
+    _, efforts = tendon_efforts(tendons)
+    np.testing.assert_array_equal(efforts, np.tile([4.0, PRETENSION], (len(efforts), 1)))  # held until a command
+
+
 def test_sim_node_stale_command_holds_then_decays_to_the_pretension_and_says_so():
     timeout_s, decay_s, tension = 0.3, 0.6, 3.0
     params = {"command_timeout_s": timeout_s, "decay_time_s": decay_s, "diagnostics_period_s": 0.1}
@@ -166,7 +185,8 @@ def test_sim_node_rejects_bad_commands_with_a_diagnostic_and_keeps_running():
         tendons = test.collect(JointState, "tendon_state", sensor_qos())
         diagnostics = test.collect(DiagnosticArray, "diagnostics", 100)
         command_pub = test.node.create_publisher(JointState, "tendon_command", command_qos())
-        with NodeProcess("sim_node", {"real_time_factor": 0.0, "diagnostics_period_s": 0.2}) as node:
+        # the shipped parameter file (real time): rejections are reported at once, not at the next period
+        with NodeProcess("sim_node", extra_args=["--params-file", str(SHIPPED_PARAMS)]) as node:
             wait_for_command_subscription(test, node)
             for count, msg in enumerate(bad_commands.values(), start=1):
                 command_pub.publish(msg)

@@ -100,6 +100,8 @@ def test_pacer_refuses_bad_arguments(args, shown):
 def test_sim_node_config_checks_and_camera_decimation():
     config = SimNodeConfig(initial_q=None, initial_tensions=[3, 0.5])  # YAML [] -> None; ints -> floats
     assert config.initial_q == () and config.initial_tensions == (3.0, 0.5)
+    assert config.settle_time_s(0.25) == 3.0 and SimNodeConfig().settle_time_s(0.25) == 0.25  # curl needs time
+    assert SimNodeConfig(settle_s=1.0, initial_tensions=[3, 0.5]).settle_time_s(0.25) == 1.0
     assert config.camera_every(60.0) == 3 and SimNodeConfig(camera_rate_hz=60.0).camera_every(60.0) == 1
     with pytest.raises(ValueError, match="120"):
         SimNodeConfig(camera_rate_hz=120.0).camera_every(60.0)

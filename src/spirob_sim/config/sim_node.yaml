@@ -7,7 +7,7 @@
     seed: 0                    # draws the hidden parameters (friction, disturbance) of this run
     initial_q: []              # 23 joint angles (rad) before settling; [] = the scenario's q0 (straight)
     initial_tensions: []       # 2 tensions (N) to settle under and hold until the first command; [] = pretension
-    settle_s: -1.0             # settle time before t = 0 (s); < 0 = the scenario's; ~3 s settles into a curl
+    settle_s: -1.0             # settle time before t = 0 (s); < 0 = the scenario's (>= 3 s with initial_tensions: a curl)
     real_time_factor: 1.0      # simulated s per wall s; 0 = as fast as possible (then publish_clock: true)
     publish_clock: false       # simulated time on /clock, for nodes with use_sim_time
     publish_camera: false      # render camera/image_raw (rgb8 640x480, top-down, MUJOCO_GL=egl)

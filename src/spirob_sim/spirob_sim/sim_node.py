@@ -80,7 +80,7 @@ class SimNode(Node):
         """Settle into the initial configuration (t = 0); the initial tensions hold until a command."""
         cfg = self.config
         state = self.sim.reset(cfg.initial_q or None, cfg.initial_tensions or None,
-                               cfg.settle_s if cfg.settle_s >= 0 else None)
+                               cfg.settle_time_s(self.sim.scenario.settle_s))
         self.hold = CommandHold(CommandHoldConfig(self.sim.mechanics.pretension_n, cfg.command_timeout_s,
                                                   cfg.decay_time_s), state.command_tension_n)
         self.last_report = (time.monotonic(), 0.0)

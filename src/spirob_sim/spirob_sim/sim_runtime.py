@@ -148,6 +148,9 @@ class StepPacer:
         return n
 
 
+CURL_SETTLE_S = 3.0  # as the actuation_disturbance scenario's curled start
+
+
 def _describe(default, description: str):
     """A config field whose description becomes the ROS parameter's description."""
     return field(default=default, metadata={"description": description})
@@ -166,8 +169,8 @@ class SimNodeConfig:
     initial_q: tuple = _describe((), "start configuration before settling (23 rad); [] = the scenario's q0")
     initial_tensions: tuple = _describe((), "tensions (2 N) to settle under before t = 0 and to hold until the "
                                             "first command; [] = the pretension")
-    settle_s: float = _describe(-1.0, "settle time before t = 0 (s); < 0 = the scenario's (about 3 s curls "
-                                      "the robot under initial_tensions)")
+    settle_s: float = _describe(-1.0, "settle time before t = 0 (s); < 0 = the scenario's, or at least "
+                                      "3 s when initial_tensions are given (time to settle into the curl)")
     real_time_factor: float = _describe(1.0, "simulated seconds per wall second; 0 = as fast as possible")
     publish_clock: bool = _describe(False, "publish the simulated time on /clock (for use_sim_time nodes)")
     publish_camera: bool = _describe(False, "render and publish camera/image_raw (rgb8, top-down)")
@@ -193,6 +196,13 @@ class SimNodeConfig:
                              f"got {self.real_time_factor}")
         if not (math.isfinite(self.settle_s) and math.isfinite(self.start_time_s)):
             raise ValueError(f"settle_s ({self.settle_s}) and start_time_s ({self.start_time_s}) must be finite")
+
+    def settle_time_s(self, scenario_settle_s: float) -> float:
+        """The settle time to use: settle_s if >= 0, else the scenario's (at least CURL_SETTLE_S
+        under initial_tensions, which would otherwise start the robot half-way into its curl)."""
+        if self.settle_s >= 0:
+            return float(self.settle_s)
+        return max(scenario_settle_s, CURL_SETTLE_S) if self.initial_tensions else float(scenario_settle_s)
 
     def camera_every(self, sample_rate_hz: float) -> int:
         """Render every n-th step so that frames come at about camera_rate_hz."""
