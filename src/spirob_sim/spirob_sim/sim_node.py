@@ -9,8 +9,10 @@ same stamp = `start_time_s` + simulated time of the measurement:
   nominal tension applied over the last step; never the hidden disturbed tension),
 - `markers` (ground-truth PointCloud2, id = index in the robot's marker list, all valid),
 - every n-th step, with `publish_camera`, `camera/image_raw` (rgb8 640x480, top-down).
-It applies the latest valid `tendon_command`; a missing or stale one is held, then decays to
-the pretension (spirob_sim.sim_runtime.CommandHold). Rejected commands, command age, pacing
+It applies the latest valid `tendon_command` from the next step on (its stamp is only checked
+for order: older than the previous one is rejected); a missing or stale one is held, then
+decays to the pretension (spirob_sim.sim_runtime.CommandHold). With a camera pipeline in the
+same namespace, remap this node's ground truth away (`-r joint_states:=sim/joint_states`). Rejected commands, command age, pacing
 and step time are reported on `diagnostics`.
 """
 from __future__ import annotations
