@@ -7,7 +7,8 @@ data:
 physics:
   substeps: 4
   fit: true
-  fit_transitions: 2000
+  fit_transitions: 4000
+  fit_window_steps: 10
   fit_rounds: 2
 model:
   type: flow
@@ -32,10 +33,10 @@ train:
   grad_clip: 1.0
   min_lr_scale: 0.1
   rollout_lr_scale: 0.3
-  stage1_epochs: 40         # CPU: fewer epochs than a GPU run would use
-  rollout_windows: [4, 8, 16, 30]  # CPU: windows up to 30 transitions (0.5 s), not 5 s
+  stage1_epochs: 20         # CPU: fewer epochs than a GPU run would use
+  rollout_windows: [4, 8, 16]  # CPU: windows up to 16 transitions (0.27 s)
   rollout_epochs: 1
-  rollout_steps_per_epoch: 50
+  rollout_steps_per_epoch: 40
   rollout_batch: 32
   rollout_samples: 4        # K rollouts per history in the geometric Energy Score
   rollout_sample_steps: 4   # CPU: 4 Euler steps inside training rollouts (the paper: 40)

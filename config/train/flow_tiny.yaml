@@ -4,7 +4,8 @@ data:
   history_s: 0.1
 physics:
   substeps: 2
-  fit_transitions: 200
+  fit_transitions: 80
+  fit_window_steps: 4
   fit_rounds: 1
 model:
   type: flow

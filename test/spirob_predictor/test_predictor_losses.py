@@ -41,7 +41,7 @@ def test_motion_distance_uses_the_observed_start_and_gradients_are_finite():
     assert set(parts) == {"motion"} and float(total.detach()) < 1e-4
     # Shifting the whole prediction by a constant moves only its first difference (from the start).
     shifted, _ = loss((pred + 1.0)[..., :1, :, :].expand(-1, -1, 4, -1, -1), obs, start)
-    assert float(shifted) > 0.5
+    assert float(shifted.detach()) > 0.5
     pred2 = torch.randn(3, 2, 4, 23, 2, requires_grad=True)
     total, _ = GeometricLoss({"body": 1, "ee": 1, "terminal": 1, "motion": 1}, 1, 1, 0.1)(pred2, obs, start)
     total.backward()

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from spirob_description import NominalMechanics, default_robot, forward_kinematics
-from spirob_predictor.physics.fit import fit_physics, one_step_rmse_mm
+from spirob_predictor.physics.fit import fit_physics, rollout_rmse_mm
 from spirob_predictor.physics.reference import PhysicsParams, PhysicsReference
 
 ROBOT = default_robot()
@@ -56,7 +56,7 @@ def test_fit_recovers_scaled_mechanics_from_transitions():
     truth = PhysicsParams(stiffness_scale=1.4, coupling_scale=1.0, damping_scale=0.6, actuation_gain=[0.85, 1.0])
     generator = PhysicsReference(ROBOT, params=truth, substeps=4)
     rng = np.random.default_rng(0)
-    dt, runs, steps = 1 / 60, 16, 24
+    dt, runs, steps = 1 / 60, 12, 24
     peak = torch.as_tensor(rng.uniform(1.0, 6.0, (runs, 2)))
     q = torch.zeros(runs, 23, dtype=torch.float64)
     qd = torch.zeros_like(q)
@@ -66,15 +66,18 @@ def test_fit_recovers_scaled_mechanics_from_transitions():
         q, qd = generator.integrate(q, qd, u, dt)
         traj.append(q)
         cmd.append(u)
-    traj, cmd = torch.stack(traj, 1), torch.stack(cmd, 1)  # [runs, steps + 1, n], [runs, steps, 2]
-    q_prev, q_t, q_next = (traj[:, k:steps - 1 + k].reshape(-1, 23) for k in range(3))
-    u_t = cmd[:, 1:].reshape(-1, 2)
-    true_err = one_step_rmse_mm(generator, q_prev, q_t, u_t, q_next, dt)
+    traj, cmd = torch.stack(traj, 1), torch.stack(cmd, 1)  # [runs, steps + 1, n]; cmd[:, k] leads to traj[:, k + 1]
+    window = 8
+    q = torch.cat([traj[:, j - 1:j + window + 1] for j in (1, 8, 15)])  # q_{j-1}, q_j, q_{j+1..j+W}
+    u = torch.cat([cmd[:, j:j + window] for j in (1, 8, 15)])
+    true_err = rollout_rmse_mm(generator, q, u, dt)
     physics = PhysicsReference(ROBOT, substeps=4)
-    report = fit_physics(physics, q_prev, q_t, q_next, u_t, dt, rounds=2)
-    assert report.fitted_rmse_mm < 0.6 * report.nominal_rmse_mm
-    assert report.fitted_rmse_mm < 1.5 * true_err
-    assert one_step_rmse_mm(physics, q_prev, q_t, u_t, q_next, dt) == pytest.approx(report.fitted_rmse_mm)
+    report = fit_physics(physics, q, u, dt, rounds=2)
+    # Even the true parameters drift open loop (the backward-difference velocity is not the
+    # full state); the fit must close most of the gap between nominal and true.
+    assert report.fitted_rmse_mm < 0.85 * report.nominal_rmse_mm
+    assert report.fitted_rmse_mm < 1.2 * true_err
+    assert rollout_rmse_mm(physics, q, u, dt) == pytest.approx(report.fitted_rmse_mm)
 
 
 def test_one_step_matches_mujoco_without_friction():

@@ -54,7 +54,9 @@ class PhysicsConfig:
     """Args:
         substeps: linearly implicit substeps per sampling interval.
         fit: fit stiffness, coupling, damping and actuation gains on the training split.
-        fit_transitions: at most this many training transitions used by the fit.
+        fit_transitions: training transitions used by the fit, as fit_transitions //
+            fit_window_steps recorded windows (drawn with the train seed).
+        fit_window_steps: open-loop steps per window whose error the fit minimises.
         fit_rounds: rounds of the multiplicative coordinate search after least squares.
         mechanics: path of a mechanics YAML (None: the package's nominal file).
         armature_kgm2: rotor-like inertia added to every hinge of the reference (0: none).
@@ -63,6 +65,7 @@ class PhysicsConfig:
     substeps: int = 4
     fit: bool = True
     fit_transitions: int = 4000
+    fit_window_steps: int = 10
     fit_rounds: int = 3
     mechanics: str | None = None
     armature_kgm2: float = 0.0
@@ -70,7 +73,9 @@ class PhysicsConfig:
     def __post_init__(self) -> None:
         _check(self.armature_kgm2 >= 0, f"physics.armature_kgm2 must be >= 0, got {self.armature_kgm2}")
         _check(1 <= self.substeps <= 100, f"physics.substeps must be in 1..100, got {self.substeps}")
-        _check(self.fit_transitions >= 10, f"physics.fit_transitions must be >= 10, got {self.fit_transitions}")
+        _check(self.fit_window_steps >= 1, f"physics.fit_window_steps must be >= 1, got {self.fit_window_steps}")
+        _check(self.fit_transitions >= self.fit_window_steps,
+               f"physics.fit_transitions ({self.fit_transitions}) must be >= fit_window_steps ({self.fit_window_steps})")
         _check(self.fit_rounds >= 0, f"physics.fit_rounds must be >= 0, got {self.fit_rounds}")
 
 

@@ -4,9 +4,11 @@
    multipliers given finite-difference velocities and accelerations; rows are weighted per
    joint by dt / (M_ii / dt + d_i + dt k_i) (a torque error's effect on one step), with a
    small ridge toward 1 (the nominal values) and non-negativity.
-2. A multiplicative coordinate search on the actual one-step error of the integrator in
-   link-centre positions, starting from the better of nominal and least squares.
-The result is never worse on the fit transitions than the nominal values.
+2. A multiplicative coordinate search on the error of open-loop rollouts of the integrator
+   over short recorded windows (link-centre positions, every step), starting from the better
+   of nominal and least squares. One-step error alone hardly sees the static balance
+   (stiffness against actuation gain), which decides where a longer rollout ends up.
+The result is never worse on the fit windows than the nominal values.
 """
 from __future__ import annotations
 
@@ -23,16 +25,19 @@ from .reference import PhysicsParams, PhysicsReference
 
 @dataclass
 class FitReport:
+    """Errors are RMS link-centre errors (mm) of open-loop rollouts over the fit windows."""
+
     params: PhysicsParams
     nominal_rmse_mm: float
     least_squares_rmse_mm: float
     fitted_rmse_mm: float
-    transitions: int
+    windows: int
+    window_steps: int
 
     def to_dict(self) -> dict:
         return {"params": self.params.to_dict(), "nominal_rmse_mm": self.nominal_rmse_mm,
                 "least_squares_rmse_mm": self.least_squares_rmse_mm, "fitted_rmse_mm": self.fitted_rmse_mm,
-                "transitions": self.transitions}
+                "windows": self.windows, "window_steps": self.window_steps}
 
 
 def one_step_rmse_mm(physics: PhysicsReference, q_prev, q_t, u_t, q_next, dt: float) -> float:
@@ -61,15 +66,35 @@ def _least_squares(physics: PhysicsReference, q_prev, q_t, q_next, u_t, dt: floa
     return nnls(design, target)[0]
 
 
-def fit_physics(physics: PhysicsReference, q_prev: torch.Tensor, q_t: torch.Tensor, q_next: torch.Tensor,
-                u_t: torch.Tensor, dt: float, rounds: int = 3, ridge: float = 1e-3) -> FitReport:
-    """Fit on transitions (rows of q_prev, q_t, q_next [N, n], u_t [N, 2]); sets physics.params."""
+def rollout_rmse_mm(physics: PhysicsReference, q: torch.Tensor, u: torch.Tensor, dt: float) -> float:
+    """Open-loop rollouts from recorded windows q [N, W + 2, n] (the first two rows are the
+    history q_{t-1}, q_t), commands u [N, W, 2] (u_t ..): RMS link-centre error (mm) over the
+    W predicted steps; each step uses the backward-difference velocity, as the reference does."""
+    q = q.double()
+    q_prev, q_t = q[:, 0], q[:, 1]
+    errors = []
+    for j in range(u.shape[1]):
+        q_next = physics.next_configuration(q_t, q_prev, u[:, j].double(), dt)
+        errors.append(forward_kinematics(q_next, physics.robot) - forward_kinematics(q[:, j + 2], physics.robot))
+        q_prev, q_t = q_t, q_next
+    return float(torch.stack(errors).pow(2).sum(-1).mean().sqrt()) * 1e3
+
+
+def fit_physics(physics: PhysicsReference, q: torch.Tensor, u: torch.Tensor, dt: float, rounds: int = 3,
+                ridge: float = 1e-3) -> FitReport:
+    """Fit on recorded windows q [N, W + 2, n], u [N, W, 2] (see ``rollout_rmse_mm``);
+    sets physics.params and reports the rollout errors (mm) before and after."""
+    if q.ndim != 3 or u.shape != (q.shape[0], q.shape[1] - 2, 2) or q.shape[1] < 3:
+        raise ValueError(f"need windows q [N, W + 2, n] and u [N, W, 2], got {tuple(q.shape)}, {tuple(u.shape)}")
     start = PhysicsParams.from_vector(physics.params.as_vector())
 
     def error(vector) -> float:
         physics.params = PhysicsParams.from_vector(vector)
-        return one_step_rmse_mm(physics, q_prev, q_t, u_t, q_next, dt)
+        return rollout_rmse_mm(physics, q, u, dt)
 
+    triples = [q[:, j:j + 3] for j in range(u.shape[1])]
+    q_prev, q_t, q_next = (torch.cat([w[:, k] for w in triples]) for k in range(3))
+    u_t = u.transpose(0, 1).reshape(-1, 2)
     nominal = start.as_vector()
     nominal_err = error(nominal)
     lsq = np.maximum(_least_squares(physics, q_prev, q_t, q_next, u_t, dt, ridge), 1e-3)
@@ -85,4 +110,4 @@ def fit_physics(physics: PhysicsReference, q_prev: torch.Tensor, q_t: torch.Tens
                 if trial_err < best_err:
                     best, best_err = trial, trial_err
     physics.params = PhysicsParams.from_vector(best)
-    return FitReport(physics.params, nominal_err, lsq_err, best_err, int(q_t.shape[0]))
+    return FitReport(physics.params, nominal_err, lsq_err, best_err, int(q.shape[0]), int(u.shape[1]))

@@ -23,6 +23,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="a few steps per stage (tests, smoke runs)")
     parser.add_argument("--seed", type=int, default=None, help="override train.seed")
     parser.add_argument("--no-progress", action="store_true", help="no tqdm bars")
+    parser.add_argument("--threads", type=int, default=None,
+                        help="torch intra-op threads per process (on a shared 2-core machine 1 is often "
+                             "much faster than 2: waiting OpenMP threads stall under load)")
     return parser
 
 
@@ -32,7 +35,14 @@ def main(argv: list[str] | None = None) -> int:
         cfg = ExperimentConfig.load(args.config)
         if args.seed is not None:
             cfg.train.seed = args.seed
+        if args.threads is not None and args.threads < 1:
+            raise ConfigError(f"--threads must be >= 1, got {args.threads}")
         from .trainer import Trainer  # torch import after argument checks: fast --help and errors
+
+        if args.threads is not None:
+            import torch
+
+            torch.set_num_threads(args.threads)
 
         trainer = Trainer(cfg, args.data, args.out, debug=args.debug, resume=args.resume,
                           progress=not args.no_progress)

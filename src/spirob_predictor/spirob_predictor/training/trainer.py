@@ -27,7 +27,7 @@ from ..data.dataset import TransitionSet, load_dataset
 from ..data.normalizer import Normalizer
 from ..forecaster import recursive_rollout
 from ..models.transition import TransitionModel, count_parameters
-from ..physics.fit import fit_physics, one_step_rmse_mm
+from ..physics.fit import fit_physics, rollout_rmse_mm
 from ..physics.reference import PhysicsParams, PhysicsReference
 from .distributed import DistContext
 from .losses import GeometricLoss, body_distance, fair_energy_score
@@ -111,18 +111,21 @@ class Trainer:
         if self.resume_state is not None:
             self.physics.params = PhysicsParams.from_dict(self.resume_state["physics_params"])
             return self.resume_state["fit"]
-        ts = self.train_set
+        ts, pc = self.train_set, self.cfg.physics
+        starts = ts.window_starts(pc.fit_window_steps)
+        if len(starts) == 0:
+            raise ConfigError(f"physics.fit_window_steps {pc.fit_window_steps} is longer than the training executions")
         rng = np.random.default_rng(_seed(self.cfg.train.seed, 7))
-        rows = ts.samples.numpy()
-        rows = torch.as_tensor(np.sort(rng.choice(rows, min(len(rows), self.cfg.physics.fit_transitions), replace=False)))
-        q_prev, q_t, q_next, u_t = ts.q[rows - 1], ts.q[rows], ts.q[rows + 1], ts.u[rows]
-        if not self.cfg.physics.fit:
-            err = one_step_rmse_mm(self.physics, q_prev, q_t, u_t, q_next, self.dt)
+        rows = torch.as_tensor(np.sort(rng.choice(starts.numpy(), min(len(starts), max(1, pc.fit_transitions // pc.fit_window_steps)), replace=False)))
+        steps = torch.arange(-1, pc.fit_window_steps + 1)
+        q, u = ts.q[rows[:, None] + steps], ts.u[rows[:, None] + steps[1:-1]]
+        if not pc.fit:
+            err = rollout_rmse_mm(self.physics, q, u, self.dt)
             return {"params": self.physics.params.to_dict(), "nominal_rmse_mm": err, "fitted_rmse_mm": err,
-                    "transitions": int(len(rows))}
-        report = fit_physics(self.physics, q_prev, q_t, q_next, u_t, self.dt, self.cfg.physics.fit_rounds)
-        self.log(f"physics fit on {report.transitions} train transitions: one-step RMSE nominal "
-                 f"{report.nominal_rmse_mm:.3f} mm, least squares {report.least_squares_rmse_mm:.3f} mm, "
+                    "windows": int(len(rows)), "window_steps": pc.fit_window_steps}
+        report = fit_physics(self.physics, q, u, self.dt, pc.fit_rounds)
+        self.log(f"physics fit on {report.windows} train windows of {report.window_steps} steps: open-loop RMSE "
+                 f"nominal {report.nominal_rmse_mm:.3f} mm, least squares {report.least_squares_rmse_mm:.3f} mm, "
                  f"fitted {report.fitted_rmse_mm:.3f} mm; params {report.params.to_dict()}")
         return report.to_dict()
 
