@@ -8,5 +8,4 @@
     best_effort_depth: 1000    # queue of best-effort subscriptions (reliable ones keep all)
     discovery_period_s: 0.2    # how often new topics are looked for
     diagnostics_period_s: 1.0
-    drain_s: 2.0               # on Ctrl-C, keep writing what DDS still holds at most this long
-    drain_quiet_s: 0.1         # ... stopping once nothing came for this long
+    drain_s: 10.0              # on Ctrl-C, take what DDS still holds (until its queues are empty), at most this long

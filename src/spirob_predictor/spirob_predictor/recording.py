@@ -92,6 +92,11 @@ class BagRecorder:
         self._topics[topic_id].received += 1
         self._queue.put((topic_id, timestamp_ns, data))
 
+    @property
+    def received(self) -> int:
+        """Messages handed to `write` so far (all topics)."""
+        return sum(t.received for t in self._topics)
+
     def stats(self) -> RecorderStats:
         topics = [TopicStats(**vars(t)) for t in self._topics]
         backlog = sum(t.received for t in topics) - sum(t.written for t in topics)

@@ -15,6 +15,7 @@ import datetime
 import functools
 import signal
 import sys
+import threading
 import time
 
 import rclpy
@@ -49,8 +50,7 @@ class RecorderNode(Node):
         self.best_effort_depth = self._param("best_effort_depth", 1000, "queue depth of best-effort subscriptions")
         discovery_s = self._param("discovery_period_s", 0.2, "how often to look for new topics (s)")
         diagnostics_s = self._param("diagnostics_period_s", 1.0, "diagnostics period (s)")
-        self.drain_s = self._param("drain_s", 2.0, "on Ctrl-C, keep taking queued messages at most this long (s)")
-        self.drain_quiet_s = self._param("drain_quiet_s", 0.1, "... and stop once none came for this long (s)")
+        self.drain_s = self._param("drain_s", 10.0, "on Ctrl-C, take the messages DDS still holds, at most this long (s)")
         if self.best_effort_depth < 1 or discovery_s <= 0 or diagnostics_s <= 0:
             raise ValueError(f"need best_effort_depth >= 1 and positive periods, got {self.best_effort_depth}, "
                              f"{discovery_s}, {diagnostics_s}")
@@ -60,6 +60,8 @@ class RecorderNode(Node):
         self.recorder = BagRecorder(output)
         self.subscribed: dict[str, int] = {}
         self.skipped: dict[str, str] = {}
+        self.reliable: dict[str, bool] = {}
+        self.unmatched: dict[str, str] = {}
         self.diag_pub = self.create_publisher(DiagnosticArray, spirob_topics.DIAGNOSTICS, 10)
         self.create_timer(discovery_s, self.on_discovery)
         self.create_timer(diagnostics_s, self.on_diagnostics)
@@ -72,7 +74,10 @@ class RecorderNode(Node):
 
     def on_discovery(self) -> None:
         for topic, types in self.get_topic_names_and_types():
-            if topic in self.subscribed or topic in self.skipped:
+            if topic in self.subscribed:
+                self._check_late_publishers(topic)
+                continue
+            if topic in self.skipped:
                 continue
             if self.wanted and topic not in self.wanted or not self.wanted and topic in self.exclude:
                 continue
@@ -100,8 +105,17 @@ class RecorderNode(Node):
             return
         self.create_subscription(msg_class, topic, functools.partial(self.on_message, topic_id), qos, raw=True)
         self.subscribed[topic] = topic_id
+        self.reliable[topic] = reliable
         self.get_logger().info(f"recording {topic} [{msgtype}] ({'reliable' if reliable else 'best effort'}"
                                f"{', latched' if latched else ''})")
+
+    def _check_late_publishers(self, topic: str) -> None:
+        """A best-effort publisher that appears after a reliable subscription never matches it: say so."""
+        if not self.reliable[topic] or topic in self.unmatched:
+            return
+        if any(p.qos_profile.reliability != ReliabilityPolicy.RELIABLE for p in self.get_publishers_info_by_topic(topic)):
+            self.unmatched[topic] = "a best-effort publisher joined after the reliable subscription: not recorded"
+            self.get_logger().warning(f"{topic}: {self.unmatched[topic]}")
 
     def _skip(self, topic: str, reason: str) -> None:
         self.skipped[topic] = reason
@@ -115,26 +129,30 @@ class RecorderNode(Node):
         missing = sorted(self.wanted - set(self.subscribed) - set(self.skipped))
         if stats.error:
             level, message = DiagnosticStatus.ERROR, f"writing failed: {stats.error}"
-        elif self.skipped or missing:
-            level, message = DiagnosticStatus.WARN, f"skipped {sorted(self.skipped)}, not yet seen {missing}"
+        elif self.skipped or missing or self.unmatched:
+            level, message = DiagnosticStatus.WARN, (f"skipped {sorted(self.skipped)}, not yet seen {missing}, "
+                                                     f"publishers not matched on {sorted(self.unmatched)}")
         else:
             level, message = DiagnosticStatus.OK, f"recording {len(self.subscribed)} topics"
         values = {"bag": self.recorder.folder, "backlog": stats.backlog, "bytes_written": stats.bytes_written}
         values.update({f"messages {t.topic}": t.written for t in stats.topics})
         values.update({f"skipped {t}": reason for t, reason in self.skipped.items()})
+        values.update({f"unmatched {t}": reason for t, reason in self.unmatched.items()})
         self.diag_pub.publish(diagnostic_array(self, "recording", level, message, values))
 
     def drain(self, executor) -> None:
-        """After Ctrl-C: keep taking messages until none came for `drain_quiet_s`, at most `drain_s`."""
+        """After Ctrl-C: take what DDS still holds, until two polls in a row find nothing waiting.
+
+        The timers go first, so a poll that runs no callback means the queues are empty (a live
+        60 Hz stream leaves gaps, a backlog does not). `drain_s` caps it."""
+        for timer in list(self.timers):
+            self.destroy_timer(timer)
         end = time.monotonic() + self.drain_s
-        last_count, quiet_since = -1, time.monotonic()
-        while rclpy.ok() and time.monotonic() < end:
-            count = sum(t.received for t in self.recorder.stats().topics)
-            if count != last_count:
-                last_count, quiet_since = count, time.monotonic()
-            elif time.monotonic() - quiet_since > self.drain_quiet_s:
-                return
-            executor.spin_once(timeout_sec=0.01)
+        empty_polls = 0
+        while empty_polls < 2 and rclpy.ok() and time.monotonic() < end:
+            before = self.recorder.received
+            executor.spin_once(timeout_sec=0.005)
+            empty_polls = empty_polls + 1 if self.recorder.received == before else 0
 
     def close(self) -> None:
         """Write what is queued and close the bag (after the subscriptions are gone)."""
@@ -144,10 +162,20 @@ class RecorderNode(Node):
 
 
 def main(args=None) -> int:
-    # rclpy's own SIGINT handler would shut the context down at once; handling KeyboardInterrupt
-    # ourselves leaves it up, so the messages DDS already holds can still be taken and written.
+    # Not the usual Jazzy form on purpose: rclpy's SIGINT handler shuts the context down at once,
+    # and a KeyboardInterrupt can land inside a callback between take and write. Here the first
+    # SIGINT/SIGTERM only sets a flag: the loop ends between callbacks, the messages DDS still
+    # holds are drained, and the bag is closed. A second signal closes with what is there.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    stop = threading.Event()
+
+    def request_stop(signum, frame) -> None:
+        if stop.is_set():
+            raise KeyboardInterrupt
+        stop.set()
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
     try:
         node = RecorderNode()
     except (ValueError, OSError, ParameterException) as err:  # BagError is a ValueError
@@ -158,13 +186,11 @@ def main(args=None) -> int:
     executor.add_node(node)
     code = 0
     try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    try:
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.1)
         node.drain(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass  # a second Ctrl-C: close with what we have
+        pass
     finally:
         try:
             node.close()
