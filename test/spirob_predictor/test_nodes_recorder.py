@@ -85,3 +85,33 @@ def test_recorder_refuses_an_existing_output_folder(tmp_path):
     code, output = run_node("recorder_node", {"output": str(tmp_path / "taken")})
     assert code == 2
     assert "exists already" in output
+
+
+def test_recorder_diagnostics_count_messages_and_flag_unmatched_publishers(tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import qos_profile_sensor_data
+
+    with TestNode() as test:
+        diagnostics = test.collect(DiagnosticArray, "diagnostics", 50)
+        reliable = test.node.create_publisher(JointState, "tendon_state", deep_reliable(100))
+
+        def values():
+            for array in reversed(diagnostics):
+                for status in array.status:
+                    if status.name.startswith("recorder_node"):
+                        return status.level, {kv.key: kv.value for kv in status.values}
+            return None, {}
+
+        params = {"output": str(tmp_path / "bag"), "topics": ["tendon_state"], "diagnostics_period_s": 0.2}
+        with NodeProcess("recorder_node", params) as rec:
+            test.spin_until(lambda: reliable.get_subscription_count() >= 1, 10.0, "the recorder's subscription", rec)
+            for k in range(25):
+                reliable.publish(encode_joint_state(float(k), ["m1", "m2"], [0.0, 0.0]))
+            test.spin_until(lambda: values()[1].get("messages /spirob/tendon_state") == "25", 10.0,
+                            "25 messages in diagnostics", rec)
+            # A best-effort publisher cannot match the reliable subscription: diagnostics must say so.
+            test.node.create_publisher(JointState, "tendon_state", qos_profile_sensor_data)
+            test.spin_until(lambda: "unmatched /spirob/tendon_state" in values()[1], 10.0,
+                            "an 'unmatched' diagnostic", rec)
+            assert values()[0] == b"\x01"  # WARN
+            assert rec.stop() == 0, rec.output()
