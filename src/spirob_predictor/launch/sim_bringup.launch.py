@@ -19,9 +19,9 @@ from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 
 
-def text(argument):
-    """A launch argument as a string parameter (YAML would turn '' into null)."""
-    return ParameterValue(LaunchConfiguration(argument), value_type=str)
+def text(argument, value_type=str):
+    """A launch argument as a typed parameter (plain YAML would turn '' into null and 1 into an int)."""
+    return ParameterValue(LaunchConfiguration(argument), value_type=value_type)
 
 
 def params(package, node):
@@ -36,13 +36,23 @@ def generate_launch_description():
     return LaunchDescription([
         DeclareLaunchArgument('namespace', default_value='spirob', description='namespace of every node'),
         DeclareLaunchArgument('use_sim_time', default_value='false',
-                              description='follow /clock (set when sim_node runs faster than real time)'),
+                              description='sim_node publishes /clock and every other node follows it'),
+        DeclareLaunchArgument('real_time_factor', default_value='1.0',
+                              description='simulated s per wall s (0 = as fast as possible: use_sim_time:=true)'),
+        DeclareLaunchArgument('scenario', default_value='nominal',
+                              description='nominal | friction_variation | actuation_disturbance | a scenario YAML'),
+        DeclareLaunchArgument('seed', default_value='0', description='seed of the scenario draw'),
+        DeclareLaunchArgument('publish_camera', default_value='false', description='render camera/image_raw'),
         DeclareLaunchArgument('profile', default_value='curl', description='command profile of command_player'),
         DeclareLaunchArgument('checkpoint', default_value='', description="predictor checkpoint ('' = shipped)"),
         DeclareLaunchArgument('record', default_value='true', description='run recorder_node'),
         DeclareLaunchArgument('bag', default_value='', description="recorder output folder ('' = dated name)"),
         Node(package='spirob_sim', executable='sim_node', name='sim_node', namespace=ns, output='screen',
-             parameters=params('spirob_sim', 'sim_node') + [sim_time]),
+             # The simulator is the clock source: it publishes /clock, it does not follow it.
+             parameters=params('spirob_sim', 'sim_node')
+             + [{'publish_clock': text('use_sim_time', bool), 'real_time_factor': text('real_time_factor', float),
+                 'scenario': text('scenario'), 'seed': text('seed', int),
+                 'publish_camera': text('publish_camera', bool)}]),
         Node(package='spirob_hardware', executable='command_player', name='command_player', namespace=ns,
              output='screen',
              parameters=params('spirob_hardware', 'command_player')
