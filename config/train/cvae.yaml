@@ -1,55 +1,12 @@
-# Paper-size CVAE baseline (generated from flow.yaml: every section equal except name and
-# model.type/head_*; keep them in sync, reproduce checks the training budget). Only the
-# generative head differs: recognition q(w | z, c), conditional prior p(w | c) and a
-# heteroscedastic decoder, each head_hidden wide with head_layers - 1 residual blocks, latent 16,
-# sigmoid KL annealing, free bits 0.05 nat per latent dimension (models/heads/cvae.py);
-# sampling.steps/solver do not apply (one pass).
-# 2,200,814 parameters vs the Flow's 2,201,751 (-0.04 %).
+# Paper-size CVAE baseline: the Flow config (flow.yaml: data, physics reference, encoders,
+# sampling, training budget) with only the generative head replaced. Recognition q(w | z, c),
+# conditional prior p(w | c) and a heteroscedastic decoder, each head_hidden wide with
+# head_layers - 1 residual blocks, latent 16, sigmoid KL annealing, free bits 0.05 nat per
+# latent dimension (models/heads/cvae.py); sampling.steps/solver do not apply (one pass).
+# Width 280 makes the parameter count match the Flow's: 2,200,814 vs 2,201,751 (-0.04 %).
+base: flow.yaml
 name: cvae
-data:
-  history_s: 0.5            # 30 samples at 60 Hz (the paper's 0.5-s history)
-physics:
-  substeps: 4
-  fit: true
-  fit_transitions: 4000
-  fit_rounds: 3
 model:
   type: cvae
-  use_physics: true
-  gru_hidden: 192           # one GRU layer: the recurrent pass over L = 30 dominates training cost
-  gru_layers: 1
-  cond_dim: 256
-  cond_hidden: 704
-  cond_layers: 3
-  head_hidden: 280           # three networks: 280 wide, 2 residual blocks each
+  head_hidden: 280
   head_layers: 3
-  time_embed_dim: 64        # unused by the CVAE
-sampling:
-  steps: 40                 # the paper: 40 Euler steps per transition at inference
-  solver: euler
-  truncate: false           # true for physical data (the paper's [-1, 1] rejection sampling)
-train:
-  seed: 0
-  batch_size: 256
-  lr: 0.001
-  weight_decay: 1.0e-5
-  grad_clip: 1.0
-  min_lr_scale: 0.1
-  rollout_lr_scale: 0.3
-  stage1_epochs: 12         # CPU: fewer epochs than a GPU run would use
-  rollout_windows: [2, 4, 8]  # CPU: windows up to 8 transitions (0.13 s)
-  rollout_epochs: 1
-  rollout_steps_per_epoch: 40
-  rollout_batch: 32
-  rollout_samples: 4        # K rollouts per history in the geometric Energy Score
-  rollout_sample_steps: 4   # CPU: 4 Euler steps inside training rollouts (the paper: 40)
-  geo_weights: {body: 1.0, ee: 0.5, terminal: 0.5, motion: 0.5}
-  lambda_geo: null          # calibrated from training-set gradient norms
-  geo_grad_ratio: 1.0
-  calibration_batches: 4
-  val_starts: 16
-  val_horizon: 60
-  val_samples: 8
-  val_sample_steps: 10      # CPU: dev validation with 10 Euler steps
-  debug_steps: 3
-  log_every: 10

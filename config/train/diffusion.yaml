@@ -1,55 +1,10 @@
-# Paper-size conditional diffusion baseline (generated from flow.yaml: every section equal
-# except name and model.type; keep them in sync, reproduce checks the training budget).
-# The Flow's network (same parameter count, 2,201,751) is the noise predictor eps(z_t, t | c):
-# DDPM epsilon training, cosine schedule over 100 timesteps; deterministic DDIM sampling with
-# sampling.steps steps (40 at inference, the paper's count; rollout_sample_steps and
-# val_sample_steps inside training), x0 clipped to the training targets' range
-# (models/heads/diffusion.py). sampling.solver does not apply.
+# Paper-size conditional diffusion baseline: the Flow config (flow.yaml) with only the
+# generative head replaced. The Flow's network (same parameter count) is the noise predictor
+# eps(z_t, t | c): DDPM epsilon training, cosine schedule over 100 timesteps; deterministic
+# DDIM sampling with sampling.steps = 40 steps at inference (the paper's count; inside
+# training, rollout_sample_steps and val_sample_steps as for the Flow), x0 clipped to the
+# training targets' range (models/heads/diffusion.py). sampling.solver does not apply.
+base: flow.yaml
 name: diffusion
-data:
-  history_s: 0.5            # 30 samples at 60 Hz (the paper's 0.5-s history)
-physics:
-  substeps: 4
-  fit: true
-  fit_transitions: 4000
-  fit_rounds: 3
 model:
   type: diffusion
-  use_physics: true
-  gru_hidden: 192           # one GRU layer: the recurrent pass over L = 30 dominates training cost
-  gru_layers: 1
-  cond_dim: 256
-  cond_hidden: 704
-  cond_layers: 3
-  head_hidden: 384
-  head_layers: 4
-  time_embed_dim: 64
-sampling:
-  steps: 40                 # the paper: 40 DDIM steps per transition at inference
-  solver: euler
-  truncate: false           # true for physical data (the paper's [-1, 1] rejection sampling)
-train:
-  seed: 0
-  batch_size: 256
-  lr: 0.001
-  weight_decay: 1.0e-5
-  grad_clip: 1.0
-  min_lr_scale: 0.1
-  rollout_lr_scale: 0.3
-  stage1_epochs: 12         # CPU: fewer epochs than a GPU run would use
-  rollout_windows: [2, 4, 8]  # CPU: windows up to 8 transitions (0.13 s)
-  rollout_epochs: 1
-  rollout_steps_per_epoch: 40
-  rollout_batch: 32
-  rollout_samples: 4        # K rollouts per history in the geometric Energy Score
-  rollout_sample_steps: 4   # CPU: 4 Euler steps inside training rollouts (the paper: 40)
-  geo_weights: {body: 1.0, ee: 0.5, terminal: 0.5, motion: 0.5}
-  lambda_geo: null          # calibrated from training-set gradient norms
-  geo_grad_ratio: 1.0
-  calibration_batches: 4
-  val_starts: 16
-  val_horizon: 60
-  val_samples: 8
-  val_sample_steps: 10      # CPU: dev validation with 10 Euler steps
-  debug_steps: 3
-  log_every: 10

@@ -40,13 +40,15 @@ def test_every_model_differs_from_the_flow_config_only_where_it_should(quick, tm
     assert reproduce.model_config(settings, "flow_no_physics", "x")[0].model.use_physics is False
 
 
-def test_unequal_training_budget_is_refused(tmp_path):
+@pytest.mark.parametrize("override, key", [({"train": {"stage1_epochs": 99}}, "train.stage1_epochs"),
+                                           ({"physics": {"substeps": 3}}, "physics.substeps"),
+                                           ({"data": {"history_steps": 2}}, "data.history_steps")])
+def test_unequal_budget_or_data_is_refused(override, key, tmp_path):
     configs = tmp_path / "configs"
     shutil.copytree(CONFIG_DIR, configs)
     raw = yaml.safe_load((configs / "cvae_tiny.yaml").read_text())
-    raw["train"]["stage1_epochs"] += 1
-    (configs / "cvae_tiny.yaml").write_text(yaml.safe_dump(raw))
-    with pytest.raises(reproduce.ReproduceError, match=r"stage1_epochs"):
+    (configs / "cvae_tiny.yaml").write_text(yaml.safe_dump({**raw, **override}))
+    with pytest.raises(reproduce.ReproduceError, match=key.replace(".", r"\.")):
         reproduce.check_budgets(_settings(tmp_path, config_dir=configs), "friction_variation")
 
 

@@ -22,7 +22,6 @@ Exit codes: 0 done, 2 bad arguments or inputs (a message says which), 1 a stage 
 from __future__ import annotations
 
 import argparse
-import copy
 import datetime as _dt
 import hashlib
 import json
@@ -43,7 +42,7 @@ from spirob_description import forward_kinematics
 from spirob_msgs_py.bags import read_bag_arrays
 
 from .checkpoint import load_forecaster
-from .config import ConfigError, ExperimentConfig
+from .config import ConfigError, ExperimentConfig, _merge
 from .evaluation import cli
 from .evaluation.tables import SCENARIOS, write_tables
 from .training.trainer import Trainer, state_path_for
@@ -93,39 +92,53 @@ class Settings:
 
 
 # --- configs ---------------------------------------------------------------------------
-def _merge(base: dict, overrides: dict) -> dict:
-    out = copy.deepcopy(base)
-    for key, value in overrides.items():
-        out[key] = _merge(out.get(key) or {}, value) if isinstance(value, dict) else value
-    return out
-
-
 def config_sha(config_dict: dict) -> str:
-    return hashlib.sha256(json.dumps(config_dict, sort_keys=True).encode()).hexdigest()[:12]
+    """Short hash of an effective config without its run name, so one configuration trained
+    on two scenarios counts as one configuration tried."""
+    content = {k: v for k, v in config_dict.items() if k != "name"}
+    return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()[:12]
 
 
-def model_config(settings: Settings, model: str, scenario: str):
-    """(ExperimentConfig, config file) of ``model``: its base file plus the model's overrides."""
+def model_config(settings: Settings, model: str, scenario: str) -> tuple[ExperimentConfig, Path]:
+    """(ExperimentConfig, config file) of ``model``: ``<model>[_tiny].yaml`` where it exists,
+    else (an ablation without its own tiny file) the base file plus the model's overrides."""
     base, overrides = MODELS[model]
-    path = settings.config_dir / f"{base}{settings.suffix}.yaml"
+    own = settings.config_dir / f"{model}{settings.suffix}.yaml"
+    path = own if own.is_file() else settings.config_dir / f"{base}{settings.suffix}.yaml"
     try:
         raw = ExperimentConfig.load(path).to_dict()
-        cfg = ExperimentConfig.from_dict(_merge(raw, {**overrides, "name": f"{model}_{scenario}"}), str(path))
+        if path != own:
+            raw = _merge(raw, overrides)
+        cfg = ExperimentConfig.from_dict({**raw, "name": f"{model}_{scenario}"}, str(path))
     except ConfigError as exc:
         raise ReproduceError(str(exc)) from None
     return cfg, path
 
 
 def check_budgets(settings: Settings, scenario: str) -> None:
-    """Every model must train with the Flow's budget (epochs, steps, batches, samples)."""
+    """Every model must train with the Flow's budget (epochs, steps, batches, samples) on the
+    Flow's data and physics settings; only the head (or the one ablated input) may differ."""
     reference, ref_path = model_config(settings, "flow", scenario)
+    ablated = {model: set(_flatten(overrides)) for model, (_, overrides) in MODELS.items()}
     for model in settings.models:
         cfg, path = model_config(settings, model, scenario)
-        differ = [k for k in BUDGET_KEYS if getattr(cfg.train, k) != getattr(reference.train, k)]
+        differ = [f"train.{k}" for k in BUDGET_KEYS if getattr(cfg.train, k) != getattr(reference.train, k)]
+        for section in ("data", "physics"):
+            mine, ref = _flatten({section: cfg.to_dict()[section]}), _flatten({section: reference.to_dict()[section]})
+            differ += [k for k in mine if mine[k] != ref.get(k) and k not in ablated[model]]
         if differ:
-            raise ReproduceError(f"{path} trains with another budget than {ref_path}: train.{differ} differ "
-                                 f"({[getattr(cfg.train, k) for k in differ]} vs "
-                                 f"{[getattr(reference.train, k) for k in differ]}); every model gets the same budget")
+            raise ReproduceError(f"{path} differs from {ref_path} in {differ}: every model gets the Flow's data, "
+                                 "physics reference and training budget")
+
+
+def _flatten(tree: dict, prefix: str = "") -> dict:
+    out = {}
+    for key, value in tree.items():
+        if isinstance(value, dict) and value:
+            out.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 # --- stages ----------------------------------------------------------------------------
@@ -152,7 +165,7 @@ def ensure_dataset(settings: Settings, scenario: str, log: Callable[[str], None]
                              f"--data {scenario}=FOLDER")
     train, dev, test = settings.counts
     cmd = [exe, "--scenario", scenario, "--out", str(folder), "--train", str(train), "--dev", str(dev),
-           "--test", str(test), "--seed", str(settings.seed)]
+           "--test", str(test), "--seed", str(settings.seed)] + ([] if settings.progress else ["--no-progress"])
     log(f"[{scenario}] generating dataset: {shlex.join(cmd)}")
     if subprocess.run(cmd).returncode != 0 or not _complete_dataset(folder):
         raise RuntimeError(f"spirob-dataset failed for {scenario} (command: {shlex.join(cmd)})")
