@@ -62,7 +62,9 @@ def load_robot(root: str | Path) -> RobotDescription:
 
 def read_execution(folder: Path, robot: RobotDescription, tolerance: float) -> tuple[Execution, float]:
     try:
-        arrays = read_bag_arrays(folder)
+        # A live recording usually starts before the command source: joint states with no
+        # command yet cannot form a transition, so they are dropped (never the later ones).
+        arrays = read_bag_arrays(folder, drop_before_first_command=True)
     except BagError as err:
         raise DatasetError(str(err)) from None
     if arrays.names != robot.joint_names:

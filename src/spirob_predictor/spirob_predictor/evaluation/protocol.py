@@ -115,7 +115,7 @@ def load_executions(split_folder: str | Path, robot: RobotDescription,
         raise ValueError(f"{root} holds no rosbag2 execution folder (no */metadata.yaml)")
     out = []
     for folder in tqdm(folders, desc="reading bags", disable=not progress, leave=False):
-        arrays = read_bag_arrays(folder, joint_names=list(robot.joint_names))
+        arrays = read_bag_arrays(folder, joint_names=list(robot.joint_names), drop_before_first_command=True)
         out.append(Execution(folder.name, arrays.t, arrays.q, arrays.u))
     return out
 
