@@ -182,17 +182,18 @@ def _read_json(path: Path) -> dict | None:
 def train_model(settings: Settings, cfg, data: Path, checkpoint: Path, record_path: Path,
                 log: Callable[[str], None]) -> dict:
     """Train (resuming an interrupted run of the same config) and write the training record."""
-
     resume = state_path_for(checkpoint).is_file() and not settings.force
     t0 = time.time()
+    def make(resume_: bool) -> Trainer:
+        return Trainer(cfg, data, checkpoint, debug=settings.quick, resume=resume_, progress=settings.progress, log=log)
+
     try:
-        trainer = Trainer(cfg, data, checkpoint, debug=settings.quick, resume=resume, progress=settings.progress, log=log)
+        trainer = make(resume)
     except ConfigError:
         if not resume:
             raise
         log(f"state {state_path_for(checkpoint)} is from another config: training afresh")
-        trainer = Trainer(cfg, data, checkpoint, debug=settings.quick, resume=False, progress=settings.progress,
-                          log=log)
+        trainer = make(False)
     setup_s = time.time() - t0
     try:
         summary = trainer.run()
@@ -344,7 +345,8 @@ def run_one(settings: Settings, model: str, scenario: str, data: Path, log: Call
         f"{timing['n_samples']} x {horizon} rollout {timing['rollout_5s_s']:.2f} s")
     if model == "flow":  # Table III's deterministic physics-reference row, from the Flow's fit
         log(f"[physics_{scenario}] evaluating the Flow checkpoint's fitted physics reference")
-        evaluate_model(settings, cfg, data, checkpoint, settings.results / f"physics_{scenario}", scenario, physics=True)
+        evaluate_model(settings, cfg, data, checkpoint, settings.results / f"physics_{scenario}", scenario,
+                       physics=True)
     return "trained and evaluated" if not trained else "evaluated"
 
 
