@@ -17,6 +17,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>spirob_description</exec_depend>
 
+  <!-- rosbags (pip: rosbags==0.11.9) has no rosdep key: install it with pip on a lab machine. -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

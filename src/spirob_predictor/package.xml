@@ -19,6 +19,15 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+  <!-- rosbags (pip: rosbags==0.11.9) has no rosdep key: install it with pip on a lab machine. -->
+
   <test_depend>python3-pytest</test_depend>
 
   <export>

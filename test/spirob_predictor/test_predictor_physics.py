@@ -82,7 +82,7 @@ def test_fit_recovers_scaled_mechanics_from_transitions():
 
 def test_one_step_matches_mujoco_without_friction():
     """Nominal, frictionless mechanics, no floor: the reference against MuJoCo one interval."""
-    mujoco = pytest.importorskip("mujoco")
+    import mujoco
     from spirob_sim.mjcf import MjcfOptions, build_mjcf
 
     mech = dataclasses.replace(NominalMechanics.load(), joint_frictionloss_base_nm=0.0, tendon_frictionloss_n=0.0)
