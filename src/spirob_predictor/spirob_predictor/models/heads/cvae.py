@@ -19,7 +19,10 @@ Training objective (per target dimension, like the Flow's eq. 10):
     [ -log p_theta(z | w, c) + beta(step) * sum_j max(KL_j, free_bits) ] / D,   w ~ q_phi
 KL annealing is Trajectron++'s sigmoid schedule beta(step) = beta_start + (beta_max -
 beta_start) * sigmoid((step - crossover) / divisor), counted in training calls of ``loss``
-(a buffer, so it is saved in the checkpoint and survives a resume); free bits (Kingma et al.
+(a buffer, so it is saved in the checkpoint and survives a resume). Trajectron++'s crossover
+of 400 steps, with a softer divisor (100 instead of 4): beta ~0.02 at the start, ~0.98 after
+800 steps, i.e. within the first half of the paper-size config's ~1600 one-step updates,
+so the prior is fitted at full weight well before the rollout stage; free bits (Kingma et al.
 2016) clamp each latent dimension's batch-mean KL from below so the latent stays in use.
 Sampling draws w from the prior and z from the decoder with reparameterised noise, so a draw
 is differentiable w.r.t. c (the Energy-Score rollout stage trains through it); ``steps`` and
@@ -64,8 +67,8 @@ class CVAEHead(GenerativeHead):
     """
 
     def __init__(self, dim: int, cond_dim: int, hidden: int = 384, layers: int = 3, latent_dim: int = 16,
-                 free_bits: float = 0.05, beta_start: float = 1e-4, beta_max: float = 1.0, kl_crossover: int = 1000,
-                 kl_divisor: float = 200.0) -> None:
+                 free_bits: float = 0.05, beta_start: float = 1e-4, beta_max: float = 1.0, kl_crossover: int = 400,
+                 kl_divisor: float = 100.0) -> None:
         super().__init__(dim, cond_dim)
         if latent_dim < 1 or free_bits < 0 or not 0 <= beta_start <= beta_max or kl_divisor <= 0:
             raise ValueError(f"bad CVAE settings: latent_dim {latent_dim}, free_bits {free_bits}, beta "
