@@ -30,6 +30,7 @@ setup(
             'recorder_node = spirob_predictor.nodes.recorder_node:main',
             'player_node = spirob_predictor.nodes.player_node:main',
             'ensemble_monitor = spirob_predictor.nodes.ensemble_monitor_node:main',
+            'predictor_node = spirob_predictor.nodes.predictor_node:main',
         ],
     },
 )

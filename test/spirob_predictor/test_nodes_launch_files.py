@@ -8,9 +8,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH_FILES = [ROOT / "src/spirob_predictor/launch/sim_bringup.launch.py",
                 ROOT / "src/spirob_hardware/launch/hardware_bringup.launch.py"]
-# (package, executable) started by a launch file but not written yet (issue 5, second round).
-PENDING = {("spirob_predictor", "predictor_node")}
-PENDING_PARAMS = {("spirob_predictor", "predictor_node")}
+# (package, executable) started by a launch file but not written yet (none left).
+PENDING: set[tuple[str, str]] = set()
+PENDING_PARAMS: set[tuple[str, str]] = set()
 
 
 def console_scripts(package):
@@ -69,4 +69,5 @@ def test_launched_spirob_nodes_exist_with_their_parameter_files():
             else:
                 assert exists, f"{path.name} loads {package}/config/{node}.yaml, which does not exist"
     assert {("spirob_hardware", "command_player"), ("spirob_predictor", "recorder_node"),
-            ("spirob_predictor", "ensemble_monitor"), ("spirob_hardware", "j60_driver_node"), ("spirob_sim", "sim_node")} <= seen
+            ("spirob_predictor", "ensemble_monitor"), ("spirob_hardware", "j60_driver_node"), ("spirob_sim", "sim_node"),
+            ("spirob_predictor", "predictor_node")} <= seen

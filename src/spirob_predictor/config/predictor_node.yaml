@@ -1,0 +1,19 @@
+# Parameters of `ros2 run spirob_predictor predictor_node` (see nodes/predictor_node.py and
+# spirob_predictor/online.py, OnlineConfig).
+/**/predictor_node:
+  ros__parameters:
+    checkpoint: ""             # checkpoint file; "" = the pretrained one shipped in the package
+    K: 64                      # sampled trajectories per ensemble
+    horizon_s: 5.0             # prediction horizon (s): round(horizon_s / dt) steps of the checkpoint
+    steps: 0                   # ODE steps per transition; 0 = the checkpoint's sampling config
+    solver: ""                 # euler | midpoint; "" = the checkpoint's
+    period: 1.0                # a new ensemble every period s (steady clock); slower if sampling takes longer
+    device: cpu                # the forecasters run on the CPU
+    seed: 0                    # sampling noise seed
+    threads: 1                 # torch intra-op threads (1 is fastest on a busy 2-core machine)
+    max_gap_s: 0.0             # a longer pause between joint states resets the history; 0 = automatic
+    rate_tolerance: 0.05       # input whose rate differs more than this (relative) is resampled
+    marker_times_s: [1.0, 2.5, 5.0]   # horizon times of the mean bodies and tip regions in RViz
+    marker_paths: 16           # sampled tip paths drawn in RViz
+    frame_id: spirob_base
+    diagnostics_period_s: 1.0
