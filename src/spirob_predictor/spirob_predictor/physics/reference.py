@@ -100,9 +100,12 @@ class PhysicsReference:
         self.limit_gain = float(mech.limit_stiffness_gain)
         idx = torch.arange(self.n)
         self._below = (idx[None, :] <= idx[:, None]).to(dt64)  # [i, k]: joint k moves link i
-        # sum_{i >= max(k, l)} I_i.
-        self._mass_flat = self.mass.repeat_interleave(2)  # matches the (i, x) flattening
-        # Rotational part of M plus any rotor-like inertia on each hinge (armature).
+        # x @ _suffix sums x_i over i >= m (the links joint m carries).
+        self._suffix = self._below.clone()
+        self._upper = idx[:, None] <= idx[None, :]  # [k, l]: k <= l
+        self._mass_suffix = self.mass @ self._suffix  # sum_{i >= m} m_i
+        # Rotational part of M (sum_{i >= max(k, l)} I_i) plus any rotor-like inertia on each
+        # hinge (armature).
         self._m_rot = (torch.einsum("i,ik,il->kl", self.inertia, self._below, self._below)
                        + self.armature * torch.eye(self.n, dtype=dt64))
 
@@ -115,25 +118,32 @@ class PhysicsReference:
         centres = joints + self.centre[:, None] * direction
         return direction, joints, centres
 
-    def _lever(self, q: torch.Tensor):
-        """Flattened levers [..., k, (i, x)] with D[i, k] = p_i - r_k for k <= i else 0
-        (J_v[i, k] = perp(D[i, k])), plus the link directions."""
-        direction, joints, centres = self._points(q)
-        lever = (centres[..., :, None, :] - joints[..., None, :, :]) * self._below[..., None]
-        return lever.transpose(-3, -2).reshape(*q.shape[:-1], self.n, 2 * self.n), direction
-
     def _inertial_terms(self, q: torch.Tensor, qd: torch.Tensor):
-        """M_p(q) [..., n, n] and C_p(q, qd) qd [..., n], sharing one lever computation.
-        The bias is sum_i m_i J_vi^T a_i, a_i the centre acceleration at qdd = 0."""
-        flat, direction = self._lever(q)
-        weighted = flat * self._mass_flat
-        mass_matrix = weighted @ flat.transpose(-1, -2) + self._m_rot
+        """M_p(q) [..., n, n] and C_p(q, qd) qd [..., n] from suffix sums over the chain.
+
+        With centres c_i, joints r_k and J_v[i, k] = perp(c_i - r_k) for k <= i:
+        M_kl = sum_{i >= max(k, l)} m_i (c_i - r_k).(c_i - r_l) + rotational part
+             = S2[l] - S1[l].r_k - S1[l].r_l + S0[l] r_k.r_l   for k <= l,
+        S0, S1, S2 the suffix sums of m_i, m_i c_i, m_i |c_i|^2. The bias sum_i m_i J_vi^T a_i
+        (a_i the centre acceleration at qdd = 0) is sum_{i >= k} m_i c_i x a_i - r_k x sum_{i >= k} m_i a_i.
+        Elementwise [..., n, n] work instead of batched [n, 2n] @ [2n, n] products.
+        """
+        direction, joints, centres = self._points(q)
         w2 = torch.cumsum(qd, -1) ** 2
         seg_acc = -(self.length * w2)[..., None] * direction
         acc = torch.cumsum(seg_acc, -2) - seg_acc - (self.centre * w2)[..., None] * direction
-        # perp(D) . a = D_x a_y - D_y a_x
-        rotated = torch.stack([acc[..., 1], -acc[..., 0]], -1).reshape(*q.shape[:-1], 2 * self.n, 1)
-        bias = (weighted @ rotated)[..., 0]
+        mc = self.mass[:, None] * centres
+        ma = self.mass[:, None] * acc
+        features = torch.stack([mc[..., 0], mc[..., 1], (mc * centres).sum(-1),
+                                mc[..., 0] * acc[..., 1] - mc[..., 1] * acc[..., 0], ma[..., 0], ma[..., 1]], -2)
+        s1x, s1y, s2, t1, t2x, t2y = (features @ self._suffix).unbind(-2)  # each [..., n], index m
+        rx, ry = joints[..., 0], joints[..., 1]
+        # Upper triangle [k, l] = (S2[l] - S1[l].r_l) + r_k.g_l with g_l = S0[l] r_l - S1[l].
+        gx, gy = self._mass_suffix * rx - s1x, self._mass_suffix * ry - s1y
+        upper = ((s2 - s1x * rx - s1y * ry)[..., None, :] + rx[..., :, None] * gx[..., None, :]
+                 + ry[..., :, None] * gy[..., None, :])
+        mass_matrix = torch.where(self._upper, upper, upper.transpose(-1, -2)) + self._m_rot
+        bias = t1 - (rx * t2y - ry * t2x)
         return mass_matrix, bias
 
     def mass_matrix(self, q: torch.Tensor) -> torch.Tensor:
@@ -158,36 +168,54 @@ class PhysicsReference:
         jac = self.routing.jacobian(q)  # [..., 2, n]
         return -jac * torch.clamp(u, min=0.0)[..., :, None]
 
-    def _stiffness_matrix(self, q: torch.Tensor) -> torch.Tensor:
-        p = self.params
-        near = ((q > self.upper - self.margin) | (q < self.lower + self.margin)).to(q.dtype)
-        k_diag = p.stiffness_scale * self.k_nom * (1.0 + self.limit_gain * near)
+    def _linear_terms(self, h: float):
+        """Constants of a substep of length h at the current params, computed once per call:
+        h D + h^2 K (damping, diagonal and coupling stiffness; the limit stiffening is added
+        where a joint is near a limit), the elastic matrix K (torque -K (q - q_ref) away from
+        the limits), the limit stiffening per joint, the damping and the actuation gain."""
+        p, dt64 = self.params, torch.float64
         kc = p.coupling_scale * self.kc_nom
-        diag = k_diag + torch.cat([kc, kc.new_zeros(1)]) + torch.cat([kc.new_zeros(1), kc])
-        out = torch.diag_embed(diag)
-        off = torch.diag_embed(-kc.expand(*q.shape[:-1], -1), offset=1)
-        return out + off + off.transpose(-1, -2)
+        zero = kc.new_zeros(1)
+        k_diag = p.stiffness_scale * self.k_nom
+        elastic = (torch.diag(k_diag + torch.cat([kc, zero]) + torch.cat([zero, kc]))
+                   - torch.diag(kc, 1) - torch.diag(kc, -1))
+        damping = p.damping_scale * self.d_nom
+        constant = h * torch.diag(damping) + h * h * elastic
+        gain = torch.as_tensor(p.actuation_gain, dtype=dt64)
+        return constant, elastic, self.limit_gain * k_diag, damping, gain
+
+    def _applied(self, q, qd, u, terms) -> torch.Tensor:
+        _, elastic, limit_k, damping, gain = terms
+        over = torch.relu(q - (self.upper - self.margin)) - torch.relu((self.lower + self.margin) - q)
+        tendon = (self.tendon_parts(q, u) * gain.to(q.dtype)[:, None]).sum(-2)
+        return -(q - self.q_ref) @ elastic.to(q.dtype) - limit_k * over - damping * qd + tendon
 
     def applied_torque(self, q: torch.Tensor, qd: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """Elastic, damping and tendon torques (everything of eq. 7 but the inertial terms)."""
-        p = self.params
-        diag, coupling, limit = self.elastic_parts(q)
-        gain = torch.as_tensor(p.actuation_gain, dtype=q.dtype)
-        tendon = (self.tendon_parts(q, u) * gain[:, None]).sum(-2)
-        return (p.stiffness_scale * (diag + limit) + p.coupling_scale * coupling
-                - p.damping_scale * self.d_nom * qd + tendon)
+        return self._applied(q, qd, u, self._linear_terms(1.0))
 
     # --- integration -----------------------------------------------------------------
     @torch.no_grad()
     def integrate(self, q: torch.Tensor, qd: torch.Tensor, u: torch.Tensor, dt: float):
-        """Advance (q, qd) by dt under constant command u [..., 2]; returns (q, qd) float64."""
+        """Advance (q, qd) by dt under constant command u [..., 2]; returns (q, qd) float64.
+        The substep matrix M + h D + h^2 K_eff is symmetric positive definite: Cholesky, with
+        LU as the fallback should a factorisation fail."""
         q, qd, u = (x.detach().to(torch.float64) for x in (q, qd, u))
         h = dt / self.substeps
-        damping = torch.diag_embed(self.params.damping_scale * self.d_nom).expand(*q.shape[:-1], -1, -1)
+        terms = self._linear_terms(h)
+        constant, limit_h2 = terms[0], h * h * terms[2]
+        upper_near, lower_near = self.upper - self.margin, self.lower + self.margin
         for _ in range(self.substeps):
             mass_matrix, bias = self._inertial_terms(q, qd)
-            a = mass_matrix + h * damping + h * h * self._stiffness_matrix(q)
-            dv = torch.linalg.solve(a, h * (self.applied_torque(q, qd, u) - bias))
+            a = mass_matrix + constant
+            near = ((q > upper_near) | (q < lower_near)).to(q.dtype)
+            a.diagonal(dim1=-2, dim2=-1).add_(limit_h2 * near)
+            rhs = (h * (self._applied(q, qd, u, terms) - bias))[..., None]
+            chol, info = torch.linalg.cholesky_ex(a)
+            if bool(info.any()):
+                dv = torch.linalg.solve(a, rhs)[..., 0]
+            else:
+                dv = torch.cholesky_solve(rhs, chol)[..., 0]
             qd = qd + dv
             q_new = q + h * qd
             clipped = torch.clamp(q_new, self.lower, self.upper)
