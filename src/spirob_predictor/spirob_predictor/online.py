@@ -2,8 +2,9 @@
 
 - `ResampledHistory` keeps the newest L configurations on the checkpoint's sampling grid
   (interval dt). Input at another rate is resampled by linear interpolation between
-  consecutive valid samples (and `note` says so); input at the checkpoint's rate passes
-  through unchanged. Out-of-order or repeated stamps are rejected; a gap longer than
+  consecutive valid samples (and `note` says so); a grid point within a tenth of an interval
+  of a sample is that sample, so input at the checkpoint's rate passes through unchanged
+  with its own stamps. Out-of-order or repeated stamps are rejected; a gap longer than
   `max_gap_s` (or a jump back in time, e.g. a replayed bag starting over) resets the history,
   so an ensemble is only ever conditioned on L contiguous valid samples.
 - `CommandTrack` keeps recent tendon commands (zero-order hold: the command in force at t is
@@ -27,6 +28,8 @@ import torch
 
 from spirob_description import forward_kinematics
 
+#: Stamps closer than this count as equal (float rounding of t + k dt; stamps have ns resolution).
+STAMP_EPS_S = 1e-9
 #: Rejection reasons reported in diagnostics (counts per reason).
 REASONS = ("non_finite", "wrong_count", "unknown_names", "malformed", "out_of_order", "repeated_stamp")
 
@@ -123,9 +126,13 @@ class ResampledHistory:
         return f"input at the checkpoint's rate ({1 / self.dt:.1f} Hz), no resampling"
 
     def max_gap_s(self) -> float:
+        """The configured limit, or 2.5 intervals of the input (or of the checkpoint if slower);
+        until three input intervals are known, the input rate is unknown: up to 0.5 s."""
         if self.config.max_gap_s > 0:
             return self.config.max_gap_s
-        return 2.5 * max(self.dt, self.input_interval_s() or self.dt)
+        if len(self.intervals) < 3:
+            return max(2.5 * self.dt, 0.5)
+        return 2.5 * max(self.dt, self.input_interval_s())
 
     def reset(self, reason: str) -> None:
         self.times.clear()
@@ -154,10 +161,12 @@ class ResampledHistory:
         self.accepted += 1
         if self._last is None:
             self._anchor, self._next_index = stamp_s, 0
-        tolerance = 0.1 * self.dt  # a grid point this close after a sample takes that sample (stamp jitter)
+        # A grid point this close to a sample is that sample, stamp included (jitter at equal
+        # rates: input at the checkpoint's rate passes through unchanged).
+        tolerance = 0.1 * min(self.dt, self.input_interval_s() or self.dt)
         while (grid := self._anchor + self._next_index * self.dt) <= stamp_s + tolerance:
-            if self._last is None or grid >= stamp_s:
-                q = position
+            if self._last is None or grid >= stamp_s - tolerance:
+                grid, q = stamp_s, position
             else:
                 w = (grid - last_stamp) / (stamp_s - last_stamp)
                 q = (1.0 - w) * last_q + w * position
@@ -231,7 +240,7 @@ class CommandTrack:
         if not self.stamps:
             return None
         stamps = np.fromiter(self.stamps, float, len(self.stamps))
-        index = np.searchsorted(stamps, times_s, side="right") - 1
+        index = np.searchsorted(stamps, times_s + STAMP_EPS_S, side="right") - 1
         if (index < 0).any():
             return None
         return np.stack(self.tensions)[index]
@@ -243,13 +252,13 @@ class CommandTrack:
         is held."""
         newest = self.stamps[-1]
         out = np.repeat(self.tensions[-1][None], len(times_s), axis=0)
-        known = times_s <= newest
+        known = times_s <= newest + STAMP_EPS_S
         if known.any():
             out[known] = self.at(times_s[known])
         plan = self.plan
         if plan is None or plan.end_s <= newest:
             return out, 0
-        offsets = times_s - plan.stamp_s
+        offsets = times_s - plan.stamp_s + STAMP_EPS_S
         use = ~known & (offsets >= plan.times[0]) & (offsets <= plan.times[-1])
         if use.any():
             out[use] = plan.tensions[np.searchsorted(plan.times, offsets[use], side="right") - 1]

@@ -1,0 +1,250 @@
+"""The predictor node's ROS-free core (spirob_predictor.online): history on the checkpoint's
+grid with resampling, validation, commands and plans, the prediction step, RViz markers.
+The forecaster here is a stand-in that records its inputs (the code around it is under test);
+the real-node tests use real checkpoints."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from spirob_description import default_robot, forward_kinematics, joint_names
+from spirob_msgs_py.codecs import CodecError, decode_joint_state, encode_joint_state
+from spirob_predictor.online import (OnlineConfig, OnlinePredictor, PredictionError, marker_specs,
+                                     rejection_reason)
+
+DT = 1.0 / 60.0
+L = 4
+N = 23
+
+
+class RecordingForecaster:
+    """dt, history_length, robot, steps/solver like a GenerativeForecaster; rollout returns the
+    last configuration plus 0.001 * (sample + step), or NaN when told to."""
+
+    def __init__(self, dt: float = DT, nan: bool = False) -> None:
+        self.dt, self.history_length, self.robot = dt, L, default_robot()
+        self.steps, self.solver, self.nan = 4, "euler", nan
+        self.calls: list[dict] = []
+
+    def rollout(self, q_hist, u_hist, u_future, n_samples, generator=None, steps=None, solver=None):
+        self.calls.append({"q_hist": q_hist.clone(), "u_hist": u_hist.clone(), "u_future": u_future.clone(),
+                           "steps": steps, "solver": solver})
+        k, h = torch.arange(n_samples)[:, None, None], torch.arange(u_future.shape[0])[None, :, None]
+        out = q_hist[-1].expand(n_samples, u_future.shape[0], N) + 0.001 * (k + h)
+        return out * float("nan") if self.nan else out
+
+
+def predictor(dt_input: float = DT, **config) -> OnlinePredictor:
+    return OnlinePredictor(RecordingForecaster(), OnlineConfig(horizon_s=0.5, n_samples=3, **config))
+
+
+def ramp(t: float) -> np.ndarray:
+    """A configuration linear in time, so linear resampling must reproduce it exactly."""
+    return 0.1 * t + 0.01 * np.arange(N)
+
+
+def feed(core: OnlinePredictor, stamps) -> list:
+    return [core.add_joint_state(float(s), ramp(float(s)), received_s=float(s)) for s in stamps]
+
+
+@pytest.mark.parametrize("rate_hz, resampled", [(60.0, False), (20.0, True), (1000.0, True), (61.0, False)])
+def test_history_lies_on_the_checkpoint_grid_whatever_the_input_rate(rate_hz, resampled):
+    core = predictor()
+    stamps = 100.0 + np.arange(int(rate_hz)) / rate_hz  # one second
+    assert all(r is None for r in feed(core, stamps))
+    h = core.history
+    times = np.array(h.times)
+    assert len(times) == L and h.ready  # bounded: only the newest L grid points
+    # On the grid, but a grid point within 0.1 input interval of a sample is that sample.
+    jitter_s = 0.1 * min(DT, 1.0 / rate_hz)
+    np.testing.assert_allclose(np.diff(times), DT, atol=2 * jitter_s + 1e-9)
+    assert times[-1] <= stamps[-1] and times[-1] > stamps[-1] - DT
+    np.testing.assert_allclose(np.stack(h.positions), np.stack([ramp(t) for t in times]), atol=1e-9)
+    assert h.resampling() == resampled
+    assert ("resampling input at" in h.note()) == resampled
+    if resampled:
+        assert f"{rate_hz:.1f} Hz" in h.note()
+
+
+def test_same_rate_input_passes_through_unchanged():
+    core = predictor()
+    stamps = 5.0 + np.arange(10) * DT
+    feed(core, stamps)
+    np.testing.assert_allclose(np.array(core.history.times), stamps[-L:], atol=1e-12)
+
+
+def test_out_of_order_and_repeated_stamps_are_rejected_and_leave_the_history_alone():
+    core = predictor()
+    feed(core, 1.0 + np.arange(6) * DT)
+    before = (list(core.history.times), [p.copy() for p in core.history.positions])
+    assert core.add_joint_state(1.0 + 5 * DT, ramp(0.0) + 1.0, 0.0) == "repeated_stamp"
+    assert core.add_joint_state(1.0 + 2 * DT, ramp(0.0) + 1.0, 0.0) == "out_of_order"
+    assert list(core.history.times) == before[0]
+    assert all(np.array_equal(a, b) for a, b in zip(core.history.positions, before[1]))
+    assert core.status().rejected == {"repeated_stamp": 1, "out_of_order": 1}
+
+
+def test_a_gap_resets_the_history_and_it_refills_from_the_new_samples_only():
+    core = predictor()
+    feed(core, 1.0 + np.arange(6) * DT)
+    feed(core, [1.0 + 5 * DT + 0.5])  # 0.5 s pause > 2.5 dt
+    status = core.status()
+    assert status.resets == {"gap": 1} and "0.500 s" in status.last_reset
+    assert status.history == f"filling 1/{L}" and core.query() is None
+    feed(core, 1.0 + 5 * DT + 0.5 + np.arange(1, L) * DT)
+    assert core.history.ready and min(core.history.times) >= 1.0 + 5 * DT + 0.5 - 1e-9
+
+
+def test_a_jump_back_in_time_restarts_the_history():
+    core = predictor()
+    feed(core, 50.0 + np.arange(6) * DT)
+    assert feed(core, [10.0]) == [None]
+    assert core.status().resets == {"clock_jump_back": 1} and list(core.history.times) == [10.0]
+
+
+def test_an_explicit_max_gap_is_used():
+    core = predictor(max_gap_s=0.1)
+    feed(core, [0.0, 0.09, 0.2])
+    assert core.status().resets == {"gap": 1}
+
+
+def test_invalid_values_never_enter_the_history():
+    core = predictor()
+    feed(core, 1.0 + np.arange(3) * DT)
+    bad = ramp(0.0)
+    bad[3] = np.nan
+    assert core.add_joint_state(2.0, bad, 0.0) == "non_finite"
+    assert core.add_joint_state(2.0, ramp(0.0)[:5], 0.0) == "wrong_count"
+    assert core.add_joint_state(float("inf"), ramp(0.0), 0.0) == "non_finite"
+    assert len(core.history.times) == 3 and core.status().rejected == {"non_finite": 2, "wrong_count": 1}
+
+
+@pytest.mark.parametrize("names, values, reason", [
+    (joint_names(23), [0.0] * 22 + [float("nan")], "non_finite"),
+    (joint_names(23), [0.0] * 23 + [float("inf")], "malformed"),  # 24 values for 23 names
+    (joint_names(22), [0.0] * 22, "wrong_count"),
+    (joint_names(22) + ["elbow"], [0.0] * 23, "unknown_names"),
+])
+def test_codec_refusals_are_classified(names, values, reason):
+    class Msg:  # a JointState-shaped object; encode_joint_state refuses such content
+        name, position, velocity = names, values, []
+
+        class header:
+            class stamp:
+                sec, nanosec = 1, 0
+
+    with pytest.raises(CodecError) as err:
+        decode_joint_state(Msg, joint_names(23))
+    assert rejection_reason(Msg.name, joint_names(23), err.value) == reason
+    assert decode_joint_state(encode_joint_state(1.0, joint_names(23), [0.0] * 23), joint_names(23)).stamp_s == 1.0
+
+
+def ready_core(**config) -> tuple[OnlinePredictor, np.ndarray]:
+    core = predictor(**config)
+    stamps = 10.0 + np.arange(8) * DT
+    feed(core, stamps)
+    return core, np.array(core.history.times)
+
+
+def test_without_commands_there_is_no_query_and_status_says_why():
+    core, _ = ready_core()
+    assert core.query() is None
+    assert "no tendon_command" in core.status().waiting_for
+    core.add_command(100.0, np.array([1.0, 1.0]))  # only after the history: none in force at its start
+    assert core.query() is None and "start of the history" in core.status().waiting_for
+
+
+def test_commands_are_held_zero_order_and_the_last_one_over_a_horizon_without_plan():
+    core, grid = ready_core()
+    for i, stamp in enumerate(9.0 + np.arange(200) * DT / 2):  # 120 Hz commands, value = index
+        if stamp <= grid[-1] + 1e-9:
+            core.add_command(float(stamp), np.array([i, -i], float))
+    query = core.query()
+    stamps = 9.0 + np.arange(200) * DT / 2
+    expected = [np.searchsorted(stamps, t + 1e-9, side="right") - 1 for t in grid - DT]  # stamps within 1 ns are equal
+    np.testing.assert_array_equal(query.u_hist[:, 0], expected)
+    last = np.searchsorted(stamps, grid[-1] + 1e-9, side="right") - 1
+    np.testing.assert_array_equal(query.u_future[:, 0], last)  # held over the whole horizon
+    assert query.plan_steps == 0 and query.u_future.shape == (core.horizon_steps, 2)
+    assert query.stamp_s == grid[-1] and "holding the last command" in core.status().plan
+
+
+def test_the_plan_supplies_the_future_and_its_last_value_is_held_past_its_end():
+    core, grid = ready_core()
+    core.add_command(9.0, np.array([1.0, 1.0]))
+    core.add_plan(grid[-1], np.array([0.0, 0.1, 0.2]), np.array([[2.0, 0.0], [3.0, 0.0], [4.0, 0.0]]))
+    query = core.query()
+    offsets = np.arange(core.horizon_steps) * DT
+    expected = np.select([offsets < 0.1 - 1e-9, offsets < 0.2 - 1e-9], [2.0, 3.0], 4.0)
+    np.testing.assert_allclose(query.u_future[:, 0], expected)
+    assert query.plan_steps == core.horizon_steps
+
+
+def test_a_stale_plan_is_ignored():
+    core, grid = ready_core()
+    core.add_plan(5.0, np.array([0.0, 0.1]), np.array([[9.0, 9.0], [9.0, 9.0]]))
+    core.add_command(9.0, np.array([1.0, 2.0]))
+    query = core.query()
+    assert query.plan_steps == 0 and (query.u_future == [1.0, 2.0]).all()
+
+
+def test_command_buffers_stay_bounded_under_a_flood():
+    core, grid = ready_core()
+    for stamp in 9.0 + np.arange(20000) * 1e-3:
+        core.add_command(float(stamp), np.array([1.0, 1.0]))
+    assert len(core.commands.stamps) <= 1.0 * 1000 + (L + 2) * DT * 1000 + 2
+    assert core.add_command(28.5, np.array([0.0, 0.0])) == "command_out_of_order"
+
+
+def test_predict_conditions_on_the_query_and_returns_positions_by_forward_kinematics():
+    core, grid = ready_core()
+    core.add_command(9.0, np.array([1.0, 1.0]))
+    query = core.query()
+    prediction = core.predict(query)
+    h = core.horizon_steps
+    assert h == 30 and prediction.angles.shape == (3, h, N) and prediction.positions.shape == (3, h, N, 2)
+    np.testing.assert_allclose(prediction.times, np.arange(1, h + 1) * DT)
+    np.testing.assert_allclose(prediction.positions, forward_kinematics(prediction.angles.astype(float)), atol=1e-6)
+    call = core.forecaster.calls[-1]
+    np.testing.assert_allclose(call["q_hist"].numpy(), np.stack([ramp(t) for t in grid]), atol=1e-6)
+    assert (call["steps"], call["solver"]) == (4, "euler") and prediction.stamp_s == grid[-1]
+
+
+def test_steps_and_solver_override_the_checkpoint():
+    core = OnlinePredictor(RecordingForecaster(), OnlineConfig(horizon_s=0.1, n_samples=2), steps=8, solver="midpoint")
+    assert core.sampling == {"steps": 8, "solver": "midpoint"}
+    with pytest.raises(ValueError, match="'rk4'"):
+        OnlinePredictor(RecordingForecaster(), OnlineConfig(), solver="rk4")
+
+
+def test_non_finite_samples_are_refused():
+    core = OnlinePredictor(RecordingForecaster(nan=True), OnlineConfig(horizon_s=0.1, n_samples=2))
+    feed(core, 1.0 + np.arange(L) * DT)
+    core.add_command(0.0, np.array([1.0, 1.0]))
+    with pytest.raises(PredictionError, match="non-finite"):
+        core.predict(core.query())
+
+
+@pytest.mark.parametrize("field, value", [("horizon_s", 0.0), ("n_samples", 1), ("max_gap_s", -1.0),
+                                          ("rate_tolerance", 0.7)])
+def test_config_refuses_bad_values_and_names_them(field, value):
+    with pytest.raises(ValueError, match=str(value)):
+        OnlineConfig(**{field: value})
+
+
+def test_markers_show_tip_paths_mean_bodies_and_the_tip_spread():
+    core, _ = ready_core()
+    core.add_command(9.0, np.array([1.0, 1.0]))
+    prediction = core.predict(core.query())
+    specs = marker_specs(prediction, at_s=(0.1, 0.5, 9.0), n_paths=2)
+    by_ns = {ns: [s for s in specs if s.ns == ns] for ns in ("tip_paths", "mean_body", "tip_spread")}
+    assert [len(v) for v in by_ns.values()] == [2, 2, 2]  # 9 s lies beyond the horizon
+    np.testing.assert_allclose(by_ns["tip_paths"][0].points, prediction.positions[0, :, -1])
+    step = int(np.argmin(np.abs(prediction.times - 0.5)))
+    np.testing.assert_allclose(by_ns["mean_body"][1].points, prediction.positions[:, step].mean(0), atol=1e-6)
+    tip = prediction.positions[:, step, -1].astype(float)
+    ellipse = by_ns["tip_spread"][1]
+    eig = np.linalg.eigvalsh(np.cov(tip, rowvar=False))
+    np.testing.assert_allclose(sorted(ellipse.axes), 2 * np.sqrt(4.605 * np.maximum(eig, 0) + 4.605e-8), rtol=1e-5)
+    np.testing.assert_allclose(ellipse.center, tip.mean(0), atol=1e-7)
