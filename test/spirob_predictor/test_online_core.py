@@ -239,7 +239,7 @@ def test_markers_show_tip_paths_mean_bodies_and_the_tip_spread():
     prediction = core.predict(core.query())
     specs = marker_specs(prediction, at_s=(0.1, 0.5, 9.0), n_paths=2)
     by_ns = {ns: [s for s in specs if s.ns == ns] for ns in ("tip_paths", "mean_body", "tip_spread")}
-    assert [len(v) for v in by_ns.values()] == [2, 2, 2]  # 9 s lies beyond the horizon
+    assert [len(v) for v in by_ns.values()] == [2, 2, 2]  # 9 s means the horizon's end (0.5 s)
     np.testing.assert_allclose(by_ns["tip_paths"][0].points, prediction.positions[0, :, -1])
     step = int(np.argmin(np.abs(prediction.times - 0.5)))
     np.testing.assert_allclose(by_ns["mean_body"][1].points, prediction.positions[:, step].mean(0), atol=1e-6)

@@ -306,6 +306,8 @@ class OnlineStatus:
     command_age_s: float | None = None
     plan: str = "none"
     waiting_for: str = ""
+    history_points: int = 0  # buffer sizes, bounded whatever the input rate
+    commands_kept: int = 0
 
 
 class OnlinePredictor:
@@ -405,7 +407,7 @@ class OnlinePredictor:
             elif c.at(np.array([h.times[0] - self.dt])) is None:
                 waiting = "no tendon_command in force at the start of the history"
             return OnlineStatus(h.state(), h.note(), rejected, dict(h.resets), h.last_reset, h.accepted,
-                                c.received, age, plan, waiting)
+                                c.received, age, plan, waiting, len(h.times), len(c.stamps))
 
 
 # ---------------------------------------------------------------------- RViz markers
@@ -435,14 +437,15 @@ def _time_colour(fraction: float, alpha: float) -> tuple[float, float, float, fl
 
 def marker_specs(prediction: Prediction, at_s=(1.0, 2.5, 5.0), n_paths: int = 16) -> list[MarkerSpec]:
     """What RViz shows of one ensemble: `n_paths` sampled tip paths (ns tip_paths), the mean
-    body at the steps nearest `at_s` (ns mean_body) and the tip's 90 % Gaussian ellipse there
-    (ns tip_spread). Ids are fixed per namespace so each ensemble replaces the last."""
+    body at the steps nearest `at_s` (ns mean_body; times past the horizon mean its end) and
+    the tip's 90 % Gaussian ellipse there (ns tip_spread). Ids are fixed per namespace so each
+    ensemble replaces the last."""
     positions = prediction.positions.astype(np.float64)
     k, h = positions.shape[:2]
     specs = []
     for i, sample in enumerate(np.linspace(0, k - 1, min(n_paths, k)).round().astype(int)):
         specs.append(MarkerSpec("tip_paths", i, "line_strip", (0.2, 0.5, 1.0, 0.35), points=positions[sample, :, -1]))
-    steps = sorted({int(np.argmin(np.abs(prediction.times - t))) for t in at_s if t <= prediction.times[-1] + 1e-9})
+    steps = sorted({int(np.argmin(np.abs(prediction.times - min(t, prediction.times[-1])))) for t in at_s})
     for i, step in enumerate(steps):
         colour = _time_colour(i / max(len(steps) - 1, 1), 0.9)
         specs.append(MarkerSpec("mean_body", i, "line_strip", colour, points=positions[:, step].mean(0), width=0.003))

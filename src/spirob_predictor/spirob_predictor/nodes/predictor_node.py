@@ -201,6 +201,7 @@ class PredictorNode(Node):
                   "history": status.history, "resampling": status.note, "accepted_joint_states": status.accepted,
                   "resets": sum(status.resets.values()), "last_reset": status.last_reset,
                   "commands_received": status.commands, "plan": status.plan,
+                  "history_points": status.history_points, "commands_kept": status.commands_kept,
                   "command_age_s": "none" if status.command_age_s is None else f"{status.command_age_s:.3f}",
                   "prediction_errors": self.prediction_errors, "overruns": self.overruns,
                   "K": self.core.config.n_samples, "H": self.core.horizon_steps, "checkpoint": self.checkpoint,
