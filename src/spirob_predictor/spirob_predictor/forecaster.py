@@ -94,23 +94,27 @@ class GenerativeForecaster:
         return (self.steps if steps is None else steps, self.solver if solver is None else solver,
                 self.truncate if truncate is None else truncate)
 
-    @torch.no_grad()
+    def _sample(self, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate) -> torch.Tensor:
+        """recursive_rollout under inference mode (no autograd bookkeeping); the result is
+        cloned out of it, so callers may write to it or use it in autograd."""
+        steps, solver, truncate = self._sampling(steps, solver, truncate)
+        with torch.inference_mode():
+            out = recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, n_samples,
+                                    generator, steps, solver, truncate)
+        return out.clone()
+
     def one_step(self, q_hist, u_hist, u_now, n_samples, generator=None, steps=None, solver=None, truncate=None):
         _check_history(q_hist, u_hist, self.history_length, self.robot.n_joints)
         if u_now.shape != (q_hist.shape[0], 2):
             raise ValueError(f"u_now must be [B, 2], got {tuple(u_now.shape)}")
-        steps, solver, truncate = self._sampling(steps, solver, truncate)
-        return recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_now[:, None], n_samples,
-                                 generator, steps, solver, truncate)[:, :, 0]
+        return self._sample(q_hist, u_hist, u_now[:, None], n_samples, generator, steps, solver, truncate)[:, :, 0]
 
-    @torch.no_grad()
     def rollout(self, q_hist, u_hist, u_future, n_samples, generator=None, steps=None, solver=None, truncate=None):
         _check_history(q_hist[None], u_hist[None], self.history_length, self.robot.n_joints)
         if u_future.ndim != 2 or u_future.shape[1] != 2 or u_future.shape[0] < 1:
             raise ValueError(f"u_future must be [H >= 1, 2], got {tuple(u_future.shape)}")
-        steps, solver, truncate = self._sampling(steps, solver, truncate)
-        return recursive_rollout(self.model, self.physics, self.dt, q_hist[None], u_hist[None], u_future[None],
-                                 n_samples, generator, steps, solver, truncate)[:, 0]
+        return self._sample(q_hist[None], u_hist[None], u_future[None], n_samples, generator, steps, solver,
+                            truncate)[:, 0]
 
 
 class PhysicsForecaster:
