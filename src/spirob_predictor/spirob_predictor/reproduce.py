@@ -337,8 +337,15 @@ def run_one(settings: Settings, model: str, scenario: str, data: Path, log: Call
     log(f"[{name}] evaluating on {data / 'test'} -> {out}")
     evaluate_model(settings, cfg, data, checkpoint, out, scenario)
     horizon = 20 if settings.quick else TIMING_HORIZON
-    timing = measure_timing(checkpoint, data, horizon=horizon, seed=settings.seed)
+    evaluated_timing = (_read_json(out / "metrics.json") or {}).get("timing", {})
+    if (evaluated_timing.get("n_samples"), evaluated_timing.get("horizon_steps")) == (TIMING_SAMPLES, horizon):
+        # spirob-evaluate already timed exactly Table V's setup (64 x 300 at 60 Hz): no second 5-s run.
+        timing = {**evaluated_timing, "source": "spirob-evaluate (metrics.json timing)"}
+    else:
+        timing = {**measure_timing(checkpoint, data, horizon=horizon, seed=settings.seed),
+                  "source": "reproduce.measure_timing"}
     timing["training_min"] = record["training_min"]
+    timing["n_params"] = record["parameters"]
     (out / "timing.json").write_text(json.dumps(timing, indent=2))
     (out / "config.yaml").write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
     log(f"[{name}] next step {timing['next_step_ms']:.2f} ms ({TIMING_SAMPLES} states), "
