@@ -10,6 +10,8 @@ physics:
   fit_transitions: 4000
   fit_window_steps: 10
   fit_rounds: 2
+  armature_kgm2: 1.0e-5     # the simulated hinges' armature (spirob_sim MjcfOptions): a fixed, known
+                            # element of the robot model, not a hidden quantity, so carried as nominal
 model:
   type: flow
   use_physics: true
@@ -32,7 +34,7 @@ train:
   weight_decay: 1.0e-5
   grad_clip: 1.0
   min_lr_scale: 0.1
-  rollout_lr_scale: 0.3
+  rollout_lr_scale: 0.1     # stage 2 continues at stage 1's final rate (0.3 jumped it 3x and hurt)
   stage1_epochs: 20         # CPU: fewer epochs than a GPU run would use
   rollout_windows: [4, 8, 16]  # CPU: windows up to 16 transitions (0.27 s)
   rollout_epochs: 1
@@ -40,13 +42,16 @@ train:
   rollout_batch: 32
   rollout_samples: 4        # K rollouts per history in the geometric Energy Score
   rollout_sample_steps: 4   # CPU: 4 Euler steps inside training rollouts (the paper: 40)
+  rollout_grad_block: null  # full backpropagation through the recursive histories (the paper)
   geo_weights: {body: 1.0, ee: 0.5, terminal: 0.5, motion: 0.5}
   lambda_geo: null          # calibrated from training-set gradient norms
-  geo_grad_ratio: 1.0
+  geo_grad_ratio: 0.3       # lambda_geo |grad L_geo| = 0.3 |grad L_FM| on training batches
+  lambda_per_window: true   # recalibrated at every new window
   calibration_batches: 4
-  val_starts: 16
-  val_horizon: 60
-  val_samples: 8
-  val_sample_steps: 10      # CPU: dev validation with 10 Euler steps
+  val_starts: 2             # dev selection = the test protocol on dev: 5-s rollouts from the repeats'
+  val_horizon: 300          # mean history per command (starts at L and at the latest start)
+  val_samples: 16
+  val_sample_steps: 10      # CPU: dev validation with 10 Euler steps (inference: 40)
+  val_every: 5              # stage-1 epochs between validations (stage 2: every epoch)
   debug_steps: 3
   log_every: 10

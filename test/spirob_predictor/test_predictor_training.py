@@ -183,3 +183,98 @@ def test_data_parallel_ranks_stay_in_sync(synthetic_dataset, tmp_path):
     assert all(torch.equal(r0["final"][k], r1["final"][k]) for k in r0["final"])
     assert any(not torch.equal(r0["final"][k], r0["initial"][k]) for k in r0["final"])
     assert (tmp_path / "flow.pt").is_file()
+
+
+def _rollout_case(tiny_checkpoint, synthetic_dataset, horizon: int = 6):
+    fc = load_forecaster(tiny_checkpoint, robot=synthetic_dataset)
+    q_hist, u_hist, u_future, _ = _test_history(synthetic_dataset, fc.history_length)
+    return fc, q_hist[:2], u_hist[:2], u_future[:2, :horizon]
+
+
+@pytest.mark.parametrize("block", [1, 2])
+def test_rollout_grad_block_keeps_values_and_cuts_the_input_chain(tiny_checkpoint, synthetic_dataset, block):
+    from spirob_predictor.forecaster import recursive_rollout
+
+    fc, q_hist, u_hist, u_future = _rollout_case(tiny_checkpoint, synthetic_dataset)
+    model = fc.model.train()
+
+    def run(grad_block):
+        q0 = q_hist.clone().requires_grad_(True)
+        out = recursive_rollout(model, fc.physics, fc.dt, q0, u_hist, u_future, 2, torch.Generator().manual_seed(3),
+                                steps=2, grad_block=grad_block)
+        return q0, out
+
+    q0, full = run(None)
+    q1, cut = run(block)
+    assert torch.allclose(full, cut, atol=1e-6)  # truncation changes gradients, never values
+    j = block + 1  # an increment computed after the first block boundary
+    free = ((cut[:, :, j - 1:j + 1] > fc.model.lower) & (cut[:, :, j - 1:j + 1] < fc.model.upper)).all()
+    assert free  # no joint at a limit: the additive path is the identity
+    inc_full = torch.autograd.grad((full[:, :, j] - full[:, :, j - 1]).sum(), q0, retain_graph=True)[0]
+    inc_cut = torch.autograd.grad((cut[:, :, j] - cut[:, :, j - 1]).sum(), q1, retain_graph=True)[0]
+    assert inc_full.abs().sum() > 0 and inc_cut.abs().sum() == 0  # the increment no longer sees the first history
+    # ... while every position keeps its gradient to earlier increments (and so to the history).
+    pos_cut = torch.autograd.grad(cut[:, :, -1].sum(), q1)[0]
+    assert pos_cut[:, -1].abs().sum() > 0
+    params = [p for p in model.parameters() if p.requires_grad]
+    grads = torch.autograd.grad(run(block)[1][:, :, -1].pow(2).sum(), params, allow_unused=True)
+    assert any(g is not None and g.abs().sum() > 0 for g in grads)
+
+
+def test_physics_increment_is_outside_the_graph(tiny_checkpoint, synthetic_dataset):
+    """The reference increment q_phys - q_t enters as a constant: the rollout's gradient with
+    respect to the history is the same as when the condition's input is detached by hand."""
+    from spirob_predictor.forecaster import physics_condition
+
+    fc, q_hist, u_hist, u_future = _rollout_case(tiny_checkpoint, synthetic_dataset)
+    model = fc.model.train()
+    q0 = q_hist.clone().requires_grad_(True)
+    q_phys = physics_condition(fc.physics, q0, u_future[:, 0], fc.dt)
+    z_const = model.normalizer.delta_to_z(q_phys - q0[:, -1].detach())
+    c = model.condition_encoder(model.history_encoder(q0, u_hist, model.normalizer), q0[:, -1], u_future[:, 0],
+                                q_phys + (q0[:, -1] - q0[:, -1].detach()), model.normalizer)
+    c_ref = model.condition_encoder.mlp(torch.cat([model.history_encoder(q0, u_hist, model.normalizer),
+                                                   model.normalizer.normalize_u(u_future[:, 0]), z_const], -1))
+    g, g_ref = (torch.autograd.grad(x.sum(), q0)[0] for x in (c, c_ref))
+    assert torch.allclose(c, c_ref) and torch.allclose(g, g_ref, atol=1e-6)
+
+
+def _repeat_dataset(root: Path) -> Path:
+    """Two dev repeats of one command (different measurement noise), one train execution each
+    of two commands: the dev validation groups repeats by command."""
+    root.mkdir(parents=True)
+    default_robot().save_yaml(root / "robot.yaml")
+    rng = np.random.default_rng(11)
+    for split, n_cmd, n_rep in (("train", 3, 1), ("dev", 1, 2)):
+        for c in range(n_cmd):
+            t, q, u = synthetic_execution(rng, steps=60)
+            for r in range(n_rep):
+                noisy = q + rng.normal(0, 5e-4, q.shape)
+                write_execution_bag(root / split / f"cmd{c}_r{r}", t, noisy, u)
+    return root
+
+
+def test_validation_is_the_test_protocol_on_dev(tmp_path):
+    data = _repeat_dataset(tmp_path / "repeats")
+    cfg = ExperimentConfig.load(TINY)
+    cfg.train.val_horizon, cfg.train.val_starts = 40, 2
+    trainer = Trainer(cfg, data, tmp_path / "flow.pt", progress=False, log=lambda m: None)
+    assert [tuple(q.shape[:2]) for q, _ in trainer.dev_groups] == [(2, 60)]
+    trainer.model.eval()
+    dev = trainer.validate()
+    assert set(dev) == {"es_mm", "spread_ratio"}  # 40 steps: no 1-s or 2-s prefix
+    assert np.isfinite(dev["es_mm"]) and dev["es_mm"] > 0 and dev["spread_ratio"] > 0
+    assert trainer.validate() == dev  # fixed noise: the selection metric is deterministic
+    cfg.train.val_horizon = 1000  # longer than the executions: clipped to what the data hold
+    assert np.isfinite(Trainer(cfg, data, tmp_path / "f2.pt", progress=False, log=lambda m: None).validate()["es_mm"])
+
+
+def test_lambda_geo_is_recalibrated_per_window(synthetic_dataset, tmp_path):
+    logs = []
+    cfg = ExperimentConfig.load(TINY)
+    cfg.train.stage1_epochs, cfg.train.val_every = 1, 5
+    trainer = Trainer(cfg, synthetic_dataset, tmp_path / "flow.pt", progress=False, log=logs.append)
+    trainer.run()
+    calibrations = [m for m in logs if m.startswith("lambda_geo calibrated")]
+    assert [m.split(":")[0] for m in calibrations] == [f"lambda_geo calibrated at H={h}" for h in cfg.train.rollout_windows]
+    assert all(np.isfinite(h["dev_es_mm"]) for h in trainer.history)  # the last stage-1 epoch and stage 2

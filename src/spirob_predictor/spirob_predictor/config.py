@@ -140,13 +140,24 @@ class TrainConfig:
         rollout_steps_per_epoch: optimiser steps per stage-2 epoch.
         rollout_batch: recorded histories per stage-2 step; rollout_samples: K (>= 2).
         rollout_sample_steps: ODE steps per transition inside training rollouts (paper: 40).
+        rollout_grad_block: truncated backpropagation through the recursive histories: the
+            model's inputs (history, current configuration) carry gradients only back to the
+            start of the current block of this many transitions, while every predicted
+            position keeps its gradient to all earlier sampled increments through
+            q_{t+1} = q_t + Delta_t. None: full backpropagation (the paper).
         geo_weights: w_r for body, ee, terminal, motion (eq. 16).
         lambda_geo: fixed weight of L_geo; None: calibrated from training-set gradient norms
             so that lambda_geo |grad L_geo| = geo_grad_ratio |grad L_FM|.
+        lambda_per_window: recalibrate lambda_geo at every new rollout window (the geometric
+            gradient grows with the window; False: once, at the first window).
         calibration_batches: training batches averaged by that calibration.
-        val_starts, val_horizon, val_samples, val_sample_steps: the dev-split validation
-            (body Energy Score in mm of val_samples rollouts over val_horizon transitions
-            from val_starts fixed dev histories), which selects the best checkpoint.
+        val_starts, val_horizon, val_samples, val_sample_steps: the dev-split validation, which
+            selects the best checkpoint: the test protocol on the dev split, i.e. per dev
+            command group, val_samples rollouts of val_horizon transitions from the repeats'
+            mean history at val_starts evenly spaced start indices (the first at L), scored by
+            the fair body Energy Score (mm) against every dev repeat.
+        val_every: stage-1 epochs between validations (the last stage-1 epoch and every
+            stage-2 epoch are always validated).
         debug_steps: with --debug, optimiser steps per epoch (and one epoch per stage).
         log_every: steps between progress-bar postfix updates.
     """
@@ -165,21 +176,25 @@ class TrainConfig:
     rollout_batch: int = 32
     rollout_samples: int = 4
     rollout_sample_steps: int = 4
+    rollout_grad_block: int | None = None
     geo_weights: dict[str, float] = field(default_factory=lambda: {"body": 1.0, "ee": 0.5, "terminal": 0.5,
                                                                   "motion": 0.5})
     lambda_geo: float | None = None
     geo_grad_ratio: float = 1.0
+    lambda_per_window: bool = True
     calibration_batches: int = 4
-    val_starts: int = 32
-    val_horizon: int = 60
-    val_samples: int = 8
+    val_starts: int = 2
+    val_horizon: int = 300
+    val_samples: int = 16
     val_sample_steps: int = 10
+    val_every: int = 1
     debug_steps: int = 3
     log_every: int = 10
 
     def __post_init__(self) -> None:
         for name in ("batch_size", "rollout_batch", "rollout_sample_steps", "calibration_batches", "val_starts",
-                     "val_horizon", "val_sample_steps", "debug_steps", "log_every", "rollout_steps_per_epoch"):
+                     "val_horizon", "val_sample_steps", "val_every", "debug_steps", "log_every",
+                     "rollout_steps_per_epoch"):
             _check(int(getattr(self, name)) >= 1, f"train.{name} must be >= 1, got {getattr(self, name)}")
         _check(self.stage1_epochs >= 0 and self.rollout_epochs >= 0,
                f"train epochs must be >= 0, got stage1 {self.stage1_epochs}, rollout {self.rollout_epochs}")
@@ -196,6 +211,8 @@ class TrainConfig:
         self.geo_weights = {r: float(self.geo_weights.get(r, 0.0)) for r in DISTANCES}
         _check(all(w >= 0 for w in self.geo_weights.values()), f"train.geo_weights must be >= 0, got {self.geo_weights}")
         _check(self.lambda_geo is None or self.lambda_geo >= 0, f"train.lambda_geo must be >= 0 or null, got {self.lambda_geo}")
+        _check(self.rollout_grad_block is None or int(self.rollout_grad_block) >= 1,
+               f"train.rollout_grad_block must be >= 1 or null (full backpropagation), got {self.rollout_grad_block}")
         _check(self.geo_grad_ratio >= 0, f"train.geo_grad_ratio must be >= 0, got {self.geo_grad_ratio}")
 
 

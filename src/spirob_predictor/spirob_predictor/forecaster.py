@@ -53,22 +53,39 @@ def physics_condition(physics: PhysicsReference, q_hist: torch.Tensor, u_now: to
 def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: float, q_hist: torch.Tensor,
                       u_hist: torch.Tensor, u_future: torch.Tensor, n_samples: int,
                       generator: torch.Generator | None = None, steps: int = 40, solver: str = "euler",
-                      truncate: bool = False) -> torch.Tensor:
+                      truncate: bool = False, grad_block: int | None = None) -> torch.Tensor:
     """K = n_samples trajectories per history: q_hist [B, L, n], u_hist [B, L, 2], u_future
     [B, H, 2] -> [K, B, H, n]. Differentiable through the sampled transitions and histories
-    (the trainer's stage 2); wrap in ``torch.no_grad`` for inference."""
+    (the trainer's stage 2); wrap in ``torch.no_grad`` for inference.
+
+    The physics condition stays outside the autograd graph as a whole: the model sees the
+    reference increment q_phys - q_t as a constant (detaching q_phys alone would leave a
+    spurious -1 / sigma_Delta gradient through q_t). ``grad_block`` truncates backpropagation
+    through the recursion: the model's inputs keep gradients only back to the start of the
+    current block of ``grad_block`` transitions, while each output keeps its gradient to all
+    earlier increments through q_{t+1} = q_t + Delta_t (values are unchanged)."""
     k, (b, horizon) = n_samples, u_future.shape[:2]
     qh = q_hist.repeat(k, 1, 1)  # row r = sample r // B of history r % B
     uh = u_hist.repeat(k, 1, 1)
     uf = u_future.repeat(k, 1, 1)
+    q_out = qh[:, -1]  # the output chain (differs from qh[:, -1] only in its graph)
     out = []
     for j in range(horizon):
         u_now = uf[:, j]
         q_phys = physics_condition(physics, qh, u_now, dt) if model.uses_physics else None
+        if q_phys is not None and qh.requires_grad:
+            q_phys = q_phys + (qh[:, -1] - qh[:, -1].detach())
         q_next = model.sample_next(qh, uh, u_now, q_phys, generator, steps, solver, truncate)
-        out.append(q_next)
+        if grad_block is not None:
+            free = ((q_next > model.lower) & (q_next < model.upper)).to(q_next.dtype)
+            q_out = q_next + free * (q_out - qh[:, -1])
+            out.append(q_out)
+        else:
+            out.append(q_next)
         qh = torch.cat([qh[:, 1:], q_next[:, None]], 1)
         uh = torch.cat([uh[:, 1:], u_now[:, None]], 1)
+        if grad_block is not None and (j + 1) % grad_block == 0:
+            qh = qh.detach()
     return torch.stack(out, 1).reshape(k, b, horizon, -1)
 
 

@@ -30,7 +30,7 @@ from ..models.transition import TransitionModel, count_parameters
 from ..physics.fit import fit_physics, rollout_rmse_mm
 from ..physics.reference import PhysicsParams, PhysicsReference
 from .distributed import DistContext
-from .losses import GeometricLoss, body_distance, fair_energy_score
+from .losses import GeometricLoss, energy_score_repeats, spread_ratio
 
 
 @dataclass
@@ -48,6 +48,21 @@ def _seed(*parts: int) -> int:
 
 def _generator(*parts: int) -> torch.Generator:
     return torch.Generator().manual_seed(_seed(*parts))
+
+
+def command_groups(executions) -> list[tuple[torch.Tensor, torch.Tensor]]:
+    """Repeats of one nominal command (equal length, identical commands), as (q [N, T, n],
+    u [T, 2]) float32 tensors: the dev split's version of the test protocol's grouping."""
+    groups: list[list] = []
+    for ex in executions:
+        for g in groups:
+            if g[0].u.shape == ex.u.shape and np.allclose(g[0].u, ex.u, rtol=0.0, atol=1e-9):
+                g.append(ex)
+                break
+        else:
+            groups.append([ex])
+    return [(torch.as_tensor(np.stack([e.q for e in g]), dtype=torch.float32),
+             torch.as_tensor(g[0].u, dtype=torch.float32)) for g in groups]
 
 
 def state_path_for(out: Path) -> Path:
@@ -73,6 +88,7 @@ class Trainer:
         self.history_length = cfg.data.history_length(self.dt)
         self.train_set = TransitionSet(dataset.splits["train"], self.history_length, "train")
         self.dev_set = TransitionSet(dataset.splits["dev"], self.history_length, "dev")
+        self.dev_groups = command_groups(dataset.splits["dev"])
         self.mechanics = NominalMechanics.load(cfg.physics.mechanics)
         self.physics = PhysicsReference(self.robot, self.mechanics, substeps=cfg.physics.substeps,
                                         armature_kgm2=cfg.physics.armature_kgm2)
@@ -95,6 +111,7 @@ class Trainer:
         self.geo_loss = GeometricLoss(tc.geo_weights, float(norm.pos_scale), float(norm.vel_scale), self.dt)
         self.q_phys_train = self._physics_condition(self.train_set) if cfg.model.use_physics else None
         self.epoch, self.best_val, self.lambda_geo, self.history = 0, math.inf, tc.lambda_geo, []
+        self.lambda_horizon = 0  # the window lambda_geo was last calibrated for
         if self.resume_state is not None:
             self._restore(self.resume_state)
 
@@ -158,12 +175,13 @@ class Trainer:
         self.optimizer.load_state_dict(state["optimizer"])
         self.epoch, self.best_val = int(state["epoch"]), float(state["best_val"])
         self.lambda_geo, self.history = state["lambda_geo"], list(state["history"])
+        self.lambda_horizon = int(state.get("lambda_horizon", 0))
         self.log(f"resumed after epoch {self.epoch} (best dev ES {self.best_val:.3f} mm)")
 
     def _save_state(self) -> None:
         state = {"config": self.cfg.to_dict(), "debug": self.debug, "model": self.model.state_dict(),
                  "optimizer": self.optimizer.state_dict(), "epoch": self.epoch, "best_val": self.best_val,
-                 "lambda_geo": self.lambda_geo, "history": self.history,
+                 "lambda_geo": self.lambda_geo, "lambda_horizon": self.lambda_horizon, "history": self.history,
                  "physics_params": self.physics.params.to_dict(), "fit": self.fit_report}
         tmp = self.state_path.with_name(self.state_path.name + ".tmp")
         torch.save(state, tmp)
@@ -192,7 +210,8 @@ class Trainer:
         tc, sc = self.cfg.train, self.cfg.sampling
         q_hist, u_hist, u_future, q_future = self.train_set.window(rows, horizon)
         q_pred = recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, tc.rollout_samples,
-                                   noise, tc.rollout_sample_steps, sc.solver, sc.truncate)
+                                   noise, tc.rollout_sample_steps, sc.solver, sc.truncate,
+                                   grad_block=tc.rollout_grad_block)
         fk = lambda q: forward_kinematics(q, self.robot)  # noqa: E731
         return self.geo_loss(fk(q_pred), fk(q_future), fk(q_hist[:, -1]))
 
@@ -226,7 +245,8 @@ class Trainer:
             geo_norms.append(self._grad_norm(self._geo_loss(rows, horizon, noise)[0]))
         fm, geo = self.dist.mean(np.mean(fm_norms)), self.dist.mean(np.mean(geo_norms))
         value = tc.geo_grad_ratio * fm / max(geo, 1e-12)
-        self.log(f"lambda_geo calibrated: |grad L_FM| {fm:.4g}, |grad L_geo| {geo:.4g} -> lambda_geo {value:.4g}")
+        self.log(f"lambda_geo calibrated at H={horizon}: |grad L_FM| {fm:.4g}, |grad L_geo| {geo:.4g} -> "
+                 f"lambda_geo {value:.4g}")
         return value
 
     def _run_epoch(self, epoch: int) -> dict:
@@ -237,8 +257,10 @@ class Trainer:
             order = samples[torch.randperm(len(samples), generator=data)]
             steps = self.cfg.train.debug_steps if self.debug else max(1, len(order) // tc.batch_size)
         else:
-            if self.lambda_geo is None:
+            recalibrate = tc.lambda_per_window and tc.lambda_geo is None and self.lambda_horizon != phase.horizon
+            if self.lambda_geo is None or recalibrate:
                 self.lambda_geo = self._calibrate_lambda(phase.horizon)
+                self.lambda_horizon = phase.horizon
             starts = self.train_set.window_starts(phase.horizon)
             if len(starts) == 0:
                 raise ConfigError(f"rollout window {phase.horizon} is longer than every training execution allows")
@@ -267,23 +289,38 @@ class Trainer:
         return {k: v / steps for k, v in sums.items()}
 
     @torch.no_grad()
-    def validate(self) -> float:
-        """Body Energy Score (mm) of rollouts from fixed dev histories: the selection metric."""
-        tc = self.cfg.train
+    def validate(self) -> dict:
+        """The test protocol on the dev split (the selection metric, ``es_mm``): per command
+        group, val_samples rollouts of val_horizon transitions from the repeats' mean history
+        at val_starts start indices, fair body Energy Score (mm) against every repeat; also
+        the ES of the 1-s and 2-s prefixes and the spread ratio D of the full window."""
+        tc, length = self.cfg.train, self.history_length
         horizon = min(tc.val_horizon, 5) if self.debug else tc.val_horizon
-        starts = self.dev_set.window_starts(horizon)
-        while len(starts) == 0 and horizon > 1:
-            horizon //= 2
-            starts = self.dev_set.window_starts(horizon)
-        n = min(4 if self.debug else tc.val_starts, len(starts))
-        rows = starts[torch.linspace(0, len(starts) - 1, n).round().long()]
-        q_hist, u_hist, u_future, q_future = self.dev_set.window(rows, horizon)
-        q_pred = recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, tc.val_samples,
-                                   _generator(tc.seed, 424242), tc.val_sample_steps, self.cfg.sampling.solver,
-                                   self.cfg.sampling.truncate)
-        pred = forward_kinematics(q_pred, self.robot) * 1e3
-        obs = forward_kinematics(q_future, self.robot) * 1e3
-        return float(fair_energy_score(pred, obs, body_distance).mean())
+        n_starts = 1 if self.debug else tc.val_starts
+        scores: dict[str, list[float]] = {}
+        for q_rep, u in self.dev_groups:
+            h = min(horizon, q_rep.shape[1] - 1 - length)
+            if h < 1:
+                continue
+            starts = torch.linspace(length, q_rep.shape[1] - 1 - h, n_starts).round().long().unique()
+            mean = q_rep.mean(0)
+            offsets = torch.arange(-length + 1, 1)
+            q_hist, u_hist = mean[starts[:, None] + offsets], u[starts[:, None] + offsets - 1]
+            u_future = u[starts[:, None] + torch.arange(h)]
+            q_pred = recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, tc.val_samples,
+                                       _generator(tc.seed, 424242), tc.val_sample_steps, self.cfg.sampling.solver,
+                                       self.cfg.sampling.truncate)
+            pred = forward_kinematics(q_pred, self.robot) * 1e3  # [K, S, H, n, 2]
+            obs = forward_kinematics(q_rep[:, starts[:, None] + 1 + torch.arange(h)], self.robot) * 1e3  # [N, S, H..]
+            for name, steps in (("es_1s_mm", round(1.0 / self.dt)), ("es_2s_mm", round(2.0 / self.dt)), ("es_mm", h)):
+                if steps <= h:
+                    p, o = pred[:, :, :steps], obs[:, :, :steps]
+                    scores.setdefault(name, []).append(float(energy_score_repeats(p, o).mean()))
+            if q_rep.shape[0] >= 2:  # a command recorded once has no measured spread
+                scores.setdefault("spread_ratio", []).append(float(spread_ratio(pred, obs).mean()))
+        if not scores:
+            raise ConfigError(f"dev split: no execution is longer than the history ({length}) plus one transition")
+        return {name: float(np.mean(values)) for name, values in scores.items()}
 
     def _finalize_checkpoint(self, minutes: float) -> None:
         """Record the run's total time in the best checkpoint (or write the last model if no
@@ -296,6 +333,12 @@ class Trainer:
         tmp = self.out.with_name(self.out.name + ".tmp")
         torch.save(data, tmp)
         tmp.replace(self.out)
+
+    def _validates(self, epoch: int) -> bool:
+        """Stage-1 epochs are validated every val_every epochs and at the stage's end; stage 2 always."""
+        phase, nxt = self.phases[epoch], self.phases[epoch + 1] if epoch + 1 < len(self.phases) else None
+        last_one_step = phase.kind == "one_step" and (nxt is None or nxt.kind != "one_step")
+        return phase.kind != "one_step" or last_one_step or (epoch + 1) % self.cfg.train.val_every == 0
 
     # --- run -------------------------------------------------------------------------
     def run(self, max_epochs: int | None = None) -> dict:
@@ -313,11 +356,13 @@ class Trainer:
             e0 = time.time()
             stats = self._run_epoch(self.epoch)
             self.model.eval()
-            val = self.validate() if self.dist.is_main else math.nan
+            dev = self.validate() if self.dist.is_main and self._validates(self.epoch) else {}
+            val = dev.get("es_mm", math.nan)
             self.model.train()
             self.epoch += 1
             record = {"epoch": self.epoch, "phase": self.phases[self.epoch - 1].kind,
                       "horizon": self.phases[self.epoch - 1].horizon, "dev_es_mm": val,
+                      **{f"dev_{k}": v for k, v in dev.items() if k != "es_mm"},
                       "seconds": time.time() - e0, **stats}
             self.history.append(record)
             improved = self.dist.is_main and val < self.best_val
@@ -330,7 +375,10 @@ class Trainer:
                 self._save_state()
             self.log(f"epoch {self.epoch}/{len(self.phases)} {record['phase']} H={record['horizon']}: "
                      + ", ".join(f"{k} {v:.4f}" for k, v in stats.items())
-                     + f"; dev ES {val:.3f} mm{' (best)' if improved else ''}; {record['seconds']:.1f} s")
+                     + (f"; dev ES {val:.3f} mm (1 s {dev.get('es_1s_mm', math.nan):.3f}, 2 s "
+                        f"{dev.get('es_2s_mm', math.nan):.3f}, D {dev.get('spread_ratio', math.nan):.2f})"
+                        f"{' (best)' if improved else ''}" if dev else "; not validated")
+                     + f"; {record['seconds']:.1f} s")
         self.dist.barrier()
         minutes = (time.time() - t0) / 60
         if self.dist.is_main and self.epoch == len(self.phases):
