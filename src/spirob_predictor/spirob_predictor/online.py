@@ -229,7 +229,7 @@ class CommandTrack:
         return None
 
     def add_plan(self, stamp_s: float, times: np.ndarray, tensions: np.ndarray) -> str | None:
-        if self.plan is not None and stamp_s < self.plan.stamp_s and stamp_s > self.plan.stamp_s - self.config.clock_jump_s:
+        if self.plan is not None and self.plan.stamp_s - self.config.clock_jump_s < stamp_s < self.plan.stamp_s:
             self.rejected["plan_out_of_order"] += 1
             return "plan_out_of_order"
         self.plan = Plan(stamp_s, np.asarray(times, np.float64), np.asarray(tensions, np.float64))

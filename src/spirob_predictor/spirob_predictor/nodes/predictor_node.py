@@ -78,7 +78,8 @@ class PredictorNode(Node):
     def __init__(self) -> None:
         super().__init__("predictor_node")
         p = self._param
-        path = p("checkpoint", "", "checkpoint file; '' = the pretrained one shipped in the package") or shipped_checkpoint()
+        path = (p("checkpoint", "", "checkpoint file; '' = the pretrained one shipped in the package")
+                or shipped_checkpoint())
         config = OnlineConfig(
             horizon_s=p("horizon_s", 5.0, "prediction horizon (s)"),
             n_samples=p("K", 64, "sampled trajectories per ensemble"),
@@ -91,7 +92,8 @@ class PredictorNode(Node):
         device = p("device", "cpu", "torch device of the forecaster (the forecasters run on the CPU)")
         seed = p("seed", 0, "seed of the sampling noise (same inputs and seed -> same ensembles)")
         threads = p("threads", 1, "torch intra-op threads for sampling (1 is fastest on a shared 2-core machine)")
-        self.marker_times = list(p("marker_times_s", [1.0, 2.5, 5.0], "horizon times of the mean bodies and tip regions"))
+        self.marker_times = list(p("marker_times_s", [1.0, 2.5, 5.0],
+                                   "horizon times of the mean bodies and tip regions"))
         self.marker_paths = p("marker_paths", 16, "sampled tip paths drawn in RViz")
         self.frame_id = p("frame_id", BASE_FRAME, "frame of the ensemble and markers")
         diagnostics_s = p("diagnostics_period_s", 1.0, "diagnostics period (s)")
