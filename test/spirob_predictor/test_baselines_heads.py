@@ -138,11 +138,12 @@ def test_cvae_free_bits_floor_the_kl_penalty():
     beta * free_bits * latent_dim (per target dimension)."""
     head = CVAEHead(D, C, 16, 2, latent_dim=4, free_bits=0.5, beta_start=1.0, beta_max=1.0).eval()
     c, z = torch.randn(8, C), torch.randn(8, D)
-    nll, kl = head.terms(z, c, torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        nll, kl = head.terms(z, c, torch.Generator().manual_seed(0))
+        loss = head.loss(z, c, torch.Generator().manual_seed(0))
     assert (kl >= 0).all() and kl.shape == (8, 4)
     floored = torch.clamp(kl.mean(0), min=0.5).sum()
-    assert float(head.loss(z, c, torch.Generator().manual_seed(0)).detach()) == pytest.approx(
-        float((nll.mean() + floored).detach() / D), rel=1e-5)
+    assert float(loss) == pytest.approx(float((nll.mean() + floored) / D), rel=1e-5)
     assert float(floored) >= 4 * 0.5
 
 
