@@ -24,8 +24,12 @@ $(STAMP): requirements.txt constraints.txt $(foreach p,$(PKGS),src/$(p)/setup.py
 
 venv: $(STAMP)
 
+# The online demo: sim_node, command_player, predictor_node (shipped checkpoint) and
+# recorder_node for 30 s of robot time, then one PNG per prediction instant; first the
+# simulated body shapes of both scenarios (repeats overlaid).
 demo: $(STAMP)
-	$(PY) -m spirob_sim.demo_shapes --out demo_out
+	$(PY) -m spirob_sim.demo_shapes --out demo_out/shapes --repeats 6
+	$(PY) -m spirob_predictor.demo --out demo_out/online
 
 test: $(STAMP)
 	$(PY) -m pytest -n 2 test
