@@ -1,57 +1,74 @@
 """End to end in simulation (issue 6): sim_node renders camera frames, camera_node reconstructs
-joint states at 20 Hz, and predictor_node, with a checkpoint trained on 20 Hz data (a tiny one
-trained here on a small synthetic 20 Hz dataset), predicts from them. The ensembles must be
-conditioned on the reconstructed joint states (their stamps are camera stamps, the history is
-fed at the checkpoint's rate without resampling) and finite."""
+joint states at 20 Hz, and predictor_node, with a checkpoint trained on bags of that same 20 Hz
+pipeline (a tiny Flow, truncated source, trained here on a small dataset that
+spirob_predictor.lab_session records through sim_node -> camera_node -> recorder_node),
+predicts from them. The recorded bags must be the camera's (20 Hz image stamps, not the sim's
+60 Hz ground truth) and pass the training loader; the ensembles must be conditioned on the
+reconstructed joint states (their stamps are camera stamps, the history is fed at the
+checkpoint's rate without resampling) and finite."""
 from __future__ import annotations
 
-import importlib.util
+import os
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState, PointCloud2
 
 from ros_helpers import NodeProcess, TestNode
-from spirob_description import default_robot
-from spirob_msgs_py.bags import write_execution_bag
+from spirob_msgs_py.bags import read_bag_arrays
 from spirob_msgs_py.codecs import decode_ensemble, stamp_to_seconds
 from spirob_msgs_py.qos import ensemble_qos, sensor_qos
+from spirob_predictor.checkpoint import read_checkpoint
+from spirob_predictor.lab_session import SessionConfig, record_session
 from spirob_predictor.training.cli import main as train_main
 
 ROOT = Path(__file__).resolve().parents[1]
 CAMERA_DT = 0.05
-
-
-def _synthetic_execution():
-    """The predictor tests' synthetic executions (physics reference with hidden variations)."""
-    spec = importlib.util.spec_from_file_location("predictor_test_data", ROOT / "test/spirob_predictor/conftest.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.synthetic_execution
+RECORD_S = 3.0  # commanded robot time per recorded execution
 
 
 @pytest.fixture(scope="module")
-def checkpoint_20hz(tmp_path_factory) -> Path:
-    root = tmp_path_factory.mktemp("e2e") / "data_20hz"
-    root.mkdir(parents=True)
-    default_robot().save_yaml(root / "robot.yaml")
-    make = _synthetic_execution()
-    rng = np.random.default_rng(0)
-    for split, count in (("train", 4), ("dev", 2)):
-        for i in range(count):
-            t, q, u = make(rng, steps=60, dt=CAMERA_DT)
-            write_execution_bag(root / split / f"exec_{i:03d}", t, q, u)
-    out = root.parent / "flow_tiny_20hz.pt"
-    assert train_main(["--config", str(ROOT / "config/train/flow_tiny.yaml"), "--data", str(root), "--out", str(out),
-                       "--debug", "--no-progress"]) == 0
+def camera_dataset(tmp_path_factory) -> Path:
+    """2 train + 1 dev executions recorded live through the camera pipeline (real time)."""
+    root = tmp_path_factory.mktemp("e2e") / "camera_20hz"
+    folders = record_session(SessionConfig(root, n_train=2, n_dev=1, n_test=0, seed=0, duration_s=RECORD_S,
+                                           domain_id=int(os.environ["ROS_DOMAIN_ID"]), progress=False))
+    assert [f.relative_to(root).as_posix() for f in folders] == \
+        ["train/000_hw_train_1", "train/001_hw_train_2", "dev/000_hw_train_1"]
+    return root
+
+
+@pytest.fixture(scope="module")
+def checkpoint_20hz(camera_dataset) -> Path:
+    config = camera_dataset.parent / "flow_tiny_truncated.yaml"
+    config.write_text(yaml.safe_dump({"base": str(ROOT / "config/train/flow_tiny.yaml"),
+                                      "sampling": {"truncate": True}}))
+    out = camera_dataset.parent / "flow_tiny_20hz.pt"
+    assert train_main(["--config", str(config), "--data", str(camera_dataset), "--out", str(out),
+                       "--debug", "--no-progress", "--threads", "1"]) == 0
     return out
+
+
+def test_lab_session_records_the_camera_pipeline(camera_dataset, checkpoint_20hz):
+    for bag in sorted(camera_dataset.glob("*/*/metadata.yaml")):
+        arrays = read_bag_arrays(bag.parent, drop_before_first_command=True)
+        np.testing.assert_allclose(np.diff(arrays.t), CAMERA_DT, atol=1e-6)  # image stamps, none dropped
+        assert arrays.t[-1] - arrays.t[0] >= RECORD_S and np.isfinite(arrays.q).all()
+        assert arrays.qdot is not None  # the camera's backward differences, in every recorded state
+        assert np.ptp(arrays.u, axis=0).max() > 0.5  # the profile played during the recording
+        sidecar = yaml.safe_load((bag.parent / "execution.yaml").read_text())
+        assert sidecar["profile"] == bag.parent.name[4:] and sidecar["recording"]["frames"] == arrays.t.size
+    checkpoint = read_checkpoint(checkpoint_20hz)
+    assert checkpoint["dt"] == pytest.approx(CAMERA_DT, rel=1e-3)
+    assert checkpoint["config"]["sampling"]["truncate"] is True
 
 
 def test_reconstructed_joint_states_feed_the_predictor(checkpoint_20hz):
     sim_params = {"scenario": "friction_variation", "publish_camera": True, "camera_rate_hz": 20.0,
-                  "real_time_factor": 1.0, "initial_tensions": [3.0, 0.5]}
+                  "real_time_factor": 1.0, "initial_tensions": [1.0, 1.0]}
     predictor_params = {"checkpoint": str(checkpoint_20hz), "K": 4, "horizon_s": 1.0, "period": 0.5, "threads": 1,
                         "diagnostics_period_s": 0.5}
     with TestNode("e2e_check") as test, \
@@ -63,8 +80,9 @@ def test_reconstructed_joint_states_feed_the_predictor(checkpoint_20hz):
         test.spin_until(lambda: test.node.count_subscribers("/spirob/camera/image_raw") > 0
                         and test.node.count_subscribers("/spirob/joint_states") > 1, 30.0,
                         "camera and predictor subscriptions", predictor)
-        with NodeProcess("sim_node", sim_params, extra_args=["-r", "joint_states:=sim/joint_states"]) as sim, \
-                NodeProcess("command_player", {"profile": "curl", "loop": True}) as player:
+        with NodeProcess("sim_node", sim_params, extra_args=["-r", "joint_states:=sim/joint_states",
+                                                              "-r", "markers:=sim/markers"]) as sim, \
+                NodeProcess("command_player", {"profile": "hw_test_1"}) as player:  # held out from training
             test.spin_until(lambda: len(ensembles) >= 3, 60.0, "ensembles from reconstructed joint states", camera)
             assert sim.running() and player.running() and predictor.running()
     camera_stamps = np.array([stamp_to_seconds(m.header.stamp) for m in reconstructed])

@@ -18,125 +18,19 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
-import subprocess
 import sys
-import tempfile
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
-import yaml
 
-#: (console script, module) of each node the demo starts; run as `python -m module`.
-NODES = {"sim_node": "spirob_sim.sim_node", "command_player": "spirob_hardware.command_player",
-         "predictor_node": "spirob_predictor.nodes.predictor_node",
-         "recorder_node": "spirob_predictor.nodes.recorder_node"}
+from .bringup import BringupError, NodeGroup, Watcher, bad_exit_codes, node_env
+
 RECORDED = ["joint_states", "tendon_command", "tendon_command_plan", "prediction/ensemble"]
 ENSEMBLE_TOPIC = "/spirob/prediction/ensemble"
-
-
-class DemoError(RuntimeError):
-    """Something the user can fix (missing checkpoint, a node that failed to start)."""
-
-
-class NodeGroup:
-    """Node subprocesses with their logs; `stop()` ends them in reverse start order."""
-
-    def __init__(self, log_dir: Path, env: dict[str, str]) -> None:
-        self.log_dir, self.env = log_dir, env
-        self.procs: list[tuple[str, subprocess.Popen, object]] = []
-        self._params = tempfile.TemporaryDirectory(prefix="spirob_demo_")
-
-    def start(self, name: str, params: dict, extra: Sequence[str] = ()) -> subprocess.Popen:
-        param_file = Path(self._params.name) / f"{name}.yaml"
-        param_file.write_text(yaml.safe_dump({"/**": {"ros__parameters": params}}))
-        log = (self.log_dir / f"{name}.log").open("w")
-        cmd = [sys.executable, "-m", NODES[name], "--ros-args", "--params-file", str(param_file),
-               "-r", "__ns:=/spirob", *extra]
-        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=self.env)
-        self.procs.append((name, proc, log))
-        return proc
-
-    def check_running(self) -> None:
-        for name, proc, _ in self.procs:
-            if proc.poll() is not None:
-                tail = (self.log_dir / f"{name}.log").read_text()[-2000:]
-                raise DemoError(f"{name} exited with code {proc.returncode}:\n{tail}")
-
-    def stop(self, timeout_s: float = 20.0) -> dict[str, int]:
-        codes = {}
-        for name, proc, log in reversed(self.procs):
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-                try:
-                    proc.wait(timeout_s)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait()
-            codes[name] = proc.returncode
-            log.close()
-        self.procs.clear()
-        self._params.cleanup()
-        return codes
-
-
-def demo_env(domain_id: int) -> dict[str, str]:
-    env = dict(os.environ)
-    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1")
-    env.setdefault("MUJOCO_GL", "egl")
-    return env
-
-
-class Watcher:
-    """The demo's own rclpy node: robot time from joint_states, predictor diagnostics."""
-
-    def __init__(self, domain_id: int) -> None:
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticArray
-        from sensor_msgs.msg import JointState
-
-        from spirob_msgs_py.codecs import stamp_to_seconds
-        from spirob_msgs_py.qos import sensor_qos
-
-        self._stamp = stamp_to_seconds
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node("demo_watcher", namespace="/spirob", context=self.context)
-        self.first_stamp: float | None = None
-        self.last_stamp: float | None = None
-        self.diagnostics: dict[str, str] = {}
-        self.node.create_subscription(JointState, "joint_states", self.on_joint_state, sensor_qos())
-        self.node.create_subscription(DiagnosticArray, "diagnostics", self.on_diagnostics, 10)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-
-    def on_joint_state(self, msg) -> None:
-        self.last_stamp = self._stamp(msg.header.stamp)
-        if self.first_stamp is None:
-            self.first_stamp = self.last_stamp
-
-    def on_diagnostics(self, msg) -> None:
-        for status in msg.status:
-            if status.name.startswith("predictor_node"):
-                self.diagnostics = {"message": status.message, **{kv.key: kv.value for kv in status.values}}
-
-    def robot_time_s(self) -> float:
-        return 0.0 if self.first_stamp is None else self.last_stamp - self.first_stamp
-
-    def spin_for(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def close(self) -> None:
-        import rclpy
-
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
+DemoError = BringupError  # something the user can fix (missing checkpoint, a node that failed to start)
 
 
 def run_nodes(args, out: Path) -> dict[str, str]:
@@ -146,35 +40,33 @@ def run_nodes(args, out: Path) -> dict[str, str]:
 
     logs = out / "logs"
     logs.mkdir(parents=True, exist_ok=True)
-    group = NodeGroup(logs, demo_env(args.domain_id))
+    group = NodeGroup(logs, node_env(args.domain_id))
     watcher = None
     try:
         group.start("recorder_node", {"output": str(out / "bag"), "topics": RECORDED})
         group.start("predictor_node", {"checkpoint": args.checkpoint, "K": args.K, "period": args.period,
                                        "horizon_s": args.horizon})
-        watcher = Watcher(args.domain_id)
+        watcher = Watcher(args.domain_id, "demo_watcher")
         watcher.spin_for(2.0)  # recorder and predictor discover before the first joint state
         group.check_running()
         group.start("sim_node", {"scenario": "friction_variation", "seed": args.seed, "real_time_factor": 1.0})
         group.start("command_player", {"profile": args.profile, "loop": True, "start_delay_s": 1.0})
         bar = tqdm(total=round(args.duration), desc="robot time (s)", unit="s")
-        deadline = time.monotonic() + 3 * args.duration + 60  # a stuck simulator must not hang the demo
-        while watcher.robot_time_s() < args.duration:
-            watcher.spin_for(0.5)
-            group.check_running()
+
+        def show_progress() -> None:
             bar.update(int(watcher.robot_time_s()) - bar.n)
-            bar.set_postfix_str(f"ensembles {watcher.diagnostics.get('ensembles_published', 0)}")
-            if time.monotonic() > deadline:
-                raise DemoError(f"only {watcher.robot_time_s():.1f} s of robot time after {3 * args.duration + 60:.0f} "
-                                f"s: is sim_node running? see {logs}")
+            bar.set_postfix_str(f"ensembles {watcher.diagnostics('predictor_node').get('ensembles_published', 0)}")
+
+        # A stuck simulator must not hang the demo.
+        watcher.spin_until(lambda: watcher.robot_time_s() >= args.duration, group, 3 * args.duration + 60,
+                           f"{args.duration:g} s of robot time (is sim_node running?)", show_progress)
         bar.close()
         watcher.spin_for(1.5)  # one more diagnostics report
-        return dict(watcher.diagnostics)
+        return watcher.diagnostics("predictor_node")
     finally:
         if watcher is not None:
             watcher.close()
-        codes = group.stop()
-        bad = {name: code for name, code in codes.items() if code not in (0, -signal.SIGINT)}
+        bad = bad_exit_codes(group.stop())
         if bad:
             print(f"warning: nodes exited with {bad} (logs in {logs})", file=sys.stderr)
 
@@ -282,7 +174,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if (args.out / "bag").exists():
         parser.error(f"{args.out / 'bag'} exists: remove it or choose another --out")
     args.out.mkdir(parents=True, exist_ok=True)
-    os.environ.update(demo_env(args.domain_id))  # the demo's own watcher node, too
+    os.environ.update(node_env(args.domain_id))  # the demo's own watcher node, too
     start = time.monotonic()
     try:
         diagnostics = run_nodes(args, args.out)
