@@ -1,6 +1,7 @@
 """`ros2 run spirob_predictor predictor_node`: 5-s ensembles online from joint states and commands.
 
-Loads a checkpoint (default: the one shipped in the package, data/flow_friction_variation.pt),
+Loads a checkpoint (default: the one shipped in the package, data/flow_online_friction_variation.pt,
+the compact online Flow of config/train/flow_online.yaml, a 64 x 300 ensemble in about 0.65 s),
 feeds `joint_states`, `tendon_command` and `tendon_command_plan` into
 spirob_predictor.online.OnlinePredictor (validation, rolling history on the checkpoint's
 interval with resampling, zero-order-hold commands, the plan over the horizon), and every
@@ -42,7 +43,7 @@ from ..checkpoint import CheckpointError, load_forecaster
 from ..online import MarkerSpec, OnlineConfig, OnlinePredictor, PredictionError, marker_specs, rejection_reason
 from . import diagnostic_array
 
-SHIPPED_CHECKPOINT = "flow_friction_variation.pt"
+SHIPPED_CHECKPOINT = "flow_online_friction_variation.pt"
 
 
 def shipped_checkpoint() -> str:
