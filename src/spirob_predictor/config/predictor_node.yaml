@@ -5,8 +5,9 @@
     checkpoint: ""             # checkpoint file; "" = the pretrained one shipped in the package
     K: 64                      # sampled trajectories per ensemble
     horizon_s: 5.0             # prediction horizon (s): round(horizon_s / dt) steps of the checkpoint
-    steps: 0                   # ODE steps per transition; 0 = the checkpoint's sampling config
-    solver: ""                 # euler | midpoint; "" = the checkpoint's
+    steps: 0                   # ODE steps per transition; 0 = the checkpoint's sampling config (shipped: 2)
+    solver: ""                 # euler | midpoint; "" = the checkpoint's (shipped: euler; 64 x 300 in ~0.68 s;
+                               # midpoint 4: 5-s ES 28 -> 21 mm but ~0.91 s, no headroom for the 1-s period)
     period: 1.0                # a new ensemble every period s (steady clock); slower if sampling takes longer
     device: cpu                # the forecasters run on the CPU
     seed: 0                    # sampling noise seed
