@@ -14,10 +14,8 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Image, JointState, PointCloud2
 from std_msgs.msg import Header
@@ -25,6 +23,7 @@ from std_msgs.msg import Header
 from spirob_description import default_robot
 from spirob_description.camera import CameraCalibration
 from spirob_msgs_py import topics
+from spirob_msgs_py.node_main import spin_node
 from spirob_msgs_py.codecs import BASE_FRAME, encode_joint_state, encode_markers, stamp_to_seconds
 from spirob_msgs_py.qos import sensor_qos
 
@@ -183,21 +182,7 @@ def _open_capture(device: str):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = CameraNode()
-    except (ValueError, FileNotFoundError) as err:
-        print(f"camera_node: {err}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node("camera_node", CameraNode, args)
 
 
 if __name__ == "__main__":

@@ -9,17 +9,15 @@ from __future__ import annotations
 
 import sys
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory
 
 from spirob_msgs_py import topics
+from spirob_msgs_py.node_main import spin_node
 from spirob_msgs_py.codecs import encode_command_plan, encode_tendon_command
 from spirob_msgs_py.qos import command_qos, latched_qos
 
@@ -97,21 +95,7 @@ class CommandPlayer(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = CommandPlayer()
-    except (ValueError, KeyError, FileNotFoundError, ParameterException) as err:
-        print(f"command_player: {err.args[0] if isinstance(err, KeyError) else err}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node("command_player", CommandPlayer, args)
 
 
 if __name__ == "__main__":

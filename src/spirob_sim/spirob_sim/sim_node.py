@@ -22,12 +22,10 @@ import time
 from dataclasses import fields
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Image, JointState, PointCloud2
@@ -35,6 +33,7 @@ from std_msgs.msg import Header
 
 from spirob_description import TENDON_NAMES
 from spirob_msgs_py import topics
+from spirob_msgs_py.node_main import spin_node
 from spirob_msgs_py.codecs import (RCLPY, decode_tendon_command, encode_joint_state, encode_markers,
                                    seconds_to_nanoseconds)
 from spirob_msgs_py.qos import command_qos, sensor_qos
@@ -203,21 +202,7 @@ def _mean(values: list[float], reduce=np.mean) -> str:
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = SimNode()
-    except (ValueError, TypeError, KeyError, FileNotFoundError) as err:
-        print(f"sim_node: {err.args[0] if isinstance(err, KeyError) else err}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node("sim_node", SimNode, args)
 
 
 if __name__ == "__main__":

@@ -12,15 +12,13 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 
 from spirob_msgs_py import topics
+from spirob_msgs_py.node_main import spin_node
 from spirob_msgs_py.codecs import CodecError, Ensemble, decode_ensemble
 from spirob_msgs_py.qos import ensemble_qos
 
@@ -105,21 +103,7 @@ class EnsembleMonitor(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = EnsembleMonitor()
-    except (ValueError, ParameterException) as err:
-        print(f"ensemble_monitor: {err}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node("ensemble_monitor", EnsembleMonitor, args)
 
 
 if __name__ == "__main__":

@@ -22,24 +22,22 @@ import time
 from collections import deque
 
 import numpy as np
-import rclpy
 import torch
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Point
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
 from spirob_msgs_py import topics
+from spirob_msgs_py.node_main import spin_node
 from spirob_msgs_py.codecs import (BASE_FRAME, CodecError, decode_command_plan, decode_joint_state,
                                    decode_tendon_command, encode_ensemble, seconds_to_stamp)
 from spirob_msgs_py.qos import command_qos, ensemble_qos, sensor_qos
 
-from ..checkpoint import CheckpointError, load_forecaster
+from ..checkpoint import load_forecaster
 from ..online import MarkerSpec, OnlineConfig, OnlinePredictor, PredictionError, marker_specs, rejection_reason
 from . import diagnostic_array
 
@@ -232,22 +230,7 @@ class PredictorNode(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = PredictorNode()
-    except (ValueError, ParameterException, CheckpointError, OSError) as err:  # CheckpointError is a ValueError
-        print(f"predictor_node: {err}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.stop()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node("predictor_node", PredictorNode, args, cleanup=lambda node: node.stop())
 
 
 if __name__ == "__main__":
