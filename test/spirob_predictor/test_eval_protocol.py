@@ -135,3 +135,29 @@ def test_bad_splits_and_configs_are_refused(tmp_path):
         P.ProtocolConfig(prefix_horizons_s=(6.0,))
     with pytest.raises(ValueError, match="lengths differ"):
         P.Execution("x", np.arange(3.0), np.zeros((4, 23)), np.zeros((3, 2)))
+
+
+def test_recorded_repeats_are_aligned_on_the_command_onset():
+    """Live recordings start at different offsets into one profile: aligned on the onset and
+    compared with a tolerance they form one group per command, cut to a common length."""
+    full = np.concatenate([np.full((20, 2), 1.0), command_profile(0, 130) + 1.0])  # hold, then the profile
+    other = np.concatenate([np.full((20, 2), 1.0), command_profile(1, 130) + 1.0])
+    ex = []
+    for i, (u, offset) in enumerate([(full, 3), (full, 11), (other, 5), (full, 0), (other, 9)]):
+        u_rec = u[offset:] + 0.01 * (i % 2)  # a recorded command: shifted, slightly off
+        n = len(u_rec)
+        ex.append(P.Execution(f"{i:03d}_{'curl' if u is full else 'chirp'}", np.arange(n) * DT,
+                              np.full((n, 23), float(i)), u_rec))
+    assert len(P.group_by_command(ex)) == 5  # exact equality: every shifted recording alone
+    groups = P.group_by_command(ex, atol=0.05, align_onset_n=0.05)
+    assert [g.label for g in groups] == ["curl", "chirp"]
+    assert [len(g.executions) for g in groups] == [3, 2]
+    for g in groups:
+        lengths = {len(e.t) for e in g.executions}
+        assert len(lengths) == 1  # one common length per group
+        onsets = {P.command_onset(e.u, 0.05) for e in g.executions}
+        assert len(onsets) == 1  # the onset on one index
+        assert all(e.q[0, 0] == int(e.name[:3]) for e in g.executions)  # q cropped with its own u
+    # A command that never changes is left as it is.
+    flat = P.Execution("flat_1", np.arange(30) * DT, np.zeros((30, 23)), np.ones((30, 2)))
+    assert len(P.align_on_command_onset([flat], 0.05)[0].t) == 30

@@ -184,6 +184,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--start", type=int, default=None, help="rollout start index (default: history length)")
     p.add_argument("--cov-reg-mm", type=float, default=0.5, help="S90 regularisation (0.5 sim, 0.556 physical)")
     p.add_argument("--rmse-per-repeat", action="store_true", help="physical protocol: RMSE per repeat, averaged")
+    p.add_argument("--align-commands", type=float, default=None, metavar="TOL_N",
+                   help="recorded sessions: align repeats on their command onset and group commands "
+                        "equal within TOL_N newtons (e.g. 0.1); default: exact equality (simulated data)")
     p.add_argument("--no-figures", action="store_true", help="metrics, tables and ensembles only")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
@@ -195,6 +198,8 @@ def run(argv: Sequence[str] | None = None,
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     try:
+        if args.align_commands is not None and not args.align_commands > 0:
+            raise UsageError(f"--align-commands must be a positive tension tolerance (N), got {args.align_commands}")
         if args.samples < 2 or args.steps < 1 or args.queries < 1:
             raise UsageError(f"need --samples >= 2, --steps >= 1, --queries >= 1; got {args.samples}, "
                              f"{args.steps}, {args.queries}")
@@ -215,7 +220,8 @@ def run(argv: Sequence[str] | None = None,
             raise UsageError(f"the checkpoint's robot differs from the data's {robot_yaml}")
         try:
             executions = load_executions(data, forecaster.robot, progress=not args.no_progress)
-            groups = group_by_command(executions)
+            groups = (group_by_command(executions) if args.align_commands is None else
+                      group_by_command(executions, atol=args.align_commands, align_onset_n=args.align_commands))
             torch.manual_seed(args.seed)
             results, mean = evaluate_forecaster(forecaster, groups, config, progress=not args.no_progress)
         except (ValueError, FileNotFoundError) as exc:

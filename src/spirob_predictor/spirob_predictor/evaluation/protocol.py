@@ -134,17 +134,60 @@ def _group_label(names: Sequence[str], index: int) -> str:
     return stem or f"command_{index + 1}"
 
 
-def group_by_command(executions: Sequence[Execution], atol: float = 1e-9) -> list[CommandGroup]:
-    """Repeats with identical nominal commands (equal length, |u - u'| <= atol everywhere)."""
+def command_onset(u: np.ndarray, tol_n: float) -> int | None:
+    """First sample whose command differs from the first sample's by more than ``tol_n``
+    (N), or None for a command that never changes."""
+    moved = np.flatnonzero(np.abs(u - u[0]).max(axis=1) > tol_n)
+    return int(moved[0]) if len(moved) else None
+
+
+def align_on_command_onset(executions: Sequence[Execution], tol_n: float) -> list[Execution]:
+    """Crop recordings so the commands' onsets fall on one index.
+
+    Repeats recorded live (``lab_session``, a recorder started by hand) begin at different
+    offsets into the same profile, so their command arrays are shifted copies. Each is cut to
+    start ``lead`` samples before its onset, ``lead`` the shortest lead-in of all; a command
+    that never changes is kept as it is.
+    """
+    onsets = [command_onset(e.u, tol_n) for e in executions]
+    known = [o for o in onsets if o is not None]
+    if not known:
+        return list(executions)
+    lead = min(known)
+    out = []
+    for e, onset in zip(executions, onsets):
+        start = 0 if onset is None else onset - lead
+        out.append(Execution(e.name, e.t[start:], e.q[start:], e.u[start:]))
+    return out
+
+
+def _crop(e: Execution, length: int) -> Execution:
+    return e if len(e.t) == length else Execution(e.name, e.t[:length], e.q[:length], e.u[:length])
+
+
+def group_by_command(executions: Sequence[Execution], atol: float = 1e-9,
+                     align_onset_n: float | None = None) -> list[CommandGroup]:
+    """Repeats with the same nominal command.
+
+    By default (simulated datasets) repeats have equal length and |u - u'| <= atol everywhere.
+    With ``align_onset_n`` (recorded sessions), executions are first aligned on their command
+    onset (see ``align_on_command_onset``), commands are compared over their common length
+    with tolerance ``atol`` (N), and each group is cut to its shortest member.
+    """
+    aligned = align_onset_n is not None
+    if aligned:
+        executions = align_on_command_onset(executions, align_onset_n)
     groups: list[list[Execution]] = []
     for ex in executions:
         for g in groups:
             ref = g[0].u
-            if ref.shape == ex.u.shape and np.allclose(ref, ex.u, rtol=0.0, atol=atol):
+            n = min(len(ref), len(ex.u))
+            if (aligned or ref.shape == ex.u.shape) and np.allclose(ref[:n], ex.u[:n], rtol=0.0, atol=atol):
                 g.append(ex)
                 break
         else:
             groups.append([ex])
+    groups = [[_crop(e, min(len(x.t) for x in g)) for e in g] for g in groups]
     labels = [_group_label([e.name for e in g], i) for i, g in enumerate(groups)]
     if len(set(labels)) != len(labels):  # shared stems across commands: number them
         labels = [f"command_{i + 1}" for i in range(len(groups))]
