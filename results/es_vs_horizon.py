@@ -1,0 +1,78 @@
+"""ES and D against horizon from spirob-evaluate ensembles (results/<name>/ensembles_<command>.npz).
+
+Why: the 5-s score is one number; the curve shows where in the rollout two models separate.
+The value at t is the metric of the leading t of the rollout (as spirob-evaluate's horizons),
+averaged over commands.
+
+    .venv/bin/python results/es_vs_horizon.py --out results/flow_long_actuation_disturbance \
+        flow_long=results/flow_long_actuation_disturbance ...
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from spirob_predictor.evaluation.metrics import energy_score_mm, spread_ratio  # noqa: E402
+
+
+def curves(folder: Path, stride: int) -> dict[str, list[float]]:
+    """Mean over the folder's commands of ES (mm) and D over the leading steps, every stride steps."""
+    files = sorted(folder.glob("ensembles_*.npz"))
+    if not files:
+        raise FileNotFoundError(f"{folder}: no ensembles_*.npz (run spirob-evaluate without deleting them)")
+    es, d, t_s = [], [], None
+    for f in files:
+        data = np.load(f)
+        pred, meas, t = data["predicted"], data["measured"], data["t"]
+        steps = list(range(stride, pred.shape[1] + 1, stride))
+        if steps[-1] != pred.shape[1]:
+            steps.append(pred.shape[1])
+        es.append([energy_score_mm(pred[:, :s], meas[:, :s]) for s in steps])
+        d.append([spread_ratio(pred[:, :s], meas[:, :s]) for s in steps])
+        t_s = [float(t[s - 1]) for s in steps]
+    return {"t_s": t_s, "es_mm": np.mean(es, axis=0).tolist(), "spread_ratio": np.mean(d, axis=0).tolist()}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", required=True, help="folder for es_vs_horizon.json and fig_es_vs_horizon.png")
+    parser.add_argument("--stride", type=int, default=5, help="steps between evaluated horizons")
+    parser.add_argument("models", nargs="+", help="label=results_folder")
+    args = parser.parse_args(argv)
+    try:
+        pairs = [m.split("=", 1) for m in args.models]
+        if any(len(p) != 2 for p in pairs):
+            raise ValueError(f"models must be label=folder, got {args.models}")
+        data = {label: curves(Path(folder), args.stride) for label, folder in pairs}
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"es_vs_horizon: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "es_vs_horizon.json").write_text(json.dumps(data))
+    fig, (ax_es, ax_d) = plt.subplots(1, 2, figsize=(11, 4))
+    for label, c in data.items():
+        ax_es.plot(c["t_s"], c["es_mm"], label=label)
+        ax_d.plot(c["t_s"], c["spread_ratio"], label=label)
+    ax_es.set(xlabel="horizon (s)", ylabel="ES of the leading horizon (mm)", title="Energy Score vs horizon")
+    ax_d.axhline(1.0, color="k", lw=0.8, ls="--")
+    ax_d.set(xlabel="horizon (s)", ylabel="D (spread ratio, -> 1)", title="D vs horizon")
+    for ax in (ax_es, ax_d):
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "fig_es_vs_horizon.png", dpi=110)
+    print(json.dumps({k: {"es_5s_mm": v["es_mm"][-1], "d_5s": v["spread_ratio"][-1]} for k, v in data.items()}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
