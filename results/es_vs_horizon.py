@@ -37,7 +37,8 @@ def curves(folder: Path, stride: int) -> dict[str, list[float]]:
             steps.append(pred.shape[1])
         es.append([energy_score_mm(pred[:, :s], meas[:, :s]) for s in steps])
         d.append([spread_ratio(pred[:, :s], meas[:, :s]) for s in steps])
-        t_s = [float(t[s - 1]) for s in steps]
+        dt = float(t[1] - t[0])
+        t_s = [s * dt for s in steps]  # horizon: time after the rollout start
     return {"t_s": t_s, "es_mm": np.mean(es, axis=0).tolist(), "spread_ratio": np.mean(d, axis=0).tolist()}
 
 
