@@ -15,20 +15,30 @@ NodeT = TypeVar("NodeT")
 CONFIG_ERRORS: tuple[type[BaseException], ...] = (ValueError, TypeError, KeyError, OSError)
 
 
-def spin_node(name: str, factory: Callable[[], NodeT], args=None,
-              cleanup: Callable[[NodeT], None] | None = None) -> int:
-    """Init rclpy, build the node with ``factory``, spin it; 0 on a clean stop, 2 on bad config."""
+def build_node(name: str, factory: Callable[[], NodeT]) -> NodeT | None:
+    """Build a node (rclpy already initialised); on bad configuration print one line, shut
+    rclpy down and return None, so the caller exits with code 2."""
     import rclpy
     from rclpy.exceptions import ParameterException
-    from rclpy.executors import ExternalShutdownException
 
-    rclpy.init(args=args)
     try:
-        node = factory()
+        return factory()
     except (*CONFIG_ERRORS, ParameterException) as err:
         message = err.args[0] if isinstance(err, KeyError) and err.args else err
         print(f"{name}: {message}", file=sys.stderr)
         rclpy.try_shutdown()
+        return None
+
+
+def spin_node(name: str, factory: Callable[[], NodeT], args=None,
+              cleanup: Callable[[NodeT], None] | None = None) -> int:
+    """Init rclpy, build the node with ``factory``, spin it; 0 on a clean stop, 2 on bad config."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=args)
+    node = build_node(name, factory)
+    if node is None:
         return 2
     try:
         rclpy.spin(node)

@@ -17,7 +17,6 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -27,6 +26,7 @@ from rosgraph_msgs.msg import Clock
 from spirob_msgs_py import topics as spirob_topics
 from spirob_msgs_py.bags import BagError
 from spirob_msgs_py.codecs import RCLPY
+from spirob_msgs_py.node_main import build_node
 
 from ..recording import BagPlayback
 from . import diagnostic_array
@@ -117,11 +117,8 @@ class PlayerNode(Node):
 
 def main(args=None) -> int:
     rclpy.init(args=args)
-    try:
-        node = PlayerNode()
-    except (ValueError, OSError, ParameterException) as err:  # BagError is a ValueError
-        print(f"player_node: {err}", file=sys.stderr)
-        rclpy.try_shutdown()
+    node = build_node("player_node", PlayerNode)
+    if node is None:
         return 2
     executor = SingleThreadedExecutor()
     executor.add_node(node)

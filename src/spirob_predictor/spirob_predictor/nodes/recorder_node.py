@@ -21,7 +21,6 @@ import time
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -31,6 +30,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from spirob_msgs_py import topics as spirob_topics
 from spirob_msgs_py.bags import BagError
 from spirob_msgs_py.codecs import RCLPY
+from spirob_msgs_py.node_main import build_node
 
 from ..recording import BagRecorder, offered_qos
 from . import diagnostic_array
@@ -176,11 +176,8 @@ def main(args=None) -> int:
 
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
-    try:
-        node = RecorderNode()
-    except (ValueError, OSError, ParameterException) as err:  # BagError is a ValueError
-        print(f"recorder_node: {err}", file=sys.stderr)
-        rclpy.try_shutdown()
+    node = build_node("recorder_node", RecorderNode)
+    if node is None:
         return 2
     executor = SingleThreadedExecutor()
     executor.add_node(node)
