@@ -17,5 +17,7 @@ pretension_n: 0.5                      # minimum tension kept on each cable
 tension_max_n: 40.0                    # published: up to 100 N design, ~110 N measured peak; we cap at 40 N
 winch_radius_m: 0.015                  # J60 winch drum radius (untuned)
 surface_friction: 0.2                  # link-surface sliding friction coefficient (untuned)
-limit_margin_rad: 0.035                # physics reference: stiffening starts this far inside a joint limit
+limit_margin_rad: 0.005                # physics reference: stiffening starts this far inside a joint limit (the
+                                       # simulated limits are hard constraints 0.002 rad wide; 0.035 pushed joints
+                                       # resting on a limit off it: one-step 1.5 mm instead of 0.25 mm)
 limit_stiffness_gain: 30.0             # physics reference: extra stiffness (x k_i) at the limit

@@ -37,7 +37,9 @@ def test_mass_matrix_and_bias_match_lagrangian_mechanics():
 
 
 def test_tendon_one_curls_positive_and_limits_hold():
-    physics = PhysicsReference(ROBOT, substeps=4)
+    # Frictionless, so the mirror symmetry is exact (stiction keeps a path-dependent trace).
+    physics = PhysicsReference(ROBOT, substeps=4,
+                               params=PhysicsParams(surface_friction_scale=0.0, internal_friction_scale=0.0))
     q = torch.zeros(2, 23, dtype=torch.float64)
     qd = torch.zeros_like(q)
     u = torch.tensor([[8.0, 0.5], [0.5, 8.0]], dtype=torch.float64)
@@ -50,6 +52,81 @@ def test_tendon_one_curls_positive_and_limits_hold():
     q_in = torch.zeros(1, 23, requires_grad=True)
     out = physics.next_configuration(q_in, q_in, torch.ones(1, 2), 1 / 60)
     assert not out.requires_grad and out.dtype == torch.float32
+
+
+def test_friction_damping_matches_jacobians():
+    """D_f = sum_i c_i J_i^T J_i over link centres + tendons + hinges, against autograd Jacobians."""
+    physics = PhysicsReference(ROBOT, params=PhysicsParams(surface_friction_scale=1.3, internal_friction_scale=0.7))
+    gen = torch.Generator().manual_seed(2)
+    q = (torch.rand(23, generator=gen, dtype=torch.float64) - 0.5) * 0.8
+    qd = torch.randn(23, generator=gen, dtype=torch.float64) * 0.05
+    jac_c = torch.autograd.functional.jacobian(lambda x: forward_kinematics(x, ROBOT), q)  # [i, 2, n]
+    v = jac_c @ qd
+    c = 1.3 * physics.surface_force / torch.sqrt(v.pow(2).sum(-1) + physics.v0**2)
+    expected = torch.einsum("idk,idl,i->kl", jac_c, jac_c, c)
+    jac_l = physics.routing.jacobian(q)
+    ct = 0.7 * physics.tendon_force / torch.sqrt((jac_l @ qd) ** 2 + physics.v0**2)
+    expected += torch.einsum("ak,al,a->kl", jac_l, jac_l, ct)
+    expected += torch.diag(0.7 * physics.joint_friction / torch.sqrt(qd**2 + physics.w0**2))
+    got = physics.friction_damping(q[None], qd[None])[0]
+    assert torch.allclose(got, expected, rtol=1e-9, atol=1e-12 * float(expected.abs().max()))
+    torque = physics.friction_torque(q, qd)
+    assert float(torque @ qd) < 0  # friction only dissipates
+
+
+def test_friction_holds_the_robot_below_breakaway():
+    """A tension difference the cable-hole friction (0.2 N per tendon) can hold leaves the
+    robot at rest; the frictionless reference curls under it."""
+    u = torch.tensor([0.7, 0.5], dtype=torch.float64)
+    moved = {}
+    for scale in (0.0, 1.0):
+        physics = PhysicsReference(ROBOT, substeps=4, params=PhysicsParams(surface_friction_scale=scale,
+                                                                            internal_friction_scale=scale))
+        q, qd = torch.zeros(23, dtype=torch.float64), torch.zeros(23, dtype=torch.float64)
+        for _ in range(60):
+            q, qd = physics.integrate(q, qd, u, 1 / 60)
+        moved[scale] = float(q.abs().max())
+    assert moved[0.0] > 0.05 and moved[1.0] < 0.1 * moved[0.0], moved
+
+
+def test_params_of_older_checkpoints_have_no_friction():
+    old = {"stiffness_scale": 0.5, "coupling_scale": 1.0, "damping_scale": 1.0, "actuation_gain": [1.0, 1.0]}
+    params = PhysicsParams.from_dict(old)
+    assert params.surface_friction_scale == 0.0 and params.internal_friction_scale == 0.0
+    assert PhysicsParams.from_vector(params.as_vector()) == params
+    with pytest.raises(ValueError, match="7 values"):
+        PhysicsParams.from_vector([1.0] * 5)
+
+
+def test_reference_with_friction_follows_the_simulator_on_the_floor():
+    """The simulated robot slides on a table: with the nominal friction terms the reference's
+    open-loop rollout over the first 2 s of uncurl_recurl stays far closer to MuJoCo than the
+    frictionless one (which was the reference before the friction terms)."""
+    from spirob_description import get_profile
+    from spirob_sim.scenarios import load_scenario
+    from spirob_sim.simulator import Simulator
+
+    scenario = dataclasses.replace(load_scenario("actuation_disturbance"), disturbance=None)
+    profile = get_profile("uncurl_recurl")
+    sim = Simulator(scenario, seed=0)
+    state = sim.reset(settle_tensions=profile(np.array([0.0]))[0])
+    qs, us = [state.q.copy()], []
+    for k in range(120):
+        us.append(profile(np.array([k * sim.dt]))[0])
+        qs.append(sim.step(us[-1]).q.copy())
+    measured = forward_kinematics(np.array(qs), ROBOT)
+    errors = {}
+    for scale in (0.0, 1.0):
+        physics = PhysicsReference(ROBOT, substeps=4, armature_kgm2=1e-5,
+                                   params=PhysicsParams(surface_friction_scale=scale, internal_friction_scale=scale))
+        q_prev = q_t = torch.as_tensor(qs[0])
+        rollout = [q_t]
+        for u in us:
+            q_prev, q_t = q_t, physics.next_configuration(q_t, q_prev, torch.as_tensor(u), sim.dt)
+            rollout.append(q_t)
+        predicted = forward_kinematics(torch.stack(rollout).numpy(), ROBOT)
+        errors[scale] = float(np.sqrt(((predicted - measured) ** 2).sum(-1).mean())) * 1e3
+    assert errors[1.0] < 0.5 * errors[0.0], errors
 
 
 def test_fit_recovers_scaled_mechanics_from_transitions():

@@ -32,7 +32,7 @@ class NominalMechanics:
     tension_max_n: float = 40.0
     winch_radius_m: float = 0.015
     surface_friction: float = 0.2
-    limit_margin_rad: float = 0.035
+    limit_margin_rad: float = 0.005
     limit_stiffness_gain: float = 30.0
 
     def __post_init__(self) -> None:

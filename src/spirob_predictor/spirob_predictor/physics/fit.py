@@ -1,14 +1,16 @@
 """Fit the reference's stiffness, coupling, damping and actuation gains on training transitions.
 
-1. Least squares in torque space, from the nominal values: eq. 7 is linear in the five
-   multipliers given finite-difference velocities and accelerations; rows are weighted per
-   joint by dt / (M_ii / dt + d_i + dt k_i) (a torque error's effect on one step), with a
-   small ridge toward 1 (the nominal values) and non-negativity.
+1. Least squares in torque space, from the nominal values: eq. 7 (with the friction terms) is
+   linear in the seven multipliers given finite-difference velocities and accelerations; rows
+   are weighted per joint by dt / (M_ii / dt + d_i + dt k_i) (a torque error's effect on one
+   step), with a small ridge toward 1 (the nominal values) and bounds.
 2. A multiplicative coordinate search on the error of open-loop rollouts of the integrator
    over short recorded windows (link-centre positions, every step), starting from the better
    of nominal and least squares. One-step error alone hardly sees the static balance
    (stiffness against actuation gain), which decides where a longer rollout ends up.
-The result is never worse on the fit windows than the nominal values.
+The result is never worse on the fit windows than the nominal values. Every multiplier stays
+within BOUNDS of nominal: a transition fit left free traded stiffness against gain and damping
+down to 1-5 % of nominal, a reference that no longer resembled the robot.
 """
 from __future__ import annotations
 
@@ -16,11 +18,13 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-from scipy.optimize import nnls
+from scipy.optimize import lsq_linear
 
 from spirob_description import forward_kinematics
 
 from .reference import PhysicsParams, PhysicsReference
+
+BOUNDS = (0.1, 10.0)  # multipliers on the nominal mechanics the fit may choose
 
 
 @dataclass
@@ -55,15 +59,23 @@ def _least_squares(physics: PhysicsReference, q_prev, q_t, q_next, u_t, dt: floa
     y = (mass_matrix @ a[..., None])[..., 0] + bias
     diag, coupling, limit = physics.elastic_parts(q_t)
     tendon = physics.tendon_parts(q_t, u_t)
-    columns = torch.stack([diag + limit, coupling, -physics.d_nom * v, tendon[:, 0], tendon[:, 1]], -1)  # [B, n, 5]
+    saved = physics.params
+    friction = []
+    for scales in ((1.0, 0.0), (0.0, 1.0)):
+        physics.params = PhysicsParams(surface_friction_scale=scales[0], internal_friction_scale=scales[1])
+        friction.append(physics.friction_torque(q_t, v))
+    physics.params = saved
+    columns = torch.stack([diag + limit, coupling, -physics.d_nom * v, tendon[:, 0], tendon[:, 1], *friction],
+                          -1)  # [B, n, 7]
     m0 = torch.diagonal(physics.mass_matrix(torch.zeros_like(q_t[:1])), dim1=-2, dim2=-1)[0]
     weight = dt / (m0 / dt + physics.d_nom + dt * physics.k_nom)
-    design = (columns * weight[:, None]).reshape(-1, 5).numpy()
+    m = columns.shape[-1]
+    design = (columns * weight[:, None]).reshape(-1, m).numpy()
     target = (y * weight).reshape(-1).numpy()
-    lam = ridge * np.trace(design.T @ design) / 5
-    design = np.vstack([design, np.sqrt(lam) * np.eye(5)])
-    target = np.concatenate([target, np.sqrt(lam) * np.ones(5)])
-    return nnls(design, target)[0]
+    lam = ridge * np.trace(design.T @ design) / m
+    design = np.vstack([design, np.sqrt(lam) * np.eye(m)])
+    target = np.concatenate([target, np.sqrt(lam) * np.ones(m)])
+    return lsq_linear(design, target, bounds=BOUNDS).x
 
 
 def rollout_rmse_mm(physics: PhysicsReference, q: torch.Tensor, u: torch.Tensor, dt: float) -> float:
@@ -97,7 +109,7 @@ def fit_physics(physics: PhysicsReference, q: torch.Tensor, u: torch.Tensor, dt:
     u_t = u.transpose(0, 1).reshape(-1, 2)
     nominal = start.as_vector()
     nominal_err = error(nominal)
-    lsq = np.maximum(_least_squares(physics, q_prev, q_t, q_next, u_t, dt, ridge), 1e-3)
+    lsq = np.clip(_least_squares(physics, q_prev, q_t, q_next, u_t, dt, ridge), *BOUNDS)
     lsq_err = error(lsq)
     best, best_err = (lsq, lsq_err) if lsq_err < nominal_err else (nominal, nominal_err)
     for r in range(rounds):
@@ -105,7 +117,7 @@ def fit_physics(physics: PhysicsReference, q: torch.Tensor, u: torch.Tensor, dt:
         for j in range(len(best)):
             for f in factors:
                 trial = best.copy()
-                trial[j] *= f
+                trial[j] = np.clip(trial[j] * f, *BOUNDS)
                 trial_err = error(trial)
                 if trial_err < best_err:
                     best, best_err = trial, trial_err

@@ -2,12 +2,24 @@
 
     M_p(q) qdd + C_p(q, qd) qd + K_eff(q) (q - q_ref) + D qd = tau_ten(q, u) = -J_l(q)^T T(u)
 
+      + D_f(q, qd) qd   (friction, see below)
+
 Planar serial chain: link i has mass m_i and inertia I_i about its centre, which lies
 ``link_center_offsets_m[i]`` along the link from joint i. K_eff is the diagonal joint stiffness
 plus the elastic layer's coupling between neighbours (a spring on q_i - q_{i+1}) plus a
 stiffening that grows linearly inside ``limit_margin_rad`` of a joint limit. The tip joints are
 heavily overdamped (d/I ~ 1e5 1/s), so each substep is linearly implicit in damping and
 stiffness, (M + h D + h^2 K) dv = h f, which is stable at any substep length.
+
+Friction (a departure from eq. 7, which has none): the links slide on a table (Coulomb
+friction mu m_i g at each link centre against its velocity), the cables rub in their holes
+(tendon frictionloss against each tendon's length rate) and the hinges have Coulomb friction.
+Without these terms the reference cannot hold a curled robot still at the command that curled
+it, and the fit bent the stiffness and gains to 1-5 % of nominal to imitate a slow robot.
+Each Coulomb force f is regularised as f v / sqrt(|v|^2 + v0^2), i.e. a velocity-dependent
+damping D_f(q, qd) = sum c J^T J with c = f / sqrt(|v|^2 + v0^2) taken at the substep's start
+velocity, so it enters the linearly implicit solve like the joint damping (near-stiction at
+|v| << v0, stable for the stiff c = f / v0).
 Only an input to the learned model (a condition): it runs under ``torch.no_grad``.
 """
 from __future__ import annotations
@@ -29,12 +41,16 @@ class PhysicsParams:
         coupling_scale: on the neighbour-coupling stiffness.
         damping_scale: on the joint damping d_i.
         actuation_gain: effective tension per commanded tension, per tendon (T = g * u).
+        surface_friction_scale: on the link-table Coulomb friction (mu m_i g).
+        internal_friction_scale: on the tendon and hinge Coulomb friction.
     """
 
     stiffness_scale: float = 1.0
     coupling_scale: float = 1.0
     damping_scale: float = 1.0
     actuation_gain: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    surface_friction_scale: float = 1.0
+    internal_friction_scale: float = 1.0
 
     def __post_init__(self) -> None:
         self.actuation_gain = [float(g) for g in self.actuation_gain]
@@ -46,12 +62,15 @@ class PhysicsParams:
                 raise ValueError(f"physics.{f.name} must be finite and >= 0, got {getattr(self, f.name)}")
 
     def as_vector(self) -> np.ndarray:
-        return np.array([self.stiffness_scale, self.coupling_scale, self.damping_scale, *self.actuation_gain])
+        return np.array([self.stiffness_scale, self.coupling_scale, self.damping_scale, *self.actuation_gain,
+                         self.surface_friction_scale, self.internal_friction_scale])
 
     @classmethod
     def from_vector(cls, v) -> "PhysicsParams":
         v = [float(x) for x in v]
-        return cls(v[0], v[1], v[2], [v[3], v[4]])
+        if len(v) != 7:
+            raise ValueError(f"physics params vector needs 7 values, got {len(v)}")
+        return cls(v[0], v[1], v[2], [v[3], v[4]], v[5], v[6])
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -62,14 +81,21 @@ class PhysicsParams:
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"physics params: unknown keys {unknown}; known {sorted(known)}")
+        # Checkpoints written before the friction terms existed were fitted without them.
+        data = {"surface_friction_scale": 0.0, "internal_friction_scale": 0.0, **data}
         return cls(**data)
 
 
 class PhysicsReference:
     """The nominal model of one robot; all methods take batches [..., n] (any leading shape)."""
 
+    GRAVITY = 9.81
+
     def __init__(self, robot: RobotDescription, mechanics: NominalMechanics | None = None,
-                 params: PhysicsParams | None = None, substeps: int = 4, armature_kgm2: float = 0.0) -> None:
+                 params: PhysicsParams | None = None, substeps: int = 4, armature_kgm2: float = 0.0,
+                 friction_velocity_m_s: float = 1e-3) -> None:
+        if not (np.isfinite(friction_velocity_m_s) and friction_velocity_m_s > 0):
+            raise ValueError(f"friction_velocity_m_s must be finite and > 0, got {friction_velocity_m_s}")
         if substeps < 1:
             raise ValueError(f"substeps must be >= 1, got {substeps}")
         if not (np.isfinite(armature_kgm2) and armature_kgm2 >= 0):
@@ -96,6 +122,13 @@ class PhysicsReference:
         self.q_ref = t(mech.q_ref(robot))
         self.lower = t(robot.lower)
         self.upper = t(robot.upper)
+        # Coulomb friction: force at each link centre, along each tendon, about each hinge;
+        # regularisation speeds v0 (hinges: v0 over the base link's length).
+        self.surface_force = self.mass * float(mech.surface_friction) * self.GRAVITY
+        self.tendon_force = torch.full((2,), float(mech.tendon_frictionloss_n), dtype=dt64)
+        self.joint_friction = t(mech.joint_frictionloss(robot))
+        self.v0 = float(friction_velocity_m_s)
+        self.w0 = self.v0 / float(robot.link_lengths_m[0])
         self.margin = float(mech.limit_margin_rad)
         self.limit_gain = float(mech.limit_stiffness_gain)
         idx = torch.arange(self.n)
@@ -103,7 +136,6 @@ class PhysicsReference:
         # x @ _suffix sums x_i over i >= m (the links joint m carries).
         self._suffix = self._below.clone()
         self._upper = idx[:, None] <= idx[None, :]  # [k, l]: k <= l
-        self._mass_suffix = self.mass @ self._suffix  # sum_{i >= m} m_i
         # Rotational part of M (sum_{i >= max(k, l)} I_i) plus any rotor-like inertia on each
         # hinge (armature).
         self._m_rot = (torch.einsum("i,ik,il->kl", self.inertia, self._below, self._below)
@@ -134,17 +166,26 @@ class PhysicsReference:
         acc = torch.cumsum(seg_acc, -2) - seg_acc - (self.centre * w2)[..., None] * direction
         mc = self.mass[:, None] * centres
         ma = self.mass[:, None] * acc
-        features = torch.stack([mc[..., 0], mc[..., 1], (mc * centres).sum(-1),
-                                mc[..., 0] * acc[..., 1] - mc[..., 1] * acc[..., 0], ma[..., 0], ma[..., 1]], -2)
-        s1x, s1y, s2, t1, t2x, t2y = (features @ self._suffix).unbind(-2)  # each [..., n], index m
+        features = torch.stack([mc[..., 0] * acc[..., 1] - mc[..., 1] * acc[..., 0], ma[..., 0], ma[..., 1]], -2)
+        t1, t2x, t2y = (features @ self._suffix).unbind(-2)  # each [..., n], index m
         rx, ry = joints[..., 0], joints[..., 1]
-        # Upper triangle [k, l] = (S2[l] - S1[l].r_l) + r_k.g_l with g_l = S0[l] r_l - S1[l].
-        gx, gy = self._mass_suffix * rx - s1x, self._mass_suffix * ry - s1y
-        upper = ((s2 - s1x * rx - s1y * ry)[..., None, :] + rx[..., :, None] * gx[..., None, :]
-                 + ry[..., :, None] * gy[..., None, :])
-        mass_matrix = torch.where(self._upper, upper, upper.transpose(-1, -2)) + self._m_rot
+        mass_matrix = self._centre_gram(self.mass, joints, centres) + self._m_rot
         bias = t1 - (rx * t2y - ry * t2x)
         return mass_matrix, bias
+
+    def _centre_gram(self, weight: torch.Tensor, joints: torch.Tensor, centres: torch.Tensor) -> torch.Tensor:
+        """G_kl = sum_{i >= max(k, l)} w_i (c_i - r_k).(c_i - r_l), [..., n, n], for weights w
+        [n] or [..., n]: sum_i w_i J_vi^T J_vi, the mass matrix's translational part for w = m
+        and the surface-friction damping for w = c. With S0, S1, S2 the suffix sums of w_i,
+        w_i c_i, w_i |c_i|^2, for k <= l: G_kl = S2[l] - S1[l].r_l + r_k.(S0[l] r_l - S1[l])."""
+        wc = weight[..., None] * centres
+        features = torch.stack([wc[..., 0], wc[..., 1], (wc * centres).sum(-1), weight.expand_as(wc[..., 0])], -2)
+        s1x, s1y, s2, s0 = (features @ self._suffix).unbind(-2)
+        rx, ry = joints[..., 0], joints[..., 1]
+        gx, gy = s0 * rx - s1x, s0 * ry - s1y
+        upper = ((s2 - s1x * rx - s1y * ry)[..., None, :] + rx[..., :, None] * gx[..., None, :]
+                 + ry[..., :, None] * gy[..., None, :])
+        return torch.where(self._upper, upper, upper.transpose(-1, -2))
 
     def mass_matrix(self, q: torch.Tensor) -> torch.Tensor:
         return self._inertial_terms(q, torch.zeros_like(q))[0]
@@ -167,6 +208,31 @@ class PhysicsReference:
         """Per-tendon torques -J_l^T T at unit gain, [..., 2, n]; tensions are pull-only."""
         jac = self.routing.jacobian(q)  # [..., 2, n]
         return -jac * torch.clamp(u, min=0.0)[..., :, None]
+
+    def friction_damping(self, q: torch.Tensor, qd: torch.Tensor) -> torch.Tensor:
+        """D_f(q, qd) [..., n, n] at the current params: friction torque = -D_f qd (see the
+        module docstring). Link centre i moves with v_i = sum_{k <= i} perp(c_i - r_k) qd_k, and
+        perp keeps dot products, so sum_i c_i J_i^T J_i = sum_i c_i (c_i - r_k).(c_i - r_l)."""
+        p = self.params
+        out = torch.zeros(q.shape + (self.n,), dtype=q.dtype)
+        if p.surface_friction_scale > 0:
+            _, joints, centres = self._points(q)
+            # perp(v_i) = c_i sum_{k <= i} qd_k - sum_{k <= i} r_k qd_k; |v_i| = |perp(v_i)|
+            v = centres * torch.cumsum(qd, -1)[..., None] - torch.cumsum(joints * qd[..., None], -2)
+            c = p.surface_friction_scale * self.surface_force / torch.sqrt((v * v).sum(-1) + self.v0**2)
+            out = out + self._centre_gram(c, joints, centres)
+        if p.internal_friction_scale > 0:
+            jac = self.routing.jacobian(q)  # [..., 2, n]
+            rate = (jac * qd[..., None, :]).sum(-1)
+            c = p.internal_friction_scale * self.tendon_force / torch.sqrt(rate * rate + self.v0**2)
+            out = out + torch.einsum("...ak,...al,...a->...kl", jac, jac, c)
+            cj = p.internal_friction_scale * self.joint_friction / torch.sqrt(qd * qd + self.w0**2)
+            out = out + torch.diag_embed(cj)
+        return out
+
+    def friction_torque(self, q: torch.Tensor, qd: torch.Tensor) -> torch.Tensor:
+        """Regularised Coulomb friction torques at the current params, [..., n]."""
+        return -(self.friction_damping(q, qd) @ qd[..., None])[..., 0]
 
     def _linear_terms(self, h: float):
         """Constants of a substep of length h at the current params, computed once per call:
@@ -207,10 +273,11 @@ class PhysicsReference:
         upper_near, lower_near = self.upper - self.margin, self.lower + self.margin
         for _ in range(self.substeps):
             mass_matrix, bias = self._inertial_terms(q, qd)
-            a = mass_matrix + constant
+            friction = self.friction_damping(q, qd)
+            a = mass_matrix + constant + h * friction
             near = ((q > upper_near) | (q < lower_near)).to(q.dtype)
             a.diagonal(dim1=-2, dim2=-1).add_(limit_h2 * near)
-            rhs = (h * (self._applied(q, qd, u, terms) - bias))[..., None]
+            rhs = (h * (self._applied(q, qd, u, terms) - bias) - h * (friction @ qd[..., None])[..., 0])[..., None]
             chol, info = torch.linalg.cholesky_ex(a)
             if bool(info.any()):
                 dv = torch.linalg.solve(a, rhs)[..., 0]
