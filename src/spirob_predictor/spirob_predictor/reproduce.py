@@ -22,6 +22,7 @@ Exit codes: 0 done, 2 bad arguments or inputs (a message says which), 1 a stage 
 from __future__ import annotations
 
 import argparse
+import fcntl
 import datetime as _dt
 import hashlib
 import json
@@ -30,7 +31,7 @@ import shutil
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -38,13 +39,14 @@ import numpy as np
 import torch
 import yaml
 
-from spirob_description import forward_kinematics
+from spirob_description import NominalMechanics, forward_kinematics
 from spirob_msgs_py.bags import read_bag_arrays
 
 from .checkpoint import load_forecaster
 from .config import ConfigError, ExperimentConfig, _merge
 from .evaluation import cli
 from .evaluation.tables import SCENARIOS, write_tables
+from .physics.reference import PhysicsParams
 from .training.trainer import Trainer, state_path_for
 
 SIM_SCENARIOS = ("friction_variation", "actuation_disturbance")
@@ -94,8 +96,13 @@ class Settings:
 # --- configs ---------------------------------------------------------------------------
 def config_sha(config_dict: dict) -> str:
     """Short hash of an effective config without its run name, so one configuration trained
-    on two scenarios counts as one configuration tried."""
+    on two scenarios counts as one configuration tried. It also covers what the config points
+    to: the nominal mechanics file's values and the physics reference's fitted terms, so a
+    change to either retrains."""
     content = {k: v for k, v in config_dict.items() if k != "name"}
+    mechanics_file = (config_dict.get("physics") or {}).get("mechanics")
+    content["_mechanics"] = NominalMechanics.load(mechanics_file).to_dict()
+    content["_physics_terms"] = [f.name for f in fields(PhysicsParams)]
     return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()[:12]
 
 
@@ -277,7 +284,15 @@ def measure_timing(checkpoint: Path, data: Path, n_samples: int = TIMING_SAMPLES
 
 # --- tuning log --------------------------------------------------------------------------
 def update_tuning_log(results: Path, model: str, scenario: str, config_file: Path, record: dict) -> None:
-    """Append one trained configuration to results/tuning.json and re-render tuning.md."""
+    """Append one trained configuration to results/tuning.json and re-render tuning.md (under a
+    lock: one reproduce per scenario may run at once)."""
+    results.mkdir(parents=True, exist_ok=True)
+    with open(results / ".tuning.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        _update_tuning_log(results, model, scenario, config_file, record)
+
+
+def _update_tuning_log(results: Path, model: str, scenario: str, config_file: Path, record: dict) -> None:
     log_path = results / "tuning.json"
     entries = (_read_json(log_path) or {}).get("entries", [])
     entry = {"model": model, "scenario": scenario, "config_file": str(config_file), "config_sha": record["config_sha"],
@@ -397,6 +412,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="dataset and evaluation seed")
     p.add_argument("--samples", type=int, default=None, help="K trajectories in evaluation (default 64; quick 8)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--threads", type=int, default=None,
+                   help="torch intra-op threads (default: torch's); 1 for one reproduce per scenario side by side")
     return p
 
 
@@ -424,6 +441,10 @@ def settings_from_args(args: argparse.Namespace) -> Settings:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        if args.threads is not None:
+            if args.threads < 1:
+                raise ReproduceError(f"--threads must be >= 1, got {args.threads}")
+            torch.set_num_threads(args.threads)
         settings = settings_from_args(args)
         done = reproduce(settings)
     except (ReproduceError, ValueError, FileNotFoundError) as exc:  # incl. ConfigError, DatasetError
