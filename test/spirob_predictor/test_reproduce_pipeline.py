@@ -121,3 +121,13 @@ def test_quick_reproduction_end_to_end(dataset, tmp_path, capsys):
     assert all(f"{model}_friction_variation: skipped" in out for model in HEADS)
     assert (results / "flow_friction_variation" / "metrics.json").stat().st_mtime_ns == mtime
     assert len(json.loads((results / "tuning.json").read_text())["entries"]) == 3
+    # --retime re-measures Table V's timings of finished models and trains nothing.
+    assert reproduce.main(argv + ["--retime", "--models", "flow,flow_no_physics"]) == 0
+    out = capsys.readouterr().out
+    assert "flow_friction_variation: retimed" in out
+    assert "flow_no_physics_friction_variation: not retimed (no results)" in out
+    assert not (checkpoints / "flow_no_physics_friction_variation.pt").exists()
+    timing = json.loads((results / "flow_friction_variation" / "timing.json").read_text())
+    assert timing["source"].startswith("reproduce --retime") and timing["next_step_ms"] > 0
+    assert timing["training_min"] > 0 and "load_avg_1min" in timing
+    assert (results / "flow_friction_variation" / "metrics.json").stat().st_mtime_ns == mtime

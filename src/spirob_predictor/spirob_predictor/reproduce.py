@@ -26,6 +26,7 @@ import fcntl
 import datetime as _dt
 import hashlib
 import json
+import os
 import shlex
 import shutil
 import subprocess
@@ -87,6 +88,7 @@ class Settings:
     samples: int = 64
     counts: tuple[int, int, int] = (64, 16, 32)
     progress: bool = True
+    retime: bool = False
 
     @property
     def suffix(self) -> str:
@@ -278,7 +280,7 @@ def measure_timing(checkpoint: Path, data: Path, n_samples: int = TIMING_SAMPLES
             "rollout_5s_s": _median_seconds(five_seconds, 1),
             "n_samples": n_samples, "horizon_steps": horizon, "device": "cpu",
             "torch_threads": torch.get_num_threads(), "steps": getattr(forecaster, "steps", None),
-            "solver": getattr(forecaster, "solver", None),
+            "solver": getattr(forecaster, "solver", None), "load_avg_1min": os.getloadavg()[0],
             **({"n_params": sum(p.numel() for p in model.parameters())} if model is not None else {})}
 
 
@@ -339,6 +341,17 @@ def run_one(settings: Settings, model: str, scenario: str, data: Path, log: Call
     trained = (not settings.force and checkpoint.is_file() and record is not None
                and record.get("config_sha") == sha and record.get("debug") == settings.quick)
     evaluated = trained and (out / "metrics.json").is_file() and (out / "timing.json").is_file()
+    if evaluated and settings.retime:
+        timing = {**(_read_json(out / "timing.json") or {}),
+                  **measure_timing(checkpoint, data, horizon=20 if settings.quick else TIMING_HORIZON,
+                                   seed=settings.seed), "source": "reproduce --retime (measure_timing)"}
+        (out / "timing.json").write_text(json.dumps(timing, indent=2))
+        log(f"[{name}] retimed: next step {timing['next_step_ms']:.2f} ms, 5 s {timing['rollout_5s_s']:.2f} s "
+            f"(load average {timing['load_avg_1min']:.2f})")
+        return "retimed"
+    if settings.retime:
+        log(f"[{name}] no finished results for config {sha}: nothing to retime")
+        return "not retimed (no results)"
     if evaluated:
         log(f"[{name}] checkpoint and results exist for config {sha}: skipped")
         return "skipped"
@@ -412,6 +425,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="dataset and evaluation seed")
     p.add_argument("--samples", type=int, default=None, help="K trajectories in evaluation (default 64; quick 8)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--retime", action="store_true",
+                   help="re-measure Table V's timings of finished models (on a quiet machine); trains nothing")
     p.add_argument("--threads", type=int, default=None,
                    help="torch intra-op threads (default: torch's); 1 for one reproduce per scenario side by side")
     return p
@@ -435,7 +450,8 @@ def settings_from_args(args: argparse.Namespace) -> Settings:
     return Settings(scenarios=args.scenarios, models=args.models, quick=args.quick, bags=args.bags,
                     results=args.results, checkpoints=args.checkpoints or args.bags / "checkpoints",
                     config_dir=args.config_dir, data=data, force=args.force, seed=args.seed, samples=samples,
-                    counts=(4, 2, 4) if args.quick else (64, 16, 32), progress=not args.no_progress)
+                    counts=(4, 2, 4) if args.quick else (64, 16, 32), progress=not args.no_progress,
+                    retime=args.retime)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
