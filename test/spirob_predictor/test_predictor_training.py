@@ -3,6 +3,7 @@ refusals of bad bags and mismatched checkpoints; reproducibility, resume and DDP
 from __future__ import annotations
 
 import os
+import shutil
 import socket
 import subprocess
 import sys
@@ -13,7 +14,7 @@ import pytest
 import torch
 import yaml
 
-from spirob_description import default_robot
+from spirob_description import NominalMechanics, default_robot
 from spirob_msgs_py.bags import write_execution_bag
 from spirob_predictor.checkpoint import CheckpointError, load_forecaster, read_checkpoint
 from spirob_predictor.config import ExperimentConfig
@@ -142,7 +143,18 @@ def test_fixed_seed_reproduces_and_resume_continues_exactly(synthetic_dataset, t
     a, b = _weights(state_path_for(tmp_path / "full.pt")), _weights(state_path_for(tmp_path / "part.pt"))
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
     assert full.lambda_geo == resumed.lambda_geo and full.best_val == resumed.best_val
-    # --resume refuses a state written under another config.
+    # --resume refuses a state written with other nominal mechanics values (the config only
+    # names the file) ...
+    mechanics = tmp_path / "mechanics.yaml"
+    mechanics.write_text(yaml.safe_dump({**NominalMechanics.load().to_dict(), "surface_friction": 0.3}))
+    shutil.copy(state_path_for(tmp_path / "part.pt"), state_path_for(tmp_path / "moved.pt"))
+    state = torch.load(state_path_for(tmp_path / "moved.pt"), weights_only=True)
+    state["config"]["physics"]["mechanics"] = str(mechanics)
+    torch.save(state, state_path_for(tmp_path / "moved.pt"))
+    other = ExperimentConfig.from_dict(state["config"])
+    with pytest.raises(ValueError, match="other nominal mechanics"):
+        Trainer(other, synthetic_dataset, tmp_path / "moved.pt", resume=True, progress=False, log=lambda m: None)
+    # ... and a state written under another config.
     cfg.train.lr *= 2
     with pytest.raises(ValueError, match="another config"):
         Trainer(cfg, synthetic_dataset, tmp_path / "part.pt", resume=True, progress=False, log=lambda m: None)

@@ -168,7 +168,15 @@ class Trainer:
         state = torch.load(self.state_path, map_location="cpu", weights_only=True)
         if state.get("config") != self.cfg.to_dict() or state.get("debug") != self.debug:
             raise ConfigError(f"--resume: {self.state_path} was written by a run with another config or --debug setting")
+        # The config names the mechanics file, not its values: a state from another nominal
+        # mechanics or another set of physics terms would resume with a stale reference.
+        if state.get("physics_identity") != self._physics_identity():
+            raise ConfigError(f"--resume: {self.state_path} was written with other nominal mechanics or physics "
+                              "reference terms")
         return state
+
+    def _physics_identity(self) -> dict:
+        return {"mechanics": self.mechanics.to_dict(), "terms": sorted(self.physics.params.to_dict())}
 
     def _restore(self, state: dict) -> None:
         self.model.load_state_dict(state["model"])
@@ -182,7 +190,8 @@ class Trainer:
         state = {"config": self.cfg.to_dict(), "debug": self.debug, "model": self.model.state_dict(),
                  "optimizer": self.optimizer.state_dict(), "epoch": self.epoch, "best_val": self.best_val,
                  "lambda_geo": self.lambda_geo, "lambda_horizon": self.lambda_horizon, "history": self.history,
-                 "physics_params": self.physics.params.to_dict(), "fit": self.fit_report}
+                 "physics_params": self.physics.params.to_dict(), "fit": self.fit_report,
+                 "physics_identity": self._physics_identity()}
         tmp = self.state_path.with_name(self.state_path.name + ".tmp")
         torch.save(state, tmp)
         tmp.replace(self.state_path)
