@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Extra training seeds for Flow and its two ablations (issue 4: are the orderings more than one
+# seed's draw?). Seed 0 is the `make reproduce` run in results/<model>_<scenario>/; this trains
+# seeds 1 and 2 with the same configs and evaluates them with the same protocol (evaluation
+# seed 0) into results/seeds/<model>_s<seed>_<scenario>/, then summarises all three seeds.
+#
+#   results/seeds/run_seeds.sh [scenario ...]     (default: both simulated scenarios)
+#
+# One scenario per process runs side by side on the 2-core machine (--threads 1 each).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
+scenarios=("${@:-friction_variation actuation_disturbance}")
+for sc in ${scenarios[@]}; do
+  for seed in 1 2; do
+    for model in flow flow_no_physics flow_short_history; do
+      name=${model}_s${seed}_${sc}
+      ckpt=bags/checkpoints/seeds/${name}.pt
+      out=results/seeds/${name}
+      if [[ ! -f $out/metrics.json ]]; then
+        .venv/bin/spirob-train --config config/train/${model}.yaml --data bags/$sc --out "$ckpt" \
+            --seed "$seed" --threads 1 --no-progress
+        .venv/bin/spirob-evaluate --checkpoint "$ckpt" --data bags/$sc/test --out "$out" \
+            --samples 64 --steps 40 --no-figures --no-progress
+        rm -f "$out"/ensembles_*.npz
+      fi
+    done
+  done
+done
+.venv/bin/python results/seeds/seed_summary.py
