@@ -31,7 +31,7 @@ TINY = ROOT / "config" / "train" / "flow_tiny.yaml"
 
 @pytest.fixture(scope="module")
 def tiny_checkpoint(synthetic_dataset, tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("tiny") / "flow_tiny.pt"
+    out = tmp_path_factory.mktemp("tiny") / "not_yet" / "flow_tiny.pt"  # --out's folder is created
     rc = train_main(["--config", str(TINY), "--data", str(synthetic_dataset), "--out", str(out), "--debug",
                      "--no-progress"])
     assert rc == 0 and out.is_file()

@@ -77,6 +77,7 @@ class Trainer:
         self.cfg, self.debug, self.progress = cfg, debug, progress
         self.out = Path(out)
         self.state_path = state_path_for(self.out)
+        self.out.parent.mkdir(parents=True, exist_ok=True)  # --out bags/checkpoints/new/x.pt just works
         self.dist = DistContext.from_env()
         log = log or (lambda msg: print(msg, flush=True))
         self.log = log if self.dist.is_main else (lambda _msg: None)
