@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Extra training seeds for Flow and its two ablations (issue 4: are the orderings more than one
+# Extra training seeds for Flow, its two ablations and the CVAE (issue 4: are the orderings more than one
 # seed's draw?). Seed 0 is the `make reproduce` run in results/<model>_<scenario>/; this trains
 # seeds 1 and 2 with the same configs and evaluates them with the same protocol (evaluation
 # seed 0) into results/seeds/<model>_s<seed>_<scenario>/, then summarises all three seeds.
@@ -13,7 +13,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; hous
 scenarios=("${@:-friction_variation actuation_disturbance}")
 for sc in ${scenarios[@]}; do
   for seed in 1 2; do
-    for model in flow flow_no_physics flow_short_history; do
+    for model in flow flow_no_physics flow_short_history cvae; do
       name=${model}_s${seed}_${sc}
       ckpt=bags/checkpoints/seeds/${name}.pt
       out=results/seeds/${name}

@@ -1,4 +1,4 @@
-"""Mean and spread over training seeds of Flow and its ablations (results/seeds/run_seeds.sh).
+"""Mean and spread over training seeds of Flow, its ablations and the CVAE (results/seeds/run_seeds.sh).
 
 Why: one training seed per configuration (the paper's protocol) leaves the orderings of
 Tables III-IV to one draw of initialisation, data order and dev selection; three seeds say
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-MODELS = ("flow", "flow_no_physics", "flow_short_history")
+MODELS = ("flow", "flow_no_physics", "flow_short_history", "cvae")
 SCENARIOS = ("friction_variation", "actuation_disturbance")
 METRICS = (("5s", "es_mm", "5-s ES (mm)", 2), ("5s", "shape_mm", "5-s Shape (mm)", 2), ("5s", "spread_ratio", "5-s D", 2),
            ("5s", "s90_pct", "5-s S90 (%)", 1), ("one_step", "es_mm", "one-step ES (mm)", 3))
@@ -35,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--results", type=Path, default=Path("results"))
     args = parser.parse_args(argv)
     summary: dict = {}
-    lines = ["# Flow and its ablations over three training seeds", "",
+    lines = ["# Flow, its ablations and the CVAE over three training seeds", "",
              "Written by `results/seeds/seed_summary.py` (commands: `results/seeds/run_seeds.sh`). Each cell: "
              "mean +/- standard deviation over the seeds found (n), then the per-seed values (seeds 0, 1, 2). "
              "Protocol of the paper (K = 64, 40 Euler steps, mean initial history, 300 transitions), "
