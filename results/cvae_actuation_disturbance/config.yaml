@@ -1,0 +1,62 @@
+name: cvae_actuation_disturbance
+data:
+  history_s: 0.5
+  history_steps: null
+  rate_tolerance: 0.05
+physics:
+  substeps: 4
+  fit: true
+  fit_transitions: 4000
+  fit_window_steps: 10
+  fit_rounds: 2
+  mechanics: null
+  armature_kgm2: 1.0e-05
+model:
+  type: cvae
+  use_physics: true
+  gru_hidden: 192
+  gru_layers: 1
+  cond_dim: 256
+  cond_hidden: 704
+  cond_layers: 3
+  head_hidden: 280
+  head_layers: 3
+  time_embed_dim: 64
+sampling:
+  steps: 40
+  solver: euler
+  truncate: false
+train:
+  seed: 0
+  batch_size: 256
+  lr: 0.001
+  weight_decay: 1.0e-05
+  grad_clip: 1.0
+  min_lr_scale: 0.1
+  rollout_lr_scale: 0.1
+  stage1_epochs: 20
+  rollout_windows:
+  - 4
+  - 8
+  rollout_epochs: 1
+  rollout_steps_per_epoch: 40
+  rollout_batch: 32
+  rollout_samples: 4
+  rollout_sample_steps: 4
+  rollout_grad_block: null
+  geo_weights:
+    body: 1.0
+    ee: 0.5
+    terminal: 0.5
+    motion: 0.5
+  lambda_geo: null
+  geo_grad_ratio: 0.3
+  lambda_per_window: true
+  calibration_batches: 4
+  val_starts: 2
+  val_horizon: 300
+  val_samples: 16
+  val_sample_steps: 10
+  val_every: 5
+  debug_steps: 3
+  log_every: 10
