@@ -98,6 +98,7 @@ def test_quick_reproduction_end_to_end(dataset, tmp_path, capsys):
         assert timing["n_samples"] == 64 and timing["horizon_steps"] == 20
         training = json.loads((folder / "training.json").read_text())
         assert training["model_type"] == model and training["parameters"] == timing["n_params"]
+        assert set(training["physics_fit"]["params"]) >= {"stiffness_scale", "surface_friction_scale"}
         assert yaml.safe_load((folder / "config.yaml").read_text())["model"]["type"] == model
         assert sorted(folder.glob("fig_rollout_*.png")) and sorted(folder.glob("ensembles_*.npz"))
     assert (results / "physics_friction_variation" / "metrics.json").is_file()

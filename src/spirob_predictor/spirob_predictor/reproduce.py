@@ -43,7 +43,7 @@ import yaml
 from spirob_description import NominalMechanics, forward_kinematics
 from spirob_msgs_py.bags import read_bag_arrays
 
-from .checkpoint import load_forecaster
+from .checkpoint import load_forecaster, read_checkpoint
 from .config import ConfigError, ExperimentConfig, _merge
 from .evaluation import cli
 from .evaluation.tables import SCENARIOS, write_tables
@@ -214,7 +214,8 @@ def train_model(settings: Settings, cfg, data: Path, checkpoint: Path, record_pa
               "training_min": (setup_s + epoch_s) / 60, "best_dev_es_mm": summary.get("best_dev_es_mm"),
               "epochs": len(summary.get("history", [])), "debug": settings.quick,
               "finished": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-              "torch_threads": torch.get_num_threads(), "config": cfg.to_dict()}
+              "torch_threads": torch.get_num_threads(), "config": cfg.to_dict(),
+              "physics_fit": read_checkpoint(checkpoint).get("fit") if checkpoint.is_file() else None}
     record_path.parent.mkdir(parents=True, exist_ok=True)
     record_path.write_text(json.dumps(record, indent=2))
     return record
