@@ -161,3 +161,17 @@ def test_recorded_repeats_are_aligned_on_the_command_onset():
     # A command that never changes is left as it is.
     flat = P.Execution("flat_1", np.arange(30) * DT, np.zeros((30, 23)), np.ones((30, 2)))
     assert len(P.align_on_command_onset([flat], 0.05)[0].t) == 30
+
+
+def test_every_model_is_scored_from_the_common_history_whatever_its_own_length(groups):
+    """The short-history ablation (L = 2) starts its rollout and one-step queries where the
+    others do (the common 0.5-s history), not at its own L, so all score the same window."""
+    config = P.ProtocolConfig(n_samples=4, horizon_s=1.0, prefix_horizons_s=(), n_queries=4, common_history_s=0.5)
+    common = int(round(0.5 / DT))
+    for length in (2, HISTORY, common + 5):
+        ev = P.evaluate_group(RandomWalkForecaster(history_length=length), groups[0], config)
+        expected = max(length, common)
+        assert ev.rollout.start_index == expected
+        assert ev.one_step.query_index[0] == expected
+    with pytest.raises(ValueError, match="common_history_s"):
+        P.ProtocolConfig(common_history_s=float("nan"))

@@ -181,7 +181,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="sampling seed")
     p.add_argument("--horizon", type=float, default=5.0, help="recursive horizon (s), paper: 5")
     p.add_argument("--queries", type=int, default=20, help="one-step query times per command")
-    p.add_argument("--start", type=int, default=None, help="rollout start index (default: history length)")
+    p.add_argument("--start", type=int, default=None,
+                   help="rollout start index (default: --common-history, or L if the model's history is longer)")
+    p.add_argument("--common-history", type=float, default=0.5, metavar="S",
+                   help="the paper's common initial history (s): rollouts start and one-step queries begin "
+                        "here for every model, whatever its own history length")
     p.add_argument("--cov-reg-mm", type=float, default=0.5, help="S90 regularisation (0.5 sim, 0.556 physical)")
     p.add_argument("--rmse-per-repeat", action="store_true", help="physical protocol: RMSE per repeat, averaged")
     p.add_argument("--align-commands", type=float, default=None, metavar="TOL_N",
@@ -206,7 +210,8 @@ def run(argv: Sequence[str] | None = None,
         try:
             config = ProtocolConfig(n_samples=args.samples, horizon_s=args.horizon,
                                     prefix_horizons_s=tuple(h for h in (1.0, 2.0) if h < args.horizon),
-                                    start_index=args.start, n_queries=args.queries, cov_reg_mm=args.cov_reg_mm,
+                                    start_index=args.start, common_history_s=args.common_history,
+                                    n_queries=args.queries, cov_reg_mm=args.cov_reg_mm,
                                     rmse_per_repeat=args.rmse_per_repeat, seed=args.seed)
         except ValueError as exc:
             raise UsageError(str(exc)) from exc

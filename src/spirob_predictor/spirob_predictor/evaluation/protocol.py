@@ -202,7 +202,12 @@ class ProtocolConfig:
         n_samples: K, sampled trajectories per query (paper: 64).
         horizon_s: recursive-forecast horizon (paper: 5 s).
         prefix_horizons_s: shorter horizons scored on the same ensemble's leading steps.
-        start_index: rollout start s (the last history index); None = the earliest, L.
+        start_index: rollout start s (the last history index); None = ``common_start``.
+        common_history_s: the paper's common 0.5-s initial history. Rollouts start, and one-step
+            queries begin, this far into each execution (or at L if a model's history is
+            longer) for every model, so a model with a shorter history (the short-history
+            ablation: 2 observations) is scored on the same 5-s window and query times as the
+            others instead of one that begins with the robot still at rest.
         n_queries: one-step query times per command, evenly spaced over the usable range.
         figure_queries: how many of them (evenly chosen) the one-step figure shows.
         cov_reg_mm: S90 covariance regularisation (0.5 mm in simulation, 0.556 physical).
@@ -216,12 +221,17 @@ class ProtocolConfig:
     horizon_s: float = 5.0
     prefix_horizons_s: tuple[float, ...] = (1.0, 2.0)
     start_index: int | None = None
+    common_history_s: float = 0.5
     n_queries: int = 20
     figure_queries: int = 3
     cov_reg_mm: float = DEFAULT_COV_REG_MM
     rmse_per_repeat: bool = False
     seed: int = 0
     max_batch: int = 64
+
+    def common_start(self, history_length: int, dt: float) -> int:
+        """The first query / rollout start index: max(L, common_history_s / dt)."""
+        return max(int(history_length), int(round(self.common_history_s / dt)))
 
     def __post_init__(self) -> None:
         if self.n_samples < 2:
@@ -230,6 +240,8 @@ class ProtocolConfig:
             raise ValueError(f"horizon_s must be > 0, got {self.horizon_s}")
         if any(not (0 < h < self.horizon_s) for h in self.prefix_horizons_s):
             raise ValueError(f"prefix_horizons_s must lie in (0, {self.horizon_s}), got {self.prefix_horizons_s}")
+        if not (np.isfinite(self.common_history_s) and self.common_history_s >= 0):
+            raise ValueError(f"common_history_s must be >= 0, got {self.common_history_s}")
         if self.start_index is not None and self.start_index < 1:
             raise ValueError(f"start_index must be >= 1, got {self.start_index}")
         if self.n_queries < 1 or self.figure_queries < 1:
@@ -307,9 +319,10 @@ def check_compatible(forecaster: ForecasterLike, group: CommandGroup, dt_rtol: f
                          f"the forecaster every {forecaster.dt:.5f} s")
 
 
-def query_indices(length: int, n_steps: int, n_queries: int) -> np.ndarray:
-    """n_queries evenly spaced one-step query indices s in [L, T-2] (unique, sorted)."""
-    lo, hi = length, n_steps - 2
+def query_indices(length: int, n_steps: int, n_queries: int, first: int | None = None) -> np.ndarray:
+    """n_queries evenly spaced one-step query indices s in [first, T-2] (unique, sorted);
+    ``first`` defaults to (and may not undercut) the history length L."""
+    lo, hi = max(length, first if first is not None else length), n_steps - 2
     if hi < lo:
         raise ValueError(f"executions of {n_steps} samples are too short for a history of {length}")
     return np.unique(np.linspace(lo, hi, n_queries).round().astype(int))
@@ -402,9 +415,11 @@ def evaluate_group(forecaster: ForecasterLike, group: CommandGroup, config: Prot
     dt = forecaster.dt
     length = forecaster.history_length
     steps = horizon_steps(dt, config.horizon_s)
-    indices = query_indices(length, group.q.shape[1], config.n_queries)
+    first = config.common_start(length, dt)
+    indices = query_indices(length, group.q.shape[1], config.n_queries, first)
     one = one_step_queries(forecaster, group, indices, config.n_samples, generator, config.max_batch)
-    roll = recursive_forecast(forecaster, group, steps, config.n_samples, config.start_index, generator)
+    start = config.start_index if config.start_index is not None else first
+    roll = recursive_forecast(forecaster, group, steps, config.n_samples, start, generator)
     metrics = {"one_step": one_step_metrics(one, forecaster.robot, config.cov_reg_mm, config.rmse_per_repeat)}
     metrics.update(rollout_metrics(roll, forecaster.robot, dt, [*config.prefix_horizons_s, config.horizon_s],
                                    config.cov_reg_mm, config.rmse_per_repeat))
