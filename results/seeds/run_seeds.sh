@@ -17,9 +17,11 @@ for sc in ${scenarios[@]}; do
       name=${model}_s${seed}_${sc}
       ckpt=bags/checkpoints/seeds/${name}.pt
       out=results/seeds/${name}
-      if [[ ! -f $out/metrics.json ]]; then
+      if [[ ! -f $ckpt ]]; then
         .venv/bin/spirob-train --config config/train/${model}.yaml --data bags/$sc --out "$ckpt" \
             --seed "$seed" --threads 1 --no-progress
+      fi
+      if [[ ! -f $out/metrics.json ]]; then
         .venv/bin/spirob-evaluate --checkpoint "$ckpt" --data bags/$sc/test --out "$out" \
             --samples 64 --steps 40 --no-figures --no-progress
         rm -f "$out"/ensembles_*.npz
