@@ -59,12 +59,8 @@ def _least_squares(physics: PhysicsReference, q_prev, q_t, q_next, u_t, dt: floa
     y = (mass_matrix @ a[..., None])[..., 0] + bias
     diag, coupling, limit = physics.elastic_parts(q_t)
     tendon = physics.tendon_parts(q_t, u_t)
-    saved = physics.params
-    friction = []
-    for scales in ((1.0, 0.0), (0.0, 1.0)):
-        physics.params = PhysicsParams(surface_friction_scale=scales[0], internal_friction_scale=scales[1])
-        friction.append(physics.friction_torque(q_t, v))
-    physics.params = saved
+    friction = [-(d @ v[..., None])[..., 0] for d in (physics.surface_friction_damping(q_t, v),
+                                                       physics.internal_friction_damping(q_t, v))]
     columns = torch.stack([diag + limit, coupling, -physics.d_nom * v, tendon[:, 0], tendon[:, 1], *friction],
                           -1)  # [B, n, 7]
     m0 = torch.diagonal(physics.mass_matrix(torch.zeros_like(q_t[:1])), dim1=-2, dim2=-1)[0]
@@ -118,6 +114,8 @@ def fit_physics(physics: PhysicsReference, q: torch.Tensor, u: torch.Tensor, dt:
             for f in factors:
                 trial = best.copy()
                 trial[j] = np.clip(trial[j] * f, *BOUNDS)
+                if trial[j] == best[j]:  # pinned at a bound: the same rollout again
+                    continue
                 trial_err = error(trial)
                 if trial_err < best_err:
                     best, best_err = trial, trial_err

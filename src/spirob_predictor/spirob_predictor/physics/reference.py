@@ -150,7 +150,7 @@ class PhysicsReference:
         centres = joints + self.centre[:, None] * direction
         return direction, joints, centres
 
-    def _inertial_terms(self, q: torch.Tensor, qd: torch.Tensor):
+    def _inertial_terms(self, q: torch.Tensor, qd: torch.Tensor, points=None):
         """M_p(q) [..., n, n] and C_p(q, qd) qd [..., n] from suffix sums over the chain.
 
         With centres c_i, joints r_k and J_v[i, k] = perp(c_i - r_k) for k <= i:
@@ -159,8 +159,9 @@ class PhysicsReference:
         S0, S1, S2 the suffix sums of m_i, m_i c_i, m_i |c_i|^2. The bias sum_i m_i J_vi^T a_i
         (a_i the centre acceleration at qdd = 0) is sum_{i >= k} m_i c_i x a_i - r_k x sum_{i >= k} m_i a_i.
         Elementwise [..., n, n] work instead of batched [n, 2n] @ [2n, n] products.
+        ``points``: ``_points(q)`` where the caller has it already.
         """
-        direction, joints, centres = self._points(q)
+        direction, joints, centres = self._points(q) if points is None else points
         w2 = torch.cumsum(qd, -1) ** 2
         seg_acc = -(self.length * w2)[..., None] * direction
         acc = torch.cumsum(seg_acc, -2) - seg_acc - (self.centre * w2)[..., None] * direction
@@ -204,30 +205,42 @@ class PhysicsReference:
         limit = -self.limit_gain * self.k_nom * over
         return diag, coupling, limit
 
-    def tendon_parts(self, q: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        """Per-tendon torques -J_l^T T at unit gain, [..., 2, n]; tensions are pull-only."""
-        jac = self.routing.jacobian(q)  # [..., 2, n]
+    def tendon_parts(self, q: torch.Tensor, u: torch.Tensor, jac: torch.Tensor | None = None) -> torch.Tensor:
+        """Per-tendon torques -J_l^T T at unit gain, [..., 2, n]; tensions are pull-only.
+        ``jac``: the tendon Jacobian at q where the caller has it already."""
+        jac = self.routing.jacobian(q) if jac is None else jac  # [..., 2, n]
         return -jac * torch.clamp(u, min=0.0)[..., :, None]
 
-    def friction_damping(self, q: torch.Tensor, qd: torch.Tensor) -> torch.Tensor:
+    def surface_friction_damping(self, q: torch.Tensor, qd: torch.Tensor, scale: float = 1.0,
+                                 points=None) -> torch.Tensor:
+        """The link-table part of D_f [..., n, n], ``scale`` x nominal. Link centre i moves with
+        v_i = sum_{k <= i} perp(c_i - r_k) qd_k, and perp keeps dot products, so
+        sum_i c_i J_i^T J_i = sum_i c_i (c_i - r_k).(c_i - r_l) (``_centre_gram``)."""
+        _, joints, centres = self._points(q) if points is None else points
+        # perp(v_i) = c_i sum_{k <= i} qd_k - sum_{k <= i} r_k qd_k; |v_i| = |perp(v_i)|
+        v = centres * torch.cumsum(qd, -1)[..., None] - torch.cumsum(joints * qd[..., None], -2)
+        c = scale * self.surface_force / torch.sqrt((v * v).sum(-1) + self.v0**2)
+        return self._centre_gram(c, joints, centres)
+
+    def internal_friction_damping(self, q: torch.Tensor, qd: torch.Tensor, scale: float = 1.0,
+                                  jac: torch.Tensor | None = None) -> torch.Tensor:
+        """The cable-hole and hinge part of D_f [..., n, n], ``scale`` x nominal."""
+        jac = self.routing.jacobian(q) if jac is None else jac  # [..., 2, n]
+        rate = (jac * qd[..., None, :]).sum(-1)
+        c = scale * self.tendon_force / torch.sqrt(rate * rate + self.v0**2)
+        cj = scale * self.joint_friction / torch.sqrt(qd * qd + self.w0**2)
+        return torch.einsum("...ak,...al,...a->...kl", jac, jac, c) + torch.diag_embed(cj)
+
+    def friction_damping(self, q: torch.Tensor, qd: torch.Tensor, points=None,
+                         jac: torch.Tensor | None = None) -> torch.Tensor:
         """D_f(q, qd) [..., n, n] at the current params: friction torque = -D_f qd (see the
-        module docstring). Link centre i moves with v_i = sum_{k <= i} perp(c_i - r_k) qd_k, and
-        perp keeps dot products, so sum_i c_i J_i^T J_i = sum_i c_i (c_i - r_k).(c_i - r_l)."""
+        module docstring); a part whose scale is 0 is not computed."""
         p = self.params
         out = torch.zeros(q.shape + (self.n,), dtype=q.dtype)
         if p.surface_friction_scale > 0:
-            _, joints, centres = self._points(q)
-            # perp(v_i) = c_i sum_{k <= i} qd_k - sum_{k <= i} r_k qd_k; |v_i| = |perp(v_i)|
-            v = centres * torch.cumsum(qd, -1)[..., None] - torch.cumsum(joints * qd[..., None], -2)
-            c = p.surface_friction_scale * self.surface_force / torch.sqrt((v * v).sum(-1) + self.v0**2)
-            out = out + self._centre_gram(c, joints, centres)
+            out = out + self.surface_friction_damping(q, qd, p.surface_friction_scale, points)
         if p.internal_friction_scale > 0:
-            jac = self.routing.jacobian(q)  # [..., 2, n]
-            rate = (jac * qd[..., None, :]).sum(-1)
-            c = p.internal_friction_scale * self.tendon_force / torch.sqrt(rate * rate + self.v0**2)
-            out = out + torch.einsum("...ak,...al,...a->...kl", jac, jac, c)
-            cj = p.internal_friction_scale * self.joint_friction / torch.sqrt(qd * qd + self.w0**2)
-            out = out + torch.diag_embed(cj)
+            out = out + self.internal_friction_damping(q, qd, p.internal_friction_scale, jac)
         return out
 
     def friction_torque(self, q: torch.Tensor, qd: torch.Tensor) -> torch.Tensor:
@@ -250,10 +263,10 @@ class PhysicsReference:
         gain = torch.as_tensor(p.actuation_gain, dtype=dt64)
         return constant, elastic, self.limit_gain * k_diag, damping, gain
 
-    def _applied(self, q, qd, u, terms) -> torch.Tensor:
+    def _applied(self, q, qd, u, terms, jac: torch.Tensor | None = None) -> torch.Tensor:
         _, elastic, limit_k, damping, gain = terms
         over = torch.relu(q - (self.upper - self.margin)) - torch.relu((self.lower + self.margin) - q)
-        tendon = (self.tendon_parts(q, u) * gain.to(q.dtype)[:, None]).sum(-2)
+        tendon = (self.tendon_parts(q, u, jac) * gain.to(q.dtype)[:, None]).sum(-2)
         return -(q - self.q_ref) @ elastic.to(q.dtype) - limit_k * over - damping * qd + tendon
 
     def applied_torque(self, q: torch.Tensor, qd: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
@@ -272,12 +285,14 @@ class PhysicsReference:
         constant, limit_h2 = terms[0], h * h * terms[2]
         upper_near, lower_near = self.upper - self.margin, self.lower + self.margin
         for _ in range(self.substeps):
-            mass_matrix, bias = self._inertial_terms(q, qd)
-            friction = self.friction_damping(q, qd)
+            # The chain's points and the tendon Jacobian, once per substep for every term.
+            points, jac = self._points(q), self.routing.jacobian(q)
+            mass_matrix, bias = self._inertial_terms(q, qd, points)
+            friction = self.friction_damping(q, qd, points, jac)
             a = mass_matrix + constant + h * friction
             near = ((q > upper_near) | (q < lower_near)).to(q.dtype)
             a.diagonal(dim1=-2, dim2=-1).add_(limit_h2 * near)
-            rhs = (h * (self._applied(q, qd, u, terms) - bias) - h * (friction @ qd[..., None])[..., 0])[..., None]
+            rhs = (h * (self._applied(q, qd, u, terms, jac) - bias) - h * (friction @ qd[..., None])[..., 0])[..., None]
             chol, info = torch.linalg.cholesky_ex(a)
             if bool(info.any()):
                 dv = torch.linalg.solve(a, rhs)[..., 0]
