@@ -32,7 +32,7 @@ import shutil
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -47,7 +47,7 @@ from .checkpoint import load_forecaster, read_checkpoint
 from .config import ConfigError, ExperimentConfig, _merge
 from .evaluation import cli
 from .evaluation.tables import SCENARIOS, write_tables
-from .physics.reference import PhysicsParams
+from .physics.reference import physics_identity
 from .training.trainer import Trainer, state_path_for
 
 SIM_SCENARIOS = ("friction_variation", "actuation_disturbance")
@@ -102,9 +102,8 @@ def config_sha(config_dict: dict) -> str:
     to: the nominal mechanics file's values and the physics reference's fitted terms, so a
     change to either retrains."""
     content = {k: v for k, v in config_dict.items() if k != "name"}
-    mechanics_file = (config_dict.get("physics") or {}).get("mechanics")
-    content["_mechanics"] = NominalMechanics.load(mechanics_file).to_dict()
-    content["_physics_terms"] = [f.name for f in fields(PhysicsParams)]
+    identity = physics_identity(NominalMechanics.load((config_dict.get("physics") or {}).get("mechanics")))
+    content["_mechanics"], content["_physics_terms"] = identity["mechanics"], identity["terms"]
     return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()[:12]
 
 
@@ -342,10 +341,11 @@ def run_one(settings: Settings, model: str, scenario: str, data: Path, log: Call
     trained = (not settings.force and checkpoint.is_file() and record is not None
                and record.get("config_sha") == sha and record.get("debug") == settings.quick)
     evaluated = trained and (out / "metrics.json").is_file() and (out / "timing.json").is_file()
+    horizon = 20 if settings.quick else TIMING_HORIZON
     if evaluated and settings.retime:
         timing = {**(_read_json(out / "timing.json") or {}),
-                  **measure_timing(checkpoint, data, horizon=20 if settings.quick else TIMING_HORIZON,
-                                   seed=settings.seed), "source": "reproduce --retime (measure_timing)"}
+                  **measure_timing(checkpoint, data, horizon=horizon, seed=settings.seed),
+                  "source": "reproduce --retime (measure_timing)"}
         (out / "timing.json").write_text(json.dumps(timing, indent=2))
         log(f"[{name}] retimed: next step {timing['next_step_ms']:.2f} ms, 5 s {timing['rollout_5s_s']:.2f} s "
             f"(load average {timing['load_avg_1min']:.2f})")
@@ -365,7 +365,6 @@ def run_one(settings: Settings, model: str, scenario: str, data: Path, log: Call
         log(f"[{name}] trained in {record['training_min']:.2f} min, {record['parameters']:,} parameters")
     log(f"[{name}] evaluating on {data / 'test'} -> {out}")
     evaluate_model(settings, cfg, data, checkpoint, out, scenario)
-    horizon = 20 if settings.quick else TIMING_HORIZON
     evaluated_timing = (_read_json(out / "metrics.json") or {}).get("timing", {})
     if (evaluated_timing.get("n_samples"), evaluated_timing.get("horizon_steps")) == (TIMING_SAMPLES, horizon):
         # spirob-evaluate already timed exactly Table V's setup (64 x 300 at 60 Hz): no second 5-s run.

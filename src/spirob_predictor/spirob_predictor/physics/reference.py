@@ -86,6 +86,12 @@ class PhysicsParams:
         return cls(**data)
 
 
+def physics_identity(mechanics: NominalMechanics) -> dict:
+    """What a trained model's physics condition depends on beyond its config (which only names
+    the mechanics file): the nominal mechanics values and the reference's fitted terms."""
+    return {"mechanics": mechanics.to_dict(), "terms": [f.name for f in fields(PhysicsParams)]}
+
+
 class PhysicsReference:
     """The nominal model of one robot; all methods take batches [..., n] (any leading shape)."""
 

@@ -28,7 +28,7 @@ from ..data.normalizer import Normalizer
 from ..forecaster import recursive_rollout
 from ..models.transition import TransitionModel, count_parameters
 from ..physics.fit import fit_physics, rollout_rmse_mm
-from ..physics.reference import PhysicsParams, PhysicsReference
+from ..physics.reference import PhysicsParams, PhysicsReference, physics_identity
 from .distributed import DistContext
 from .losses import GeometricLoss, energy_score_repeats, spread_ratio
 
@@ -171,13 +171,10 @@ class Trainer:
             raise ConfigError(f"--resume: {self.state_path} was written by a run with another config or --debug setting")
         # The config names the mechanics file, not its values: a state from another nominal
         # mechanics or another set of physics terms would resume with a stale reference.
-        if state.get("physics_identity") != self._physics_identity():
+        if state.get("physics_identity") != physics_identity(self.mechanics):
             raise ConfigError(f"--resume: {self.state_path} was written with other nominal mechanics or physics "
                               "reference terms")
         return state
-
-    def _physics_identity(self) -> dict:
-        return {"mechanics": self.mechanics.to_dict(), "terms": sorted(self.physics.params.to_dict())}
 
     def _restore(self, state: dict) -> None:
         self.model.load_state_dict(state["model"])
@@ -192,7 +189,7 @@ class Trainer:
                  "optimizer": self.optimizer.state_dict(), "epoch": self.epoch, "best_val": self.best_val,
                  "lambda_geo": self.lambda_geo, "lambda_horizon": self.lambda_horizon, "history": self.history,
                  "physics_params": self.physics.params.to_dict(), "fit": self.fit_report,
-                 "physics_identity": self._physics_identity()}
+                 "physics_identity": physics_identity(self.mechanics)}
         tmp = self.state_path.with_name(self.state_path.name + ".tmp")
         torch.save(state, tmp)
         tmp.replace(self.state_path)
