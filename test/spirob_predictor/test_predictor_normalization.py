@@ -87,3 +87,27 @@ def test_variant_configs_override_only_what_differs():
     assert short.data.history_length(1 / 60) == 2 and base.data.history_length(1 / 60) == 30
     assert not no_physics.model.use_physics and base.model.use_physics
     assert short.model == base.model and no_physics.train == base.train
+
+
+@pytest.mark.parametrize("yaml_text, field", [
+    ('train:\n  batch_size: "256"\n', "batch_size"),
+    ("model:\n  gru_hidden: 12.7\n", "gru_hidden"),
+    ("sampling:\n  steps: 2.5\n", "steps"),
+    ('model:\n  use_physics: "no"\n', "use_physics"),
+    ("train:\n  rollout_windows: [4, '8']\n", r"rollout_windows\[1\]"),
+    ("train:\n  geo_weights: {body: '1'}\n", "geo_weights.body"),
+    ("train:\n  lr: true\n", "lr"),
+])
+def test_config_values_must_have_their_field_type(tmp_path, yaml_text, field):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml_text)
+    with pytest.raises(ConfigError, match=field):
+        ExperimentConfig.load(bad)
+
+
+def test_config_accepts_an_int_for_a_float_and_null_for_optionals(tmp_path):
+    ok = tmp_path / "ok.yaml"
+    ok.write_text("train:\n  lr: 1\n  lambda_geo: null\n  rollout_grad_block: 4\n")
+    cfg = ExperimentConfig.load(ok)
+    assert isinstance(cfg.train.lr, float) and cfg.train.lr == 1.0
+    assert cfg.train.lambda_geo is None and cfg.train.rollout_grad_block == 4

@@ -1,13 +1,15 @@
 """Typed training/model configuration (config/train/*.yaml), loaded in one place.
 
 Every section is a dataclass whose ``__post_init__`` rejects bad values with a message that
-shows them; unknown YAML keys are errors (a typo must not silently fall back to a default).
+shows them; unknown YAML keys are errors (a typo must not silently fall back to a default), and
+every value must have its field's type (`batch_size: "256"` or `use_physics: "no"` is an error).
 """
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, fields, is_dataclass
 from pathlib import Path
-from typing import Any
+from types import UnionType
+from typing import Any, Union, get_args, get_origin, get_type_hints
 
 import yaml
 
@@ -265,6 +267,44 @@ def _read_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict:
     return _merge(_read_yaml(path.parent / str(base), seen + (path.resolve(),)), data)
 
 
+def _typed(value: Any, hint: Any, where: str) -> Any:
+    """``value`` checked against the field's type ``hint`` (int, float, bool, str, X | None,
+    list[X], dict[str, X]); an int is accepted for a float and converted. YAML's "256",
+    12.7 for an int, or "no" for a bool are errors, not silently coerced or truthy."""
+    origin, args = get_origin(hint), get_args(hint)
+    if origin in (Union, UnionType):
+        if value is None and type(None) in args:
+            return None
+        options = [a for a in args if a is not type(None)]
+        if len(options) == 1:
+            return _typed(value, options[0], where)
+    elif origin is list:
+        if not isinstance(value, list):
+            raise ConfigError(f"{where} must be a list, got {value!r}")
+        return [_typed(v, args[0], f"{where}[{i}]") for i, v in enumerate(value)] if args else value
+    elif origin is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where} must be a mapping, got {value!r}")
+        return {_typed(k, args[0], f"{where} key"): _typed(v, args[1], f"{where}.{k}") for k, v in value.items()} \
+            if args else value
+    elif hint is bool:
+        if isinstance(value, bool):
+            return value
+    elif hint is int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+    elif hint is float:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return float(value)
+    elif hint is str:
+        if isinstance(value, str):
+            return value
+    else:
+        return value  # a type this loader does not check (Any)
+    name = getattr(hint, "__name__", str(hint))
+    raise ConfigError(f"{where} must be {name}, got {value!r} ({type(value).__name__})")
+
+
 def _build(cls, data: Any, where: str):
     if not isinstance(data, dict):
         raise ConfigError(f"{where}: expected a mapping, got {data!r}")
@@ -272,13 +312,14 @@ def _build(cls, data: Any, where: str):
     unknown = sorted(set(data) - set(known))
     if unknown:
         raise ConfigError(f"{where}: unknown keys {unknown}; known {sorted(known)}")
+    hints = get_type_hints(cls)
     kwargs = {}
     for name, value in data.items():
         default = known[name].default_factory() if callable(known[name].default_factory) else None
         if is_dataclass(default):
             kwargs[name] = _build(type(default), value or {}, f"{where}.{name}")
         else:
-            kwargs[name] = value
+            kwargs[name] = _typed(value, hints[name], f"{where}.{name}")
     try:
         return cls(**kwargs)
     except TypeError as exc:
