@@ -62,12 +62,6 @@ class SpiralDesign:
         """Central-spiral scale a1 = (a / 2)(exp(2 pi b) + 1)."""
         return 0.5 * self.a_m * (math.exp(2.0 * math.pi * self.b) + 1.0)
 
-    @property
-    def taper_rad(self) -> float:
-        """Taper angle phi of the whole robot."""
-        e = math.exp(2.0 * math.pi * self.b)
-        return 2.0 * math.atan(self.b * (e - 1.0) / (math.sqrt(self.b**2 + 1.0) * (e + 1.0)))
-
     def width(self, theta: np.ndarray | float) -> np.ndarray:
         """Unit width delta(theta) = a (exp(b (theta + 2 pi)) - exp(b theta)), m."""
         theta = np.asarray(theta, dtype=float)
@@ -80,10 +74,6 @@ class SpiralDesign:
         """Straight distance between the central-spiral points on two rays (a rigid unit's axis)."""
         r0, r1 = self.central_radius(theta0), self.central_radius(theta1)
         return np.sqrt(r0**2 + r1**2 - 2.0 * r0 * r1 * np.cos(np.asarray(theta1) - np.asarray(theta0)))
-
-    def arc_length(self, theta0: float) -> float:
-        """Central-axis arc length from theta = 0 to theta0 (the published closed form)."""
-        return math.sqrt(self.b**2 + 1.0) / self.b * self.a1_m * (math.exp(self.b * theta0) - 1.0)
 
     def ray_angles(self) -> np.ndarray:
         """Ray angles from the base (largest theta) to the tip (theta = 0), n_units + 1 values."""

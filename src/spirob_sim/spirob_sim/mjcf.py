@@ -24,7 +24,6 @@ import numpy as np
 from spirob_description import NominalMechanics, RobotDescription, TendonRouting, default_robot
 from spirob_description.camera import CameraCalibration
 
-BASE_BODY = "world"
 CAMERA_NAME = "top"
 
 

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 
 from spirob_description import TENDON_NAMES, NominalMechanics
 
@@ -111,9 +111,6 @@ class J60DriverConfig:
                     winch_radius_m=mech.winch_radius_m,
                     torque_max_nm=min(40.0, mech.tension_max_n * mech.winch_radius_m))
         return cls(**{**base, **overrides})
-
-    def with_(self, **changes) -> "J60DriverConfig":
-        return replace(self, **changes)
 
 
 @dataclass(frozen=True)

@@ -322,14 +322,6 @@ def decode_status_word(data: bytes, layout: StatusLayout = StatusLayout.SDK_BE16
 
 
 # ---------------------------------------------------------------------------- acks, settings
-ACK_COMMANDS = frozenset({
-    Command.DISABLE_MOTOR, Command.ENABLE_MOTOR, Command.CALIBRATE_START, Command.RESET_MOTOR,
-    Command.SET_HOME, Command.SAVE_CONFIG, Command.ERROR_RESET, Command.SET_BANDWIDTH,
-    Command.SET_LIMIT_CURRENT, Command.SET_UNDER_VOLTAGE, Command.SET_OVER_VOLTAGE,
-    Command.SET_MOTOR_TEMPERATURE, Command.SET_DRIVE_TEMPERATURE,
-})
-
-
 def encode_ack(success: bool) -> bytes:
     """One-byte acknowledgement: 0 = success, 1 = refused."""
     return b"\x00" if success else b"\x01"

@@ -63,13 +63,6 @@ class DistContext:
         dist.all_reduce(t)
         return float(t) / self.world
 
-    def broadcast_object(self, obj):
-        if not self.active:
-            return obj
-        box = [obj]
-        dist.broadcast_object_list(box, 0)
-        return box[0]
-
     def barrier(self) -> None:
         if self.active:
             dist.barrier()
