@@ -1,4 +1,4 @@
-"""Nominal mechanics (config/mechanics.yaml) as a typed dataclass, expanded per joint.
+"""Nominal mechanics (spirob_description/data/mechanics.yaml) as a typed dataclass, expanded per joint.
 
 Per-joint values taper from base to tip by powers of beta, as in the SpiRob design tool
 (stiffness ~ beta^-2, damping and friction ~ beta^-1 per unit): ``value_i = base * beta^(-p (i-1))``.
@@ -17,7 +17,7 @@ from .robot import RobotDescription
 
 @dataclass(frozen=True)
 class NominalMechanics:
-    """Args: see config/mechanics.yaml, which documents each value's source."""
+    """Args: see spirob_description/data/mechanics.yaml, which documents each value's source."""
 
     joint_stiffness_base_nm_per_rad: float = 0.40
     stiffness_taper_power: float = 2.0
@@ -82,8 +82,7 @@ class NominalMechanics:
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> "NominalMechanics":
-        """Load a mechanics YAML; with no path, the nominal file shipped with the package
-        (the same file as the workspace's config/mechanics.yaml)."""
+        """Load a mechanics YAML; with no path, the nominal file shipped with the package."""
         if path is None:
             text = resources.files("spirob_description").joinpath("data/mechanics.yaml").read_text()
             source = "spirob_description/data/mechanics.yaml"

@@ -1,4 +1,4 @@
-"""The paper's two simulation scenarios as typed configs (config/scenarios/<name>.yaml).
+"""The paper's two simulation scenarios as typed configs (spirob_sim/data/scenarios/<name>.yaml).
 
 - ``friction_variation``: tendon friction loss, joint Coulomb friction and viscous damping
   vary across executions and across links (log-uniform factors on the nominal values), fixed
@@ -175,11 +175,10 @@ NOMINAL = ScenarioConfig(name="nominal", profiles=("curl",), description="nomina
 
 
 def _scenario_texts() -> dict[str, tuple[str, str]]:
-    """name -> (YAML text, source) of the scenario files shipped with the package (links to
-    the workspace's config/scenarios/)."""
+    """name -> (YAML text, source) of the scenario files shipped with the package."""
     folder = Path(__file__).resolve().parent / "data" / "scenarios"  # not importlib.resources: a
     # test folder of the same name can shadow the package as a namespace package
-    return {entry.stem: (entry.read_text(), f"config/scenarios/{entry.name}")
+    return {entry.stem: (entry.read_text(), f"spirob_sim/data/scenarios/{entry.name}")
             for entry in sorted(folder.glob("*.yaml"))}
 
 
@@ -188,7 +187,7 @@ def scenario_names() -> list[str]:
 
 
 def load_scenario(name_or_path: str | Path) -> ScenarioConfig:
-    """A scenario by name (config/scenarios/<name>.yaml, or ``nominal``) or from a YAML path."""
+    """A scenario by name (spirob_sim/data/scenarios/<name>.yaml, or ``nominal``) or from a YAML path."""
     text_source = None
     path = Path(name_or_path)
     if path.suffix in (".yaml", ".yml"):
