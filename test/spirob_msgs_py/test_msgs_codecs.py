@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
-from spirob_description import TENDON_NAMES, joint_names
+from spirob_description import TENDON_NAMES, default_robot, forward_kinematics, joint_names
 from spirob_msgs_py import codecs as c
 
 NAMES = joint_names(23)
@@ -98,18 +98,82 @@ def ensemble_case(k=4, h=5, n=23):
 @pytest.mark.parametrize("factory", FACTORIES, ids=lambda f: f.name)
 @pytest.mark.parametrize("transport", TRANSPORTS, ids=lambda t: t.__name__)
 def test_ensemble_round_trip(factory, transport):
+    """Angles as float32, stamp to the ns, the dt grid exact; positions = FK of the float32 angles."""
+    _, angles, times = ensemble_case()
+    msg = c.encode_ensemble(1765830000.123456789, angles, times, factory=factory)
+    ens = c.decode_ensemble(transport(msg, "std_msgs/msg/Float32MultiArray"))
+    assert ens.stamp_s == pytest.approx(1765830000.123456789, abs=1e-9) and ens.frame_id == "spirob_base"
+    np.testing.assert_array_equal(ens.angles, angles.astype(np.float32))
+    np.testing.assert_allclose(ens.times, times, rtol=1e-15)
+    np.testing.assert_allclose(ens.positions, forward_kinematics(angles.astype(np.float32).astype(float)), atol=1e-15)
+
+
+def test_ensemble_layout_labels_and_size_of_the_full_ensemble():
+    """K 64, H 300, n 23 within 2 MB, dims labelled and strided (ROS MultiArrayLayout convention),
+    every angle of the joint range to 1e-6 rad and positions to a micrometre."""
+    robot = default_robot()
+    angles = RNG.uniform(robot.lower, robot.upper, size=(64, 300, 23))
+    times = np.arange(1, 301) / 60.0
+    msg = c.encode_ensemble(12.5, angles, times)
+    size = len(serialize_message(msg))
+    assert size <= 2_000_000, size
+    dims = msg.layout.dim
+    assert [d.label.split(";")[0] for d in dims] == ["sample", "step", "joint"]
+    assert [(d.size, d.stride) for d in dims] == [(64, 64 * 300 * 23), (300, 300 * 23), (23, 23)]
+    assert dims[1].label == "step; stamp=12.500000000; dt=0.016666666666666666" and msg.layout.data_offset == 0
+    assert np.frombuffer(msg.data, np.float32)[(5 * 300 + 7) * 23 + 11] == np.float32(angles[5, 7, 11])
+    ens = c.decode_ensemble(through_rclpy(msg, "std_msgs/msg/Float32MultiArray"))
+    assert np.abs(ens.angles - angles).max() < 1e-6
+    assert np.abs(ens.positions - forward_kinematics(angles)).max() < 1e-6
+
+
+def test_ensemble_cloud_view_round_trip():
     positions, angles, times = ensemble_case()
-    msg = c.encode_ensemble(42.5, positions, angles, times, factory=factory)
-    ens = c.decode_ensemble(transport(msg, "sensor_msgs/msg/PointCloud2"))
-    assert ens.stamp_s == 42.5 and ens.frame_id == "spirob_base"
+    msg = c.encode_ensemble_cloud(42.5, positions, angles, times, factory=c.ROSBAGS)
+    ens = c.decode_ensemble(through_rclpy(msg, "sensor_msgs/msg/PointCloud2"))
+    assert ens.stamp_s == 42.5
     np.testing.assert_array_equal(ens.positions, positions.astype(np.float32))
     np.testing.assert_array_equal(ens.angles, angles.astype(np.float32))
-    np.testing.assert_array_equal(ens.times, times.astype(np.float32))
+
+
+def _array(edit):
+    _, angles, times = ensemble_case(k=2, h=3, n=23)
+    msg = c.encode_ensemble(1.0, angles, times, factory=c.ROSBAGS)
+    edit(msg)
+    return msg
+
+
+def _label(index, label):
+    def edit(msg):
+        msg.layout.dim[index].label = label
+    return edit
+
+
+def _nan(msg):
+    msg.data = msg.data.copy()
+    msg.data[4] = np.nan
+
+
+@pytest.mark.parametrize("edit, match", [
+    (_nan, "non-finite"),
+    (_label(0, "samples"), r"dims \(sample, step, joint\)"),
+    (_label(1, "step; dt=0.1"), "lacks a stamp"),
+    (_label(1, "step; stamp=1.5; dt=0.1"), "9 nanosecond digits"),
+    (_label(1, "step; stamp=1.000000000; dt=-1"), "dt > 0"),
+    (lambda msg: setattr(msg.layout.dim[2], "stride", 5), "need strides"),
+    (lambda msg: setattr(msg, "data", msg.data[:-1]), "its layout needs"),
+    (lambda msg: [setattr(msg.layout.dim[2], "size", 5), setattr(msg.layout.dim[2], "stride", 5),
+                  setattr(msg.layout.dim[1], "stride", 15), setattr(msg.layout.dim[0], "stride", 30),
+                  setattr(msg, "data", msg.data[:30])], "5 joints"),
+])
+def test_ensemble_array_decode_errors(edit, match):
+    with pytest.raises(c.CodecError, match=match):
+        c.decode_ensemble(_array(edit))
 
 
 def test_ensemble_field_layout_and_point_content():
     positions, angles, times = ensemble_case(k=4, h=5, n=23)
-    msg = c.encode_ensemble(1.0, positions, angles, times)
+    msg = c.encode_ensemble_cloud(1.0, positions, angles, times)
     layout = {f.name: (f.offset, f.datatype, f.count) for f in msg.fields}
     assert layout == {"x": (0, 7, 1), "y": (4, 7, 1), "z": (8, 7, 1), "q": (12, 7, 1), "t": (16, 7, 1),
                       "sample": (20, 6, 1), "step": (24, 6, 1), "link": (28, 6, 1)}
@@ -128,7 +192,7 @@ def test_ensemble_field_layout_and_point_content():
 
 def test_ensemble_decodes_points_in_any_order():
     positions, angles, times = ensemble_case(k=3, h=4, n=5)
-    msg = c.encode_ensemble(1.0, positions, angles, times, factory=c.ROSBAGS)
+    msg = c.encode_ensemble_cloud(1.0, positions, angles, times, factory=c.ROSBAGS)
     points = np.frombuffer(msg.data, dtype=c.ENSEMBLE_DTYPE)
     msg.data = points[RNG.permutation(points.size)].view(np.uint8).copy()
     ens = c.decode_ensemble(msg)
@@ -138,7 +202,7 @@ def test_ensemble_decodes_points_in_any_order():
 
 def corrupt_ensemble(edit):
     positions, angles, times = ensemble_case(k=2, h=3, n=4)
-    msg = c.encode_ensemble(1.0, positions, angles, times, factory=c.ROSBAGS)
+    msg = c.encode_ensemble_cloud(1.0, positions, angles, times, factory=c.ROSBAGS)
     points = np.frombuffer(msg.data, dtype=c.ENSEMBLE_DTYPE).copy()
     edit(msg, points)
     msg.data = points.view(np.uint8)
@@ -221,7 +285,9 @@ def test_command_plan_decode_rejects_non_increasing_times():
     (lambda: c.encode_joint_state(0.0, NAMES, np.zeros(22)), r"shape \(23,\)"),
     (lambda: c.encode_joint_state(0.0, ["a", "a"], np.zeros(2)), "unique"),
     (lambda: c.encode_tendon_command(0.0, [1.0, np.nan]), "non-finite"),
-    (lambda: c.encode_ensemble(0.0, np.zeros((2, 3, 4, 2)), np.zeros((2, 3, 5)), np.zeros(3)), "ensemble needs"),
+    (lambda: c.encode_ensemble_cloud(0.0, np.zeros((2, 3, 4, 2)), np.zeros((2, 3, 5)), np.zeros(3)), "ensemble needs"),
+    (lambda: c.encode_ensemble(0.0, np.zeros((2, 3)), np.zeros(3)), "ensemble needs"),
+    (lambda: c.encode_ensemble(0.0, np.zeros((2, 3, 23)), np.array([0.1, 0.2, 0.4])), "dt, 2 dt"),
     (lambda: c.encode_markers(0.0, [[np.nan, 0.0]], [0], [True]), "non-finite"),
     (lambda: c.seconds_to_stamp(math.inf), "finite"),
 ])

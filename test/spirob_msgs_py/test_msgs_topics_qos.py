@@ -27,7 +27,8 @@ def test_absolute_rejects_bad_names(bad):
 def test_bag_topics_and_types():
     assert topics.BAG_JOINT_STATES == "/spirob/joint_states"
     assert topics.BAG_TENDON_COMMAND == "/spirob/tendon_command"
-    assert topics.TOPIC_TYPES[topics.PREDICTION_ENSEMBLE] == "sensor_msgs/msg/PointCloud2"
+    assert topics.TOPIC_TYPES[topics.PREDICTION_ENSEMBLE] == "std_msgs/msg/Float32MultiArray"
+    assert topics.TOPIC_TYPES[topics.PREDICTION_ENSEMBLE_CLOUD] == "sensor_msgs/msg/PointCloud2"
     assert topics.TOPIC_TYPES[topics.TENDON_COMMAND_PLAN] == "trajectory_msgs/msg/JointTrajectory"
 
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from spirob_description import TENDON_NAMES
 
-from .topics import JOINT_STATE_TYPE, JOINT_TRAJECTORY_TYPE, POINT_CLOUD2_TYPE
+from .topics import FLOAT32_MULTI_ARRAY_TYPE, JOINT_STATE_TYPE, JOINT_TRAJECTORY_TYPE, POINT_CLOUD2_TYPE
 
 NS_PER_S = 1_000_000_000
 BASE_FRAME = "spirob_base"
@@ -56,6 +56,10 @@ class RclpyFactory:
 
     def float64s(self, values: np.ndarray) -> array.array:
         return array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
+
+    def float32s(self, values: np.ndarray) -> array.array:
+        """A float32[] field in one memcpy (assigning numpy checks every element: 23 ms per 147k)."""
+        return array.array("f", np.ascontiguousarray(values, dtype=np.float32).tobytes())
 
     def uint8s(self, buffer: Any) -> array.array:
         """A uint8[] field from any buffer (one memcpy; never element by element)."""
@@ -101,6 +105,9 @@ class RosbagsFactory:
 
     def float64s(self, values: np.ndarray) -> np.ndarray:
         return np.array(values, dtype=np.float64).reshape(-1)
+
+    def float32s(self, values: np.ndarray) -> np.ndarray:
+        return np.array(values, dtype=np.float32).reshape(-1)
 
     def uint8s(self, buffer: Any) -> np.ndarray:
         return np.frombuffer(buffer, dtype=np.uint8)
@@ -434,25 +441,88 @@ def decode_markers(msg: Any) -> Markers:
 class Ensemble:
     """K sampled trajectories over H steps of the n link centres and joint angles."""
 
-    positions: np.ndarray  # [K, H, n, 2] m, base frame
+    positions: np.ndarray  # [K, H, n, 2] m, base frame (forward kinematics of the angles)
     angles: np.ndarray  # [K, H, n] rad
     times: np.ndarray  # [H] s after stamp
     stamp_s: float  # time of the newest observation the ensemble is conditioned on
     frame_id: str = field(default=BASE_FRAME)
 
 
-def encode_ensemble(stamp_s: float, positions: Any, angles: Any, times: Any, frame_id: str = BASE_FRAME,
-                    factory: MessageFactory = RCLPY) -> Any:
-    """PointCloud2 with one point per (sample, step, link) in C order; t = times[step]."""
+#: Labels of the ensemble's Float32MultiArray dimensions, outermost first (C order).
+ENSEMBLE_DIMS = ("sample", "step", "joint")
+
+
+def _check_ensemble_arrays(angles: np.ndarray, times: np.ndarray, positions: np.ndarray | None = None) -> None:
+    if angles.ndim != 3 or times.shape != angles.shape[1:2] or 0 in angles.shape \
+            or (positions is not None and positions.shape != angles.shape + (2,)):
+        shapes = f"{angles.shape}, {times.shape}" + ("" if positions is None else f", {positions.shape}")
+        raise CodecError(f"ensemble needs angles [K, H, n], times [H]"
+                         f"{'' if positions is None else ', positions [K, H, n, 2]'} (all non-empty), got {shapes}")
+    for arr, what in ((angles, "ensemble angles"), (times, "ensemble times"), (positions, "ensemble positions")):
+        if arr is not None:
+            _check_finite(arr, what)
+
+
+def _grid_interval(times: np.ndarray) -> float:
+    """dt of the grid times = dt, 2 dt, ..., H dt (the only grid the ensemble message carries)."""
+    dt = float(times[0])
+    if not dt > 0 or not np.allclose(times, dt * np.arange(1, times.size + 1), rtol=1e-9, atol=1e-12):
+        raise CodecError(f"ensemble times must be dt, 2 dt, ..., H dt after the stamp, got {times[:3].tolist()}...")
+    return dt
+
+
+def _step_label(stamp_s: float, dt: float) -> str:
+    sec, nanosec = divmod(seconds_to_nanoseconds(stamp_s), NS_PER_S)
+    return f"step; stamp={sec}.{nanosec:09d}; dt={dt!r}"
+
+
+def _parse_step_label(label: str) -> tuple[float, float]:
+    """'step; stamp=<sec>.<9-digit nanosec>; dt=<s>' -> (stamp_s, dt)."""
+    parts = [part.strip() for part in str(label).split(";")]
+    if parts[0] != "step":
+        raise CodecError(f"ensemble dimension 1 must be labelled 'step; stamp=...; dt=...', got {label!r}")
+    try:
+        values = dict(part.split("=", 1) for part in parts[1:])
+        sec, nanosec = values["stamp"].split(".")
+        stamp_s, dt = int(sec) + int(nanosec) * 1e-9, float(values["dt"])
+    except (KeyError, ValueError) as err:
+        raise CodecError(f"ensemble step label {label!r} lacks a stamp=<sec>.<nanosec> or dt=<s>: {err}") from None
+    if not (math.isfinite(dt) and dt > 0) or len(nanosec) != 9:
+        raise CodecError(f"ensemble step label {label!r}: need dt > 0 and 9 nanosecond digits")
+    return stamp_s, dt
+
+
+def encode_ensemble(stamp_s: float, angles: Any, times: Any, *old_form: Any, factory: MessageFactory = RCLPY) -> Any:
+    """std_msgs/Float32MultiArray of the joint angles [K, H, n] (rad, C order).
+
+    Layout: dim[0] 'sample' (size K, stride K H n), dim[1] 'step; stamp=<sec>.<nanosec>; dt=<s>'
+    (size H, stride H n), dim[2] 'joint' (size n, stride n), data_offset 0. The array has no
+    header, so the stamp (the newest joint state it was conditioned on, exact to the ns) and the
+    time grid travel in the step label: step h is at stamp + (h + 1) dt. 4 bytes a value:
+    K 64 x H 300 x n 23 = 1.77 MB. float32 keeps |angle| < 8 rad to 4.8e-7 rad (joint limits are
+    +/- 0.52 rad: 3e-8 rad); the model samples in float32, so nothing is lost."""
+    if old_form:  # TEMPORARY (until predictor_node switches): (stamp, positions, angles, times, frame_id)
+        return encode_ensemble_cloud(stamp_s, angles, times, *old_form, factory=factory)
+    angles = np.asarray(angles)
+    times = np.asarray(times, dtype=np.float64)
+    _check_ensemble_arrays(angles, times)
+    dt = _grid_interval(times)
+    k, h, n = angles.shape
+    dims = [factory.new("std_msgs/msg/MultiArrayDimension", label=label, size=size, stride=stride)
+            for label, size, stride in (("sample", k, k * h * n), (_step_label(stamp_s, dt), h, h * n),
+                                        ("joint", n, n))]
+    layout = factory.new("std_msgs/msg/MultiArrayLayout", dim=dims, data_offset=0)
+    return factory.new(FLOAT32_MULTI_ARRAY_TYPE, layout=layout, data=factory.float32s(angles))
+
+
+def encode_ensemble_cloud(stamp_s: float, positions: Any, angles: Any, times: Any, frame_id: str = BASE_FRAME,
+                          factory: MessageFactory = RCLPY) -> Any:
+    """The optional RViz view: PointCloud2 with one point per (sample, step, link) in C order
+    (x, y, z, q, t float32; sample, step, link uint32: 32 bytes a point, 14.1 MB for 64 x 300 x 23)."""
     positions = np.asarray(positions)
     angles = np.asarray(angles)
     times = np.asarray(times, dtype=np.float64)
-    if positions.ndim != 4 or positions.shape[-1] != 2 or angles.shape != positions.shape[:3] \
-            or times.shape != positions.shape[1:2] or 0 in positions.shape:
-        raise CodecError(f"ensemble needs positions [K, H, n, 2], angles [K, H, n], times [H] (all non-empty), "
-                         f"got {positions.shape}, {angles.shape}, {times.shape}")
-    for arr, what in ((positions, "ensemble positions"), (angles, "ensemble angles"), (times, "ensemble times")):
-        _check_finite(arr, what)
+    _check_ensemble_arrays(angles, times, positions)
     k, h, n = angles.shape
     points = np.empty((k, h, n), dtype=ENSEMBLE_DTYPE)
     points["x"] = positions[..., 0]
@@ -466,7 +536,36 @@ def encode_ensemble(stamp_s: float, positions: Any, angles: Any, times: Any, fra
     return _encode_cloud(stamp_s, frame_id, ENSEMBLE_LAYOUT, points, True, factory)
 
 
-def decode_ensemble(msg: Any) -> Ensemble:
+def decode_ensemble(msg: Any, robot: Any = None) -> Ensemble:
+    """prediction/ensemble -> Ensemble: a Float32MultiArray of angles (positions by forward
+    kinematics of `robot`, default the shipped description) or the PointCloud2 view."""
+    if hasattr(msg, "fields"):
+        return decode_ensemble_cloud(msg)
+    from spirob_description import default_robot, forward_kinematics
+
+    dims = list(msg.layout.dim)
+    if len(dims) != 3 or dims[0].label != "sample" or dims[2].label != "joint":
+        raise CodecError(f"ensemble layout must have dims (sample, step, joint), got {[d.label for d in dims]}")
+    stamp_s, dt = _parse_step_label(dims[1].label)
+    k, h, n = (int(d.size) for d in dims)
+    if [int(d.stride) for d in dims] != [k * h * n, h * n, n] or 0 in (k, h, n):
+        raise CodecError(f"ensemble dims sizes {[k, h, n]} need strides {[k * h * n, h * n, n]}, got "
+                         f"{[int(d.stride) for d in dims]}")
+    data = msg.data
+    values = np.frombuffer(data, np.float32) if isinstance(data, array.array) else np.asarray(data, np.float32)
+    offset = int(msg.layout.data_offset)
+    if values.size != offset + k * h * n:
+        raise CodecError(f"ensemble has {values.size} values, its layout needs {offset} + {k} x {h} x {n}")
+    angles = values[offset:].reshape(k, h, n)
+    _check_finite(angles, "ensemble angles")
+    robot = robot or default_robot()
+    if n != robot.n_joints:
+        raise CodecError(f"ensemble has {n} joints, the robot has {robot.n_joints}")
+    positions = forward_kinematics(angles.astype(np.float64), robot)
+    return Ensemble(positions, angles.astype(np.float64), dt * np.arange(1, h + 1), stamp_s)
+
+
+def decode_ensemble_cloud(msg: Any) -> Ensemble:
     """PointCloud2 ensemble -> Ensemble; points may come in any order but each (k, h, i) once."""
     points = _decode_cloud(msg, ENSEMBLE_LAYOUT, "ensemble")
     total = points.shape[0]

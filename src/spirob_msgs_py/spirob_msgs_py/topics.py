@@ -16,6 +16,7 @@ TENDON_STATE = "tendon_state"
 MARKERS = "markers"
 CAMERA_IMAGE = "camera/image_raw"
 PREDICTION_ENSEMBLE = "prediction/ensemble"
+PREDICTION_ENSEMBLE_CLOUD = "prediction/ensemble_cloud"  # optional RViz view, low rate
 PREDICTION_MARKERS = "prediction/markers"
 DIAGNOSTICS = "diagnostics"
 
@@ -23,6 +24,7 @@ DIAGNOSTICS = "diagnostics"
 JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
 JOINT_TRAJECTORY_TYPE = "trajectory_msgs/msg/JointTrajectory"
 POINT_CLOUD2_TYPE = "sensor_msgs/msg/PointCloud2"
+FLOAT32_MULTI_ARRAY_TYPE = "std_msgs/msg/Float32MultiArray"
 IMAGE_TYPE = "sensor_msgs/msg/Image"
 MARKER_ARRAY_TYPE = "visualization_msgs/msg/MarkerArray"
 DIAGNOSTIC_ARRAY_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
@@ -36,7 +38,8 @@ TOPIC_TYPES: dict[str, str] = {
     TENDON_STATE: JOINT_STATE_TYPE,
     MARKERS: POINT_CLOUD2_TYPE,
     CAMERA_IMAGE: IMAGE_TYPE,
-    PREDICTION_ENSEMBLE: POINT_CLOUD2_TYPE,
+    PREDICTION_ENSEMBLE: FLOAT32_MULTI_ARRAY_TYPE,
+    PREDICTION_ENSEMBLE_CLOUD: POINT_CLOUD2_TYPE,
     PREDICTION_MARKERS: MARKER_ARRAY_TYPE,
     DIAGNOSTICS: DIAGNOSTIC_ARRAY_TYPE,
 }
