@@ -76,7 +76,7 @@ def test_reconstructed_joint_states_feed_the_predictor(checkpoint_20hz):
             NodeProcess("camera_node", {"rate_hz": 20.0}) as camera:
         reconstructed = test.collect(JointState, "joint_states", sensor_qos())
         ensembles = test.collect(PointCloud2, "prediction/ensemble", ensemble_qos())
-        diagnostics = test.collect(DiagnosticArray, "diagnostics", 50)
+        diagnostics = test.collect(DiagnosticArray, "/diagnostics", 50)
         test.spin_until(lambda: test.node.count_subscribers("/spirob/camera/image_raw") > 0
                         and test.node.count_subscribers("/spirob/joint_states") > 1, 30.0,
                         "camera and predictor subscriptions", predictor)

@@ -60,7 +60,7 @@ def test_camera_node_turns_image_messages_into_joint_states_and_markers():
     with TestNode() as test:
         joints = test.collect(JointState, "joint_states", sensor_qos())
         markers = test.collect(PointCloud2, "markers", sensor_qos())
-        diagnostics = test.collect(DiagnosticArray, "diagnostics", 50)
+        diagnostics = test.collect(DiagnosticArray, "/diagnostics", 50)
         publisher = test.node.create_publisher(Image, "camera/image_raw", sensor_qos(100))
         with NodeProcess("camera_node", shipped_parameters(diagnostics_period_s=0.5)) as node:
             test.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0, "camera_node's subscription", node)
@@ -119,7 +119,7 @@ def test_camera_node_reads_a_video_device(tmp_path):
     writer.release()
     with TestNode() as test:
         joints = test.collect(JointState, "joint_states", sensor_qos())
-        diagnostics = test.collect(DiagnosticArray, "diagnostics", 50)
+        diagnostics = test.collect(DiagnosticArray, "/diagnostics", 50)
         start = time.time()
         with NodeProcess("camera_node", {"device": str(video), "rate_hz": 20.0, "start_delay_s": 3.0,
                                           "diagnostics_period_s": 0.2}) as node:

@@ -27,7 +27,7 @@ def test_command_player_publishes_the_profile_and_a_consistent_plan():
     with TestNode() as test:
         commands = test.collect(JointState, "tendon_command", command_qos(1000))
         plans = test.collect(JointTrajectory, "tendon_command_plan", latched_qos(100))
-        diagnostics = test.collect(DiagnosticArray, "diagnostics", 10)
+        diagnostics = test.collect(DiagnosticArray, "/diagnostics", 10)
         params = {"profile": "hw_test_2", "rate_hz": RATE_HZ, "horizon_s": HORIZON_S, "plan_rate_hz": 10.0,
                   "start_delay_s": 0.5}
         with NodeProcess("command_player", params) as node:
@@ -91,7 +91,7 @@ def test_command_player_follows_sim_time():
     with TestNode() as test:
         clock_pub = test.node.create_publisher(Clock, "/clock", 10)
         commands = test.collect(JointState, "tendon_command", command_qos(1000))
-        diagnostics = test.collect(DiagnosticArray, "diagnostics", 10)
+        diagnostics = test.collect(DiagnosticArray, "/diagnostics", 10)
         sim_ns = 500 * 10**9  # the simulated clock starts at 500 s
         with NodeProcess("command_player", {"profile": "curl", "use_sim_time": True, "rate_hz": 50.0}) as node:
             def tick():

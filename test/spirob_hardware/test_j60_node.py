@@ -22,7 +22,7 @@ from spirob_hardware.j60_driver_node import J60DriverNode
 from spirob_msgs_py import codecs, qos
 
 APPLIED, STATE, COMMAND, DIAG = ("/spirob/tendon_command_applied", "/spirob/tendon_state",
-                                 "/spirob/tendon_command", "/spirob/diagnostics")
+                                 "/spirob/tendon_command", "/diagnostics")
 LSB_N = 80.0 / 65535 / 0.015
 
 

@@ -39,7 +39,7 @@ def test_monitor_node_reports_regions_and_survives_a_malformed_ensemble():
     positions, angles, times = gaussian_ensemble(16, 0.02)
     with TestNode() as test:
         pub = test.node.create_publisher(PointCloud2, "prediction/ensemble", ensemble_qos())
-        diagnostics = test.collect(DiagnosticArray, "diagnostics", 50)
+        diagnostics = test.collect(DiagnosticArray, "/diagnostics", 50)
 
         def values():
             for array in reversed(diagnostics):

@@ -92,7 +92,7 @@ def test_recorder_diagnostics_count_messages_and_flag_unmatched_publishers(tmp_p
     from rclpy.qos import qos_profile_sensor_data
 
     with TestNode() as test:
-        diagnostics = test.collect(DiagnosticArray, "diagnostics", 50)
+        diagnostics = test.collect(DiagnosticArray, "/diagnostics", 50)
         reliable = test.node.create_publisher(JointState, "tendon_state", deep_reliable(100))
 
         def values():

@@ -46,7 +46,7 @@ class Harness:
         self.plan_pub = node.create_publisher(JointTrajectory, "tendon_command_plan", command_qos())
         self.ensembles = test.collect(PointCloud2, "prediction/ensemble", ensemble_qos())
         self.markers = test.collect(MarkerArray, "prediction/markers", ensemble_qos())
-        self.diagnostics = test.collect(DiagnosticArray, "diagnostics", 50)
+        self.diagnostics = test.collect(DiagnosticArray, "/diagnostics", 50)
         rng = np.random.default_rng(1)
         _, self.q, self.u = synthetic_execution(rng, steps=240)
 
@@ -240,8 +240,11 @@ def test_missing_or_corrupt_checkpoint_is_a_clear_error_and_exit_code_2(tmp_path
     assert code == 2 and message in output and str(path) in output and "Traceback" not in output
 
 
-@pytest.mark.parametrize("params, message", [({"period": 0.0}, "period > 0"), ({"K": 1}, "K (n_samples) must be >= 2"),
-                                             ({"device": "cuda"}, "CPU only"), ({"solver": "rk4"}, "'rk4'")])
+@pytest.mark.parametrize("params, message", [({"period": 0.0}, "period out of range"), ({"K": 1}, "K out of range"),
+                                             ({"K": 2.5}, "K: expected an integer"),
+                                             ({"device": "cuda"}, "device: 'cuda' is not one of ['cpu']"),
+                                             ({"solver": "rk4"}, "'rk4'"),
+                                             ({"marker_times_s": [1.0, -2.0]}, "marker_times_s must be finite and > 0")])
 def test_bad_parameters_are_a_clear_error(tiny_checkpoint, params, message):
     code, output = run_node("predictor_node", {"checkpoint": str(tiny_checkpoint), **params}, timeout_s=30.0)
     assert code == 2 and message in output and "Traceback" not in output

@@ -132,7 +132,7 @@ def test_sim_node_stale_command_holds_then_decays_to_the_pretension_and_says_so(
     params = {"command_timeout_s": timeout_s, "decay_time_s": decay_s, "diagnostics_period_s": 0.1}
     with TestNode() as test:
         tendons = test.collect(JointState, "tendon_state", sensor_qos())
-        diagnostics = test.collect(DiagnosticArray, "diagnostics", 100)
+        diagnostics = test.collect(DiagnosticArray, "/diagnostics", 100)
         command_pub = test.node.create_publisher(JointState, "tendon_command", command_qos())
         with NodeProcess("sim_node", params) as node:
             wait_for_command_subscription(test, node)
@@ -183,7 +183,7 @@ def test_sim_node_rejects_bad_commands_with_a_diagnostic_and_keeps_running():
     with TestNode() as test:
         joints = test.collect(JointState, "joint_states", sensor_qos())
         tendons = test.collect(JointState, "tendon_state", sensor_qos())
-        diagnostics = test.collect(DiagnosticArray, "diagnostics", 100)
+        diagnostics = test.collect(DiagnosticArray, "/diagnostics", 100)
         command_pub = test.node.create_publisher(JointState, "tendon_command", command_qos())
         # the shipped parameter file (real time): rejections are reported at once, not at the next period
         with NodeProcess("sim_node", extra_args=["--params-file", str(SHIPPED_PARAMS)]) as node:

@@ -1,18 +1,59 @@
-"""The entry-point form every SpiRob node shares (ros2/demos, Jazzy).
+"""The entry-point form every SpiRob node shares, with clean stops on SIGINT and SIGTERM.
 
 A node whose constructor rejects its parameters (a bad value, a missing file, a checkpoint
 that does not load) prints one clear line and exits with code 2 instead of a traceback; a
-running node spins until SIGINT or an external shutdown and then cleans up.
+running node spins until SIGINT, SIGTERM or an external shutdown and then exits with code 0.
+
+Why not `rclpy.spin` with rclpy's own signal handlers: on SIGINT they shut the context down at
+once, while the executor may be inside a callback (`take_message` then fails with "Unable to
+convert call argument") and worker threads may be publishing ("publisher's context is
+invalid"), and SIGTERM killed the process without cleanup. Here rclpy's handlers are off, the
+first signal only sets a flag, the loop ends between callbacks, and then, in this order: the
+node's `cleanup` (worker threads joined while the context is still valid), destroy_node,
+rclpy shutdown. A second signal during a slow cleanup ends it at once (exit 130 / 143).
 """
 from __future__ import annotations
 
+import signal
 import sys
-from typing import Callable, TypeVar
+import threading
+from typing import Any, Callable, TypeVar
 
 NodeT = TypeVar("NodeT")
 
 #: What a constructor raises for bad configuration (ParameterException is added at run time).
 CONFIG_ERRORS: tuple[type[BaseException], ...] = (ValueError, TypeError, KeyError, OSError)
+#: How often the spin loop looks at the stop flag (s): the latency of a stop.
+POLL_S = 0.1
+
+
+class StopRequest:
+    """SIGINT/SIGTERM -> a flag (installed for the lifetime of the node process)."""
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+        self.signum: int | None = None
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, self._handle)
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.event.is_set():  # a second signal: stop waiting for the cleanup
+            sys.exit(128 + signum)
+        self.signum = signum
+        self.event.set()
+
+    def is_set(self) -> bool:
+        return self.event.is_set()
+
+
+def init(args=None) -> StopRequest:
+    """rclpy.init without rclpy's signal handlers, ours installed instead."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = StopRequest()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    return stop
 
 
 def build_node(name: str, factory: Callable[[], NodeT]) -> NodeT | None:
@@ -30,23 +71,46 @@ def build_node(name: str, factory: Callable[[], NodeT]) -> NodeT | None:
         return None
 
 
-def spin_node(name: str, factory: Callable[[], NodeT], args=None,
-              cleanup: Callable[[NodeT], None] | None = None) -> int:
-    """Init rclpy, build the node with ``factory``, spin it; 0 on a clean stop, 2 on bad config."""
+def spin_until_stopped(executor: Any, stop: StopRequest, done: Callable[[], bool] | None = None) -> None:
+    """Spin between callbacks until a signal, an external shutdown or `done()`."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    rclpy.init(args=args)
+    try:
+        while not stop.is_set() and rclpy.ok(context=executor.context) and not (done is not None and done()):
+            executor.spin_once(timeout_sec=POLL_S)
+    except ExternalShutdownException:
+        pass
+
+
+def spin_node(name: str, factory: Callable[[], NodeT], args=None,
+              cleanup: Callable[[NodeT], None] | None = None,
+              start: Callable[[NodeT], bool] | None = None) -> int:
+    """Init rclpy, build the node with ``factory``, run ``start(node)`` (False -> exit 2, e.g. a
+    lifecycle node whose autostart configure failed), spin it; 0 on a clean stop."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    stop = init(args)
     node = build_node(name, factory)
     if node is None:
         return 2
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    code = 0
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        if start is not None and not start(node):
+            code = 2
+        else:
+            spin_until_stopped(executor, stop)
     finally:
         if cleanup is not None:
             cleanup(node)
-        node.destroy_node()
+        executor.remove_node(node)
+        node.destroy_node()  # nodes join their own threads here before the context goes
+        executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
-    return 0
+    return code
+
+
+__all__ = ["CONFIG_ERRORS", "POLL_S", "StopRequest", "init", "build_node", "spin_until_stopped", "spin_node"]

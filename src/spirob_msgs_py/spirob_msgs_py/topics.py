@@ -18,7 +18,8 @@ CAMERA_IMAGE = "camera/image_raw"
 PREDICTION_ENSEMBLE = "prediction/ensemble"
 PREDICTION_ENSEMBLE_CLOUD = "prediction/ensemble_cloud"  # optional RViz view, low rate
 PREDICTION_MARKERS = "prediction/markers"
-DIAGNOSTICS = "diagnostics"
+#: Absolute: diagnostic_aggregator and rqt_robot_monitor read /diagnostics whatever the namespace.
+DIAGNOSTICS = "/diagnostics"
 
 # Message type names as ROS 2 (and rosbags) spell them.
 JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"

@@ -1,20 +1,10 @@
 """ROS 2 nodes of spirob_predictor (thin shells; the work is in the core modules).
 
-`diagnostic_array` is the one place these nodes build their `diagnostics` message.
+Parameters and diagnostics are built by the shared spirob_msgs_py.node_support;
+`diagnostic_array` is re-exported here for the code that imported it from this package.
 """
 from __future__ import annotations
 
-from typing import Any, Mapping
+from spirob_msgs_py.node_support import diagnostic_array
 
-
-def diagnostic_array(node: Any, name: str, level: bytes, message: str, values: Mapping[str, Any]) -> Any:
-    """DiagnosticArray with one status `<node name>: <name>` stamped with the node's clock.
-
-    `level` is a DiagnosticStatus constant (OK, WARN, ERROR, STALE: bytes in rclpy)."""
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-    from std_msgs.msg import Header
-
-    status = DiagnosticStatus(level=level,
-                              name=f"{node.get_name()}: {name}", message=message, hardware_id="spirob",
-                              values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()])
-    return DiagnosticArray(header=Header(stamp=node.get_clock().now().to_msg()), status=[status])
+__all__ = ["diagnostic_array"]

@@ -1,45 +1,58 @@
 """`ros2 run spirob_predictor predictor_node`: 5-s ensembles online from joint states and commands.
 
-Loads a checkpoint (default: the one shipped in the package, data/flow_online_friction_variation.pt,
-the compact online Flow of config/train/flow_online.yaml, a 64 x 300 ensemble in about 0.65 s),
-feeds `joint_states`, `tendon_command` and `tendon_command_plan` into
-spirob_predictor.online.OnlinePredictor (validation, rolling history on the checkpoint's
-interval with resampling, zero-order-hold commands, the plan over the horizon), and every
-`period` seconds (steady clock) a worker thread samples K trajectories and publishes
-`prediction/ensemble` (PointCloud2, reliable; header stamp = the newest configuration it was
-conditioned on) and `prediction/markers` (MarkerArray for RViz). The subscription callbacks
-never wait for sampling; every buffer is bounded. Diagnostics: latency (receipt of the newest
-joint state -> ensemble published), publish rate, rejected inputs by reason, history state,
-resets, resampling, command age and plan. A missing or corrupt checkpoint or a bad parameter
-is a clear message and exit code 2.
+A lifecycle node (rclpy.lifecycle, like the J60 driver). With `autostart` (default true) it
+configures and activates itself, so the one-line `ros2 run` predicts; with `autostart:=false`
+it waits for `ros2 lifecycle set predictor_node configure|activate|deactivate|cleanup`:
+- configure loads and checks the checkpoint (default: the one shipped in the package,
+  data/flow_online_friction_variation.pt, the compact online Flow of
+  config/train/flow_online.yaml, a 64 x 300 ensemble in about 0.65 s) and subscribes to
+  `joint_states`, `tendon_command` and `tendon_command_plan`; a missing or corrupt checkpoint
+  is FAILURE with the reason logged and in diagnostics, the node stays unconfigured;
+- activate starts the worker thread: every `period` seconds (steady clock) it samples K
+  trajectories and publishes `prediction/ensemble` (reliable; header stamp = the newest
+  configuration it was conditioned on) and `prediction/markers` (MarkerArray for RViz);
+- deactivate stops sampling and keeps the history (still subscribed); cleanup frees the model.
+The inputs feed spirob_predictor.online.OnlinePredictor (validation, rolling history on the
+checkpoint's interval with resampling, zero-order-hold commands, the plan over the horizon).
+The subscription callbacks never wait for sampling; every buffer is bounded.
+
+Parameters (PredictorNodeConfig; `ros2 param describe` lists them): period, K, steps, solver,
+marker_times_s, marker_paths and frame_id change live (at the next sampling cycle); the others
+are read at configure or once. A refused value is reported with its reason.
+Diagnostics on /diagnostics: lifecycle state, latency (receipt of the newest joint state ->
+ensemble published), publish rate, rejected inputs by reason, history state, resets,
+resampling, command age and plan. With autostart, a bad checkpoint or parameter is a clear
+message and exit code 2.
 """
 from __future__ import annotations
 
 import importlib.resources
+import math
 import sys
 import threading
 import time
 from collections import deque
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Point
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState, PointCloud2
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
 from spirob_msgs_py import topics
 from spirob_msgs_py.node_main import spin_node
+from spirob_msgs_py.node_support import CONFIGURE, LIVE, NodeParameters, diagnostic_array, diagnostics_publisher, param
 from spirob_msgs_py.codecs import (BASE_FRAME, CodecError, decode_command_plan, decode_joint_state,
                                    decode_tendon_command, encode_ensemble, seconds_to_stamp)
 from spirob_msgs_py.qos import command_qos, ensemble_qos, sensor_qos
 
-from ..checkpoint import load_forecaster
+from ..checkpoint import CheckpointError, load_forecaster
+from ..config import SOLVERS
 from ..online import MarkerSpec, OnlineConfig, OnlinePredictor, PredictionError, marker_specs, rejection_reason
-from . import diagnostic_array
 
 SHIPPED_CHECKPOINT = "flow_online_friction_variation.pt"
 
@@ -71,42 +84,72 @@ def to_marker_array(specs: list[MarkerSpec], stamp_s: float, frame_id: str) -> M
     return MarkerArray(markers=markers)
 
 
-class PredictorNode(Node):
-    """Callbacks -> OnlinePredictor; worker thread: query -> predict -> publish; diagnostics."""
+@dataclass
+class PredictorNodeConfig:
+    """The predictor node's parameters (config/predictor_node.yaml); each field is one ROS
+    parameter (spirob_msgs_py.node_support): LIVE ones apply at the next sampling cycle,
+    CONFIGURE ones are read at configure (set them while unconfigured), STARTUP ones once."""
 
-    def __init__(self) -> None:
-        super().__init__("predictor_node")
-        p = self._param
-        path = (p("checkpoint", "", "checkpoint file; '' = the pretrained one shipped in the package")
-                or shipped_checkpoint())
-        config = OnlineConfig(
-            horizon_s=p("horizon_s", 5.0, "prediction horizon (s)"),
-            n_samples=p("K", 64, "sampled trajectories per ensemble"),
-            max_gap_s=p("max_gap_s", 0.0, "a longer pause between joint states resets the history (s); "
-                        "0 = 2.5 x max(checkpoint interval, input interval)"),
-            rate_tolerance=p("rate_tolerance", 0.05, "relative rate difference above which input is resampled"))
-        steps = p("steps", 0, "ODE steps per transition; 0 = the checkpoint's sampling config")
-        solver = p("solver", "", "ODE solver (euler | midpoint); '' = the checkpoint's")
-        self.period_s = p("period", 1.0, "a new ensemble every this many seconds (steady clock)")
-        device = p("device", "cpu", "torch device of the forecaster (the forecasters run on the CPU)")
-        seed = p("seed", 0, "seed of the sampling noise (same inputs and seed -> same ensembles)")
-        threads = p("threads", 1, "torch intra-op threads for sampling (1 is fastest on a shared 2-core machine)")
-        self.marker_times = list(p("marker_times_s", [1.0, 2.5, 5.0],
-                                   "horizon times of the mean bodies and tip regions"))
-        self.marker_paths = p("marker_paths", 16, "sampled tip paths drawn in RViz")
-        self.frame_id = p("frame_id", BASE_FRAME, "frame of the ensemble and markers")
-        diagnostics_s = p("diagnostics_period_s", 1.0, "diagnostics period (s)")
-        if self.period_s <= 0 or diagnostics_s <= 0 or threads < 1 or self.marker_paths < 0:
-            raise ValueError(f"need period > 0, diagnostics_period_s > 0, threads >= 1, marker_paths >= 0; got "
-                             f"{self.period_s}, {diagnostics_s}, {threads}, {self.marker_paths}")
-        if device != "cpu":
-            raise ValueError(f"device {device!r}: the forecasters (learned model and physics reference) run on "
-                             f"the CPU only; use device: cpu")
-        torch.set_num_threads(threads)
-        forecaster = load_forecaster(path)
-        self.core = OnlinePredictor(forecaster, config, steps or None, solver or None)
-        self.checkpoint = path
-        self.generator = torch.Generator().manual_seed(seed)
+    checkpoint: str = param("", "checkpoint file; '' = the pretrained one shipped in the package", when=CONFIGURE)
+    horizon_s: float = param(5.0, "prediction horizon (s)", range=(0.0, 60.0), when=CONFIGURE)
+    K: int = param(64, "sampled trajectories per ensemble", range=(2, 4096), when=LIVE)
+    max_gap_s: float = param(0.0, "a longer pause between joint states resets the history (s); "
+                             "0 = 2.5 x max(checkpoint interval, input interval)", range=(0.0, None), when=CONFIGURE)
+    rate_tolerance: float = param(0.05, "relative rate difference above which input is resampled",
+                                  range=(0.0, 0.5), when=CONFIGURE)
+    steps: int = param(0, "ODE steps per transition; 0 = the checkpoint's sampling config", range=(0, 1000), when=LIVE)
+    solver: str = param("", "ODE solver; '' = the checkpoint's", choices=("", *SOLVERS), when=LIVE)
+    period: float = param(1.0, "a new ensemble every this many seconds (steady clock)", range=(0.01, 3600.0),
+                          when=LIVE)
+    device: str = param("cpu", "torch device of the forecaster (the forecasters run on the CPU only)",
+                        choices=("cpu",), when=CONFIGURE)
+    seed: int = param(0, "seed of the sampling noise (same inputs and seed -> same ensembles); reset at configure",
+                      when=CONFIGURE)
+    threads: int = param(1, "torch intra-op threads for sampling (1 is fastest on a shared 2-core machine)",
+                         range=(1, 256), when=CONFIGURE)
+    marker_times_s: list = param([1.0, 2.5, 5.0], "horizon times of the mean bodies and tip regions (s)", when=LIVE)
+    marker_paths: int = param(16, "sampled tip paths drawn in RViz", range=(0, 1024), when=LIVE)
+    frame_id: str = param(BASE_FRAME, "frame of the ensemble and markers", when=LIVE)
+    diagnostics_period_s: float = param(1.0, "diagnostics period (s)", range=(0.01, 3600.0))
+    autostart: bool = param(True, "configure and activate at start (false: wait for `ros2 lifecycle set`)")
+
+    def __post_init__(self) -> None:
+        self.online_config()  # OnlineConfig's checks (K >= 2, horizon, gaps ...)
+        if not all(math.isfinite(t) and t > 0 for t in self.marker_times_s):
+            raise ValueError(f"marker_times_s must be finite and > 0, got {self.marker_times_s}")
+
+    def online_config(self) -> OnlineConfig:
+        return OnlineConfig(horizon_s=self.horizon_s, n_samples=self.K, max_gap_s=self.max_gap_s,
+                            rate_tolerance=self.rate_tolerance)
+
+
+class PredictorNode(LifecycleNode):
+    """Lifecycle: configure loads and checks the checkpoint and subscribes (the history fills
+    from then on); activate starts the sampling thread and the ensemble publishers; deactivate
+    stops sampling and keeps the history; cleanup frees the model. Diagnostics in every state.
+    Callbacks -> OnlinePredictor; worker thread: query -> predict -> publish."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("predictor_node", **kwargs)
+        self.core: OnlinePredictor | None = None
+        self.forecaster = None
+        self.checkpoint = ""
+        self.configure_error = ""
+        self.subscriptions_: list = []
+        self.ensemble_pub = self.marker_pub = None
+        self.worker: threading.Thread | None = None
+        self.stop_event = threading.Event()
+        self.wake = threading.Event()
+        self.lock = threading.Lock()
+        self.pending: PredictorNodeConfig | None = None
+        self.params = NodeParameters(self, PredictorNodeConfig, apply=self.on_parameters,
+                                     configured=lambda: self.core is not None)
+        self.config = self.params.config  # what the sampling thread uses (changes at a cycle's start)
+        self.reset_statistics()
+        self.diag_pub = diagnostics_publisher(self)
+        self.create_timer(self.config.diagnostics_period_s, self.on_diagnostics)
+
+    def reset_statistics(self) -> None:
         self.latencies_s: deque[float] = deque(maxlen=100)
         self.compute_s: deque[float] = deque(maxlen=100)
         self.publish_times: deque[float] = deque(maxlen=20)
@@ -115,23 +158,115 @@ class PredictorNode(Node):
         self.prediction_errors = 0
         self.last_error = ""
         self.last_stamp: float | None = None
-        self.ensemble_pub = self.create_publisher(PointCloud2, topics.PREDICTION_ENSEMBLE, ensemble_qos())
-        self.marker_pub = self.create_publisher(MarkerArray, topics.PREDICTION_MARKERS, ensemble_qos())
-        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
-        self.create_subscription(JointState, topics.JOINT_STATES, self.on_joint_state, sensor_qos())
-        self.create_subscription(JointState, topics.TENDON_COMMAND, self.on_command, command_qos())
-        self.create_subscription(JointTrajectory, topics.TENDON_COMMAND_PLAN, self.on_plan, command_qos())
-        self.create_timer(diagnostics_s, self.on_diagnostics)
-        self.stop_event = threading.Event()
+
+    @property
+    def state_label(self) -> str:
+        return self._state_machine.current_state[1]
+
+    # ------------------------------------------------------------------ parameters
+    def on_parameters(self, new: PredictorNodeConfig, changed: set[str]) -> None:
+        """A LIVE change (validated by NodeParameters): checked against the checkpoint, then
+        handed to the sampling thread, which takes it at its next cycle."""
+        if self.core is not None and not self.core.sampling and {"steps", "solver"} & changed \
+                and (new.steps or new.solver):
+            raise ValueError(f"{self.checkpoint} is the deterministic physics model: steps and solver do not apply")
+        with self.lock:
+            self.pending = new
+        self.wake.set()
+        if self.worker is None:
+            self.take_pending()
+
+    def take_pending(self) -> None:
+        with self.lock:
+            new, self.pending = self.pending, None
+        if new is None:
+            return
+        self.config = new
+        if self.core is not None:
+            self.core.config = replace(self.core.config, n_samples=new.K)
+            if self.core.sampling:
+                self.core.sampling = {"steps": new.steps or self.forecaster.steps,
+                                      "solver": new.solver or self.forecaster.solver}
+
+    # ------------------------------------------------------------------ lifecycle
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Load and check the checkpoint, build the online core, subscribe.
+        SUCCESS -> inactive; FAILURE (missing or corrupt checkpoint, settings it refuses) ->
+        unconfigured, with the reason logged and in diagnostics."""
+        cfg = self.config = self.params.config
+        path = cfg.checkpoint or shipped_checkpoint()
+        try:
+            torch.set_num_threads(cfg.threads)
+            forecaster = load_forecaster(path)
+            core = OnlinePredictor(forecaster, cfg.online_config(), cfg.steps or None, cfg.solver or None)
+        except (CheckpointError, OSError, ValueError, RuntimeError) as err:
+            self.configure_error = str(err)
+            self.get_logger().error(f"configure failed: {err}")
+            return TransitionCallbackReturn.FAILURE
+        self.forecaster, self.core, self.checkpoint, self.configure_error = forecaster, core, path, ""
+        self.generator = torch.Generator().manual_seed(cfg.seed)
+        self.reset_statistics()
+        self.ensemble_pub = self.create_lifecycle_publisher(PointCloud2, topics.PREDICTION_ENSEMBLE, ensemble_qos())
+        self.marker_pub = self.create_lifecycle_publisher(MarkerArray, topics.PREDICTION_MARKERS, ensemble_qos())
+        self.subscriptions_ = [
+            self.create_subscription(JointState, topics.JOINT_STATES, self.on_joint_state, sensor_qos()),
+            self.create_subscription(JointState, topics.TENDON_COMMAND, self.on_command, command_qos()),
+            self.create_subscription(JointTrajectory, topics.TENDON_COMMAND_PLAN, self.on_plan, command_qos())]
+        sampling = core.sampling or {"model": "physics (deterministic)"}
+        self.get_logger().info(f"{path}: dt {core.dt * 1e3:.2f} ms, L {forecaster.history_length}, "
+                               f"K {cfg.K}, H {core.horizon_steps} ({cfg.horizon_s:g} s), "
+                               f"{sampling}, every {cfg.period:g} s")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Start the sampling thread (ensembles every `period`) -> active."""
+        result = super().on_activate(state)  # enables the lifecycle publishers
+        self.take_pending()
+        self.stop_event.clear()
+        self.wake.clear()
         self.worker = threading.Thread(target=self.sample_loop, name="predictor_sampling", daemon=True)
         self.worker.start()
-        sampling = self.core.sampling or {"model": "physics (deterministic)"}
-        self.get_logger().info(f"{path}: dt {self.core.dt * 1e3:.2f} ms, L {forecaster.history_length}, "
-                               f"K {config.n_samples}, H {self.core.horizon_steps} ({config.horizon_s:g} s), "
-                               f"{sampling}, every {self.period_s:g} s")
+        return result
 
-    def _param(self, name: str, default, description: str):
-        return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop sampling; the history and commands are kept (still subscribed) -> inactive."""
+        self.stop()
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Unsubscribe, drop the publishers, free the model and history -> unconfigured."""
+        self.release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def release(self) -> None:
+        self.stop()
+        for sub in self.subscriptions_:
+            self.destroy_subscription(sub)
+        for pub in (self.ensemble_pub, self.marker_pub):
+            if pub is not None:
+                self.destroy_lifecycle_publisher(pub)
+        self.subscriptions_, self.ensemble_pub, self.marker_pub = [], None, None
+        self.core = self.forecaster = None
+
+    def stop(self) -> None:
+        """Stop the sampling thread and wait for it (before the context goes away)."""
+        if self.worker is not None:
+            self.stop_event.set()
+            self.wake.set()
+            self.worker.join(timeout=30.0)
+            self.worker = None
+
+    def destroy_node(self) -> None:
+        self.release()
+        super().destroy_node()
 
     # ------------------------------------------------------------------ intake (executor thread)
     def on_joint_state(self, msg: JointState) -> None:
@@ -162,27 +297,38 @@ class PredictorNode(Node):
     # ------------------------------------------------------------------ sampling (worker thread)
     def sample_loop(self) -> None:
         due = time.monotonic()
-        while not self.stop_event.wait(max(0.0, due - time.monotonic())):
-            due += self.period_s
-            query = self.core.query()
+        while True:
+            self.wake.wait(max(0.0, due - time.monotonic()))
+            if self.stop_event.is_set():
+                return
+            if self.wake.is_set():  # a live parameter change: take it now, reschedule by the new period
+                self.wake.clear()
+                self.take_pending()
+                due = min(due, time.monotonic() + self.config.period)
+                if time.monotonic() < due:
+                    continue
+            cfg, core = self.config, self.core
+            due += cfg.period
+            query = core.query()
             if query is None or query.stamp_s == self.last_stamp:
                 continue  # not ready, or nothing new since the last ensemble
             start = time.monotonic()
             try:
-                prediction = self.core.predict(query, self.generator)
+                prediction = core.predict(query, self.generator)
                 ensemble = encode_ensemble(prediction.stamp_s, prediction.positions, prediction.angles,
-                                           prediction.times, self.frame_id)
+                                           prediction.times, cfg.frame_id)
+                markers = to_marker_array(marker_specs(prediction, cfg.marker_times_s, cfg.marker_paths),
+                                          prediction.stamp_s, cfg.frame_id)
             except (PredictionError, CodecError, ValueError, RuntimeError) as err:
                 self.prediction_errors += 1
                 self.last_error = str(err)
                 self.get_logger().error(f"prediction failed, nothing published: {err}")
                 continue
             if self.stop_event.is_set():
-                return
+                return  # stopping: publish nothing more (the context may be going away)
             self.ensemble_pub.publish(ensemble)
             done = time.monotonic()
-            self.marker_pub.publish(to_marker_array(marker_specs(prediction, self.marker_times, self.marker_paths),
-                                                    prediction.stamp_s, self.frame_id))
+            self.marker_pub.publish(markers)
             self.last_stamp = query.stamp_s
             self.published += 1
             self.latencies_s.append(done - query.received_s)
@@ -197,16 +343,24 @@ class PredictorNode(Node):
         return (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 and times[-1] > times[0] else 0.0
 
     def on_diagnostics(self) -> None:
-        status = self.core.status()
-        values = {"ensembles_published": self.published, "publish_rate_hz": f"{self.publish_rate_hz():.3f}",
+        core, state = self.core, self.state_label
+        if core is None:
+            level = DiagnosticStatus.ERROR if self.configure_error else DiagnosticStatus.WARN
+            message = (f"{state}: configure failed: {self.configure_error}" if self.configure_error
+                       else f"{state}: no model loaded (configure to start)")
+            self.diag_pub.publish(diagnostic_array(self, "prediction", level, message,
+                                                   {"lifecycle_state": state, "ensembles_published": self.published}))
+            return
+        status = core.status()
+        values = {"lifecycle_state": state, "ensembles_published": self.published, "publish_rate_hz": f"{self.publish_rate_hz():.3f}",
                   "history": status.history, "resampling": status.note, "accepted_joint_states": status.accepted,
                   "resets": sum(status.resets.values()), "last_reset": status.last_reset,
                   "commands_received": status.commands, "plan": status.plan,
                   "history_points": status.history_points, "commands_kept": status.commands_kept,
                   "command_age_s": "none" if status.command_age_s is None else f"{status.command_age_s:.3f}",
                   "prediction_errors": self.prediction_errors, "overruns": self.overruns,
-                  "K": self.core.config.n_samples, "H": self.core.horizon_steps, "checkpoint": self.checkpoint,
-                  **{f"sampling_{k}": v for k, v in self.core.sampling.items()}}
+                  "K": core.config.n_samples, "H": core.horizon_steps, "checkpoint": self.checkpoint,
+                  "period_s": f"{self.config.period:g}", **{f"sampling_{k}": v for k, v in core.sampling.items()}}
         for name, series in (("latency", self.latencies_s), ("compute", self.compute_s)):
             if series:
                 values[f"{name}_ms_last"] = f"{series[-1] * 1e3:.1f}"
@@ -216,6 +370,8 @@ class PredictorNode(Node):
         values.update({f"resets_{reason}": count for reason, count in sorted(status.resets.items())})
         if self.prediction_errors and self.last_error:
             level, message = DiagnosticStatus.ERROR, f"prediction failed: {self.last_error}"
+        elif state != "active":
+            level, message = DiagnosticStatus.WARN, f"{state}: not sampling (activate to predict); history {status.history}"
         elif status.waiting_for:
             level, message = DiagnosticStatus.WARN, f"not predicting: {status.waiting_for}"
         elif status.rejected or status.resets:
@@ -224,13 +380,22 @@ class PredictorNode(Node):
             level, message = DiagnosticStatus.OK, "predicting"
         self.diag_pub.publish(diagnostic_array(self, "prediction", level, message, values))
 
-    def stop(self) -> None:
-        self.stop_event.set()
-        self.worker.join(timeout=30.0)
+
+
+def autostart(node: PredictorNode) -> bool:
+    """With `autostart` (the default), configure and activate, as `ros2 run` users expect;
+    False (exit code 2) when configure fails (its reason is already logged)."""
+    if not node.config.autostart:
+        node.get_logger().info("autostart false: unconfigured; `ros2 lifecycle set <node> configure` to start")
+        return True
+    if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+        print(f"predictor_node: {node.configure_error}", file=sys.stderr)
+        return False
+    return node.trigger_activate() == TransitionCallbackReturn.SUCCESS
 
 
 def main(args=None) -> int:
-    return spin_node("predictor_node", PredictorNode, args, cleanup=lambda node: node.stop())
+    return spin_node("predictor_node", PredictorNode, args, start=autostart)
 
 
 if __name__ == "__main__":
