@@ -11,7 +11,7 @@ export ROS_DOMAIN_ID ?= 37
 export MUJOCO_GL ?= egl
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: all demo test venv reproduce bench colcon clean
+.PHONY: all demo test test-fast venv reproduce bench colcon clean
 
 all: test
 
@@ -33,6 +33,10 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -n 2 test
+
+# The maintainer's quick loop: everything but the `slow` and `ros` tests (markers in pytest.ini).
+test-fast: $(STAMP)
+	$(PY) -m pytest -n 2 -q -m "not slow and not ros" test
 
 # The paper's comparison (issue 4): datasets, every model on both scenarios, evaluation, tables.
 # Resumable: finished models are skipped, so the work can be spread over several sessions.

@@ -8,3 +8,23 @@ _worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
 # SPIROB_TEST_DOMAIN_BASE lets several suites run side by side on one machine.
 _base = int(os.environ.get("SPIROB_TEST_DOMAIN_BASE", "60"))
 os.environ["ROS_DOMAIN_ID"] = str(_base + int(_worker.removeprefix("gw") or 0))
+
+_ROS_USES = ("import rclpy", "from rclpy", "ros_helpers", "spirob_predictor.bringup", "from spirob_predictor import bringup")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark every test of a module that starts ROS as `ros`, so `make test-fast` (-m "not slow
+    and not ros") is the maintainer's quick loop without a marker to forget per file."""
+    import pytest
+
+    ros_modules: dict[str, bool] = {}
+    for item in items:
+        path = str(item.fspath)
+        if path not in ros_modules:
+            try:
+                text = open(path, encoding="utf-8").read()
+            except OSError:
+                text = ""
+            ros_modules[path] = any(use in text for use in _ROS_USES)
+        if ros_modules[path]:
+            item.add_marker(pytest.mark.ros)
