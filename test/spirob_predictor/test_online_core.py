@@ -157,15 +157,15 @@ def test_without_commands_there_is_no_query_and_status_says_why():
 
 def test_commands_are_held_zero_order_and_the_last_one_over_a_horizon_without_plan():
     core, grid = ready_core()
-    for i, stamp in enumerate(9.0 + np.arange(200) * DT / 2):  # 120 Hz commands, value = index
+    for i, stamp in enumerate(9.0 + np.arange(200) * DT / 2):  # 120 Hz commands, value = index / 10 N
         if stamp <= grid[-1] + 1e-9:
-            core.add_command(float(stamp), np.array([i, -i], float))
+            core.add_command(float(stamp), np.array([i, 2 * i], float) / 10)
     query = core.query()
     stamps = 9.0 + np.arange(200) * DT / 2
     expected = [np.searchsorted(stamps, t + 1e-9, side="right") - 1 for t in grid - DT]  # stamps within 1 ns are equal
-    np.testing.assert_array_equal(query.u_hist[:, 0], expected)
+    np.testing.assert_allclose(query.u_hist[:, 0], np.array(expected) / 10)
     last = np.searchsorted(stamps, grid[-1] + 1e-9, side="right") - 1
-    np.testing.assert_array_equal(query.u_future[:, 0], last)  # held over the whole horizon
+    np.testing.assert_allclose(query.u_future[:, 0], last / 10)  # held over the whole horizon
     assert query.plan_steps == 0 and query.u_future.shape == (core.horizon_steps, 2)
     assert query.stamp_s == grid[-1] and "holding the last command" in core.status().plan
 
@@ -248,3 +248,95 @@ def test_markers_show_tip_paths_mean_bodies_and_the_tip_spread():
     eig = np.linalg.eigvalsh(np.cov(tip, rowvar=False))
     np.testing.assert_allclose(sorted(ellipse.axes), 2 * np.sqrt(4.605 * np.maximum(eig, 0) + 4.605e-8), rtol=1e-5)
     np.testing.assert_allclose(ellipse.center, tip.mean(0), atol=1e-7)
+
+
+def test_commands_outside_the_tension_limits_are_rejected_by_reason():
+    """0 to tension_max_n of the description's mechanics (40 N), as the sim enforces; NaN is the codec's."""
+    core, grid = ready_core()
+    assert core.tension_max_n == 40.0
+    assert core.add_command(9.0, np.array([-5.0, 1.0])) == "command_out_of_range"
+    assert core.add_command(9.0, np.array([1.0, 100.0])) == "command_out_of_range"
+    assert core.add_plan(9.0, np.array([0.0, 0.1]), np.array([[1.0, 1.0], [41.0, 1.0]])) == "plan_out_of_range"
+    assert core.query() is None and not core.commands.stamps and core.commands.plan is None
+    assert core.add_command(9.0, np.array([0.0, 40.0])) is None  # the limits themselves are valid
+    assert core.status().rejected == {"command_out_of_range": 2, "plan_out_of_range": 1}
+    assert core.query() is not None
+
+
+def clocked_core(joint_lag_s: float, command_lag_s: float, seconds: float = 3.0, start: float = 1000.0):
+    """Joint states and commands at 60 Hz for `seconds`, received on the node's clock `now`;
+    each stream's stamps lag `now` by its own amount (clocks of two publishers that disagree)."""
+    core = predictor()
+    for i in range(int(seconds * 60)):
+        now = start + i * DT
+        core.add_command(now - command_lag_s, np.array([(1.0 + i) / 10, 0.0]), clock_s=now)  # value = index / 10
+        stamp = now - joint_lag_s
+        core.add_joint_state(stamp, ramp(stamp), received_s=now, clock_s=now)
+    return core
+
+
+def test_a_clock_offset_between_the_publishers_is_measured_and_applied():
+    """The issue's stall: sim stamps 1.3 s behind the wall clock, commands on it. Without the
+    offset no command is in force at the start of the history (commands are kept ~1 s)."""
+    core = clocked_core(joint_lag_s=1.3, command_lag_s=0.002)
+    status = core.status()
+    assert status.waiting_for == "" and status.offset_s == pytest.approx(1.298, abs=1e-6)
+    assert "offset +1.298 s applied" in status.clock
+    query = core.query()
+    # The command sent at wall time W applies at joint-state time W - 1.3: the one sent with the
+    # newest joint state is the newest in force (index 179 -> value 18 N).
+    assert query.u_future[0, 0] == pytest.approx(18.0)
+    np.testing.assert_allclose(query.u_hist[:, 0], (180.0 - np.arange(L, 0, -1)) / 10)
+
+
+def test_streams_on_one_clock_are_aligned_as_stamped():
+    core = clocked_core(joint_lag_s=0.004, command_lag_s=0.001)
+    status = core.status()
+    assert status.offset_s == 0.0 and "aligned as stamped" in status.clock
+    # As stamped: the newest command (stamped 3 ms after the newest joint state) is not yet in force.
+    assert core.query().u_future[0, 0] == pytest.approx(17.9)
+
+
+def test_without_clock_measurements_nothing_is_applied_and_the_stall_is_explained():
+    core = predictor()
+    for i in range(180):
+        stamp = 1000.0 + i * DT
+        core.add_command(stamp, np.array([1.0, 0.0]))
+        core.add_joint_state(stamp - 1.3, ramp(stamp), received_s=stamp)
+    status = core.status()
+    assert core.query() is None and status.clock == "not measured yet"
+    assert status.waiting_for.startswith("no tendon_command in force at the start of the history (the oldest kept")
+
+
+def test_predicts_again_within_one_history_length_once_the_inputs_are_consistent():
+    """Commands with absurd stamps (1000 s ahead) first; once they are sent on the joint states'
+    clock, the new lag replaces the old within a window and the query comes back."""
+    core = predictor(offset_window=16)
+    now, resumed_after = 1000.0, None
+    for i in range(240):
+        now += DT
+        ahead = 1000.0 if i < 120 else 0.0
+        core.add_command(now + ahead, np.array([2.0, 2.0]), clock_s=now)
+        core.add_joint_state(now, ramp(now), received_s=now, clock_s=now)
+        if i >= 120 and resumed_after is None and core.query() is not None:
+            resumed_after = (i - 120) * DT
+    # The track restarts on the jump back (> clock_jump_s); then L grid points of new commands.
+    assert resumed_after is not None and resumed_after <= L * DT + 1e-9
+
+
+def test_state_changes_are_logged_once_and_throttled():
+    core = predictor(log_interval_s=2.0)
+    assert core.events(0.0) == ["state: not predicting: waiting for joint states"]
+    assert core.events(0.5) == []  # unchanged
+    feed(core, 10.0 + np.arange(2) * DT)
+    assert core.events(1.0) == []  # "filling 2/4": changed, but within the interval: held back
+    assert core.events(2.5) == ["state: not predicting: filling 2/4"]
+    feed(core, 10.0 + np.arange(2, 8) * DT)
+    core.add_command(9.0, np.array([1.0, 1.0]))
+    assert core.events(2.6) == []
+    assert core.events(5.0) == ["state: predicting"]
+    feed(core, [20.0])  # a gap: reset, filling again
+    lines = core.events(7.5)
+    assert lines[0].startswith("history reset (1 since the last line; the last: gap: ")
+    assert lines[1] == "state: not predicting: filling 1/4"
+    assert core.events(9.9) == [] and core.events(20.0) == []

@@ -11,6 +11,16 @@
   the newest one stamped <= t, as `spirob_msgs_py.bags.read_bag_arrays` reads recordings) and
   the newest `tendon_command_plan`; the future commands of a query come from the plan where
   it reaches, else the last command is held.
+- `ClockOffset` measures, per stream, how far its stamps lag the node's clock at receipt (a low
+  percentile over recent messages: the transport floor, robust to late deliveries and to a few
+  absurd stamps). When joint states and commands lag by different amounts (two publishers'
+  clocks disagree, e.g. a sim that fell behind the wall clock) by more than
+  `clock_offset_tolerance_s`, commands are looked up at joint-state time + that difference, and
+  diagnostics say so; commands are kept in their own stamps, so a changing offset never
+  corrupts them. (A controller that stamps commands ahead of when it sends them looks like an
+  offset: commands are expected to be sent when they apply, as command_player does.)
+- `StateLog` turns the predictor's state (predicting / not predicting and why / a reset / a
+  clock offset in use) into one log line per change, throttled, for the node to log.
 - `OnlinePredictor` ties both to a Forecaster: `query()` snapshots a conditioning (cheap,
   under the lock) and `predict(query)` samples K trajectories (slow, outside the lock), so
   intake never waits for sampling. Every buffer is bounded: a 1 kHz flood costs time, not
@@ -19,6 +29,7 @@
 from __future__ import annotations
 
 import math
+import re
 import threading
 from collections import Counter, deque
 from dataclasses import dataclass, field
@@ -26,12 +37,18 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from spirob_description import forward_kinematics
+from spirob_description import NominalMechanics, forward_kinematics
 
 #: Stamps closer than this count as equal (float rounding of t + k dt; stamps have ns resolution).
 STAMP_EPS_S = 1e-9
-#: Rejection reasons reported in diagnostics (counts per reason).
-REASONS = ("non_finite", "wrong_count", "unknown_names", "malformed", "out_of_order", "repeated_stamp")
+#: Rejection reasons reported in diagnostics (counts per reason, `rejected_<reason>`): joint
+#: states that are non-finite, have the wrong number of or unknown joint names, are otherwise
+#: malformed, or are stamped out of order or twice; tendon commands that are malformed or
+#: non-finite (bad_command), outside the description's tension limits (command_out_of_range),
+#: out of order; plans likewise (bad_plan, plan_out_of_range, plan_out_of_order).
+REASONS = ("non_finite", "wrong_count", "unknown_names", "malformed", "out_of_order", "repeated_stamp",
+           "bad_command", "command_out_of_range", "command_out_of_order",
+           "bad_plan", "plan_out_of_range", "plan_out_of_order")
 
 
 def rejection_reason(names, expected_names, error: Exception) -> str:
@@ -58,6 +75,11 @@ class OnlineConfig:
             (history and commands reset) rather than one out-of-order message.
         command_window_s: commands kept beyond what the history needs (s).
         max_commands: hard bound on the commands kept (a 1 kHz command flood stays bounded).
+        clock_offset_tolerance_s: a difference between the lags of joint-state and command stamps
+            behind the node's clock above this is a clock offset between their publishers,
+            measured and applied (below half of it, no longer applied: hysteresis).
+        offset_window: messages per stream over which the lag is measured.
+        log_interval_s: at most one state-change log line per this many seconds (throttle).
     """
 
     horizon_s: float = 5.0
@@ -67,6 +89,9 @@ class OnlineConfig:
     clock_jump_s: float = 1.0
     command_window_s: float = 1.0
     max_commands: int = 4096
+    clock_offset_tolerance_s: float = 0.1
+    offset_window: int = 64
+    log_interval_s: float = 2.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.horizon_s) and self.horizon_s > 0):
@@ -82,6 +107,36 @@ class OnlineConfig:
                              f"{self.command_window_s}")
         if self.max_commands < 16:
             raise ValueError(f"max_commands must be >= 16, got {self.max_commands}")
+        if not (math.isfinite(self.clock_offset_tolerance_s) and self.clock_offset_tolerance_s > 0):
+            raise ValueError(f"clock_offset_tolerance_s must be > 0, got {self.clock_offset_tolerance_s}")
+        if self.offset_window < 8:
+            raise ValueError(f"offset_window must be >= 8, got {self.offset_window}")
+        if not (math.isfinite(self.log_interval_s) and self.log_interval_s >= 0):
+            raise ValueError(f"log_interval_s must be >= 0, got {self.log_interval_s}")
+
+
+class ClockOffset:
+    """How far one stream's stamps lag the receiving node's clock (s): the 20th percentile of
+    (clock at receipt - stamp) over the last `window` messages. Late deliveries only raise
+    single values, and a few absurd stamps move a percentile little."""
+
+    PERCENTILE = 20.0
+
+    def __init__(self, window: int) -> None:
+        self.lags: deque[float] = deque(maxlen=window)
+
+    def add(self, clock_s: float | None, stamp_s: float) -> None:
+        if clock_s is not None and math.isfinite(clock_s):
+            self.lags.append(clock_s - stamp_s)
+
+    def clear(self) -> None:
+        self.lags.clear()
+
+    def lag_s(self) -> float | None:
+        """The measured lag, None until a quarter of the window is in."""
+        if len(self.lags) < max(4, self.lags.maxlen // 4):
+            return None
+        return float(np.percentile(np.fromiter(self.lags, float, len(self.lags)), self.PERCENTILE))
 
 
 class ResampledHistory:
@@ -199,8 +254,9 @@ class Plan:
 class CommandTrack:
     """Recent commands (stamp-ordered, bounded) and the newest plan."""
 
-    def __init__(self, config: OnlineConfig, keep_s: float) -> None:
+    def __init__(self, config: OnlineConfig, keep_s: float, tension_max_n: float = math.inf) -> None:
         self.config = config
+        self.tension_max_n = float(tension_max_n)
         self.keep_s = keep_s + config.command_window_s
         self.stamps: deque[float] = deque(maxlen=config.max_commands)
         self.tensions: deque[np.ndarray] = deque(maxlen=config.max_commands)
@@ -208,7 +264,15 @@ class CommandTrack:
         self.rejected: Counter = Counter()
         self.received = 0
 
+    def out_of_range(self, tensions: np.ndarray) -> bool:
+        """Cables only pull, and at most tension_max_n (the description's mechanics)."""
+        tensions = np.asarray(tensions, dtype=np.float64)
+        return bool((tensions < 0).any() or (tensions > self.tension_max_n).any())
+
     def add_command(self, stamp_s: float, tensions: np.ndarray) -> str | None:
+        if self.out_of_range(tensions):
+            self.rejected["command_out_of_range"] += 1
+            return "command_out_of_range"
         if self.stamps:
             if stamp_s < self.stamps[-1] - self.config.clock_jump_s:
                 self.stamps.clear()
@@ -229,6 +293,9 @@ class CommandTrack:
         return None
 
     def add_plan(self, stamp_s: float, times: np.ndarray, tensions: np.ndarray) -> str | None:
+        if self.out_of_range(tensions):
+            self.rejected["plan_out_of_range"] += 1
+            return "plan_out_of_range"
         if self.plan is not None and self.plan.stamp_s - self.config.clock_jump_s < stamp_s < self.plan.stamp_s:
             self.rejected["plan_out_of_order"] += 1
             return "plan_out_of_order"
@@ -308,6 +375,46 @@ class OnlineStatus:
     waiting_for: str = ""
     history_points: int = 0  # buffer sizes, bounded whatever the input rate
     commands_kept: int = 0
+    clock: str = ""  # the measured lags of both streams and whether an offset is applied
+    offset_s: float = 0.0  # applied clock offset (0 = none)
+
+
+class StateLog:
+    """State changes as log lines, once each, at most one line per `interval_s`.
+
+    A change that comes within the interval is held back and goes out with the first update
+    after it, so the current state is always logged in the end and a flapping state cannot
+    flood the log. A state is its text with the numbers taken out, so a changing count
+    ("filling 3/30") or age is one state."""
+
+    def __init__(self, interval_s: float) -> None:
+        self.interval_s = interval_s
+        self.logged: tuple[str, bool] | None = None  # (state key, offset applied) last logged
+        self.last_time = -math.inf
+        self.resets = 0
+
+    @staticmethod
+    def key(state: str) -> str:
+        return re.sub(r"[-+]?\d[\d.]*", "#", state)
+
+    def update(self, now_s: float, state: str, resets: int, last_reset: str, offset: bool, clock: str) -> list[str]:
+        """Lines for what changed since the last line: new resets, the state, the clock offset."""
+        current, new_resets = (self.key(state), offset), resets - self.resets
+        if (current == self.logged and not new_resets) or now_s - self.last_time < self.interval_s:
+            return []  # nothing new, or held back until the interval has passed
+        lines = []
+        if new_resets:
+            lines.append(f"history reset ({new_resets} since the last line; the last: {last_reset})")
+            self.resets = resets
+        if current != self.logged:
+            before = self.logged or ("", False)
+            parts = [state] if current[0] != before[0] else []
+            if offset != before[1]:
+                parts.append(f"clock: {clock}")
+            lines.append("state: " + "; ".join(parts))
+            self.logged = current
+        self.last_time = now_s
+        return lines
 
 
 class OnlinePredictor:
@@ -336,30 +443,63 @@ class OnlinePredictor:
                 raise ValueError(f"solver must be one of {SOLVERS}, got {self.sampling['solver']!r}")
         self.lock = threading.Lock()
         self.history = ResampledHistory(self.dt, forecaster.history_length, len(self.joint_names), config)
-        self.commands = CommandTrack(config, keep_s=(forecaster.history_length + 2) * self.dt)
+        mechanics = getattr(getattr(forecaster, "physics", None), "mechanics", None) or NominalMechanics.load()
+        self.tension_max_n = float(mechanics.tension_max_n)
+        self.commands = CommandTrack(config, keep_s=(forecaster.history_length + 2) * self.dt,
+                                     tension_max_n=self.tension_max_n)
         self.rejected_inputs: Counter = Counter()
+        self.joint_lag = ClockOffset(config.offset_window)
+        self.command_lag = ClockOffset(config.offset_window)
+        self.offset_s = 0.0  # applied: command time = joint-state time + offset_s
+        self.offset_applied = False
+        self.log = StateLog(config.log_interval_s)
 
     # ------------------------------------------------------------------ intake
     def reject(self, reason: str) -> None:
         with self.lock:
             self.rejected_inputs[reason] += 1
 
-    def add_joint_state(self, stamp_s: float, position: np.ndarray, received_s: float) -> str | None:
+    def add_joint_state(self, stamp_s: float, position: np.ndarray, received_s: float,
+                        clock_s: float | None = None) -> str | None:
+        """One joint state; `received_s` (monotonic) times latency, `clock_s` (the node's clock
+        at receipt, None = not measured) the stream's lag for the clock-offset estimate."""
         position = np.asarray(position, dtype=np.float64)
         if position.shape != (len(self.joint_names),) or not np.isfinite(position).all() or not math.isfinite(stamp_s):
             reason = "wrong_count" if position.shape != (len(self.joint_names),) else "non_finite"
             self.reject(reason)
             return reason
         with self.lock:
-            return self.history.add(stamp_s, position, received_s)
+            resets = sum(self.history.resets.values())
+            reason = self.history.add(stamp_s, position, received_s)
+            if sum(self.history.resets.values()) != resets:
+                self.joint_lag.clear()  # a restarted source may run on another clock
+            if reason is None:
+                self.joint_lag.add(clock_s, stamp_s)
+                self._update_offset()
+            return reason
 
-    def add_command(self, stamp_s: float, tensions: np.ndarray) -> str | None:
+    def add_command(self, stamp_s: float, tensions: np.ndarray, clock_s: float | None = None) -> str | None:
         with self.lock:
-            return self.commands.add_command(stamp_s, tensions)
+            reason = self.commands.add_command(stamp_s, tensions)
+            if reason is None:
+                self.command_lag.add(clock_s, stamp_s)
+            return reason
 
     def add_plan(self, stamp_s: float, times: np.ndarray, tensions: np.ndarray) -> str | None:
         with self.lock:
             return self.commands.add_plan(stamp_s, times, tensions)
+
+    def _update_offset(self) -> None:
+        """Measured offset between the streams' clocks, applied beyond the tolerance (hysteresis)."""
+        joint, command = self.joint_lag.lag_s(), self.command_lag.lag_s()
+        if joint is None or command is None:
+            return
+        offset = joint - command  # a command stamped c applies at joint-state time c - offset
+        tolerance = self.config.clock_offset_tolerance_s
+        if abs(offset) > tolerance or (self.offset_applied and abs(offset) > tolerance / 2):
+            self.offset_s, self.offset_applied = offset, True
+        else:
+            self.offset_s, self.offset_applied = 0.0, False
 
     # ------------------------------------------------------------------ sampling
     def query(self) -> Query | None:
@@ -368,11 +508,12 @@ class OnlinePredictor:
             h = self.history
             if not h.ready:
                 return None
-            grid = np.fromiter(h.times, float, h.length)
+            grid = np.fromiter(h.times, float, h.length) + self.offset_s  # in the commands' time base
             u_hist = self.commands.at(grid - self.dt)  # u_{t-L..t-1}
             if u_hist is None:
                 return None
             future, from_plan = self.commands.future(grid[-1] + np.arange(self.horizon_steps) * self.dt)
+            grid -= self.offset_s
             return Query(float(grid[-1]), np.stack(h.positions), u_hist, future, h.received[-1], from_plan)
 
     def predict(self, query: Query, generator: torch.Generator | None = None) -> Prediction:
@@ -403,11 +544,28 @@ class OnlinePredictor:
             if not h.ready:
                 waiting = h.state()
             elif not c.stamps:
-                waiting = "no tendon_command received: not predicting"
-            elif c.at(np.array([h.times[0] - self.dt])) is None:
-                waiting = "no tendon_command in force at the start of the history"
+                waiting = "no tendon_command received"
+            elif c.at(np.array([h.times[0] + self.offset_s - self.dt])) is None:
+                first = c.stamps[0] - self.offset_s
+                waiting = (f"no tendon_command in force at the start of the history (the oldest kept, "
+                           f"{first:.3f} s in joint-state time, is {first - h.times[0] + self.dt:.3f} s after it)")
+            joint, command = self.joint_lag.lag_s(), self.command_lag.lag_s()
+            if joint is None or command is None:
+                clock = "not measured yet"
+            else:
+                clock = (f"joint_states lag the clock by {joint:.3f} s, tendon_command by {command:.3f} s: "
+                         + (f"offset {self.offset_s:+.3f} s applied to align them" if self.offset_applied
+                            else "aligned as stamped"))
             return OnlineStatus(h.state(), h.note(), rejected, dict(h.resets), h.last_reset, h.accepted,
-                                c.received, age, plan, waiting, len(h.times), len(c.stamps))
+                                c.received, age, plan, waiting, len(h.times), len(c.stamps), clock,
+                                self.offset_s if self.offset_applied else 0.0)
+
+    def events(self, now_s: float) -> list[str]:
+        """The state changes since the last call, as log lines (throttled; see StateLog)."""
+        status = self.status()
+        state = f"not predicting: {status.waiting_for}" if status.waiting_for else "predicting"
+        return self.log.update(now_s, state, sum(status.resets.values()), status.last_reset,
+                               status.offset_s != 0.0, status.clock)
 
 
 # ---------------------------------------------------------------------- RViz markers
