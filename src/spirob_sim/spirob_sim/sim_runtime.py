@@ -7,10 +7,16 @@ simulator steps are due so that simulated time follows the wall clock.
   (settle) tensions play the part of the last command. Ages are in simulated time, measured
   from when a command arrived, so the policy does not depend on the sender's clock.
 - ``StepPacer``: with a real-time factor r > 0 the simulated time is r times the wall time
-  since the start; a tick that finds more steps due than ``max_steps_per_tick`` runs that many
-  and drops the rest of the backlog (the simulation falls behind instead of spiralling), and
-  says how many it dropped. With r = 0 every tick runs ``max_steps_per_tick`` steps (as fast
-  as possible).
+  since the start. A late tick catches up: it runs every step due, up to
+  ``max_steps_per_tick`` (the sim node's ``max_catch_up_s`` of simulated time, 0.5 s), so a
+  stalled process loses nothing. A longer backlog is skipped (the simulation cannot spiral),
+  counted in ``dropped``, and ``stamp()`` adds the skipped time to the stamps, so that they
+  keep following the wall clock like every other publisher's, instead of falling further
+  behind with each stall (the stall of issue 11: sim stamps 1.2-1.5 s behind the wall clock,
+  commands on it). The skip shows as a jump in the stamps (a gap the predictor resets on) and
+  in the diagnostics. Where the simulated time is itself the time base (``/clock``,
+  ``stamps_follow_wall`` False), stamps are the time reached and diagnostics say how far it is
+  behind. With r = 0 every tick runs ``max_steps_per_tick`` steps (as fast as possible).
 """
 from __future__ import annotations
 
@@ -104,9 +110,11 @@ class StepPacer:
         dt_s: simulated time per step.
         real_time_factor: simulated seconds per wall second; 0 = as fast as possible.
         max_steps_per_tick: most steps one tick runs (catch-up limit, and the batch at r = 0).
+        stamps_follow_wall: `stamp()` adds the skipped simulated time (False: /clock is the time base).
     """
 
-    def __init__(self, dt_s: float, real_time_factor: float, max_steps_per_tick: int = 4) -> None:
+    def __init__(self, dt_s: float, real_time_factor: float, max_steps_per_tick: int = 30,
+                 stamps_follow_wall: bool = True) -> None:
         if not (math.isfinite(dt_s) and dt_s > 0):
             raise ValueError(f"dt_s must be finite and > 0, got {dt_s}")
         if not (math.isfinite(real_time_factor) and real_time_factor >= 0):
@@ -117,6 +125,7 @@ class StepPacer:
         self.dt_s = float(dt_s)
         self.real_time_factor = float(real_time_factor)
         self.max_steps_per_tick = int(max_steps_per_tick)
+        self.stamps_follow_wall = bool(stamps_follow_wall)
         self.steps = 0  # steps handed out
         self.dropped = 0  # steps skipped because ticks came too late
         self._origin_wall_s: float | None = None
@@ -126,6 +135,16 @@ class StepPacer:
     def tick_period_s(self) -> float:
         """Timer period that asks once per step (1 ms when as fast as possible)."""
         return 1e-3 if self.real_time_factor == 0 else max(self.dt_s / self.real_time_factor, 1e-3)
+
+    @property
+    def skipped_s(self) -> float:
+        """Simulated time skipped so far (dropped steps)."""
+        return self.dropped * self.dt_s
+
+    def stamp(self, start_s: float, t_s: float) -> float:
+        """The stamp of simulated time t_s: start + t_s, plus the skipped time when stamps follow
+        the wall clock (so they never drift behind it)."""
+        return start_s + t_s + (self.skipped_s if self.stamps_follow_wall else 0.0)
 
     def due(self, wall_s: float) -> int:
         """Steps to run now (and count as run). The first call starts the clock and runs none."""
@@ -175,6 +194,9 @@ class SimNodeConfig:
     publish_clock: bool = _describe(False, "publish the simulated time on /clock (for use_sim_time nodes)")
     publish_camera: bool = _describe(False, "render and publish camera/image_raw (rgb8, top-down)")
     camera_rate_hz: float = _describe(20.0, "camera rate (Hz): one frame every round(60 / rate) steps")
+    max_catch_up_s: float = _describe(0.5, "a late tick runs the steps due up to this much simulated time (s); "
+                                           "a longer backlog is skipped, and without publish_clock the stamps "
+                                           "jump by the skipped time so they keep following the wall clock")
     command_timeout_s: float = _describe(0.5, "a command older than this (simulated s) is stale")
     decay_time_s: float = _describe(1.0, "a stale command ramps linearly to the pretension over this time (s)")
     start_time_s: float = _describe(-1.0, "stamp of simulated t = 0 (s since the epoch); < 0 = system time at "
@@ -187,7 +209,8 @@ class SimNodeConfig:
         object.__setattr__(self, "initial_tensions", tuple(float(v) for v in (self.initial_tensions or ())))
         if len(self.initial_tensions) not in (0, 2):
             raise ValueError(f"initial_tensions must be [] or 2 values (N), got {list(self.initial_tensions)}")
-        positive = {"camera_rate_hz": self.camera_rate_hz, "diagnostics_period_s": self.diagnostics_period_s}
+        positive = {"camera_rate_hz": self.camera_rate_hz, "diagnostics_period_s": self.diagnostics_period_s,
+                    "max_catch_up_s": self.max_catch_up_s}
         for name, value in positive.items():
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {value}")
@@ -203,6 +226,10 @@ class SimNodeConfig:
         if self.settle_s >= 0:
             return float(self.settle_s)
         return max(scenario_settle_s, CURL_SETTLE_S) if self.initial_tensions else float(scenario_settle_s)
+
+    def catch_up_steps(self, dt_s: float) -> int:
+        """Most steps one tick may run: max_catch_up_s of simulated time (at least 1)."""
+        return max(1, int(round(self.max_catch_up_s / dt_s)))
 
     def camera_every(self, sample_rate_hz: float) -> int:
         """Render every n-th step so that frames come at about camera_rate_hz."""
