@@ -188,3 +188,50 @@ def test_one_step_matches_mujoco_without_friction():
         motions.append(np.sqrt(((forward_kinematics(q0, ROBOT) - forward_kinematics(q_mj, ROBOT)) ** 2).sum(-1).mean()))
     # The one-step error is a small fraction of the one-step motion.
     assert np.mean(errors) < 0.1 * np.mean(motions), (errors, motions)
+
+
+@pytest.mark.parametrize("substeps, armature, params", [
+    (1, 0.0, PhysicsParams(coupling_scale=1.6, damping_scale=1.25, surface_friction_scale=0.9,
+                           internal_friction_scale=1.25)),
+    (4, 1e-6, PhysicsParams(stiffness_scale=0.7, actuation_gain=[1.2, 0.8])),
+    (2, 0.0, PhysicsParams(surface_friction_scale=0.0, internal_friction_scale=0.0)),
+])
+def test_compiled_chain_kernel_equals_the_torch_reference(substeps, armature, params):
+    """The O(n) kernel (physics/fast.py) against the dense Cholesky path it replaces: one step
+    from random states (some at and beyond the joint limits, 13 rows: a partial SIMD block,
+    leading shape [13] and [3, 5]) and a 90-step rollout that curls into the limits."""
+    from spirob_predictor.physics import fast
+    physics = PhysicsReference(ROBOT, params=params, substeps=substeps, armature_kgm2=armature)
+    assert fast.chain_kernel() is not None, fast.kernel_error()
+    gen = torch.Generator().manual_seed(5)
+    q = (torch.rand(13, 23, generator=gen, dtype=torch.float64) - 0.5) * 1.6
+    q[:3] = physics.upper - 0.002 * torch.arange(3, dtype=torch.float64)[:, None]
+    q[3] = physics.lower + 1e-4
+    qd = torch.randn(13, 23, generator=gen, dtype=torch.float64) * 2
+    u = torch.rand(13, 2, generator=gen, dtype=torch.float64) * 10 - 1  # some pushes: clipped to 0
+    fast_q, fast_qd = physics.integrate(q, qd, u, 1 / 60)
+    ref_q, ref_qd = physics.integrate(q, qd, u, 1 / 60, reference=True)
+    assert (ref_q - q).abs().max() > 0.05  # a real step
+    assert torch.allclose(fast_q, ref_q, rtol=0, atol=1e-12) and torch.allclose(fast_qd, ref_qd, rtol=0, atol=1e-9)
+    grid_q, _ = physics.integrate(q[:12].reshape(3, 4, 23), qd[:12].reshape(3, 4, 23), u[:12].reshape(3, 4, 2), 1 / 60)
+    assert torch.allclose(grid_q.reshape(12, 23), ref_q[:12], rtol=0, atol=1e-12)
+    # float32 rows (the predictor's call) give the reference's float32 result.
+    q32, prev32, u32 = q.float(), (q - qd / 60).float(), u.float()
+    fast32 = physics.next_configuration(q32, prev32, u32, 1 / 60)
+    physics.fast = False
+    ref32 = physics.next_configuration(q32, prev32, u32, 1 / 60)
+    physics.fast = True
+    assert fast32.dtype == torch.float32 and torch.allclose(fast32, ref32, rtol=0, atol=1e-6)
+    # A rollout: tendon 1 curls the robot into its limits, then tendon 2 pulls it back.
+    states = {}
+    for reference in (False, True):
+        qs, qds = torch.zeros(2, 23, dtype=torch.float64), torch.zeros(2, 23, dtype=torch.float64)
+        for j in range(90):
+            cmd = torch.tensor([[9.0, 0.3], [0.3, 4.0]] if j < 60 else [[0.3, 9.0], [4.0, 4.0]], dtype=torch.float64)
+            qs, qds = physics.integrate(qs, qds, cmd, 1 / 60, reference=reference)
+        states[reference] = qs
+    assert torch.allclose(states[False], states[True], rtol=0, atol=1e-6)
+    # The kernel's constants follow a params swap (the fit assigns physics.params).
+    physics.params = PhysicsParams(damping_scale=3.0)
+    assert torch.allclose(physics.integrate(q, qd, u, 1 / 60)[0], physics.integrate(q, qd, u, 1 / 60, reference=True)[0],
+                          rtol=0, atol=1e-12)

@@ -31,6 +31,8 @@ import torch
 
 from spirob_description import NominalMechanics, RobotDescription, TendonRouting
 
+from . import fast
+
 
 @dataclass
 class PhysicsParams:
@@ -107,6 +109,7 @@ class PhysicsReference:
         if not (np.isfinite(armature_kgm2) and armature_kgm2 >= 0):
             raise ValueError(f"armature_kgm2 must be finite and >= 0, got {armature_kgm2}")
         self.armature = float(armature_kgm2)
+        self.fast = True  # the compiled kernel where available (integrate's reference=True: torch)
         self.robot = robot
         self.mechanics = mechanics or NominalMechanics.load()
         self.params = params or PhysicsParams()
@@ -280,13 +283,47 @@ class PhysicsReference:
         return self._applied(q, qd, u, self._linear_terms(1.0))
 
     # --- integration -----------------------------------------------------------------
+    def _kernel_constants(self) -> np.ndarray:
+        """The compiled kernel's constants at the current params (chain_kernel.c's layout),
+        rebuilt only when the params change (the fit swaps them)."""
+        key = tuple(self.params.as_vector())
+        if getattr(self, "_consts_key", None) != key:
+            p, n = self.params, self.n
+            kc = np.zeros(n)
+            kc[:-1] = p.coupling_scale * self.kc_nom.numpy()
+            k_diag = p.stiffness_scale * self.k_nom.numpy()
+            vectors = [self.mass.numpy(), self.inertia.numpy(), self.length.numpy(), self.centre.numpy(), k_diag, kc,
+                       p.damping_scale * self.d_nom.numpy(), self.limit_gain * k_diag,
+                       p.surface_friction_scale * self.surface_force.numpy(),
+                       p.internal_friction_scale * self.joint_friction.numpy(), self.q_ref.numpy(),
+                       self.lower.numpy(), self.upper.numpy(), np.asarray(self.routing.setback, float),
+                       np.asarray(self.routing.offset[0], float), np.asarray(self.routing.offset[1], float)]
+            scalars = [*p.actuation_gain, *(p.internal_friction_scale * self.tendon_force.numpy()), self.v0, self.w0,
+                       self.margin, self.armature]
+            self._consts = np.ascontiguousarray(np.concatenate([np.asarray(v, float).reshape(n) for v in vectors]
+                                                               + [np.asarray(scalars, float)]))
+            self._consts_key = key
+        return self._consts
+
     @torch.no_grad()
-    def integrate(self, q: torch.Tensor, qd: torch.Tensor, u: torch.Tensor, dt: float):
+    def integrate(self, q: torch.Tensor, qd: torch.Tensor, u: torch.Tensor, dt: float, reference: bool = False):
         """Advance (q, qd) by dt under constant command u [..., 2]; returns (q, qd) float64.
-        The substep matrix M + h D + h^2 K_eff is symmetric positive definite: Cholesky, with
-        LU as the fallback should a factorisation fail."""
+
+        By default the compiled O(n) kernel (physics/fast.py) runs every substep of every state
+        in one call; ``reference=True`` (or ``self.fast = False``, or no C compiler) takes the
+        torch path below, which forms the substep matrix M + h D + h^2 K_eff (symmetric positive
+        definite) and solves it by Cholesky, with LU as the fallback should a factorisation fail.
+        The two agree to ~1e-12 rad (test_predictor_physics.py)."""
         q, qd, u = (x.detach().to(torch.float64) for x in (q, qd, u))
         h = dt / self.substeps
+        if not reference and self.fast and fast.chain_kernel() is not None:
+            shape = q.shape
+            u = torch.broadcast_to(u, shape[:-1] + (2,))
+            qn = np.array(q.reshape(-1, self.n).numpy(), dtype=np.float64, order="C")
+            qdn = np.array(qd.expand(shape).reshape(-1, self.n).numpy(), dtype=np.float64, order="C")
+            un = np.ascontiguousarray(u.reshape(-1, 2).numpy(), dtype=np.float64)
+            fast.integrate(self._kernel_constants(), self.substeps, h, qn, qdn, un)
+            return torch.from_numpy(qn).reshape(shape), torch.from_numpy(qdn).reshape(shape)
         terms = self._linear_terms(h)
         constant, limit_h2 = terms[0], h * h * terms[2]
         upper_near, lower_near = self.upper - self.margin, self.lower + self.margin
@@ -317,7 +354,17 @@ class PhysicsReference:
     def next_configuration(self, q_t: torch.Tensor, q_prev: torch.Tensor, u_t: torch.Tensor,
                            dt: float) -> torch.Tensor:
         """q_phys_{t+1} from the joint-limited q_t, the backward-difference velocity
-        (q_t - q_prev) / dt and u_t; same dtype as q_t."""
+        (q_t - q_prev) / dt and u_t; same dtype as q_t. float32 rows take the kernel in one call
+        (the predictor's per-transition path); anything else goes through ``integrate``."""
+        if (self.fast and q_t.dtype == torch.float32 and q_prev.dtype == torch.float32 and q_t.shape == q_prev.shape
+                and q_t.shape[-1] == self.n and fast.chain_kernel() is not None):
+            shape = q_t.shape
+            rows = q_t.detach().reshape(-1, self.n).contiguous()
+            prev = q_prev.detach().reshape(-1, self.n).contiguous()
+            u = torch.broadcast_to(u_t.detach().to(torch.float32), shape[:-1] + (2,)).reshape(-1, 2).contiguous()
+            out = torch.empty_like(rows)
+            fast.next_configuration(self._kernel_constants(), self.substeps, dt, rows, prev, u, out)
+            return out.reshape(shape)
         q_lim = torch.clamp(q_t.detach().to(torch.float64), self.lower, self.upper)
         qd = (q_t.detach().to(torch.float64) - q_prev.detach().to(torch.float64)) / dt
         return self.integrate(q_lim, qd, u_t, dt)[0].to(q_t.dtype)
