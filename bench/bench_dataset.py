@@ -15,8 +15,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
-from spirob_description import forward_kinematics  # noqa: E402
-from spirob_msgs_py.bags import read_bag_arrays  # noqa: E402
+from spirob_description import default_robot, forward_kinematics  # noqa: E402
+from spirob_predictor.evaluation.protocol import group_by_command, load_executions  # noqa: E402
 from spirob_sim.dataset import generate_dataset  # noqa: E402
 from spirob_sim.scenarios import load_scenario  # noqa: E402
 
@@ -24,14 +24,13 @@ SPREAD_TIMES_S = (1.0, 3.0, 5.0, 5.5)
 
 
 def tip_spread_mm(folder: Path) -> dict[str, list[float]]:
-    """RMS distance (mm) of the tip from its across-repeat mean, per test command and time."""
-    by_profile: dict[str, list[np.ndarray]] = {}
-    for bag in sorted((folder / "test").iterdir()):
-        profile = bag.name.split("_", 1)[1]
-        by_profile.setdefault(profile, []).append(forward_kinematics(read_bag_arrays(bag).q)[:, -1] * 1e3)
+    """RMS distance (mm) of the tip from its across-repeat mean, per test command and time
+    (repeats grouped by the evaluation protocol's group_by_command, as everywhere)."""
+    robot = default_robot()
+    groups = group_by_command(load_executions(folder / "test", robot, progress=False))
     out = {}
-    for profile, tips in by_profile.items():
-        tips = np.stack(tips)  # (R, T, 2)
+    for group in groups:
+        profile, tips = group.label, forward_kinematics(group.q, robot)[..., -1, :] * 1e3  # (R, T, 2)
         rms = np.sqrt(((tips - tips.mean(0)) ** 2).sum(-1).mean(0))
         out[profile] = [float(rms[int(round(t * 60))]) for t in SPREAD_TIMES_S] + [len(tips)]
     return out

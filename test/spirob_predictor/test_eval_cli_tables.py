@@ -40,7 +40,8 @@ def test_evaluate_writes_every_output(split, tmp_path):
     keys = {"shape_mm", "ee_mm", "es_mm", "spread_ratio", "m90_pct", "s90_pct"}
     for block in [metrics["mean"], *(c["metrics"] for c in metrics["commands"].values())]:
         assert set(block) == {"one_step", "1s", "2s", "5s"}
-        assert all(set(m) == keys for m in block.values())
+        assert set(block["one_step"]) == keys  # no floor for one-step queries
+        assert all(set(block[h]) == keys | {"floor_es_mm", "es_to_floor"} for h in ("1s", "2s", "5s"))
     curl = metrics["commands"]["curl"]
     assert curl["n_repeats"] == 3 and curl["executions"] == ["curl_r00", "curl_r01", "curl_r02"]
     mean_es = np.mean([c["metrics"]["5s"]["es_mm"] for c in metrics["commands"].values()])
@@ -100,7 +101,11 @@ def test_tables_put_ours_next_to_the_papers(split, tmp_path):
     flow = json.loads((results / "flow_actuation_disturbance" / "metrics.json").read_text())["mean"]
     assert f"| Actuation disturbances | Flow | ours | {flow['one_step']['shape_mm']:.3f} |" in text
     assert "|  |  | paper | 0.103 | 0.068 |" in text  # Table II, Flow, actuation
-    assert "|  |  | paper | 8.785 | 13.438 | 9.290 | 1.119 | 70.3 | 79.0 |" in text  # Table III
+    assert "|  |  | paper | 8.785 | 13.438 | 9.290 |  |  | 1.119 | 70.3 | 79.0 |" in text  # Table III
+    five = flow["5s"]  # Table III: the floor and the ratio beside the model's ES
+    assert (f"| Actuation disturbances | Flow | ours | {five['shape_mm']:.3f} | {five['ee_mm']:.3f} | "
+            f"{five['es_mm']:.3f} | {five['floor_es_mm']:.3f} | {five['es_to_floor']:.2f} |") in text
+    assert "| Shape (mm) | ES (mm) | Floor (mm) | ES / floor | D | S90 (%) |" in text  # Table IV
     assert "| Internal friction variation | Flow | ours | not run |" in text
     assert "| Actuation disturbances | Without physics | ours |" in text  # Table IV
     assert "|  | CVAE | ours (this machine) | 2.21 | 17.50 | 12.250 | 1.500 |" not in text  # friction only

@@ -46,3 +46,19 @@ def test_motion_distance_uses_the_observed_start_and_gradients_are_finite():
     total, _ = GeometricLoss({"body": 1, "ee": 1, "terminal": 1, "motion": 1}, 1, 1, 0.1)(pred2, obs, start)
     total.backward()
     assert torch.isfinite(pred2.grad).all() and pred2.grad.abs().sum() > 0
+
+
+def test_training_loss_and_evaluation_energy_score_agree_on_random_ensembles():
+    """One Energy Score: the differentiable loss (torch, body distance) and the evaluation's
+    energy_score_mm (numpy, float64) agree to 1e-6 mm on random ensembles of every shape."""
+    import numpy as np
+
+    from spirob_predictor.evaluation.metrics import energy_score_mm
+
+    rng = np.random.default_rng(3)
+    for k, h in ((2, 1), (5, 7), (16, 30)):
+        pred = 0.02 * rng.standard_normal((k, h, 23, 2))  # metres, ~20 mm apart
+        obs = 0.02 * rng.standard_normal((h, 23, 2))
+        loss_mm = 1e3 * float(fair_energy_score(torch.as_tensor(pred)[:, None], torch.as_tensor(obs)[None],
+                                                body_distance)[0])
+        assert abs(loss_mm - energy_score_mm(pred, obs[None])) < 1e-6

@@ -271,7 +271,7 @@ def test_validation_is_the_test_protocol_on_dev(tmp_path):
     cfg = ExperimentConfig.load(TINY)
     cfg.train.val_horizon, cfg.train.val_starts = 40, 2
     trainer = Trainer(cfg, data, tmp_path / "flow.pt", progress=False, log=lambda m: None)
-    assert [tuple(q.shape[:2]) for q, _ in trainer.dev_groups] == [(2, 60)]
+    assert [tuple(g.q.shape[:2]) for g in trainer.dev_groups] == [(2, 60)]
     trainer.model.eval()
     dev = trainer.validate()
     assert set(dev) == {"es_mm", "spread_ratio"}  # 40 steps: no 1-s or 2-s prefix

@@ -156,8 +156,9 @@ class TrainConfig:
         val_starts, val_horizon, val_samples, val_sample_steps: the dev-split validation, which
             selects the best checkpoint: the test protocol on the dev split, i.e. per dev
             command group, val_samples rollouts of val_horizon transitions from the repeats'
-            mean history at val_starts evenly spaced start indices (the first at L), scored by
-            the fair body Energy Score (mm) against every dev repeat.
+            mean history at val_starts evenly spaced start indices (the first at the test
+            protocol's common start, max(L, 0.5 s)), scored by spirob-evaluate's Energy Score
+            (``evaluation.protocol.score_rollout``) against every dev repeat.
         val_every: stage-1 epochs between validations (the last stage-1 epoch and every
             stage-2 epoch are always validated).
         debug_steps: with --debug, optimiser steps per epoch (and one epoch per stage).

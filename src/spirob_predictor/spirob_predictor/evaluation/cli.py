@@ -4,7 +4,9 @@
         [--samples 64 --steps 40 --solver euler --seed 0 --truncate] [--physics]
 
 Writes metrics.json (per command and averaged, per horizon: shape_mm, ee_mm, es_mm,
-spread_ratio, m90_pct, s90_pct), table.md, ensembles_<command>.npz (predicted [K,H,23,2],
+spread_ratio, m90_pct, s90_pct; for the recursive horizons also the split's floor
+``floor_es_mm`` and ``es_to_floor``, see ``evaluation.floor``; ``test_split``: the split and
+the generator seed its dataset.yaml records), table.md, ensembles_<command>.npz (predicted [K,H,23,2],
 measured [N,H,23,2] link centres in m, t [H] s), fig_one_step_<command>.png (Fig. 4),
 fig_rollout_<command>.png (Fig. 5) and command.txt. ``--physics`` evaluates the checkpoint's
 fitted physics reference as a deterministic forecaster (K copies of one rollout).
@@ -12,6 +14,7 @@ fitted physics reference as a deterministic forecaster (K copies of one rollout)
 from __future__ import annotations
 
 import argparse
+import hashlib
 import inspect
 import json
 import shlex
@@ -22,9 +25,11 @@ from typing import Callable, Sequence
 
 import numpy as np
 import torch
+import yaml
 
 from spirob_description import RobotDescription, forward_kinematics
 
+from .floor import attach_floor
 from .plots import plot_one_step, plot_rollout
 from .protocol import (ForecasterLike, GroupEvaluation, ProtocolConfig, evaluate_forecaster, group_by_command,
                        horizon_name, horizon_steps, load_executions)
@@ -115,11 +120,38 @@ def measure_timing(forecaster: ForecasterLike, group, config: ProtocolConfig, ro
             "device": "cpu", "torch_threads": torch.get_num_threads()}
 
 
+def test_split_record(split: Path) -> dict:
+    """Which split the numbers are on: its folder, the dataset's scenario and generator seed
+    (from the dataset.yaml that spirob-dataset writes beside robot.yaml; None where absent,
+    e.g. recorded sessions) and the execution count. Why: final numbers must be on a split
+    whose generator seed training and selection never saw, and the reader must see which."""
+    record: dict = {"folder": str(split), "split": split.name, "generator_seed": None, "scenario": None,
+                    "n_executions": sum(1 for p in split.iterdir() if (p / "metadata.yaml").is_file())}
+    meta = split.parent / "dataset.yaml"
+    if meta.is_file():
+        try:
+            info = yaml.safe_load(meta.read_text()) or {}
+        except yaml.YAMLError as exc:
+            raise UsageError(f"{meta} is not valid YAML: {exc}") from exc
+        record["generator_seed"] = info.get("seed")
+        record["scenario"] = (info.get("scenario") or {}).get("name")
+    return record
+
+
+def file_sha256(path: str | Path) -> str | None:
+    """Short content hash of a checkpoint: a shipped file is retrained in place, its path alone
+    does not say which weights were scored."""
+    p = Path(path)
+    return hashlib.sha256(p.read_bytes()).hexdigest()[:16] if p.is_file() else None
+
+
 def _metrics_json(args, forecaster: ForecasterLike, results: list[GroupEvaluation], mean: dict,
                   config: ProtocolConfig, timing: dict) -> dict:
-    return {
+    metrics = {
         "name": Path(args.out).name, "model": "physics" if args.physics else getattr(forecaster, "model_type", "?"),
-        "checkpoint": str(args.checkpoint), "physics_reference": bool(args.physics), "data": str(args.data),
+        "checkpoint": str(args.checkpoint), "checkpoint_sha256": file_sha256(args.checkpoint),
+        "physics_reference": bool(args.physics), "data": str(args.data),
+        "test_split": test_split_record(Path(args.data)),
         "n_samples": config.n_samples, "steps": args.steps, "solver": args.solver, "truncate": bool(args.truncate),
         "seed": config.seed, "dt": float(forecaster.dt), "history_length": int(forecaster.history_length),
         "cov_reg_mm": config.cov_reg_mm, "rmse_per_repeat": config.rmse_per_repeat,
@@ -137,6 +169,7 @@ def _metrics_json(args, forecaster: ForecasterLike, results: list[GroupEvaluatio
         "mean": {h: m.to_dict() for h, m in mean.items()},
         "timing": timing,
     }
+    return attach_floor(metrics, {r.group.label: r.floor_es_mm for r in results})
 
 
 def _write_outputs(out: Path, args, forecaster: ForecasterLike, results: list[GroupEvaluation],
@@ -191,6 +224,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--align-commands", type=float, default=None, metavar="TOL_N",
                    help="recorded sessions: align repeats on their command onset and group commands "
                         "equal within TOL_N newtons (e.g. 0.1); default: exact equality (simulated data)")
+    p.add_argument("--threads", type=int, default=None, help="torch intra-op threads (default: torch's)")
     p.add_argument("--no-figures", action="store_true", help="metrics, tables and ensembles only")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
@@ -204,6 +238,10 @@ def run(argv: Sequence[str] | None = None,
     try:
         if args.align_commands is not None and not args.align_commands > 0:
             raise UsageError(f"--align-commands must be a positive tension tolerance (N), got {args.align_commands}")
+        if args.threads is not None:
+            if args.threads < 1:
+                raise UsageError(f"--threads must be >= 1, got {args.threads}")
+            torch.set_num_threads(args.threads)
         if args.samples < 2 or args.steps < 1 or args.queries < 1:
             raise UsageError(f"need --samples >= 2, --steps >= 1, --queries >= 1; got {args.samples}, "
                              f"{args.steps}, {args.queries}")
@@ -225,8 +263,8 @@ def run(argv: Sequence[str] | None = None,
             raise UsageError(f"the checkpoint's robot differs from the data's {robot_yaml}")
         try:
             executions = load_executions(data, forecaster.robot, progress=not args.no_progress)
-            groups = (group_by_command(executions) if args.align_commands is None else
-                      group_by_command(executions, atol=args.align_commands, align_onset_n=args.align_commands))
+            tol = args.align_commands  # None: simulated data, exact equality, no onset alignment
+            groups = group_by_command(executions, atol=1e-9 if tol is None else tol, align_onset_n=tol)
             torch.manual_seed(args.seed)
             results, mean = evaluate_forecaster(forecaster, groups, config, progress=not args.no_progress)
         except (ValueError, FileNotFoundError) as exc:
@@ -247,9 +285,11 @@ def run(argv: Sequence[str] | None = None,
     _write_outputs(out, args, forecaster, results, metrics)
     (out / "command.txt").write_text("spirob-evaluate " + shlex.join(argv) + "\n")
     five = mean[horizon_name(args.horizon)]
+    floor = metrics["mean"][horizon_name(args.horizon)]
+    ratio = f"{floor['es_to_floor']:.2f}x" if floor.get("es_to_floor") is not None else "n/a"
     print(f"{len(groups)} command(s), {len(executions)} executions: one-step ES "
           f"{mean['one_step'].es_mm:.3f} mm; {args.horizon:g}-s ES {five.es_mm:.3f} mm, D {five.spread_ratio:.3f}, "
-          f"S90 {five.s90_pct:.1f} % -> {out}")
+          f"S90 {five.s90_pct:.1f} %; floor {floor.get('floor_es_mm') or float('nan'):.3f} mm ({ratio}) -> {out}")
     return 0
 
 

@@ -30,6 +30,7 @@ from tqdm import tqdm
 
 from spirob_description import RobotDescription, forward_kinematics
 
+from .floor import leave_one_out_es_mm
 from .metrics import DEFAULT_COV_REG_MM, ForecastMetrics, forecast_metrics
 
 
@@ -286,13 +287,15 @@ class RolloutResult:
 
 @dataclass
 class GroupEvaluation:
-    """Everything evaluated for one command group."""
+    """Everything evaluated for one command group; ``floor_es_mm`` {horizon: mm} is the split's
+    floor on the same window (``floor.leave_one_out_es_mm``; NaN below three repeats)."""
 
     group: CommandGroup
     metrics: dict[str, ForecastMetrics]
     one_step: OneStepResult
     rollout: RolloutResult
     figure_query_positions: list[int] = field(default_factory=list)
+    floor_es_mm: dict[str, float] = field(default_factory=dict)
 
 
 def _history(q: np.ndarray, u: np.ndarray, s: int, length: int):
@@ -352,13 +355,23 @@ def one_step_queries(forecaster: ForecasterLike, group: CommandGroup, indices: n
         measured_q=q[:, idx + 1], current_q=q[:, idx], query_index=idx, query_time_s=group.t[idx])
 
 
-def recursive_forecast(forecaster: ForecasterLike, group: CommandGroup, horizon_steps: int,
-                       n_samples: int, start_index: int | None = None,
-                       generator: torch.Generator | None = None) -> RolloutResult:
-    """K trajectories from the repeats' mean history under the group's nominal commands."""
-    length = forecaster.history_length
-    s = length if start_index is None else start_index
-    q = group.q
+@dataclass(frozen=True)
+class RolloutWindow:
+    """What a recursive forecast from start s sees and is scored on: the repeats' mean history
+    q_hist [L, n] (q_{s-L+1..s}) and u_hist [L, 2] (u_{s-L..s-1}), the nominal commands
+    u_future [H, 2] (u_{s..s+H-1}) and every repeat's measured future measured_q [N, H, n]."""
+
+    q_hist: np.ndarray
+    u_hist: np.ndarray
+    u_future: np.ndarray
+    measured_q: np.ndarray
+    start_index: int
+
+
+def rollout_window(group: CommandGroup, start_index: int, history_length: int, horizon_steps: int) -> RolloutWindow:
+    """The window of one recursive forecast (the test protocol and the trainer's dev selection
+    both take theirs from here)."""
+    s, length, q = int(start_index), int(history_length), group.q
     n_steps = q.shape[1]
     if s < length:
         raise ValueError(f"rollout start {s} leaves no room for a history of {length} samples")
@@ -367,16 +380,24 @@ def recursive_forecast(forecaster: ForecasterLike, group: CommandGroup, horizon_
                          f"start {s} and a horizon of {horizon_steps} steps "
                          f"({horizon_steps * group.dt:.2f} s); shorten --horizon or the start")
     q_hist, u_hist = _history(q.mean(0), group.u, s, length)
-    u_future = group.u[s:s + horizon_steps]
+    return RolloutWindow(q_hist, u_hist, group.u[s:s + horizon_steps], q[:, s + 1:s + 1 + horizon_steps], s)
+
+
+def recursive_forecast(forecaster: ForecasterLike, group: CommandGroup, horizon_steps: int,
+                       n_samples: int, start_index: int | None = None,
+                       generator: torch.Generator | None = None) -> RolloutResult:
+    """K trajectories from the repeats' mean history under the group's nominal commands."""
+    length = forecaster.history_length
+    w = rollout_window(group, length if start_index is None else start_index, length, horizon_steps)
+    s = w.start_index
     as_t = lambda a: torch.as_tensor(a, dtype=torch.float32)  # noqa: E731
     tic = time.perf_counter()
     with torch.no_grad():
-        pred = forecaster.rollout(as_t(q_hist), as_t(u_hist), as_t(u_future), n_samples, generator=generator)
+        pred = forecaster.rollout(as_t(w.q_hist), as_t(w.u_hist), as_t(w.u_future), n_samples, generator=generator)
     seconds = time.perf_counter() - tic
-    pred = _to_numpy(pred, (n_samples, horizon_steps, q.shape[2]), "rollout")
-    return RolloutResult(predicted_q=pred, measured_q=q[:, s + 1:s + 1 + horizon_steps],
-                         t_s=group.t[s + 1:s + 1 + horizon_steps], q_hist=q_hist, start_index=s,
-                         seconds=seconds)
+    pred = _to_numpy(pred, (n_samples, horizon_steps, w.measured_q.shape[2]), "rollout")
+    return RolloutResult(predicted_q=pred, measured_q=w.measured_q, t_s=group.t[s + 1:s + 1 + horizon_steps],
+                         q_hist=w.q_hist, start_index=s, seconds=seconds)
 
 
 def one_step_metrics(result: OneStepResult, robot: RobotDescription, cov_reg_mm: float,
@@ -393,8 +414,16 @@ def one_step_metrics(result: OneStepResult, robot: RobotDescription, cov_reg_mm:
 def rollout_metrics(result: RolloutResult, robot: RobotDescription, dt: float, horizons_s: Sequence[float],
                     cov_reg_mm: float, rmse_per_repeat: bool = False) -> dict[str, ForecastMetrics]:
     """Metrics of the leading round(h / dt) steps of the rollout, for each horizon h."""
-    pred = forward_kinematics(result.predicted_q, robot)
-    meas = forward_kinematics(result.measured_q, robot)
+    return score_rollout(result.predicted_q, result.measured_q, robot, dt, horizons_s, cov_reg_mm, rmse_per_repeat)
+
+
+def score_rollout(predicted_q, measured_q, robot: RobotDescription, dt: float, horizons_s: Sequence[float],
+                  cov_reg_mm: float = DEFAULT_COV_REG_MM, rmse_per_repeat: bool = False) -> dict[str, ForecastMetrics]:
+    """Table I metrics of predicted_q [K, H, n] against measured_q [N, H, n] (rad) over the
+    leading round(h / dt) steps, per horizon h (keyed ``horizon_name``): the one scoring of a
+    recursive forecast, for the test protocol and the trainer's dev selection alike."""
+    pred = forward_kinematics(np.asarray(predicted_q, np.float64), robot)
+    meas = forward_kinematics(np.asarray(measured_q, np.float64), robot)
     out = {}
     for h in horizons_s:
         steps = min(pred.shape[1], max(1, int(round(h / dt))))
@@ -421,10 +450,12 @@ def evaluate_group(forecaster: ForecasterLike, group: CommandGroup, config: Prot
     start = config.start_index if config.start_index is not None else first
     roll = recursive_forecast(forecaster, group, steps, config.n_samples, start, generator)
     metrics = {"one_step": one_step_metrics(one, forecaster.robot, config.cov_reg_mm, config.rmse_per_repeat)}
-    metrics.update(rollout_metrics(roll, forecaster.robot, dt, [*config.prefix_horizons_s, config.horizon_s],
-                                   config.cov_reg_mm, config.rmse_per_repeat))
+    horizons = [*config.prefix_horizons_s, config.horizon_s]
+    metrics.update(rollout_metrics(roll, forecaster.robot, dt, horizons, config.cov_reg_mm, config.rmse_per_repeat))
+    floor = leave_one_out_es_mm(forward_kinematics(roll.measured_q, forecaster.robot),
+                                {horizon_name(h): horizon_steps(dt, h) for h in horizons})
     shown = np.unique(np.linspace(0, len(indices) - 1, min(config.figure_queries, len(indices))).round().astype(int))
-    return GroupEvaluation(group, metrics, one, roll, shown.tolist())
+    return GroupEvaluation(group, metrics, one, roll, shown.tolist(), floor)
 
 
 def evaluate_forecaster(forecaster: ForecasterLike, groups: Sequence[CommandGroup], config: ProtocolConfig,

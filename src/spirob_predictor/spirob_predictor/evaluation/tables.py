@@ -1,12 +1,18 @@
 """The paper's Tables II-VI from results/<variant>_<scenario>/ folders, paper numbers beside ours.
 
 A result folder is named ``<variant>_<scenario>`` (e.g. ``flow_friction_variation``,
-``flow_short_history_actuation_disturbance``), holds the ``metrics.json`` that
+``flow_short_history_actuation_disturbance``), or ``heldout_<variant>_<scenario>`` for a
+scenario's held-out test split (a generator seed that training and selection never saw:
+its own table), holds the ``metrics.json`` that
 ``spirob-evaluate`` writes and optionally a ``timing.json`` (Table V) with the keys of
 ``TIMING_KEYS``, written by training (``n_params``, ``training_min``) and by the bench
 (``next_step_ms``, ``rollout_5s_s``); missing timing falls back to what spirob-evaluate
 measured itself (``metrics.json["timing"]``). A folder may override its parsed name with
 ``"variant"`` / ``"scenario"`` keys in metrics.json.
+
+Every table with a recursive horizon has the split's floor (``evaluation.floor``: the ES
+of the test repeats scored against each other) and each model's ES over it; the one-step table
+has none (the floor is not defined for one-step queries).
 
 ``spirob-tables --results results --out results/README-tables.md`` writes the Markdown
 tables, ``tables.json`` (the same numbers) and ``fig_fans_side_by_side.png``.
@@ -36,10 +42,16 @@ VARIANTS: dict[str, str] = {
     "flow": "Flow",
     "flow_short_history": "Short history",
     "flow_no_physics": "Without physics",
+    "flow_online": "Online Flow (shipped, its own sampling)",
+    "flow_online_steps40": "Online Flow, 40 Euler steps",
     "physics": "Physics reference (deterministic)",
 }
+#: Folder prefix of results on a held-out test split.
+HELDOUT_PREFIX = "heldout_"
 MODELS = ("cvae", "diffusion", "flow")
 ABLATIONS = ("flow_short_history", "flow_no_physics", "flow")
+#: Rows of the held-out table, in order.
+HELDOUT_VARIANTS = ("flow_online", "flow_online_steps40", *MODELS, "flow_short_history", "flow_no_physics", "physics")
 #: timing.json keys: parameter count, training wall minutes, next-step latency for 64 states
 #: (ms), 5-s ensemble (64 x 300) wall seconds; optional: device, solver, steps, n_samples,
 #: horizon_steps (free-form, shown in a note).
@@ -80,7 +92,9 @@ PAPER_PHYSICAL = {  # Table VI, per test input 1, 2: marker RMSE, ES, D, M90, S9
 
 
 def parse_result_name(name: str) -> tuple[str, str] | None:
-    """'flow_no_physics_friction_variation' -> ('flow_no_physics', 'friction_variation')."""
+    """'flow_no_physics_friction_variation' -> ('flow_no_physics', 'friction_variation');
+    a ``heldout_`` prefix is ignored here (``collect_results`` selects on it)."""
+    name = name.removeprefix(HELDOUT_PREFIX)
     for scenario in SCENARIOS:
         if name.endswith("_" + scenario):
             variant = name[: -len(scenario) - 1]
@@ -103,13 +117,16 @@ class Result:
         return self.metrics.get("mean", {}).get(key, {})
 
 
-def collect_results(results_dir: str | Path) -> dict[tuple[str, str], Result]:
-    """Every <variant>_<scenario>/metrics.json under results_dir, keyed (variant, scenario)."""
+def collect_results(results_dir: str | Path, heldout: bool = False) -> dict[tuple[str, str], Result]:
+    """Every <variant>_<scenario>/metrics.json under results_dir (``heldout``: every
+    heldout_<variant>_<scenario>/), keyed (variant, scenario)."""
     root = Path(results_dir)
     if not root.is_dir():
         raise FileNotFoundError(f"results folder {root} does not exist")
     found: dict[tuple[str, str], Result] = {}
     for metrics_path in sorted(root.glob("*/metrics.json")):
+        if metrics_path.parent.name.startswith(HELDOUT_PREFIX) != heldout:
+            continue
         try:
             metrics = json.loads(metrics_path.read_text())
         except json.JSONDecodeError as exc:
@@ -145,8 +162,16 @@ def _table(header: Sequence[str], rows: list[list[str]]) -> str:
     return "\n".join([_row(header), _row(align), *map(_row, rows)])
 
 
-FIVE_S_KEYS = ("shape_mm", "ee_mm", "es_mm", "spread_ratio", "m90_pct", "s90_pct")
-FIVE_S_DIGITS = (3, 3, 3, 3, 1, 1)
+FIVE_S_KEYS = ("shape_mm", "ee_mm", "es_mm", "floor_es_mm", "es_to_floor", "spread_ratio", "m90_pct", "s90_pct")
+FIVE_S_DIGITS = (3, 3, 3, 3, 2, 3, 1, 1)
+FIVE_S_HEADER = ("Shape ↓ (mm)", "EE ↓ (mm)", "ES ↓ (mm)", "Floor (mm)", "ES / floor → 1", "D → 1",
+                 "M90 → 90 %", "S90 → 90 %")
+
+
+def _paper_cells(paper: Sequence[float], keys: Sequence[str], digits: Sequence[int]) -> list[str]:
+    """The paper's values in a row whose columns are ``keys``: the paper reports no floor."""
+    values = iter(paper)
+    return ["" if k in ("floor_es_mm", "es_to_floor") else _fmt(next(values), d) for k, d in zip(keys, digits)]
 
 
 def table_one_step(results: dict) -> str:
@@ -171,29 +196,47 @@ def table_five_s(results: dict, horizon: str = "5s") -> str:
             ours = results.get((variant, scenario))
             m = ours.horizon(horizon) if ours else {}
             cells = [_fmt(m.get(k), d) for k, d in zip(FIVE_S_KEYS, FIVE_S_DIGITS)] if ours else \
-                ["not run", *[""] * 5]
+                ["not run", *[""] * (len(FIVE_S_KEYS) - 1)]
             rows.append([SCENARIOS[scenario], VARIANTS[variant], "ours", *cells])
             paper = PAPER_FIVE_S[scenario].get(variant)
             if paper:
-                rows.append(["", "", "paper", *[_fmt(v, d) for v, d in zip(paper, FIVE_S_DIGITS)]])
-    return _table(["Scenario", "Model", "Source", "Shape ↓ (mm)", "EE ↓ (mm)", "ES ↓ (mm)", "D → 1",
-                   "M90 → 90 %", "S90 → 90 %"], rows)
+                rows.append(["", "", "paper", *_paper_cells(paper, FIVE_S_KEYS, FIVE_S_DIGITS)])
+    return _table(["Scenario", "Model", "Source", *FIVE_S_HEADER], rows)
+
+
+def table_heldout(results: dict, horizon: str = "5s") -> str:
+    """Table III's layout on the held-out test splits, with the split's generator seed."""
+    rows = []
+    for scenario in ("friction_variation", "actuation_disturbance"):
+        for variant in HELDOUT_VARIANTS:
+            ours = results.get((variant, scenario))
+            if ours is None:
+                continue
+            split = ours.metrics.get("test_split") or {}
+            m = ours.horizon(horizon)
+            steps = ours.metrics.get("steps") if variant != "physics" else "-"
+            rows.append([SCENARIOS[scenario], VARIANTS[variant], f"{split.get('generator_seed', 'n/a')}",
+                         f"{steps}", *[_fmt(m.get(k), d) for k, d in zip(FIVE_S_KEYS, FIVE_S_DIGITS)]])
+    if not rows:
+        return "No held-out results (results/heldout_<variant>_<scenario>/) found."
+    return _table(["Scenario", "Model", "Test generator seed", "Euler steps", *FIVE_S_HEADER], rows)
 
 
 def table_ablations(results: dict) -> str:
     """Table IV: 5-s Shape, ES, D, S90 of the conditioning ablations."""
-    keys, digits = ("shape_mm", "es_mm", "spread_ratio", "s90_pct"), (3, 3, 3, 1)
+    keys, digits = ("shape_mm", "es_mm", "floor_es_mm", "es_to_floor", "spread_ratio", "s90_pct"), (3, 3, 3, 2, 3, 1)
     rows = []
     for scenario in ("friction_variation", "actuation_disturbance"):
         for variant in ABLATIONS:
             ours = results.get((variant, scenario))
             m = ours.horizon("5s") if ours else {}
             label = "Full conditioning" if variant == "flow" else VARIANTS[variant]
-            cells = [_fmt(m.get(k), d) for k, d in zip(keys, digits)] if ours else ["not run", "", "", ""]
+            cells = [_fmt(m.get(k), d) for k, d in zip(keys, digits)] if ours else ["not run", *[""] * (len(keys) - 1)]
             rows.append([SCENARIOS[scenario], label, "ours", *cells])
             paper = PAPER_ABLATIONS[scenario][variant]
-            rows.append(["", "", "paper", *[_fmt(v, d) for v, d in zip(paper, digits)]])
-    return _table(["Scenario", "Variant", "Source", "Shape (mm)", "ES (mm)", "D", "S90 (%)"], rows)
+            rows.append(["", "", "paper", *_paper_cells(paper, keys, digits)])
+    return _table(["Scenario", "Variant", "Source", "Shape (mm)", "ES (mm)", "Floor (mm)", "ES / floor", "D",
+                   "S90 (%)"], rows)
 
 
 def table_timing(results: dict, scenario: str = "friction_variation") -> str:
@@ -214,7 +257,8 @@ def table_timing(results: dict, scenario: str = "friction_variation") -> str:
 
 def table_physical(results: dict) -> str:
     """Table VI: physical prediction per test input (commands in label order), 5-s horizon."""
-    keys, digits = ("shape_mm", "es_mm", "spread_ratio", "m90_pct", "s90_pct"), (2, 2, 3, 1, 1)
+    keys, digits = ("shape_mm", "es_mm", "floor_es_mm", "es_to_floor", "spread_ratio", "m90_pct", "s90_pct"), \
+        (2, 2, 2, 2, 3, 1, 1)
     rows = []
     for number in (1, 2):
         for variant in MODELS:
@@ -222,11 +266,12 @@ def table_physical(results: dict) -> str:
             commands = sorted(ours.metrics.get("commands", {})) if ours else []
             m = ours.metrics["commands"][commands[number - 1]]["metrics"].get("5s", {}) \
                 if len(commands) >= number else {}
-            cells = [_fmt(m.get(k), d) for k, d in zip(keys, digits)] if m else ["not run", "", "", "", ""]
+            cells = [_fmt(m.get(k), d) for k, d in zip(keys, digits)] if m else ["not run", *[""] * (len(keys) - 1)]
             label = f"{number} ({commands[number - 1]})" if len(commands) >= number else str(number)
             rows.append([label, VARIANTS[variant], "ours", *cells])
-            rows.append(["", "", "paper", *[_fmt(v, d) for v, d in zip(PAPER_PHYSICAL[number][variant], digits)]])
-    return _table(["Input", "Model", "Source", "RMSE (mm)", "ES (mm)", "D", "M90 (%)", "S90 (%)"], rows)
+            rows.append(["", "", "paper", *_paper_cells(PAPER_PHYSICAL[number][variant], keys, digits)])
+    return _table(["Input", "Model", "Source", "RMSE (mm)", "ES (mm)", "Floor (mm)", "ES / floor", "D", "M90 (%)",
+                   "S90 (%)"], rows)
 
 
 def single_result_markdown(metrics: dict, variant: str | None = None, scenario: str | None = None) -> str:
@@ -252,9 +297,10 @@ def single_result_markdown(metrics: dict, variant: str | None = None, scenario: 
         rows.append([h, "mean", "ours", *[_fmt(metrics["mean"][h].get(k), d) for k, d in zip(FIVE_S_KEYS, FIVE_S_DIGITS)]])
     paper5 = PAPER_FIVE_S.get(scenario or "", {}).get(variant or "")
     if paper5 and "5s" in horizons:
-        rows.append(["5s", "mean", "paper", *[_fmt(v, d) for v, d in zip(paper5, FIVE_S_DIGITS)]])
-    lines += [_table(["Horizon", "Command", "Source", "Shape ↓ (mm)", "EE ↓ (mm)", "ES ↓ (mm)", "D → 1",
-                      "M90 → 90 %", "S90 → 90 %"], rows), ""]
+        rows.append(["5s", "mean", "paper", *_paper_cells(paper5, FIVE_S_KEYS, FIVE_S_DIGITS)])
+    lines += [_table(["Horizon", "Command", "Source", *FIVE_S_HEADER], rows), "",
+              "Floor: each test repeat scored against the other repeats of its command (leave one out, same "
+              "window and Energy Score); ES / floor of the mean is the mean ES over the mean floor.", ""]
     return "\n".join(lines)
 
 
@@ -287,6 +333,7 @@ def side_by_side_figure(results: dict, out_path: Path) -> Path | None:
 def write_tables(results_dir: str | Path, out_path: str | Path, figure: bool = True) -> Path:
     """All tables into one Markdown file (+ tables.json beside it and the side-by-side figure)."""
     results = collect_results(results_dir)
+    heldout = collect_results(results_dir, heldout=True)
     out = Path(out_path)
     out.parent.mkdir(parents=True, exist_ok=True)
     found = ", ".join(f"{v}_{s}" for v, s in sorted(results)) or "none"
@@ -296,18 +343,28 @@ def write_tables(results_dir: str | Path, out_path: str | Path, figure: bool = T
              f"Results found: {found}.", "",
              "## Table II: one-step prediction from measured histories", "", table_one_step(results), "",
              "## Table III: five-second recursive prediction", "", table_five_s(results), "",
+             "Floor: the ES of each test repeat scored against the other repeats of its command (leave one out, "
+             "same 5-s window after the common history, same Energy Score): what a perfect model scores on the "
+             "split. ES / floor: the model's mean ES over the mean floor.", "",
              "## Table IV: five-second conditioning ablations", "", table_ablations(results), "",
              "## Table V: model size and computational cost (internal friction variation)", "",
              table_timing(results), "",
              "Ours: `timing.json` (training, bench) or, where absent, the timings spirob-evaluate measured.", ""]
     if any(s == "physical" for _, s in results):
         parts += ["## Table VI: physical motion prediction (5 s)", "", table_physical(results), ""]
+    if heldout:
+        parts += ["## Held-out test splits: five-second recursive prediction", "",
+                  "`results/heldout_<variant>_<scenario>/`: each scenario's test split from a generator seed that "
+                  "training and dev selection never saw (column 3).", "", table_heldout(heldout), ""]
     if figure:
         fig = side_by_side_figure(results, out.parent / "fig_fans_side_by_side.png")
         if fig is not None:
             parts += ["## Five-second fans side by side", "", f"![fans]({fig.name})", ""]
     out.write_text("\n".join(parts))
     summary = {f"{v}_{s}": {"mean": r.metrics.get("mean", {}), "timing": r.timing} for (v, s), r in results.items()}
+    summary.update({f"{HELDOUT_PREFIX}{v}_{s}": {"mean": r.metrics.get("mean", {}),
+                                                "test_split": r.metrics.get("test_split")}
+                    for (v, s), r in heldout.items()})
     (out.parent / "tables.json").write_text(json.dumps(summary, indent=2, sort_keys=True))
     return out
 

@@ -35,7 +35,11 @@ def terminal_distance(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
 def fair_energy_score(pred: torch.Tensor, obs: torch.Tensor,
                       distance: Callable[[torch.Tensor, torch.Tensor], torch.Tensor]) -> torch.Tensor:
     """Eq. 13 for pred [K, B, ...] and obs [B, ...] -> [B]:
-    mean_k d(P^k, P) - 1 / (2 K (K - 1)) sum_{k != l} d(P^k, P^l)."""
+    mean_k d(P^k, P) - 1 / (2 K (K - 1)) sum_{k != l} d(P^k, P^l).
+
+    The differentiable training loss. Selection and evaluation score with
+    ``evaluation.metrics.energy_score_mm`` (numpy, float64); with ``body_distance`` the two
+    agree to 1e-6 mm (test_predictor_losses)."""
     k = pred.shape[0]
     if k < 2:
         raise ValueError(f"the fair Energy Score needs K >= 2 samples, got {k}")
@@ -44,31 +48,6 @@ def fair_energy_score(pred: torch.Tensor, obs: torch.Tensor,
     off_diagonal = 1.0 - torch.eye(k, dtype=pair.dtype)
     spread = (pair * off_diagonal.reshape(k, k, *([1] * (pair.ndim - 2)))).sum((0, 1))
     return to_obs - spread / (2 * k * (k - 1))
-
-
-def _mean_pair_distance(x: torch.Tensor) -> torch.Tensor:
-    """(1 / (K (K - 1))) sum_{k != l} d_body(x^k, x^l) for x [K, B, ...] -> [B]."""
-    k = x.shape[0]
-    pair = body_distance(x[:, None], x[None, :])
-    off_diagonal = (1.0 - torch.eye(k, dtype=pair.dtype)).reshape(k, k, *([1] * (pair.ndim - 2)))
-    return (pair * off_diagonal).sum((0, 1)) / (k * (k - 1))
-
-
-def energy_score_repeats(pred: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
-    """Table I's ES with the body distance: the fair Energy Score of pred [K, B, ...] against
-    each of N measured repeats obs [N, B, ...], averaged over repeats -> [B]."""
-    if pred.shape[0] < 2:
-        raise ValueError(f"the fair Energy Score needs K >= 2 samples, got {pred.shape[0]}")
-    to_obs = body_distance(pred[:, None], obs[None]).mean((0, 1))
-    return to_obs - 0.5 * _mean_pair_distance(pred)
-
-
-def spread_ratio(pred: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
-    """Table I's D: mean pairwise body distance of pred [K, B, ...] over that of the N >= 2
-    repeats obs [N, B, ...] -> [B]."""
-    if obs.shape[0] < 2:
-        raise ValueError(f"the spread ratio needs N >= 2 repeats, got {obs.shape[0]}")
-    return _mean_pair_distance(pred) / _mean_pair_distance(obs)
 
 
 class GeometricLoss:

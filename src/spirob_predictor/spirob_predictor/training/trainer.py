@@ -25,12 +25,13 @@ from ..checkpoint import save_checkpoint
 from ..config import ConfigError, ExperimentConfig
 from ..data.dataset import TransitionSet, load_dataset
 from ..data.normalizer import Normalizer
+from ..evaluation import protocol
 from ..forecaster import recursive_rollout
 from ..models.transition import TransitionModel, count_parameters
 from ..physics.fit import fit_physics, rollout_rmse_mm
 from ..physics.reference import PhysicsParams, PhysicsReference, physics_identity
 from .distributed import DistContext
-from .losses import GeometricLoss, energy_score_repeats, spread_ratio
+from .losses import GeometricLoss
 
 
 @dataclass
@@ -48,21 +49,6 @@ def _seed(*parts: int) -> int:
 
 def _generator(*parts: int) -> torch.Generator:
     return torch.Generator().manual_seed(_seed(*parts))
-
-
-def command_groups(executions) -> list[tuple[torch.Tensor, torch.Tensor]]:
-    """Repeats of one nominal command (equal length, identical commands), as (q [N, T, n],
-    u [T, 2]) float32 tensors: the dev split's version of the test protocol's grouping."""
-    groups: list[list] = []
-    for ex in executions:
-        for g in groups:
-            if g[0].u.shape == ex.u.shape and np.allclose(g[0].u, ex.u, rtol=0.0, atol=1e-9):
-                g.append(ex)
-                break
-        else:
-            groups.append([ex])
-    return [(torch.as_tensor(np.stack([e.q for e in g]), dtype=torch.float32),
-             torch.as_tensor(g[0].u, dtype=torch.float32)) for g in groups]
 
 
 def state_path_for(out: Path) -> Path:
@@ -89,7 +75,8 @@ class Trainer:
         self.history_length = cfg.data.history_length(self.dt)
         self.train_set = TransitionSet(dataset.splits["train"], self.history_length, "train")
         self.dev_set = TransitionSet(dataset.splits["dev"], self.history_length, "dev")
-        self.dev_groups = command_groups(dataset.splits["dev"])
+        self.dev_groups = protocol.group_by_command(
+            [protocol.Execution(e.name, e.t, e.q, e.u) for e in dataset.splits["dev"]])
         self.mechanics = NominalMechanics.load(cfg.physics.mechanics)
         self.physics = PhysicsReference(self.robot, self.mechanics, substeps=cfg.physics.substeps,
                                         armature_kgm2=cfg.physics.armature_kgm2)
@@ -297,34 +284,44 @@ class Trainer:
 
     @torch.no_grad()
     def validate(self) -> dict:
-        """The test protocol on the dev split (the selection metric, ``es_mm``): per command
-        group, val_samples rollouts of val_horizon transitions from the repeats' mean history
-        at val_starts start indices, fair body Energy Score (mm) against every repeat; also
-        the ES of the 1-s and 2-s prefixes and the spread ratio D of the full window."""
+        """The test protocol on the dev split (the selection metric, ``es_mm``), through
+        ``evaluation.protocol``: its grouping of repeats, its windows (the repeats' mean history,
+        the first start at its common start max(L, 0.5 s)) and its scoring (``score_rollout``,
+        the Energy Score of spirob-evaluate). Per command group, val_samples rollouts of
+        val_horizon transitions from val_starts start indices (batched in one rollout); the ES
+        of the window and of its 1-s and 2-s prefixes and the window's spread ratio D, averaged
+        over starts, then equally over commands."""
         tc, length = self.cfg.train, self.history_length
         horizon = min(tc.val_horizon, 5) if self.debug else tc.val_horizon
         n_starts = 1 if self.debug else tc.val_starts
+        first = protocol.ProtocolConfig().common_start(length, self.dt)
         scores: dict[str, list[float]] = {}
-        for q_rep, u in self.dev_groups:
-            h = min(horizon, q_rep.shape[1] - 1 - length)
-            if h < 1:
+        for group in self.dev_groups:
+            first_g = min(first, group.q.shape[1] - 2)  # a short dev recording still gets a window from L
+            h = min(horizon, group.q.shape[1] - 1 - first_g)
+            if h < 1 or first_g < length:
                 continue
-            starts = torch.linspace(length, q_rep.shape[1] - 1 - h, n_starts).round().long().unique()
-            mean = q_rep.mean(0)
-            offsets = torch.arange(-length + 1, 1)
-            q_hist, u_hist = mean[starts[:, None] + offsets], u[starts[:, None] + offsets - 1]
-            u_future = u[starts[:, None] + torch.arange(h)]
-            q_pred = recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, tc.val_samples,
-                                       _generator(tc.seed, 424242), tc.val_sample_steps, self.cfg.sampling.solver,
-                                       self.cfg.sampling.truncate)
-            pred = forward_kinematics(q_pred, self.robot) * 1e3  # [K, S, H, n, 2]
-            obs = forward_kinematics(q_rep[:, starts[:, None] + 1 + torch.arange(h)], self.robot) * 1e3  # [N, S, H..]
-            for name, steps in (("es_1s_mm", round(1.0 / self.dt)), ("es_2s_mm", round(2.0 / self.dt)), ("es_mm", h)):
-                if steps <= h:
-                    p, o = pred[:, :, :steps], obs[:, :, :steps]
-                    scores.setdefault(name, []).append(float(energy_score_repeats(p, o).mean()))
-            if q_rep.shape[0] >= 2:  # a command recorded once has no measured spread
-                scores.setdefault("spread_ratio", []).append(float(spread_ratio(pred, obs).mean()))
+            starts = np.unique(np.linspace(first_g, group.q.shape[1] - 1 - h, n_starts).round().astype(int))
+            windows = [protocol.rollout_window(group, s, length, h) for s in starts]
+            stack = lambda key: torch.as_tensor(np.stack([getattr(w, key) for w in windows]),  # noqa: E731
+                                                dtype=torch.float32)
+            q_pred = recursive_rollout(self.model, self.physics, self.dt, stack("q_hist"), stack("u_hist"),
+                                       stack("u_future"), tc.val_samples, _generator(tc.seed, 424242),
+                                       tc.val_sample_steps, self.cfg.sampling.solver, self.cfg.sampling.truncate)
+            horizons = {key: steps * self.dt for steps, key in
+                        ((round(1.0 / self.dt), "es_1s_mm"), (round(2.0 / self.dt), "es_2s_mm"), (h, "es_mm"))
+                        if steps <= h}
+            per_start: dict[str, list[float]] = {}
+            for i, w in enumerate(windows):
+                m = protocol.score_rollout(q_pred[:, i].double().numpy(), w.measured_q, self.robot, self.dt,
+                                           list(horizons.values()))
+                for key, seconds in horizons.items():
+                    per_start.setdefault(key, []).append(m[protocol.horizon_name(seconds)].es_mm)
+                if w.measured_q.shape[0] >= 2:  # a command recorded once has no measured spread
+                    per_start.setdefault("spread_ratio", []).append(
+                        m[protocol.horizon_name(horizons["es_mm"])].spread_ratio)
+            for key, values in per_start.items():
+                scores.setdefault(key, []).append(float(np.mean(values)))
         if not scores:
             raise ConfigError(f"dev split: no execution is longer than the history ({length}) plus one transition")
         return {name: float(np.mean(values)) for name, values in scores.items()}

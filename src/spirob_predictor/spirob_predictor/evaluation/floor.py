@@ -1,0 +1,161 @@
+"""The floor of a test split: the Energy Score that a perfect forecaster reaches.
+
+Why: no forecaster can beat the true distribution of what the robot does next, and the other
+repeats of a command are draws from it. Each repeat is scored against the OTHER repeats of its
+command as if they were the ensemble (leave one out: K = N - 1 samples, the same 5-s window
+after the common history, the same ``energy_score_mm``), and the N scores are averaged. The
+fair Energy Score with K samples is unbiased for the score of the distribution they were drawn
+from, so this is what a model that samples the true distribution would be expected to score
+on the split. A model's ``es_to_floor`` (its ES over the floor) says how far it is from there.
+
+The floor is defined for the recursive horizons only: a one-step query conditions on each
+repeat's own measured history, and the other repeats are not draws from that conditional.
+
+    python -m spirob_predictor.evaluation.floor results/<name> [results/<name> ...]
+
+adds the floor to result folders written before it existed, from their recorded test split,
+rollout start and horizons, and rewrites their ``table.md``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from .metrics import energy_score_mm
+
+#: The fewest repeats with a floor: leaving one out must leave the two samples a fair ES needs.
+MIN_REPEATS = 3
+#: The metrics.json keys written beside ``es_mm``.
+FLOOR_KEY, RATIO_KEY = "floor_es_mm", "es_to_floor"
+
+
+def leave_one_out_es_mm(measured, steps: Mapping[str, int]) -> dict[str, float]:
+    """The floor (mm) per horizon: measured [N, H, J, 2] link centres (m) of one command's
+    repeats over the scored window, ``steps`` {horizon name: leading steps scored}. NaN for
+    fewer than ``MIN_REPEATS`` repeats (no floor can be estimated)."""
+    m = np.asarray(measured, np.float64)
+    if m.ndim != 4 or m.shape[-1] != 2:
+        raise ValueError(f"measured must have shape [N, H, J, 2], got {m.shape}")
+    out: dict[str, float] = {}
+    for name, n_steps in steps.items():
+        if not 1 <= int(n_steps) <= m.shape[1]:
+            raise ValueError(f"horizon {name!r}: {n_steps} steps, the window holds {m.shape[1]}")
+        if m.shape[0] < MIN_REPEATS:
+            out[name] = math.nan
+            continue
+        window = m[:, :int(n_steps)]
+        scores = [energy_score_mm(np.delete(window, i, axis=0), window[i:i + 1]) for i in range(m.shape[0])]
+        out[name] = float(np.mean(scores))
+    return out
+
+
+def _ratio(es, floor) -> float | None:
+    ok = all(isinstance(v, (int, float)) and math.isfinite(v) for v in (es, floor))
+    return float(es) / float(floor) if ok and floor > 0 else None
+
+
+def _finite_or_none(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
+
+
+def attach_floor(metrics: dict, floors: Mapping[str, Mapping[str, float]]) -> dict:
+    """Write ``floor_es_mm`` and ``es_to_floor`` beside ``es_mm`` into a metrics.json dict, per
+    command (``floors`` {command: {horizon: mm}}) and in ``mean`` (the mean floor over the
+    commands that have one; the ratio is mean ES over mean floor, as the tables quote it).
+    Returns ``metrics`` (changed in place)."""
+    commands = metrics.get("commands", {})
+    unknown = sorted(set(floors) - set(commands))
+    if unknown:
+        raise ValueError(f"floor for commands {unknown} that the metrics do not hold ({sorted(commands)})")
+    horizons = sorted({h for f in floors.values() for h in f})
+    for label, per_h in floors.items():
+        for h, value in per_h.items():
+            cell = commands[label]["metrics"].get(h)
+            if cell is None:
+                raise ValueError(f"command {label!r} has no horizon {h!r} in the metrics")
+            cell[FLOOR_KEY] = _finite_or_none(value)
+            cell[RATIO_KEY] = _ratio(cell.get("es_mm"), value)
+    for h in horizons:
+        values = [floors[c][h] for c in floors if h in floors[c] and math.isfinite(floors[c][h])]
+        cell = metrics.get("mean", {}).get(h)
+        if cell is not None:
+            cell[FLOOR_KEY] = float(np.mean(values)) if values else None
+            cell[RATIO_KEY] = _ratio(cell.get("es_mm"), cell[FLOOR_KEY])
+    return metrics
+
+
+def floors_from_result(folder: str | Path, data: str | Path | None = None) -> dict[str, dict[str, float]]:
+    """The floor of each command of a spirob-evaluate result folder, recomputed from its test
+    split (``data``, default the folder's recorded ``data``) with the protocol's grouping, the
+    recorded rollout start and horizons. Refuses a split whose repeats differ from the ones the
+    metrics were computed on."""
+    from spirob_description import RobotDescription, forward_kinematics
+
+    from .protocol import group_by_command, load_executions
+
+    root = Path(folder)
+    path = root / "metrics.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{root}: no metrics.json")
+    metrics = json.loads(path.read_text())
+    steps = {h: int(s) for h, s in metrics.get("horizons", {}).items() if h != "one_step"}
+    if not steps:
+        raise ValueError(f"{path}: no recursive horizons recorded")
+    split = Path(data if data is not None else metrics["data"])
+    if not (split.parent / "robot.yaml").is_file():
+        raise FileNotFoundError(f"{split.parent}: no robot.yaml (the description the split was recorded with)")
+    robot = RobotDescription.load_yaml(split.parent / "robot.yaml")
+    groups = {g.label: g for g in group_by_command(load_executions(split, robot, progress=False))}
+    out = {}
+    for label, record in metrics.get("commands", {}).items():
+        group = groups.get(label)
+        names = [e.name for e in group.executions] if group else None
+        if names != record.get("executions"):
+            raise ValueError(f"{split}: command {label!r} holds {names}, the metrics were computed on "
+                             f"{record.get('executions')}")
+        start = int(round(record["rollout_start_s"] / group.dt))
+        window = group.q[:, start + 1:start + 1 + max(steps.values())]
+        out[label] = leave_one_out_es_mm(forward_kinematics(window, robot), steps)
+    return out
+
+
+def backfill(folder: str | Path) -> dict:
+    """Add the floor to one result folder's metrics.json and table.md; returns the metrics."""
+    from .tables import parse_result_name, single_result_markdown
+
+    root = Path(folder)
+    metrics = attach_floor(json.loads((root / "metrics.json").read_text()), floors_from_result(root))
+    (root / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    parsed = parse_result_name(root.name)
+    (root / "table.md").write_text(single_result_markdown(metrics, *(parsed or (None, None))))
+    return metrics
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m spirob_predictor.evaluation.floor",
+                                     description="add the leave-one-out floor to existing result folders")
+    parser.add_argument("folders", nargs="+", help="results/<name> folders written by spirob-evaluate")
+    args = parser.parse_args(argv)
+    failed = 0
+    for folder in args.folders:
+        try:
+            metrics = backfill(folder)
+        except (FileNotFoundError, ValueError, KeyError, json.JSONDecodeError) as exc:
+            print(f"floor: {folder}: {exc}", file=sys.stderr)
+            failed += 1
+            continue
+        cells = ", ".join(f"{h} floor {c.get(FLOOR_KEY) or float('nan'):.2f} mm (ES/floor "
+                          f"{c.get(RATIO_KEY) or float('nan'):.2f})"
+                          for h, c in metrics["mean"].items() if FLOOR_KEY in c)
+        print(f"{folder}: {cells}")
+    return 2 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

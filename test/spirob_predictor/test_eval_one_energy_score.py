@@ -1,0 +1,56 @@
+"""One Energy Score and one grouping: the trainer's dev selection is spirob-evaluate's protocol
+(grouping, window from the common 0.5-s history, scoring) on the dev split."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from spirob_description import default_robot
+from spirob_msgs_py.bags import write_execution_bag
+from spirob_predictor.config import ExperimentConfig, SamplingConfig
+from spirob_predictor.evaluation import protocol
+from spirob_predictor.forecaster import GenerativeForecaster
+from spirob_predictor.training.trainer import Trainer, _seed
+
+from conftest import synthetic_execution
+
+TINY = Path(__file__).resolve().parents[2] / "config" / "train" / "flow_tiny.yaml"
+
+
+def _dataset(root: Path) -> Path:
+    """Three dev repeats of one command (different measurement noise) and two train executions."""
+    root.mkdir(parents=True)
+    default_robot().save_yaml(root / "robot.yaml")
+    rng = np.random.default_rng(5)
+    for name, n_rep in (("train/a", 1), ("train/b", 1), ("dev/cmd", 3)):
+        t, q, u = synthetic_execution(rng, steps=90)
+        for r in range(n_rep):
+            write_execution_bag(root / f"{name}_r{r}", t, q + rng.normal(0, 5e-4, q.shape), u)
+    return root
+
+
+def test_dev_selection_scores_what_spirob_evaluate_scores(tmp_path):
+    data = _dataset(tmp_path / "data")
+    cfg = ExperimentConfig.load(TINY)
+    cfg.train.val_horizon, cfg.train.val_starts, cfg.train.val_samples = 40, 1, 8
+    trainer = Trainer(cfg, data, tmp_path / "flow.pt", progress=False, log=lambda m: None)
+    assert [(g.label, len(g.executions)) for g in trainer.dev_groups] == [("cmd", 3)]  # protocol's grouping
+    trainer.model.eval()
+    dev = trainer.validate()
+
+    # spirob-evaluate's path: its loader and grouping, a Forecaster, the 0.5-s common start, its scoring.
+    robot = default_robot()
+    group, = protocol.group_by_command(protocol.load_executions(data / "dev", robot, progress=False))
+    start = protocol.ProtocolConfig().common_start(trainer.history_length, trainer.dt)
+    assert start == 30 > trainer.history_length  # the test window, not one starting at L
+    sampling = SamplingConfig(steps=cfg.train.val_sample_steps, solver=cfg.sampling.solver,
+                              truncate=cfg.sampling.truncate)
+    forecaster = GenerativeForecaster(trainer.model, trainer.physics, trainer.dt, trainer.history_length, robot,
+                                      sampling)
+    roll = protocol.recursive_forecast(forecaster, group, 40, 8, start,
+                                       torch.Generator().manual_seed(_seed(cfg.train.seed, 424242)))
+    window = protocol.horizon_name(40 * trainer.dt)
+    metrics = protocol.rollout_metrics(roll, robot, trainer.dt, [40 * trainer.dt], 0.5)[window]
+    assert dev["es_mm"] == pytest.approx(metrics.es_mm, abs=1e-6)
+    assert dev["spread_ratio"] == pytest.approx(metrics.spread_ratio, abs=1e-6)
