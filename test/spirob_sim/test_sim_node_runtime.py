@@ -89,19 +89,21 @@ def test_pacer_drops_a_backlog_beyond_the_catch_up_limit_and_re_anchors():
 def test_pacer_catches_up_a_stall_and_stamps_follow_the_wall_clock_after_a_longer_one():
     """Issue 11: stamps of a sim that cannot keep up must not drift behind the wall clock."""
     dt = 1 / 60
-    pacer = StepPacer(dt, 1.0, max_steps_per_tick=SimNodeConfig().catch_up_steps(dt))
-    assert pacer.max_steps_per_tick == 30
+    pacer = SimNodeConfig().pacer(dt)
+    assert pacer.max_steps_per_tick == 30 and pacer.stamps_follow_wall
     pacer.due(1000.0)
     assert pacer.due(1000.0 + 0.4) == 24 and pacer.dropped == 0  # a 0.4-s stall: every step run
     assert pacer.stamp(1000.0, 24 * dt) == pytest.approx(1000.4)
     wall = 1000.0 + 2.4  # a 2-s stall: 0.5 s run, 1.5 s skipped
     assert pacer.due(wall) == 30 and pacer.skipped_s == pytest.approx(90 * dt)
+    assert pacer.report().startswith("behind real time: 1.500 s of simulation skipped since the last report (stamps")
+    assert pacer.report() == ""
     t = pacer.steps * dt
     assert pacer.stamp(1000.0, t) == pytest.approx(wall, abs=dt)  # on the wall clock, not 1.5 s behind
     for k in range(1, 61):  # and it stays there
         pacer.due(wall + k * dt + 1e-6)
     assert pacer.stamp(1000.0, pacer.steps * dt) == pytest.approx(wall + 1.0, abs=dt)
-    clock = StepPacer(dt, 1.0, max_steps_per_tick=30, stamps_follow_wall=False)  # /clock: time reached
+    clock = SimNodeConfig(publish_clock=True).pacer(dt)  # /clock: the time reached
     clock.due(0.0)
     clock.due(2.0)
     assert clock.stamp(0.0, clock.steps * dt) == pytest.approx(0.5) and clock.skipped_s == pytest.approx(1.5)
@@ -131,3 +133,12 @@ def test_sim_node_config_checks_and_camera_decimation():
                        ({"settle_s": float("inf")}, "inf"), ({"max_catch_up_s": 0.0}, "max_catch_up_s")):
         with pytest.raises(ValueError, match=shown):
             SimNodeConfig(**bad)
+
+
+def test_a_pacer_that_takes_over_the_counts_carries_on_from_them():
+    """A live real_time_factor change builds a new pacer with the old step and drop counts."""
+    dt = 1 / 60
+    pacer = SimNodeConfig(real_time_factor=2.0).pacer(dt)
+    pacer.steps, pacer.dropped = 600, 90
+    assert pacer.due(50.0) == 0 and pacer.due(50.0 + dt) == 2
+    assert pacer.stamp(0.0, pacer.steps * dt) == pytest.approx((602 + 90) * dt) and pacer.report() == ""

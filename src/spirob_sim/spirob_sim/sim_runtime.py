@@ -130,6 +130,7 @@ class StepPacer:
         self.dropped = 0  # steps skipped because ticks came too late
         self._origin_wall_s: float | None = None
         self._origin_steps = 0
+        self._reported_dropped = 0
 
     @property
     def tick_period_s(self) -> float:
@@ -146,13 +147,22 @@ class StepPacer:
         the wall clock (so they never drift behind it)."""
         return start_s + t_s + (self.skipped_s if self.stamps_follow_wall else 0.0)
 
+    def report(self) -> str:
+        """What was skipped since the last report ('' if nothing), for diagnostics."""
+        new, self._reported_dropped = self.dropped - self._reported_dropped, self.dropped
+        if not new:
+            return ""
+        after = ("stamps jumped by it to keep following the wall clock" if self.stamps_follow_wall
+                 else "/clock and stamps are the time reached, behind real time")
+        return f"behind real time: {new * self.dt_s:.3f} s of simulation skipped since the last report ({after})"
+
     def due(self, wall_s: float) -> int:
         """Steps to run now (and count as run). The first call starts the clock and runs none."""
         if self.real_time_factor == 0:
             self.steps += self.max_steps_per_tick
             return self.max_steps_per_tick
-        if self._origin_wall_s is None:
-            self._origin_wall_s = float(wall_s)
+        if self._origin_wall_s is None:  # (also a pacer that took over another's counts)
+            self._origin_wall_s, self._origin_steps, self._reported_dropped = float(wall_s), self.steps, self.dropped
             return 0
         target = self._origin_steps + math.floor(
             (wall_s - self._origin_wall_s) * self.real_time_factor / self.dt_s + 1e-9)
@@ -227,9 +237,11 @@ class SimNodeConfig:
             return float(self.settle_s)
         return max(scenario_settle_s, CURL_SETTLE_S) if self.initial_tensions else float(scenario_settle_s)
 
-    def catch_up_steps(self, dt_s: float) -> int:
-        """Most steps one tick may run: max_catch_up_s of simulated time (at least 1)."""
-        return max(1, int(round(self.max_catch_up_s / dt_s)))
+    def pacer(self, dt_s: float) -> StepPacer:
+        """The node's pacer: catch-up limit max_catch_up_s; stamps follow the wall clock unless
+        /clock is published (then the simulated time is the time base)."""
+        return StepPacer(dt_s, self.real_time_factor, max(1, int(round(self.max_catch_up_s / dt_s))),
+                         stamps_follow_wall=not self.publish_clock)
 
     def camera_every(self, sample_rate_hz: float) -> int:
         """Render every n-th step so that frames come at about camera_rate_hz."""
