@@ -103,6 +103,7 @@ def test_ensemble_round_trip(factory, transport):
     msg = c.encode_ensemble(1765830000.123456789, angles, times, factory=factory)
     ens = c.decode_ensemble(transport(msg, "std_msgs/msg/Float32MultiArray"))
     assert ens.stamp_s == pytest.approx(1765830000.123456789, abs=1e-9) and ens.frame_id == "spirob_base"
+    assert c.ensemble_stamp_s(msg) == ens.stamp_s
     np.testing.assert_array_equal(ens.angles, angles.astype(np.float32))
     np.testing.assert_allclose(ens.times, times, rtol=1e-15)
     np.testing.assert_allclose(ens.positions, forward_kinematics(angles.astype(np.float32).astype(float)), atol=1e-15)
@@ -131,7 +132,7 @@ def test_ensemble_cloud_view_round_trip():
     positions, angles, times = ensemble_case()
     msg = c.encode_ensemble_cloud(42.5, positions, angles, times, factory=c.ROSBAGS)
     ens = c.decode_ensemble(through_rclpy(msg, "sensor_msgs/msg/PointCloud2"))
-    assert ens.stamp_s == 42.5
+    assert ens.stamp_s == 42.5 == c.ensemble_stamp_s(msg)
     np.testing.assert_array_equal(ens.positions, positions.astype(np.float32))
     np.testing.assert_array_equal(ens.angles, angles.astype(np.float32))
 

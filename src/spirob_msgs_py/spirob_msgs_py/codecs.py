@@ -536,6 +536,16 @@ def encode_ensemble_cloud(stamp_s: float, positions: Any, angles: Any, times: An
     return _encode_cloud(stamp_s, frame_id, ENSEMBLE_LAYOUT, points, True, factory)
 
 
+def ensemble_stamp_s(msg: Any) -> float:
+    """The stamp of an ensemble message (either format) without decoding its data: what a
+    monitor needs to measure latency (receipt minus the newest joint state it is conditioned on)."""
+    if hasattr(msg, "fields"):
+        return stamp_to_seconds(msg.header.stamp)
+    if len(msg.layout.dim) != 3:
+        raise CodecError(f"ensemble layout must have dims (sample, step, joint), got {len(msg.layout.dim)} dims")
+    return _parse_step_label(msg.layout.dim[1].label)[0]
+
+
 def decode_ensemble(msg: Any, robot: Any = None) -> Ensemble:
     """prediction/ensemble -> Ensemble: a Float32MultiArray of angles (positions by forward
     kinematics of `robot`, default the shipped description) or the PointCloud2 view."""
