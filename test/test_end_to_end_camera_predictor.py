@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
-from sensor_msgs.msg import JointState, PointCloud2
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float32MultiArray
 
 from ros_helpers import NodeProcess, TestNode
 from spirob_msgs_py.bags import read_bag_arrays
@@ -75,7 +76,7 @@ def test_reconstructed_joint_states_feed_the_predictor(checkpoint_20hz):
             NodeProcess("predictor_node", predictor_params) as predictor, \
             NodeProcess("camera_node", {"rate_hz": 20.0}) as camera:
         reconstructed = test.collect(JointState, "joint_states", sensor_qos())
-        ensembles = test.collect(PointCloud2, "prediction/ensemble", ensemble_qos())
+        ensembles = test.collect(Float32MultiArray, "prediction/ensemble", ensemble_qos())
         diagnostics = test.collect(DiagnosticArray, "/diagnostics", 50)
         test.spin_until(lambda: test.node.count_subscribers("/spirob/camera/image_raw") > 0
                         and test.node.count_subscribers("/spirob/joint_states") > 1, 30.0,

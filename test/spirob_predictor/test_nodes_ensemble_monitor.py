@@ -3,7 +3,7 @@ while surviving a malformed one."""
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from ros_helpers import NodeProcess, TestNode
-from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Float32MultiArray
 
 from spirob_msgs_py.codecs import Ensemble, encode_ensemble
 from spirob_msgs_py.qos import ensemble_qos
@@ -36,9 +36,11 @@ def test_tip_regions_match_the_gaussian_90_percent_region():
 
 
 def test_monitor_node_reports_regions_and_survives_a_malformed_ensemble():
-    positions, angles, times = gaussian_ensemble(16, 0.02)
+    """Angle ensembles (Float32MultiArray) decoded into positions by forward kinematics."""
+    angles = np.random.default_rng(0).normal(scale=0.05, size=(16, 300, 23))
+    times = (np.arange(300) + 1) * DT
     with TestNode() as test:
-        pub = test.node.create_publisher(PointCloud2, "prediction/ensemble", ensemble_qos())
+        pub = test.node.create_publisher(Float32MultiArray, "prediction/ensemble", ensemble_qos())
         diagnostics = test.collect(DiagnosticArray, "/diagnostics", 50)
 
         def values():
@@ -50,8 +52,8 @@ def test_monitor_node_reports_regions_and_survives_a_malformed_ensemble():
 
         with NodeProcess("ensemble_monitor", {"report_times_s": [1.0, 5.0]}) as node:
             test.spin_until(lambda: pub.get_subscription_count() >= 1, 10.0, "the monitor's subscription", node)
-            pub.publish(encode_ensemble(12.5, positions, angles, times))
-            bad = encode_ensemble(12.6, positions, angles, times)
+            pub.publish(encode_ensemble(12.5, angles, times))
+            bad = encode_ensemble(12.6, angles, times)
             bad.data = bad.data[: len(bad.data) // 2]  # truncated payload
             pub.publish(bad)
             test.spin_until(lambda: values().get("received") == "1" and values().get("rejected") == "1", 10.0,

@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from sensor_msgs.msg import JointState, PointCloud2
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float32MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
@@ -44,7 +45,7 @@ class Harness:
         self.joint_pub = node.create_publisher(JointState, "joint_states", sensor_qos())
         self.command_pub = node.create_publisher(JointState, "tendon_command", command_qos())
         self.plan_pub = node.create_publisher(JointTrajectory, "tendon_command_plan", command_qos())
-        self.ensembles = test.collect(PointCloud2, "prediction/ensemble", ensemble_qos())
+        self.ensembles = test.collect(Float32MultiArray, "prediction/ensemble", ensemble_qos())
         self.markers = test.collect(MarkerArray, "prediction/markers", ensemble_qos())
         self.diagnostics = test.collect(DiagnosticArray, "/diagnostics", 50)
         rng = np.random.default_rng(1)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Float32MultiArray
 
 from ros_helpers import NodeProcess, TestNode
 from spirob_description import forward_kinematics
@@ -43,7 +43,7 @@ def test_replayed_execution_feeds_the_predictor(tiny_checkpoint):
     params = {"checkpoint": str(tiny_checkpoint), "K": K, "horizon_s": HORIZON_S, "period": 0.25, "seed": 0,
               "threads": 1}
     with NodeProcess("predictor_node", params) as predictor, TestNode("replay_check") as test:
-        ensembles = test.collect(PointCloud2, "prediction/ensemble", ensemble_qos())
+        ensembles = test.collect(Float32MultiArray, "prediction/ensemble", ensemble_qos())
         test.spin_until(lambda: test.node.count_subscribers("/spirob/joint_states") > 0, 30.0,
                         "the predictor's subscriptions", predictor)
         with NodeProcess("player_node", {"bag": str(BAG), "rate": 1.0, "start_delay_s": 0.5,

@@ -492,7 +492,7 @@ def _parse_step_label(label: str) -> tuple[float, float]:
     return stamp_s, dt
 
 
-def encode_ensemble(stamp_s: float, angles: Any, times: Any, *old_form: Any, factory: MessageFactory = RCLPY) -> Any:
+def encode_ensemble(stamp_s: float, angles: Any, times: Any, factory: MessageFactory = RCLPY) -> Any:
     """std_msgs/Float32MultiArray of the joint angles [K, H, n] (rad, C order).
 
     Layout: dim[0] 'sample' (size K, stride K H n), dim[1] 'step; stamp=<sec>.<nanosec>; dt=<s>'
@@ -501,8 +501,6 @@ def encode_ensemble(stamp_s: float, angles: Any, times: Any, *old_form: Any, fac
     time grid travel in the step label: step h is at stamp + (h + 1) dt. 4 bytes a value:
     K 64 x H 300 x n 23 = 1.77 MB. float32 keeps |angle| < 8 rad to 4.8e-7 rad (joint limits are
     +/- 0.52 rad: 3e-8 rad); the model samples in float32, so nothing is lost."""
-    if old_form:  # TEMPORARY (until predictor_node switches): (stamp, positions, angles, times, frame_id)
-        return encode_ensemble_cloud(stamp_s, angles, times, *old_form, factory=factory)
     angles = np.asarray(angles)
     times = np.asarray(times, dtype=np.float64)
     _check_ensemble_arrays(angles, times)

@@ -1,6 +1,7 @@
 """`ros2 run spirob_predictor ensemble_monitor`: an example consumer of `prediction/ensemble`.
 
-Decodes each ensemble with `spirob_msgs_py.codecs.decode_ensemble` (what any other node should
+Decodes each ensemble (std_msgs/Float32MultiArray of joint angles) with
+`spirob_msgs_py.codecs.decode_ensemble` into positions by forward kinematics (what any other node should
 do) and logs the tip's 90 % region a few horizon times ahead: the radius around the sample
 mean that holds 90 % of the samples, and the area of the Gaussian 90 % ellipse. A malformed
 message is counted and reported in diagnostics, never a crash.
@@ -15,7 +16,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Float32MultiArray
 
 from spirob_msgs_py import topics
 from spirob_msgs_py.node_main import spin_node
@@ -73,13 +74,13 @@ class EnsembleMonitor(Node):
         self.last_error = ""
         self.last_summary = ""
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
-        self.create_subscription(PointCloud2, topics.PREDICTION_ENSEMBLE, self.on_ensemble, ensemble_qos())
+        self.create_subscription(Float32MultiArray, topics.PREDICTION_ENSEMBLE, self.on_ensemble, ensemble_qos())
         self.create_timer(self._param("diagnostics_period_s", 1.0, "diagnostics period (s)"), self.on_diagnostics)
 
     def _param(self, name: str, default, description: str):
         return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
 
-    def on_ensemble(self, msg: PointCloud2) -> None:
+    def on_ensemble(self, msg: Float32MultiArray) -> None:
         try:
             ensemble = decode_ensemble(msg)
             regions = tip_regions(ensemble, self.report_times, self.level, self.link)

@@ -9,19 +9,31 @@ it waits for `ros2 lifecycle set predictor_node configure|activate|deactivate|cl
   `joint_states`, `tendon_command` and `tendon_command_plan`; a missing or corrupt checkpoint
   is FAILURE with the reason logged and in diagnostics, the node stays unconfigured;
 - activate starts the worker thread: every `period` seconds (steady clock) it samples K
-  trajectories and publishes `prediction/ensemble` (reliable; header stamp = the newest
-  configuration it was conditioned on) and `prediction/markers` (MarkerArray for RViz);
+  trajectories and publishes `prediction/ensemble` (std_msgs/Float32MultiArray of joint angles,
+  dims sample, step, joint, 1.77 MB for 64 x 300; reliable; its stamp = the newest
+  configuration it was conditioned on, carried in the step label: see
+  spirob_msgs_py.codecs.encode_ensemble) and `prediction/markers` (MarkerArray for RViz); with
+  `cloud_every` n > 0 also every n-th ensemble as `prediction/ensemble_cloud` (PointCloud2);
 - deactivate stops sampling and keeps the history (still subscribed); cleanup frees the model.
 The inputs feed spirob_predictor.online.OnlinePredictor (validation, rolling history on the
 checkpoint's interval with resampling, zero-order-hold commands, the plan over the horizon).
 The subscription callbacks never wait for sampling; every buffer is bounded.
+Stamps are compared on one time base: each stream's lag behind this node's clock (wall time,
+or /clock with use_sim_time) is measured, and an offset between the joint-state and command
+publishers' clocks beyond 0.1 s is applied to align them (diagnostics `clock`). Every change
+of state (predicting, not predicting and why, a history reset, an offset in use) is logged
+once, throttled. Inputs rejected, counted in diagnostics as `rejected_<reason>`:
+joint_states: non_finite, wrong_count, unknown_names, malformed (codec refusals),
+out_of_order, repeated_stamp; tendon_command: bad_command (malformed or non-finite),
+command_out_of_range (outside 0 to the description's tension_max_n, 40 N),
+command_out_of_order; tendon_command_plan: bad_plan, plan_out_of_range, plan_out_of_order.
 
 Parameters (PredictorNodeConfig; `ros2 param describe` lists them): period, K, steps, solver,
 marker_times_s, marker_paths and frame_id change live (at the next sampling cycle); the others
 are read at configure or once. A refused value is reported with its reason.
 Diagnostics on /diagnostics: lifecycle state, latency (receipt of the newest joint state ->
 ensemble published), publish rate, rejected inputs by reason, history state, resets,
-resampling, command age and plan. With autostart, a bad checkpoint or parameter is a clear
+resampling, command age and plan, the clock offset. With autostart, a bad checkpoint or parameter is a clear
 message and exit code 2.
 """
 from __future__ import annotations
@@ -40,6 +52,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Point
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState, PointCloud2
+from std_msgs.msg import Float32MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -47,7 +60,7 @@ from spirob_msgs_py import topics
 from spirob_msgs_py.node_main import spin_node
 from spirob_msgs_py.node_support import CONFIGURE, LIVE, NodeParameters, diagnostic_array, diagnostics_publisher, param
 from spirob_msgs_py.codecs import (BASE_FRAME, CodecError, decode_command_plan, decode_joint_state,
-                                   decode_tendon_command, encode_ensemble, seconds_to_stamp)
+                                   decode_tendon_command, encode_ensemble, encode_ensemble_cloud, seconds_to_stamp)
 from spirob_msgs_py.qos import command_qos, ensemble_qos, sensor_qos
 
 from ..checkpoint import CheckpointError, load_forecaster
@@ -110,6 +123,8 @@ class PredictorNodeConfig:
     marker_times_s: list = param([1.0, 2.5, 5.0], "horizon times of the mean bodies and tip regions (s)", when=LIVE)
     marker_paths: int = param(16, "sampled tip paths drawn in RViz", range=(0, 1024), when=LIVE)
     frame_id: str = param(BASE_FRAME, "frame of the ensemble and markers", when=LIVE)
+    cloud_every: int = param(0, "also publish prediction/ensemble_cloud (PointCloud2 for RViz, 14 MB at 64 x 300) "
+                             "with every n-th ensemble; 0 = never", range=(0, 1000), when=CONFIGURE)
     diagnostics_period_s: float = param(1.0, "diagnostics period (s)", range=(0.01, 3600.0))
     autostart: bool = param(True, "configure and activate at start (false: wait for `ros2 lifecycle set`)")
 
@@ -136,7 +151,7 @@ class PredictorNode(LifecycleNode):
         self.checkpoint = ""
         self.configure_error = ""
         self.subscriptions_: list = []
-        self.ensemble_pub = self.marker_pub = None
+        self.ensemble_pub = self.marker_pub = self.cloud_pub = None
         self.worker: threading.Thread | None = None
         self.stop_event = threading.Event()
         self.wake = threading.Event()
@@ -206,7 +221,10 @@ class PredictorNode(LifecycleNode):
         self.forecaster, self.core, self.checkpoint, self.configure_error = forecaster, core, path, ""
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.reset_statistics()
-        self.ensemble_pub = self.create_lifecycle_publisher(PointCloud2, topics.PREDICTION_ENSEMBLE, ensemble_qos())
+        self.ensemble_pub = self.create_lifecycle_publisher(Float32MultiArray, topics.PREDICTION_ENSEMBLE,
+                                                            ensemble_qos())
+        self.cloud_pub = (self.create_lifecycle_publisher(PointCloud2, topics.PREDICTION_ENSEMBLE_CLOUD, ensemble_qos())
+                          if cfg.cloud_every else None)
         self.marker_pub = self.create_lifecycle_publisher(MarkerArray, topics.PREDICTION_MARKERS, ensemble_qos())
         self.subscriptions_ = [
             self.create_subscription(JointState, topics.JOINT_STATES, self.on_joint_state, sensor_qos()),
@@ -250,10 +268,10 @@ class PredictorNode(LifecycleNode):
         self.stop()
         for sub in self.subscriptions_:
             self.destroy_subscription(sub)
-        for pub in (self.ensemble_pub, self.marker_pub):
+        for pub in (self.ensemble_pub, self.marker_pub, self.cloud_pub):
             if pub is not None:
                 self.destroy_lifecycle_publisher(pub)
-        self.subscriptions_, self.ensemble_pub, self.marker_pub = [], None, None
+        self.subscriptions_, self.ensemble_pub, self.marker_pub, self.cloud_pub = [], None, None, None
         self.core = self.forecaster = None
 
     def stop(self) -> None:
@@ -276,7 +294,7 @@ class PredictorNode(LifecycleNode):
         except CodecError as err:
             self.core.reject(rejection_reason(msg.name, self.core.joint_names, err))
             return
-        self.core.add_joint_state(sample.stamp_s, sample.position, received)
+        self.core.add_joint_state(sample.stamp_s, sample.position, received, self.clock_s())
 
     def on_command(self, msg: JointState) -> None:
         try:
@@ -284,7 +302,11 @@ class PredictorNode(LifecycleNode):
         except CodecError:
             self.core.reject("bad_command")
             return
-        self.core.add_command(stamp, tensions)
+        self.core.add_command(stamp, tensions, self.clock_s())  # out of range: rejected there, by reason
+
+    def clock_s(self) -> float:
+        """The node's clock (wall time, or /clock with use_sim_time): the time base of the stamps."""
+        return self.get_clock().now().nanoseconds * 1e-9
 
     def on_plan(self, msg: JointTrajectory) -> None:
         try:
@@ -311,12 +333,17 @@ class PredictorNode(LifecycleNode):
             due += cfg.period
             query = core.query()
             if query is None or query.stamp_s == self.last_stamp:
-                continue  # not ready, or nothing new since the last ensemble
+                # Not ready, or nothing new: look again after one input interval, not a whole
+                # period, so predicting resumes as soon as the inputs allow.
+                due = min(due, time.monotonic() + core.dt)
+                continue
             start = time.monotonic()
             try:
                 prediction = core.predict(query, self.generator)
-                ensemble = encode_ensemble(prediction.stamp_s, prediction.positions, prediction.angles,
-                                           prediction.times, cfg.frame_id)
+                ensemble = encode_ensemble(prediction.stamp_s, prediction.angles, prediction.times)
+                cloud = (encode_ensemble_cloud(prediction.stamp_s, prediction.positions, prediction.angles,
+                                               prediction.times, cfg.frame_id)
+                         if self.cloud_pub is not None and self.published % cfg.cloud_every == 0 else None)
                 markers = to_marker_array(marker_specs(prediction, cfg.marker_times_s, cfg.marker_paths),
                                           prediction.stamp_s, cfg.frame_id)
             except (PredictionError, CodecError, ValueError, RuntimeError) as err:
@@ -329,6 +356,8 @@ class PredictorNode(LifecycleNode):
             self.ensemble_pub.publish(ensemble)
             done = time.monotonic()
             self.marker_pub.publish(markers)
+            if cloud is not None:
+                self.cloud_pub.publish(cloud)
             self.last_stamp = query.stamp_s
             self.published += 1
             self.latencies_s.append(done - query.received_s)
@@ -352,7 +381,11 @@ class PredictorNode(LifecycleNode):
                                                    {"lifecycle_state": state, "ensembles_published": self.published}))
             return
         status = core.status()
-        values = {"lifecycle_state": state, "ensembles_published": self.published, "publish_rate_hz": f"{self.publish_rate_hz():.3f}",
+        for line in core.events(time.monotonic()):  # each state change once, throttled
+            self.get_logger().info(line) if line == "state: predicting" else self.get_logger().warning(line)
+        values = {"clock": status.clock, "clock_offset_s": f"{status.offset_s:.3f}",
+                  "history_length_s": f"{core.history.length * core.dt:.3f}", "tension_max_n": f"{core.tension_max_n:g}",
+                  "lifecycle_state": state, "ensembles_published": self.published, "publish_rate_hz": f"{self.publish_rate_hz():.3f}",
                   "history": status.history, "resampling": status.note, "accepted_joint_states": status.accepted,
                   "resets": sum(status.resets.values()), "last_reset": status.last_reset,
                   "commands_received": status.commands, "plan": status.plan,
@@ -374,6 +407,8 @@ class PredictorNode(LifecycleNode):
             level, message = DiagnosticStatus.WARN, f"{state}: not sampling (activate to predict); history {status.history}"
         elif status.waiting_for:
             level, message = DiagnosticStatus.WARN, f"not predicting: {status.waiting_for}"
+        elif status.offset_s:
+            level, message = DiagnosticStatus.WARN, f"predicting; clock offset between publishers: {status.clock}"
         elif status.rejected or status.resets:
             level, message = DiagnosticStatus.WARN, f"predicting; {sum(status.rejected.values())} input(s) rejected"
         else:
