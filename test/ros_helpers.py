@@ -4,7 +4,8 @@
   test's ROS env (conftest sets ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE); stop it with
   SIGINT and get its exit code and output.
 - `TestNode`: an rclpy context + node + executor owned by the test: wait for topics and
-  matched endpoints, collect messages.
+  matched endpoints, collect messages; call a node's parameter and lifecycle services as
+  `ros2 param set` and `ros2 lifecycle set` do.
 Import from any test as `from ros_helpers import NodeProcess, TestNode` (test/ is on sys.path
 through conftest.py).
 """
@@ -41,20 +42,27 @@ class NodeProcess:
         params: ROS parameters, written to a YAML file under `/**: ros__parameters`.
         namespace: node namespace (`-r __ns:=...`).
         extra_args: more arguments after `--ros-args`.
+        argv: instead of all the above, the exact arguments after the executable (a README
+            line as a lab user types it: nothing added).
+        stderr_apart: keep stderr in its own log (`errors()`), to check it for tracebacks.
     """
 
     def __init__(self, executable: str, params: dict[str, Any] | None = None, namespace: str = "/spirob",
-                 extra_args: list[str] | None = None, cwd: str | Path | None = None) -> None:
+                 extra_args: list[str] | None = None, cwd: str | Path | None = None,
+                 argv: list[str] | None = None, stderr_apart: bool = False) -> None:
         self._dir = tempfile.TemporaryDirectory(prefix=f"{executable}_")
         param_file = Path(self._dir.name) / "params.yaml"
         param_file.write_text(yaml.safe_dump({"/**": {"ros__parameters": params or {}}}))
         self.log_path = Path(self._dir.name) / "output.log"
+        self.err_path = Path(self._dir.name) / "stderr.log"
         self._final_output: str | None = None
+        self._final_errors: str | None = None
         self._log = self.log_path.open("w")
-        cmd = [str(BIN / executable), "--ros-args", "--params-file", str(param_file), "-r", f"__ns:={namespace}",
-               *(extra_args or [])]
-        self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT, env=ros_env(),
-                                     cwd=cwd)
+        self._err = self.err_path.open("w") if stderr_apart else None
+        if argv is None:
+            argv = ["--ros-args", "--params-file", str(param_file), "-r", f"__ns:={namespace}", *(extra_args or [])]
+        self.proc = subprocess.Popen([str(BIN / executable), *argv], stdout=self._log,
+                                     stderr=self._err if stderr_apart else subprocess.STDOUT, env=ros_env(), cwd=cwd)
 
     def output(self) -> str:
         """Everything the node printed so far (also after close())."""
@@ -62,6 +70,15 @@ class NodeProcess:
             return self._final_output
         self._log.flush()
         return self.log_path.read_text()
+
+    def errors(self) -> str:
+        """What the node wrote to stderr (with stderr_apart; else everything, as output())."""
+        if self._err is None:
+            return self.output()
+        if self._final_errors is not None:
+            return self._final_errors
+        self._err.flush()
+        return self.err_path.read_text()
 
     def running(self) -> bool:
         return self.proc.poll() is None
@@ -75,10 +92,10 @@ class NodeProcess:
             self.proc.wait()
             raise AssertionError(f"node did not exit within {timeout_s} s; output:\n{self.output()}") from None
 
-    def stop(self, timeout_s: float = 15.0) -> int:
-        """SIGINT (as Ctrl-C) and wait; returns the exit code (kills and fails if it hangs)."""
+    def stop(self, timeout_s: float = 15.0, signum: int = signal.SIGINT) -> int:
+        """SIGINT (as Ctrl-C; or `signum`) and wait; returns the exit code (kills and fails if it hangs)."""
         if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
+            self.proc.send_signal(signum)
         return self.wait(timeout_s)
 
     def close(self) -> None:
@@ -87,6 +104,9 @@ class NodeProcess:
             self.proc.wait()
         if self._final_output is None:
             self._final_output = self.output()
+        if self._err is not None and self._final_errors is None:
+            self._final_errors = self.errors()
+            self._err.close()
         self._log.close()
         self._dir.cleanup()
 
@@ -158,6 +178,63 @@ class TestNode:
         received: list = []
         self.node.create_subscription(msg_type, topic, received.append, qos)
         return received
+
+    def call(self, srv_type: type, service: str, request: Any, timeout_s: float = 10.0,
+             process: NodeProcess | None = None) -> Any:
+        """Call a service (as the ros2 CLI does) and return its response."""
+        client = self.node.create_client(srv_type, service)
+        try:
+            self.spin_until(client.service_is_ready, timeout_s, f"service {service}", process)
+            future = client.call_async(request)
+            self.spin_until(future.done, timeout_s, f"a response from {service}", process)
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def set_parameters(self, node: str, values: dict[str, Any], process: NodeProcess | None = None) -> list:
+        """`ros2 param set <node> <name> <value>` for each item (one request each, as the CLI
+        does): the SetParametersResults (successful, reason)."""
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        results = []
+        for name, value in values.items():
+            request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+            results += self.call(SetParameters, f"{node}/set_parameters", request, process=process).results
+        return results
+
+    def get_parameter(self, node: str, name: str, process: NodeProcess | None = None) -> Any:
+        """`ros2 param get`: the value (Python)."""
+        from rcl_interfaces.srv import GetParameters
+        from rclpy.parameter import parameter_value_to_python
+
+        response = self.call(GetParameters, f"{node}/get_parameters", GetParameters.Request(names=[name]),
+                             process=process)
+        return parameter_value_to_python(response.values[0])
+
+    def describe_parameters(self, node: str, names: list[str], process: NodeProcess | None = None) -> list:
+        """`ros2 param describe`: the ParameterDescriptors."""
+        from rcl_interfaces.srv import DescribeParameters
+
+        return self.call(DescribeParameters, f"{node}/describe_parameters", DescribeParameters.Request(names=names),
+                         process=process).descriptors
+
+    def lifecycle(self, node: str, transition: str, process: NodeProcess | None = None) -> bool:
+        """`ros2 lifecycle set <node> <transition>` through ChangeState; True if it succeeded."""
+        from lifecycle_msgs.msg import Transition
+        from lifecycle_msgs.srv import ChangeState
+
+        ids = {"configure": Transition.TRANSITION_CONFIGURE, "activate": Transition.TRANSITION_ACTIVATE,
+               "deactivate": Transition.TRANSITION_DEACTIVATE, "cleanup": Transition.TRANSITION_CLEANUP,
+               "shutdown": Transition.TRANSITION_UNCONFIGURED_SHUTDOWN}
+        request = ChangeState.Request(transition=Transition(id=ids[transition]))
+        return self.call(ChangeState, f"{node}/change_state", request, timeout_s=60.0, process=process).success
+
+    def lifecycle_state(self, node: str, process: NodeProcess | None = None) -> str:
+        """`ros2 lifecycle get <node>`: the state's label."""
+        from lifecycle_msgs.srv import GetState
+
+        return self.call(GetState, f"{node}/get_state", GetState.Request(), process=process).current_state.label
 
     def close(self) -> None:
         import rclpy

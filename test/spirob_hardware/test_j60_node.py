@@ -120,7 +120,7 @@ def in_process():
     overrides = [Parameter(k, value=v) for k, v in dict(
         channel=channel, loop_rate_hz=500.0, diagnostics_rate_hz=10.0, missed_reply_limit=25,
         can_timeout_ms=250).items()]
-    node = J60DriverNode(context=context, parameter_overrides=overrides)
+    node = J60DriverNode(context=context, namespace="/spirob", parameter_overrides=overrides)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     thread = threading.Thread(target=lambda: executor.spin(), daemon=True)
@@ -190,14 +190,21 @@ def test_configure_fails_without_motors_and_bad_parameters_are_refused():
     context = rclpy.Context()
     rclpy.init(context=context)
     try:
-        node = J60DriverNode(context=context, parameter_overrides=[
+        node = J60DriverNode(context=context, namespace="/spirob", parameter_overrides=[
             Parameter("channel", value=f"empty-{uuid.uuid4().hex[:6]}"),
             Parameter("reply_timeout_s", value=0.002)])
         node.trigger_configure()
         assert node._state_machine.current_state[1] == "unconfigured" and node.driver is None
         result = node.set_parameters([Parameter("loop_rate_hz", value=5000.0)])[0]
-        assert not result.successful and "500..1000" in result.reason
+        assert not result.successful and "loop_rate_hz out of range" in result.reason
+        result = node.set_parameters_atomically([Parameter("status_poll_hz", value=800.0),
+                                                 Parameter("loop_rate_hz", value=600)])
+        assert not result.successful and "must not exceed loop_rate_hz" in result.reason  # J60DriverConfig's check
+        assert node.get_parameter("status_poll_hz").value == 10.0  # nothing of a refused set is kept
+        result = node.set_parameters([Parameter("motor_ids", value=[1, 1])])[0]
+        assert not result.successful and "distinct" in result.reason
         assert node.set_parameters([Parameter("loop_rate_hz", value=600)])[0].successful
+        assert node.config_params.config.loop_rate_hz == 600.0
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)

@@ -44,8 +44,8 @@ def wait_for_command_subscription(test, node):
 def test_sim_node_publishes_joint_states_tendon_state_markers_and_camera_then_exits_0_on_sigint():
     with TestNode() as test:
         joints = test.collect(JointState, "joint_states", sensor_qos())
-        tendons = test.collect(JointState, "tendon_state", sensor_qos())
-        markers = test.collect(PointCloud2, "markers", sensor_qos())
+        tendons = test.collect(JointState, "sim/tendon_state", sensor_qos())
+        markers = test.collect(PointCloud2, "sim/markers", sensor_qos())
         images = test.collect(Image, "camera/image_raw", sensor_qos(10))
         with NodeProcess("sim_node", {"publish_camera": True, "camera_rate_hz": 20.0}) as node:
             test.spin_until(lambda: len(joints) >= 45 and len(images) >= 3 and len(markers) >= 10, TIMEOUT_S,
@@ -88,7 +88,7 @@ def test_sim_node_tendon_1_command_curls_toward_plus_y_and_publishes_clock():
     params = {"real_time_factor": 0.0, "publish_clock": True, "command_timeout_s": 1000.0}
     with TestNode() as test:
         joints = test.collect(JointState, "joint_states", sensor_qos())
-        tendons = test.collect(JointState, "tendon_state", sensor_qos())
+        tendons = test.collect(JointState, "sim/tendon_state", sensor_qos())
         clocks = test.collect(Clock, "/clock", 1000)
         command_pub = test.node.create_publisher(JointState, "tendon_command", command_qos())
         with NodeProcess("sim_node", params) as node:
@@ -116,7 +116,7 @@ def test_sim_node_starts_curled_under_initial_tensions_in_a_named_scenario():
               "command_timeout_s": 30.0}
     with TestNode() as test:
         joints = test.collect(JointState, "joint_states", sensor_qos())
-        tendons = test.collect(JointState, "tendon_state", sensor_qos())
+        tendons = test.collect(JointState, "sim/tendon_state", sensor_qos())
         with NodeProcess("sim_node", params) as node:
             test.spin_until(lambda: len(joints) >= 10 and len(tendons) >= 10, TIMEOUT_S, "10 joint and tendon states",
                             node)
@@ -131,7 +131,7 @@ def test_sim_node_stale_command_holds_then_decays_to_the_pretension_and_says_so(
     timeout_s, decay_s, tension = 0.3, 0.6, 3.0
     params = {"command_timeout_s": timeout_s, "decay_time_s": decay_s, "diagnostics_period_s": 0.1}
     with TestNode() as test:
-        tendons = test.collect(JointState, "tendon_state", sensor_qos())
+        tendons = test.collect(JointState, "sim/tendon_state", sensor_qos())
         diagnostics = test.collect(DiagnosticArray, "/diagnostics", 100)
         command_pub = test.node.create_publisher(JointState, "tendon_command", command_qos())
         with NodeProcess("sim_node", params) as node:
@@ -166,10 +166,15 @@ def test_sim_node_stale_command_holds_then_decays_to_the_pretension_and_says_so(
     assert commanded and all("no command for" not in seen[i][1] for i in commanded)
     # OK while fresh (unless this overloaded machine made the node lag behind real time: it says so)
     assert all(seen[i][0] == OK or seen[i][1].startswith("real-time factor") for i in commanded)
-    stale = [i for i, (_, _, v) in enumerate(seen)
-             if v["command_state"] in ("decaying", "pretension") and i > commanded[0]]
-    assert stale and all(seen[i][0] == WARN and "no command for" in seen[i][1] for i in stale)  # WARN when stale
-    assert all(float(seen[i][2]["command_age_s"]) > timeout_s for i in stale)
+    decaying = [i for i, (_, _, v) in enumerate(seen) if v["command_state"] == "decaying" and i > commanded[0]]
+    assert decaying and all(seen[i][0] == WARN and "no command for" in seen[i][1] for i in decaying)  # broke off
+    idle = [i for i, (_, _, v) in enumerate(seen) if v["command_state"] == "pretension" and i > commanded[0]]
+    assert idle and all(seen[i][1].startswith("idle at the pretension") for i in idle)  # then idle
+    assert all(seen[i][0] == OK or "real-time factor" in seen[i][1] for i in idle)
+    assert all(float(seen[i][2]["command_age_s"]) > timeout_s for i in decaying + idle)
+    before = [i for i in range(len(seen)) if i < commanded[0]]  # never commanded: idle, OK
+    assert all(seen[i][1].startswith("idle: no tendon_command yet") for i in before)
+    assert all(seen[i][0] == OK or "real-time factor" in seen[i][1] for i in before)
 
 
 def test_sim_node_rejects_bad_commands_with_a_diagnostic_and_keeps_running():
@@ -182,7 +187,7 @@ def test_sim_node_rejects_bad_commands_with_a_diagnostic_and_keeps_running():
     bad_commands["NaN"].effort[0] = float("nan")  # the encoder refuses NaN: put it in afterwards
     with TestNode() as test:
         joints = test.collect(JointState, "joint_states", sensor_qos())
-        tendons = test.collect(JointState, "tendon_state", sensor_qos())
+        tendons = test.collect(JointState, "sim/tendon_state", sensor_qos())
         diagnostics = test.collect(DiagnosticArray, "/diagnostics", 100)
         command_pub = test.node.create_publisher(JointState, "tendon_command", command_qos())
         # the shipped parameter file (real time): rejections are reported at once, not at the next period
@@ -210,3 +215,47 @@ def test_sim_node_rejects_bad_commands_with_a_diagnostic_and_keeps_running():
 def test_sim_node_refuses_bad_parameters_with_exit_code_2(params, shown):
     code, output = run_node("sim_node", params)
     assert code == 2 and shown in output, output
+
+
+def stamp_rate(joints, since_wall_s, wall_times) -> float:
+    """Simulated seconds per wall second of the joint states received after `since_wall_s`."""
+    pairs = [(w, stamp_to_seconds(m.header.stamp)) for w, m in zip(wall_times, joints) if w >= since_wall_s]
+    (w0, s0), (w1, s1) = pairs[0], pairs[-1]
+    return (s1 - s0) / (w1 - w0)
+
+
+def test_sim_node_parameters_described_set_live_or_refused_with_a_reason():
+    """As `ros2 param describe/set` would: real_time_factor applies live (the stamps slow down);
+    a string, an out-of-range value and a read-once parameter are refused with their reasons."""
+    import time
+
+    with TestNode() as test, NodeProcess("sim_node", {"diagnostics_period_s": 0.2}) as node:
+        joints, wall = [], []
+        test.node.create_subscription(JointState, "joint_states",
+                                      lambda m: (joints.append(m), wall.append(time.monotonic())), sensor_qos())
+        test.spin_until(lambda: len(joints) > 30, TIMEOUT_S, "joint states", node)
+        rtf, scenario = test.describe_parameters("/spirob/sim_node", ["real_time_factor", "scenario"], node)
+        assert rtf.description and not rtf.read_only and rtf.floating_point_range[0].to_value == 1000.0
+        assert "applies live" in rtf.additional_constraints
+        assert scenario.read_only and scenario.description.startswith("scenario name")
+        changed_at = time.monotonic()
+        [result] = test.set_parameters("/spirob/sim_node", {"real_time_factor": 0.25}, node)
+        assert result.successful, result.reason
+        test.spin_for(2.0)
+        slow = stamp_rate(joints, changed_at + 0.3, wall)
+        assert 0.1 < slow < 0.4, f"stamps advance {slow:.2f} s per wall second at real_time_factor 0.25"
+        refused = test.set_parameters("/spirob/sim_node", {"real_time_factor": "abc"}, node)
+        refused += test.set_parameters("/spirob/sim_node", {"real_time_factor": -1.0}, node)
+        refused += test.set_parameters("/spirob/sim_node", {"scenario": "friction_variation"}, node)
+        refused += test.set_parameters("/spirob/sim_node", {"camera_rate_hz": 120.0}, node)
+        assert not any(r.successful for r in refused)
+        reasons = [r.reason for r in refused]
+        assert "real_time_factor: expected a number, got 'abc'" in reasons[0]
+        assert "out of range" in reasons[1] and "read-only" in reasons[2] and "out of range" in reasons[3], reasons
+        assert test.get_parameter("/spirob/sim_node", "real_time_factor", node) == 0.25  # type and value kept
+        [result] = test.set_parameters("/spirob/sim_node", {"real_time_factor": 2}, node)  # an int is a number
+        assert result.successful, result.reason
+        diag = test.collect(DiagnosticArray, "/diagnostics", 20)
+        test.spin_until(lambda: any(v.get("real_time_factor_requested") == "2" for _, _, v in statuses(diag)),
+                        TIMEOUT_S, "diagnostics with the requested factor 2", node)
+        assert node.stop() == 0, node.output()

@@ -1,76 +1,89 @@
 """`ros2 run spirob_hardware j60_driver_node`: lifecycle shell around spirob_hardware.j60.
 
-Parameters are the fields of J60DriverConfig (defaults from the description's nominal
-mechanics) plus `diagnostics_rate_hz` and `emulate`. `emulate: true` starts the J60 emulator
-inside this process on the same `virtual` channel: python-can virtual buses connect only inside
-one process, so this is the stand-in for the motors wherever no CAN hardware exists.
+Starts in the namespace it is given (topics are relative). Parameters are the fields of
+J60DriverConfig (defaults from the description's nominal mechanics) plus `diagnostics_rate_hz`,
+`emulate` and `autostart`, each with a description and range (`ros2 param describe`). All are
+read at configure: a change is validated at once and refused while configured ("cleanup
+first"). `emulate: true` starts the J60 emulator inside this process on the same `virtual`
+channel: python-can virtual buses connect only inside one process, so this is the stand-in for
+the motors wherever no CAN hardware exists. `autostart` (default false: a real robot's motors
+are enabled only on request) configures and activates at start.
 """
 from __future__ import annotations
 
-import enum
-from dataclasses import fields
+import sys
+from dataclasses import dataclass
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 
 from spirob_msgs_py import codecs, qos, topics
+from spirob_msgs_py.node_main import spin_node
+from spirob_msgs_py.node_support import CONFIGURE, STARTUP, NodeParameters, diagnostics_publisher, param
 
 from .j60.config import J60DriverConfig
 from .j60.driver import CycleReport, J60Driver, J60DriverError
 from .j60.emulator import J60Emulator, MotorModelConfig
+from .j60.protocol import StatusLayout
 
-_CONFIG_FIELDS = [f.name for f in fields(J60DriverConfig) if f.name != "tendon_names"]
+#: J60DriverConfig's fields as parameters: description and range (J60DriverConfig checks the rest).
+CONFIG_PARAMETERS = {name: {"description": text, "when": CONFIGURE, **({"range": r} if r else {})}
+                     for name, text, r in [
+    ("interface", "python-can interface: virtual here, socketcan on the lab PC", None),
+    ("channel", "python-can channel (can0 on the lab PC)", None),
+    ("bitrate", "CAN bit rate (bit/s)", (10_000, 1_000_000)),
+    ("motor_ids", "CAN ids (0-15) of the motors pulling tendon_1, tendon_2", None),
+    ("directions", "+1 if positive motor torque pulls that tendon, -1 if the motor is mirrored", None),
+    ("winch_radius_m", "drum radius (m); torque = direction * tension * radius", (0.0, 1.0)),
+    ("pretension_n", "tension never goes below this (N): a slack tendon jumps off its pulleys", (0.0, 1000.0)),
+    ("tension_max_n", "tension limit (N); the tighter of this and torque_max_nm / winch_radius_m applies",
+     (0.0, 1000.0)),
+    ("torque_max_nm", "motor torque limit (N m)", (0.0, 40.0)),
+    ("loop_rate_hz", "request/reply cycles per second (both motors each cycle)", (500.0, 1000.0)),
+    ("reply_timeout_s", "how long a cycle waits for the replies (s)", (0.0, 0.05)),
+    ("missed_reply_limit", "consecutive missed replies of one motor that mean 'lost': fault", (1, 100_000)),
+    ("command_timeout_s", "a command older than this is stale -> ramp to the pretension (s)", (0.0, 3600.0)),
+    ("ramp_rate_n_per_s", "tension slope of ramps to the pretension (N/s)", (0.0, 10_000.0)),
+    ("can_timeout_ms", "the motors' own CAN watchdog (ms); 0 disables it", (0, 255)),
+    ("status_poll_hz", "GET_STATUS_WORD rate per motor (Hz)", (0.0, 1000.0)),
+    ("publish_rate_hz", "rate of tendon_state and tendon_command_applied (Hz)", (0.0, 1000.0)),
+]}
+CONFIG_PARAMETERS["status_layout"] = {"description": "where the status bits sit in the reply (protocol.StatusLayout)",
+                                      "when": CONFIGURE, "choices": tuple(s.value for s in StatusLayout)}
+CONFIG_PARAMETERS["motor_ids"]["item"] = CONFIG_PARAMETERS["directions"]["item"] = int
 
 
-def _param_value(value):
-    return value.value if isinstance(value, enum.Enum) else list(value) if isinstance(value, tuple) else value
+@dataclass(frozen=True)
+class J60NodeSettings:
+    """The node's own parameters beside J60DriverConfig."""
+
+    diagnostics_rate_hz: float = param(1.0, "diagnostics rate (Hz)", range=(0.01, 100.0), when=CONFIGURE)
+    emulate: bool = param(False, "start the J60 emulator in this process on the same virtual channel",
+                          when=CONFIGURE)
+    autostart: bool = param(False, "configure and activate at start (false: wait for `ros2 lifecycle set`)",
+                            when=STARTUP)
 
 
 class J60DriverNode(LifecycleNode):
     def __init__(self, **kwargs) -> None:
-        kwargs.setdefault("namespace", topics.NAMESPACE)
         super().__init__("j60_driver", **kwargs)
-        defaults = J60DriverConfig.from_mechanics()
-        # Dynamic typing: `loop_rate_hz: 500` (an int) must not be refused for a float default;
-        # J60DriverConfig checks every value and says what is wrong.
-        loose = ParameterDescriptor(dynamic_typing=True)
-        for name in _CONFIG_FIELDS:
-            self.declare_parameter(name, _param_value(getattr(defaults, name)), loose)
-        self.declare_parameter("diagnostics_rate_hz", 1.0)
-        self.declare_parameter("emulate", False)
-        self.add_on_set_parameters_callback(self.on_set_parameters)
+        configured = lambda: self.driver is not None  # noqa: E731
         self.driver: J60Driver | None = None
         self.emulator: J60Emulator | None = None
         self.applied_pub = self.state_pub = self.diagnostics_pub = None
         self.command_sub = self.diagnostics_timer = None
-
-    def read_config(self, overrides: dict | None = None) -> J60DriverConfig:
-        values = {n: self.get_parameter(n).value for n in _CONFIG_FIELDS}
-        values.update(overrides or {})
-        return J60DriverConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
-
-    def on_set_parameters(self, params) -> SetParametersResult:
-        if self.driver is not None:
-            return SetParametersResult(successful=False, reason="parameters are read at configure: cleanup first")
-        try:
-            self.read_config({p.name: p.value for p in params if p.name in _CONFIG_FIELDS})
-            for p in params:
-                if p.name == "diagnostics_rate_hz" and not p.value > 0:
-                    raise ValueError(f"diagnostics_rate_hz must be > 0, got {p.value}")
-        except (ValueError, TypeError) as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
-        return SetParametersResult(successful=True)
+        self.config_params = NodeParameters(self, J60DriverConfig, configured=configured,
+                                            defaults=J60DriverConfig.from_mechanics(), overrides=CONFIG_PARAMETERS)
+        self.settings = NodeParameters(self, J60NodeSettings, configured=configured)
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Open the bus (starting the emulator first if `emulate`), check both motors answer.
         SUCCESS -> inactive; FAILURE (bad parameters, no bus, a silent motor) -> unconfigured."""
         try:
-            config = self.read_config()
-            if self.get_parameter("emulate").value:
+            config = self.config_params.config
+            if self.settings.config.emulate:
                 models = {m: MotorModelConfig(winch_radius_m=config.winch_radius_m, pulling_direction=d)
                           for m, d in zip(config.motor_ids, config.directions)}
                 self.emulator = J60Emulator(config.channel, config.motor_ids, config.interface, models,
@@ -83,10 +96,10 @@ class J60DriverNode(LifecycleNode):
             return TransitionCallbackReturn.FAILURE
         self.applied_pub = self.create_lifecycle_publisher(JointState, topics.TENDON_COMMAND_APPLIED, qos.sensor_qos())
         self.state_pub = self.create_lifecycle_publisher(JointState, topics.TENDON_STATE, qos.sensor_qos())
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.sensor_qos(10))
+        self.diagnostics_pub = diagnostics_publisher(self)
         self.command_sub = self.create_subscription(JointState, topics.TENDON_COMMAND, self.on_tendon_command,
                                                     qos.command_qos())
-        self.diagnostics_timer = self.create_timer(1.0 / self.get_parameter("diagnostics_rate_hz").value,
+        self.diagnostics_timer = self.create_timer(1.0 / self.settings.config.diagnostics_rate_hz,
                                                    self.publish_diagnostics)
         self.get_logger().info(f"J60 motors {config.motor_ids} answer on {config.interface}:{config.channel}"
                                + (" (emulated)" if self.emulator else ""))
@@ -163,10 +176,12 @@ class J60DriverNode(LifecycleNode):
     def publish_diagnostics(self) -> None:
         if self.driver is None:
             return
-        hardware_id = f"{self.driver.config.interface}:{self.driver.config.channel}"
+        bus = f"{self.driver.config.interface}:{self.driver.config.channel}"
         msg = DiagnosticArray(status=[DiagnosticStatus(
-            level=bytes([r.level]), name=f"{self.get_name()}: {r.name}", message=r.message, hardware_id=hardware_id,
-            values=[KeyValue(key=k, value=v) for k, v in r.values.items()]) for r in self.driver.diagnostics()])
+            level=bytes([r.level]), name=f"{self.get_name()}: {r.name}", message=r.message,
+            hardware_id=self.get_fully_qualified_name(),
+            values=[KeyValue(key=k, value=v) for k, v in {"bus": bus, **r.values}.items()])
+            for r in self.driver.diagnostics()])
         msg.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_pub.publish(msg)
 
@@ -175,17 +190,17 @@ class J60DriverNode(LifecycleNode):
         super().destroy_node()
 
 
-def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = J60DriverNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+def autostart(node: J60DriverNode) -> bool:
+    """With `autostart`, configure and activate now; False (exit code 2) if either fails."""
+    if not node.settings.config.autostart:
+        return True
+    return (node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+            and node.trigger_activate() == TransitionCallbackReturn.SUCCESS)
+
+
+def main(args=None) -> int:
+    return spin_node("j60_driver_node", J60DriverNode, args, start=autostart)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

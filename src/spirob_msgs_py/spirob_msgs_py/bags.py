@@ -18,7 +18,7 @@ from spirob_description import joint_names as default_joint_names
 
 from .codecs import (ROSBAGS, CodecError, decode_joint_state, decode_tendon_command, encode_joint_state,
                      encode_tendon_command, seconds_to_nanoseconds, stamp_to_nanoseconds)
-from .topics import BAG_JOINT_STATES, BAG_TENDON_COMMAND, BAG_TENDON_COMMAND_APPLIED, JOINT_STATE_TYPE
+from .topics import BAG_JOINT_STATES, BAG_TENDON_COMMAND, BAG_TENDON_COMMAND_APPLIED, JOINT_STATE_TYPE, find_bag_topic
 
 BAG_VERSION = 9
 
@@ -161,12 +161,13 @@ def read_bag_arrays(folder: str | Path, joint_names: Sequence[str] | None = None
     """Read joint states and commands of a bag folder into arrays (rosbags only).
 
     Joint names default to those of the first joint state. The command topic defaults to
-    `/spirob/tendon_command_applied` if the bag has it, else `/spirob/tendon_command`.
+    `tendon_command_applied` if the bag has it, else `tendon_command`; topics are found by their
+    relative name (`/spirob/joint_states` or `/joint_states`: topics.find_bag_topic).
     Joint states stamped before the first command are an error unless
     `drop_before_first_command` (useful for live recordings that start before the commander)."""
     folder = Path(folder)
     messages = _read_topics(folder, joint_topic, command_topic)
-    command_topic = messages["command_topic"]
+    joint_topic, command_topic = messages["joint_topic"], messages["command_topic"]
     joint_msgs, command_msgs = messages[joint_topic], messages[command_topic]
     if not joint_msgs:
         raise BagError(f"bag {folder}: topic {joint_topic} has no messages")
@@ -231,9 +232,15 @@ def _read_topics(folder: Path, joint_topic: str, command_topic: str | None) -> d
     try:
         with Reader(folder) as reader:
             topics = {c.topic: c for c in reader.connections}
-            if command_topic is None:
-                command_topic = (BAG_TENDON_COMMAND_APPLIED if BAG_TENDON_COMMAND_APPLIED in topics
-                                 else BAG_TENDON_COMMAND)
+            try:  # by relative name: bags recorded in /spirob and in / read alike
+                joint_topic = find_bag_topic(topics, joint_topic) or joint_topic
+                if command_topic is None:
+                    command_topic = (find_bag_topic(topics, BAG_TENDON_COMMAND_APPLIED)
+                                     or find_bag_topic(topics, BAG_TENDON_COMMAND) or BAG_TENDON_COMMAND)
+                else:
+                    command_topic = find_bag_topic(topics, command_topic) or command_topic
+            except ValueError as err:
+                raise BagError(f"bag {folder}: {err}") from None
             for topic in (joint_topic, command_topic):
                 if topic not in topics:
                     raise BagError(f"bag {folder}: topic {topic} missing; it has {sorted(topics)}")
@@ -241,7 +248,8 @@ def _read_topics(folder: Path, joint_topic: str, command_topic: str | None) -> d
                     raise BagError(f"bag {folder}: topic {topic} has type {topics[topic].msgtype}, "
                                    f"expected {JOINT_STATE_TYPE}")
             wanted = [topics[joint_topic], topics[command_topic]]
-            out: dict[str, Any] = {joint_topic: [], command_topic: [], "command_topic": command_topic}
+            out: dict[str, Any] = {joint_topic: [], command_topic: [], "command_topic": command_topic,
+                                   "joint_topic": joint_topic}
             for connection, _, data in reader.messages(connections=wanted):
                 out[connection.topic].append(ROSBAGS.deserialize(data, connection.msgtype))
     except BagError:

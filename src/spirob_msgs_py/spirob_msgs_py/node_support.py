@@ -22,6 +22,7 @@ rclpy is imported inside the functions: importing this module needs no ROS.
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 from typing import Any, Callable, Generic, Mapping, TypeVar
 
@@ -124,18 +125,25 @@ def _end(value: Any) -> str:
     return "inf" if value is None else str(value)
 
 
-def param_specs(config_cls: type, **overrides: Mapping[str, Any]) -> list[ParamSpec]:
-    """The ParamSpecs of a config dataclass; `overrides[name]` updates a field's metadata (a
-    node may say, for a config it shares, which of its fields it applies live)."""
+def param_specs(config_cls: type, defaults: Any = None, **overrides: Mapping[str, Any]) -> list[ParamSpec]:
+    """The ParamSpecs of a config dataclass: every field with a description (in its metadata or
+    in `overrides[name]`, which updates a field's metadata: a node may say, for a config it
+    shares, which fields it applies live). Defaults from `defaults` (an instance) or the fields;
+    an Enum default becomes its value, a string parameter."""
     specs = []
     for f in dataclasses.fields(config_cls):
-        if "description" not in f.metadata:
-            continue
-        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
-        meta = {k: f.metadata.get(k) for k in ("range", "choices", "item")}
+        meta = {k: f.metadata.get(k) for k in ("description", "range", "choices", "item")}
         meta["when"] = f.metadata.get("when") or STARTUP
         meta.update(overrides.get(f.name, {}))
-        specs.append(ParamSpec(f.name, default, f.metadata["description"], **meta))
+        if not meta["description"]:
+            continue
+        if defaults is not None:
+            default = getattr(defaults, f.name)
+        else:
+            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        if isinstance(default, enum.Enum):
+            default = default.value
+        specs.append(ParamSpec(f.name, default, **meta))
     return specs
 
 
@@ -148,15 +156,16 @@ class NodeParameters(Generic[ConfigT]):
         apply: called with (new config, names changed) for an accepted change; it applies the
             change or raises ValueError with the reason (then nothing changes).
         configured: for CONFIGURE fields: returns True while the node is configured (refused).
+        defaults: an instance whose values are the defaults (else the fields' defaults).
         overrides: per-field metadata updates (see param_specs).
     """
 
     def __init__(self, node: Any, config_cls: type[ConfigT],
                  apply: Callable[[ConfigT, set[str]], None] | None = None,
-                 configured: Callable[[], bool] | None = None,
+                 configured: Callable[[], bool] | None = None, defaults: ConfigT | None = None,
                  overrides: Mapping[str, Mapping[str, Any]] | None = None) -> None:
         self.node, self.config_cls, self.apply, self.configured = node, config_cls, apply, configured
-        self.specs = {s.name: s for s in param_specs(config_cls, **(overrides or {}))}
+        self.specs = {s.name: s for s in param_specs(config_cls, defaults, **(overrides or {}))}
         values = {}
         for spec in self.specs.values():
             declared = list(spec.default) if isinstance(spec.default, tuple) else spec.default
@@ -185,7 +194,8 @@ class NodeParameters(Generic[ConfigT]):
                     raise ValueError(f"{name} is read once at start: restart the node to change it")
                 if when == CONFIGURE and self.configured is not None and self.configured():
                     raise ValueError(f"{name} is read at configure: deactivate and cleanup first, then set it")
-            new = self.build({**dataclasses.asdict(self.config), **changes})
+            current = {name: self.node.get_parameter(name).value for name in self.specs}
+            new = self.build({**current, **changes})
             if self.apply is not None:
                 self.apply(new, set(changes))
         except ValueError as err:

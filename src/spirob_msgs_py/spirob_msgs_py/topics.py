@@ -1,10 +1,16 @@
 """Topic names and message type names of the SpiRob wire (ARCHITECTURE.md, "Topics").
 
-Nodes use the relative names inside their namespace (default `/spirob`); bags store absolute
-names, so recorded topics are `absolute(name)`.
+Nodes use relative names and never pick their namespace: a plain `ros2 run` puts them in `/`,
+the launch files in their `namespace` argument (default `spirob`), `--ros-args -r __ns:=/x`
+anywhere. Bags store the absolute names the recorder saw (`/spirob/joint_states` from the
+launch files, `/joint_states` from nodes started in `/`); readers find a topic by its
+relative name with `find_bag_topic`, so bags of either kind read alike.
 """
 from __future__ import annotations
 
+from typing import Iterable
+
+#: The launch files' default namespace (and that of the recorded sample bags); no node uses it.
 NAMESPACE = "/spirob"
 
 # Relative topic names.
@@ -14,6 +20,11 @@ TENDON_COMMAND_PLAN = "tendon_command_plan"
 TENDON_COMMAND_APPLIED = "tendon_command_applied"
 TENDON_STATE = "tendon_state"
 MARKERS = "markers"
+# The simulator's ground truth: its own names, never shared with the J60 driver's tendon_state
+# or camera_node's markers (and joint_states, remapped here when a camera runs beside the sim).
+SIM_JOINT_STATES = "sim/joint_states"
+SIM_TENDON_STATE = "sim/tendon_state"
+SIM_MARKERS = "sim/markers"
 CAMERA_IMAGE = "camera/image_raw"
 PREDICTION_ENSEMBLE = "prediction/ensemble"
 PREDICTION_ENSEMBLE_CLOUD = "prediction/ensemble_cloud"  # optional RViz view, low rate
@@ -38,6 +49,9 @@ TOPIC_TYPES: dict[str, str] = {
     TENDON_COMMAND_APPLIED: JOINT_STATE_TYPE,
     TENDON_STATE: JOINT_STATE_TYPE,
     MARKERS: POINT_CLOUD2_TYPE,
+    SIM_JOINT_STATES: JOINT_STATE_TYPE,
+    SIM_TENDON_STATE: JOINT_STATE_TYPE,
+    SIM_MARKERS: POINT_CLOUD2_TYPE,
     CAMERA_IMAGE: IMAGE_TYPE,
     PREDICTION_ENSEMBLE: FLOAT32_MULTI_ARRAY_TYPE,
     PREDICTION_ENSEMBLE_CLOUD: POINT_CLOUD2_TYPE,
@@ -60,3 +74,28 @@ def absolute(name: str, ns: str = NAMESPACE) -> str:
 BAG_JOINT_STATES = absolute(JOINT_STATES)
 BAG_TENDON_COMMAND = absolute(TENDON_COMMAND)
 BAG_TENDON_COMMAND_APPLIED = absolute(TENDON_COMMAND_APPLIED)
+
+
+def relative(name: str, ns: str = NAMESPACE) -> str:
+    """The name inside namespace `ns` (`/spirob/joint_states` -> `joint_states`); other names
+    lose only their leading '/'."""
+    prefix = absolute("x", ns)[:-1]
+    return name[len(prefix):] if name.startswith(prefix) else name.lstrip("/")
+
+
+def find_bag_topic(available: Iterable[str], name: str) -> str | None:
+    """The bag topic meaning `name`: the exact name if recorded, else the topic whose name ends
+    in `name`'s relative part in the shallowest namespace (`/joint_states` before
+    `/sim/joint_states`); None if none; ValueError if two are equally close."""
+    available = list(available)
+    if name in available:
+        return name
+    rel = relative(name)
+    candidates = [t for t in available if t == f"/{rel}" or t.endswith(f"/{rel}")]
+    if not candidates:
+        return None
+    depth = min(t.count("/") for t in candidates)
+    best = sorted(t for t in candidates if t.count("/") == depth)
+    if len(best) > 1:
+        raise ValueError(f"topic {name!r} is ambiguous in this bag: {best}; name one of them")
+    return best[0]

@@ -1,30 +1,37 @@
-"""`ros2 run spirob_sim sim_node`: the MuJoCo SpiRob as a ROS 2 node (default namespace /spirob).
+"""`ros2 run spirob_sim sim_node`: the MuJoCo SpiRob as a ROS 2 node.
 
-Steps spirob_sim.Simulator one sampling interval (1/60 s) at a time, paced by the wall clock
+It starts in the namespace it is given (`/` from a plain `ros2 run`, the launch files'
+`namespace`, or `--ros-args -r __ns:=/x`); every topic name is relative. Steps
+spirob_sim.Simulator one sampling interval (1/60 s) at a time, paced by the wall clock
 (`real_time_factor`, 0 = as fast as possible; with `publish_clock` the simulated time goes out
 on /clock for nodes running with use_sim_time). After every step it publishes, all with the
 same stamp = `start_time_s` + simulated time of the measurement:
 - `joint_states` (joint_1..joint_23: position, velocity),
-- `tendon_state` (tendon_1, tendon_2: position = tendon length m, velocity m/s, effort = the
-  nominal tension applied over the last step; never the hidden disturbed tension),
-- `markers` (ground-truth PointCloud2, id = index in the robot's marker list, all valid),
+- `sim/tendon_state` (tendon_1, tendon_2: position = tendon length m, velocity m/s, effort =
+  the nominal tension applied over the last step; never the hidden disturbed tension),
+- `sim/markers` (ground-truth PointCloud2, id = index in the robot's marker list, all valid),
 - every n-th step, with `publish_camera`, `camera/image_raw` (rgb8 640x480, top-down).
+The ground truth has its own `sim/` names so that it never shares a topic with the J60
+driver's `tendon_state` or camera_node's `markers`; with camera_node in the same namespace
+(it publishes `joint_states` too) remap this node's joint states away
+(`-r joint_states:=sim/joint_states`, as the launch files do when the camera runs).
 It applies the latest valid `tendon_command` from the next step on (its stamp is only checked
 for order: older than the previous one is rejected); a missing or stale one is held, then
-decays to the pretension (spirob_sim.sim_runtime.CommandHold). With a camera pipeline in the
-same namespace, remap this node's ground truth away (`-r joint_states:=sim/joint_states`). Rejected commands, command age, pacing
-and step time are reported on `diagnostics`.
+decays to the pretension (spirob_sim.sim_runtime.CommandHold). Parameters: SimNodeConfig
+(`ros2 param describe sim_node <name>`); real_time_factor, command_timeout_s, decay_time_s,
+camera_rate_hz, frame_id and diagnostics_period_s change live, the others are read once.
+Diagnostics on /diagnostics: rejected commands, command age, pacing and step time; OK while
+idle (no command yet, or at the pretension after the last one), WARN while a command stream
+broke off (decaying), for rejected commands and when the real-time factor falls behind.
 """
 from __future__ import annotations
 
 import sys
 import time
-from dataclasses import fields
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -34,25 +41,39 @@ from std_msgs.msg import Header
 from spirob_description import TENDON_NAMES
 from spirob_msgs_py import topics
 from spirob_msgs_py.node_main import spin_node
+from spirob_msgs_py.node_support import LIVE, NodeParameters, diagnostic_array, diagnostics_publisher
 from spirob_msgs_py.codecs import (RCLPY, decode_tendon_command, encode_joint_state, encode_markers,
                                    seconds_to_nanoseconds)
 from spirob_msgs_py.qos import command_qos, sensor_qos
 
 from .scenarios import load_scenario
-from .sim_runtime import CommandHold, CommandHoldConfig, SimNodeConfig, StepPacer
+from .sim_runtime import DECAYING, CommandHold, CommandHoldConfig, SimNodeConfig, StepPacer
 from .simulator import SimState, Simulator
+
+#: Ranges of SimNodeConfig's parameters and the ones this node applies live (the rest: read once).
+PARAMETER_METADATA = {
+    "seed": {"range": (0, 2**32 - 1)},
+    "real_time_factor": {"range": (0.0, 1000.0), "when": LIVE},
+    "camera_rate_hz": {"range": (0.0, 60.0), "when": LIVE},
+    "command_timeout_s": {"range": (0.0, 3600.0), "when": LIVE},
+    "decay_time_s": {"range": (0.0, 3600.0), "when": LIVE},
+    "frame_id": {"when": LIVE},
+    "diagnostics_period_s": {"range": (0.01, 3600.0), "when": LIVE},
+    "initial_q": {"item": float},
+    "initial_tensions": {"item": float},
+}
 
 
 class SimNode(Node):
     """Steady-clock tick -> due steps -> Simulator.step(held command) -> publish; diagnostics."""
 
-    def __init__(self) -> None:
-        super().__init__("sim_node", namespace=topics.NAMESPACE)
-        self.config = cfg = SimNodeConfig(**{f.name: self._param(f.name, f.default, f.metadata["description"])
-                                             for f in fields(SimNodeConfig)})
+    def __init__(self, **kwargs) -> None:
+        super().__init__("sim_node", **kwargs)
+        self.params = NodeParameters(self, SimNodeConfig, apply=self.on_parameters, overrides=PARAMETER_METADATA)
+        self.config = cfg = self.params.config
         self.sim = Simulator(load_scenario(cfg.scenario), cfg.seed)
         state = self.restart()
-        self.pacer = StepPacer(self.sim.dt, cfg.real_time_factor)
+        self.pacer = cfg.pacer(self.sim.dt)
         self.camera_every = cfg.camera_every(self.sim.scenario.sample_rate_hz)
         self.start_time_s = cfg.start_time_s if cfg.start_time_s >= 0 else time.time()
         self.marker_ids = np.arange(len(self.sim.robot.marker_links))
@@ -63,15 +84,16 @@ class SimNode(Node):
         self.render_ms: list[float] = []
         self.last_command_stamp = -np.inf
         self.joint_pub = self.create_publisher(JointState, topics.JOINT_STATES, sensor_qos())
-        self.tendon_pub = self.create_publisher(JointState, topics.TENDON_STATE, sensor_qos())
-        self.marker_pub = self.create_publisher(PointCloud2, topics.MARKERS, sensor_qos())
+        self.tendon_pub = self.create_publisher(JointState, topics.SIM_TENDON_STATE, sensor_qos())
+        self.marker_pub = self.create_publisher(PointCloud2, topics.SIM_MARKERS, sensor_qos())
         self.image_pub = self.create_publisher(Image, topics.CAMERA_IMAGE, sensor_qos(10)) if cfg.publish_camera else None
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10) if cfg.publish_clock else None
-        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self.diag_pub = diagnostics_publisher(self)
         self.create_subscription(JointState, topics.TENDON_COMMAND, self.on_command, command_qos())
-        steady = Clock(clock_type=ClockType.STEADY_TIME)  # pacing never follows /clock, which we publish
-        self.create_timer(self.pacer.tick_period_s, self.on_tick, clock=steady)
-        self.create_timer(cfg.diagnostics_period_s, self.on_diagnostics, clock=steady)  # periodic
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)  # pacing never follows /clock, which we publish
+        self.tick_timer = self.create_timer(self.pacer.tick_period_s, self.on_tick, clock=self.steady)
+        self.diagnostics_timer = self.create_timer(cfg.diagnostics_period_s, self.on_diagnostics,
+                                                   clock=self.steady)  # periodic
         self.publish_state(state)
         self.get_logger().info(f"scenario {self.sim.scenario.name} seed {cfg.seed}: {1 / self.sim.dt:g} Hz, "
                                f"real_time_factor {cfg.real_time_factor:g}, clock={cfg.publish_clock}, "
@@ -88,11 +110,27 @@ class SimNode(Node):
         self.achieved_rtf = float("nan")
         return state
 
-    def _param(self, name: str, default, description: str):
-        descriptor = ParameterDescriptor(description=description, dynamic_typing=True)
-        value = self.declare_parameter(name, list(default) if isinstance(default, tuple) else default,
-                                       descriptor).value
-        return default if value is None else value  # a YAML `[]` arrives as "not set"
+    def on_parameters(self, new: SimNodeConfig, changed: set[str]) -> None:
+        """Apply a LIVE change (validated by NodeParameters); ValueError refuses it."""
+        if "camera_rate_hz" in changed:
+            camera_every = new.camera_every(self.sim.scenario.sample_rate_hz)  # ValueError above 60 Hz
+        hold = CommandHoldConfig(self.sim.mechanics.pretension_n, new.command_timeout_s, new.decay_time_s)
+        if "real_time_factor" in changed:
+            pacer = new.pacer(self.sim.dt)
+            pacer.steps, pacer.dropped = self.pacer.steps, self.pacer.dropped
+            self.pacer = pacer
+            self.destroy_timer(self.tick_timer)
+            self.tick_timer = self.create_timer(self.pacer.tick_period_s, self.on_tick, clock=self.steady)
+            self.last_report = (time.monotonic(), self.sim.time)
+            self.achieved_rtf = float("nan")
+        if "camera_rate_hz" in changed:
+            self.camera_every = camera_every
+        if "diagnostics_period_s" in changed:
+            self.destroy_timer(self.diagnostics_timer)
+            self.diagnostics_timer = self.create_timer(new.diagnostics_period_s, self.on_diagnostics,
+                                                       clock=self.steady)
+        self.hold.config = hold
+        self.config = new
 
     # ------------------------------------------------------------------ input
     def on_command(self, msg: JointState) -> None:
@@ -130,7 +168,7 @@ class SimNode(Node):
             self.publish_state(state)
 
     def publish_state(self, state: SimState) -> None:
-        stamp = self.start_time_s + state.t_s
+        stamp = self.pacer.stamp(self.start_time_s, state.t_s)  # + skipped time: never behind the wall clock
         if self.clock_pub is not None:
             self.clock_pub.publish(ClockMsg(clock=_time_msg(stamp)))
         robot = self.sim.robot
@@ -160,32 +198,41 @@ class SimNode(Node):
         achieved = self.achieved_rtf
         hold = self.hold.at(sim_t)
         requested = self.config.real_time_factor
-        status = DiagnosticStatus(name=f"{self.get_name()}: simulation", hardware_id="spirob_sim")
         problems = []
         if self.rejected_since_report:
             problems.append(self.last_rejection)
-        if hold.stale:
+        if hold.state == DECAYING and self.hold.received:  # a command stream broke off
             problems.append(f"no command for {hold.age_s:.2f} s (timeout {self.config.command_timeout_s:g} s): "
-                            + ("decaying to the pretension" if hold.state == "decaying" else "at the pretension"))
+                            "decaying to the pretension")
         if requested > 0 and achieved < 0.8 * requested:  # False while NaN (not measured yet)
             problems.append(f"real-time factor {achieved:.2f} below the requested {requested:g}")
-        status.level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
-        status.message = "; ".join(problems) or ("tendon_command fresh" if hold.state == "commanded"
-                                                  else "waiting for tendon_command, holding the initial tensions")
+        if periodic and (behind := self.pacer.report()):
+            problems.append(behind)
+        level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
+        if problems:
+            message = "; ".join(problems)
+        elif hold.state == "commanded":
+            message = "tendon_command fresh"
+        elif not self.hold.received:
+            message = "idle: no tendon_command yet, " + ("holding the initial tensions" if not hold.stale
+                                                           else "at the pretension")
+        else:
+            message = f"idle at the pretension: last tendon_command {hold.age_s:.2f} s ago"
         self.rejected_since_report = False
-        values = {"sim_time_s": f"{sim_t:.6f}", "stamp_s": f"{self.start_time_s + sim_t:.6f}",
+        stamp = self.pacer.stamp(self.start_time_s, sim_t)
+        values = {"sim_time_s": f"{sim_t:.6f}", "stamp_s": f"{stamp:.6f}",
+                  "skipped_s": f"{self.pacer.skipped_s:.3f}", "stamp_lag_behind_wall_s": f"{time.time() - stamp:.3f}",
                   "real_time_factor": f"{achieved:.3f}", "real_time_factor_requested": f"{requested:g}",
                   "step_ms_mean": _mean(self.step_ms), "step_ms_max": _mean(self.step_ms, np.max),
                   "render_ms_mean": _mean(self.render_ms), "command_state": hold.state,
                   "command_age_s": f"{hold.age_s:.3f}", "tension_1_n": f"{hold.tensions_n[0]:.4f}",
                   "tension_2_n": f"{hold.tensions_n[1]:.4f}", "steps_dropped": str(self.pacer.dropped),
                   "last_rejection": self.last_rejection, **{k: str(v) for k, v in self.counts.items()}}
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         if periodic:
             self.step_ms.clear()
             self.render_ms.clear()
-        header = Header(stamp=_time_msg(self.start_time_s + sim_t))
-        self.diag_pub.publish(DiagnosticArray(header=header, status=[status]))
+        self.diag_pub.publish(diagnostic_array(self, "simulation", level, message, values,
+                                               stamp=_time_msg(stamp)))
 
     def destroy_node(self) -> None:
         self.sim.close()
