@@ -59,6 +59,8 @@ def test_unequal_budget_or_data_is_refused(override, key, tmp_path):
     (["--data", "friction_variation={missing}"], "need robot.yaml"),
     (["--scenarios", "friction_variation", "--data", "actuation_disturbance=x"], "does not run"),
     (["--samples", "1"], "--samples"),
+    (["--test-seed", "0"], "--test-seed 0 equals --seed"),
+    (["--scenarios", "friction_variation", "--test-data", "actuation_disturbance=x"], "does not run"),
 ])
 def test_bad_arguments_exit_2_with_a_message(argv, message, tmp_path, capsys):
     argv = [a.replace("{missing}", str(tmp_path / "nothing")) for a in argv]
@@ -132,3 +134,33 @@ def test_quick_reproduction_end_to_end(dataset, tmp_path, capsys):
     assert timing["source"].startswith("reproduce --retime") and timing["next_step_ms"] > 0
     assert timing["training_min"] > 0 and "load_avg_1min" in timing
     assert (results / "flow_friction_variation" / "metrics.json").stat().st_mtime_ns == mtime
+    # Another test split (a held-out one): the checkpoints are kept, only the scoring is redone.
+    heldout = write_split(tmp_path / "heldout" / "test", repeats=3, steps=120, seed=9)
+    (heldout.parent / "dataset.yaml").write_text("seed: 7919\n")
+    assert reproduce.main(argv + ["--models", "flow", "--test-data", f"friction_variation={heldout}"]) == 0
+    assert "flow_friction_variation: evaluated" in capsys.readouterr().out
+    metrics = json.loads((results / "flow_friction_variation" / "metrics.json").read_text())
+    assert metrics["test_split"]["folder"] == str(heldout) and metrics["test_split"]["generator_seed"] == 7919
+    assert metrics["mean"]["5s"]["floor_es_mm"] > 0
+    physics = json.loads((results / "physics_friction_variation" / "metrics.json").read_text())
+    assert physics["test_split"]["folder"] == str(heldout)
+
+
+def test_generated_datasets_score_a_test_split_from_the_held_out_seed(tmp_path):
+    """Train/dev from --seed in bags/<scenario>, the scored test split from --test-seed in
+    bags/heldout_<scenario>; a held-out folder with another seed (or the training one) is refused."""
+    bags = tmp_path / "bags"
+    for folder, seed in ((bags / "quick_friction_variation", 0), (bags / "quick_heldout_friction_variation", 7919)):
+        for split in ("train", "dev", "test"):
+            write_split(folder / split, repeats=1, steps=60, seed=seed)
+        (folder / "dataset.yaml").write_text(f"seed: {seed}\n")
+    settings = _settings(tmp_path, bags=bags)
+    data = reproduce.ensure_dataset(settings, "friction_variation", lambda m: None)
+    test = reproduce.ensure_test_split(settings, "friction_variation", data, lambda m: None)
+    assert data == bags / "quick_friction_variation" and test == bags / "quick_heldout_friction_variation" / "test"
+    with pytest.raises(reproduce.ReproduceError, match="holds generator seed 7919"):
+        reproduce.ensure_test_split(_settings(tmp_path, bags=bags, test_seed=11), "friction_variation", data,
+                                    lambda m: None)
+    (bags / "quick_friction_variation" / "dataset.yaml").write_text("seed: 7919\n")  # training saw that seed
+    with pytest.raises(reproduce.ReproduceError, match="other than the training data's"):
+        reproduce.ensure_test_split(settings, "friction_variation", data, lambda m: None)

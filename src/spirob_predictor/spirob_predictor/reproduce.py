@@ -6,6 +6,11 @@
 
 Per scenario: generate the dataset with ``spirob-dataset`` (skipped when the folder already
 holds robot.yaml and train/dev/test, or when ``--data`` names a folder of your own bags).
+Final numbers are on a held-out test split: train and dev come from generator seed ``--seed``
+(``bags/<scenario>``), the scored test split from ``--test-seed`` (default 7919, a seed no
+training or dev split uses) in ``bags/heldout_<scenario>/test``; metrics.json records the
+split and its seed (``test_split``). With ``--data`` the folder's own test split is scored
+unless ``--test-data SCENARIO=SPLIT_FOLDER`` names another.
 Per model and scenario: train (``spirob-train``'s Trainer, config ``config/train/<base>.yaml``;
 the ablations are the Flow config with one override each, so nothing else can differ), then
 evaluate (``spirob-evaluate``) into ``results/<model>_<scenario>/``, measure Table V's timings
@@ -51,6 +56,8 @@ from .physics.reference import physics_identity
 from .training.trainer import Trainer, state_path_for
 
 SIM_SCENARIOS = ("friction_variation", "actuation_disturbance")
+#: Generator seed of the held-out test splits (train/dev: --seed): no training or dev split uses it.
+HELDOUT_TEST_SEED = 7919
 #: Table-level model name -> (base config name, overrides of the base config).
 MODELS: dict[str, tuple[str, dict]] = {
     "flow": ("flow", {}),
@@ -83,8 +90,10 @@ class Settings:
     checkpoints: Path = Path("bags/checkpoints")
     config_dir: Path = Path("config/train")
     data: dict[str, Path] = field(default_factory=dict)
+    test_data: dict[str, Path] = field(default_factory=dict)
     force: bool = False
     seed: int = 0
+    test_seed: int = HELDOUT_TEST_SEED
     samples: int = 64
     counts: tuple[int, int, int] = (64, 16, 32)
     progress: bool = True
@@ -154,8 +163,26 @@ def _complete_dataset(folder: Path) -> bool:
     return (folder / "robot.yaml").is_file() and all((folder / s).is_dir() for s in ("train", "dev", "test"))
 
 
+def _generate(settings: Settings, scenario: str, folder: Path, counts: tuple[int, int, int], seed: int,
+              log: Callable[[str], None]) -> None:
+    """spirob-dataset into ``folder`` (train, dev, test counts) from generator seed ``seed``."""
+    if scenario not in SIM_SCENARIOS:
+        raise ReproduceError(f"no dataset for scenario {scenario!r}: pass --data {scenario}=FOLDER")
+    exe = shutil.which("spirob-dataset") or shutil.which("spirob-dataset", path=str(Path(sys.executable).parent))
+    if exe is None:
+        raise ReproduceError("spirob-dataset is not installed (package spirob_sim); generate the dataset or pass "
+                             f"--data {scenario}=FOLDER")
+    train, dev, test = counts
+    cmd = [exe, "--scenario", scenario, "--out", str(folder), "--train", str(train), "--dev", str(dev),
+           "--test", str(test), "--seed", str(seed)] + ([] if settings.progress else ["--no-progress"])
+    log(f"[{scenario}] generating dataset: {shlex.join(cmd)}")
+    if subprocess.run(cmd).returncode != 0 or not _complete_dataset(folder):
+        raise RuntimeError(f"spirob-dataset failed for {scenario} (command: {shlex.join(cmd)})")
+
+
 def ensure_dataset(settings: Settings, scenario: str, log: Callable[[str], None]) -> Path:
-    """The dataset folder of ``scenario``: the user's (``--data``), an existing one, or generated."""
+    """The dataset folder of ``scenario`` (train and dev are trained and selected on): the
+    user's (``--data``), an existing one, or generated from ``settings.seed``."""
     if scenario in settings.data:
         folder = settings.data[scenario]
         if not _complete_dataset(folder):
@@ -165,19 +192,40 @@ def ensure_dataset(settings: Settings, scenario: str, log: Callable[[str], None]
     if _complete_dataset(folder):
         log(f"[{scenario}] dataset {folder} exists: kept")
         return folder
-    if scenario not in SIM_SCENARIOS:
-        raise ReproduceError(f"no dataset for scenario {scenario!r}: pass --data {scenario}=FOLDER")
-    exe = shutil.which("spirob-dataset") or shutil.which("spirob-dataset", path=str(Path(sys.executable).parent))
-    if exe is None:
-        raise ReproduceError("spirob-dataset is not installed (package spirob_sim); generate the dataset or pass "
-                             f"--data {scenario}=FOLDER")
-    train, dev, test = settings.counts
-    cmd = [exe, "--scenario", scenario, "--out", str(folder), "--train", str(train), "--dev", str(dev),
-           "--test", str(test), "--seed", str(settings.seed)] + ([] if settings.progress else ["--no-progress"])
-    log(f"[{scenario}] generating dataset: {shlex.join(cmd)}")
-    if subprocess.run(cmd).returncode != 0 or not _complete_dataset(folder):
-        raise RuntimeError(f"spirob-dataset failed for {scenario} (command: {shlex.join(cmd)})")
+    _generate(settings, scenario, folder, settings.counts, settings.seed, log)
     return folder
+
+
+def _generator_seed(dataset_folder: Path) -> int | None:
+    meta = dataset_folder / "dataset.yaml"
+    try:
+        return (yaml.safe_load(meta.read_text()) or {}).get("seed") if meta.is_file() else None
+    except yaml.YAMLError as exc:
+        raise ReproduceError(f"{meta} is not valid YAML: {exc}") from None
+
+
+def ensure_test_split(settings: Settings, scenario: str, data: Path, log: Callable[[str], None]) -> Path:
+    """The split the final numbers are scored on. Generated datasets: the test split of
+    ``bags/heldout_<scenario>`` from ``settings.test_seed`` (one train and one dev execution
+    come with it, unused), refused if it holds another seed or the training seed. ``--data``:
+    ``--test-data`` where given, else the folder's own test split."""
+    if scenario in settings.test_data:
+        split = settings.test_data[scenario]
+        if not split.is_dir() or not any((p / "metadata.yaml").is_file() for p in split.iterdir()):
+            raise ReproduceError(f"--test-data {scenario}={split}: not a folder of bag folders")
+        return split
+    if scenario in settings.data:
+        return data / "test"
+    folder = settings.bags / (f"quick_heldout_{scenario}" if settings.quick else f"heldout_{scenario}")
+    if not _complete_dataset(folder):
+        _generate(settings, scenario, folder, (1, 1, settings.counts[2]), settings.test_seed, log)
+    seed = _generator_seed(folder)
+    if seed != settings.test_seed or seed == _generator_seed(data):
+        raise ReproduceError(f"{folder} holds generator seed {seed}, the held-out test split needs --test-seed "
+                             f"{settings.test_seed} and a seed other than the training data's "
+                             f"({_generator_seed(data)}); remove the folder or pass --test-seed")
+    log(f"[{scenario}] test split {folder / 'test'} (held-out generator seed {seed})")
+    return folder / "test"
 
 
 def _read_json(path: Path) -> dict | None:
@@ -220,11 +268,11 @@ def train_model(settings: Settings, cfg, data: Path, checkpoint: Path, record_pa
     return record
 
 
-def evaluate_model(settings: Settings, cfg, data: Path, checkpoint: Path, out: Path, scenario: str,
+def evaluate_model(settings: Settings, cfg, test: Path, checkpoint: Path, out: Path, scenario: str,
                    physics: bool = False) -> None:
-    """spirob-evaluate on the test split; ``physics``: the checkpoint's fitted reference alone."""
+    """spirob-evaluate on the test split ``test``; ``physics``: the checkpoint's fitted reference alone."""
 
-    argv = ["--checkpoint", str(checkpoint), "--data", str(data / "test"), "--out", str(out),
+    argv = ["--checkpoint", str(checkpoint), "--data", str(test), "--out", str(out),
             "--samples", str(settings.samples), "--steps", str(cfg.sampling.steps), "--solver", cfg.sampling.solver,
             "--seed", str(settings.seed)]
     if cfg.sampling.truncate:
@@ -250,13 +298,13 @@ def _median_seconds(fn: Callable[[], object], repeats: int) -> float:
     return float(np.median(times))
 
 
-def measure_timing(checkpoint: Path, data: Path, n_samples: int = TIMING_SAMPLES, horizon: int = TIMING_HORIZON,
+def measure_timing(checkpoint: Path, split: Path, n_samples: int = TIMING_SAMPLES, horizon: int = TIMING_HORIZON,
                    repeats: int = 5, seed: int = 0) -> dict:
     """Table V: next-step latency (ms) for ``n_samples`` states from one measured history
     (median of ``repeats`` after a warm-up) and the wall time (s) of ``n_samples`` x ``horizon``
     recursive trajectories, both including conditioning, sampling and forward kinematics."""
     forecaster = load_forecaster(checkpoint)
-    bags = sorted(p for p in (data / "test").iterdir() if (p / "metadata.yaml").is_file())
+    bags = sorted(p for p in split.iterdir() if (p / "metadata.yaml").is_file())  # one history of the split
     arrays = read_bag_arrays(bags[0], joint_names=list(forecaster.robot.joint_names))
     length = forecaster.history_length
     q = torch.as_tensor(arrays.q, dtype=torch.float32)
@@ -329,8 +377,10 @@ def _update_tuning_log(results: Path, model: str, scenario: str, config_file: Pa
 
 
 # --- the run -----------------------------------------------------------------------------
-def run_one(settings: Settings, model: str, scenario: str, data: Path, log: Callable[[str], None]) -> str:
-    """Train, evaluate and time one model on one scenario; returns what was done."""
+def run_one(settings: Settings, model: str, scenario: str, data: Path, test: Path, log: Callable[[str], None]) -> str:
+    """Train on ``data`` (train, dev), evaluate on the test split ``test`` and time one model on
+    one scenario; returns what was done. Results scored on another test split are re-evaluated
+    (the checkpoint is kept)."""
     cfg, config_file = model_config(settings, model, scenario)
     name = f"{model}_{scenario}"
     out = settings.results / name
@@ -340,11 +390,12 @@ def run_one(settings: Settings, model: str, scenario: str, data: Path, log: Call
     record = _read_json(record_path)
     trained = (not settings.force and checkpoint.is_file() and record is not None
                and record.get("config_sha") == sha and record.get("debug") == settings.quick)
-    evaluated = trained and (out / "metrics.json").is_file() and (out / "timing.json").is_file()
+    scored_on = ((_read_json(out / "metrics.json") or {}).get("test_split") or {}).get("folder")
+    evaluated = trained and scored_on == str(test) and (out / "timing.json").is_file()
     horizon = 20 if settings.quick else TIMING_HORIZON
     if evaluated and settings.retime:
         timing = {**(_read_json(out / "timing.json") or {}),
-                  **measure_timing(checkpoint, data, horizon=horizon, seed=settings.seed),
+                  **measure_timing(checkpoint, test, horizon=horizon, seed=settings.seed),
                   "source": "reproduce --retime (measure_timing)"}
         (out / "timing.json").write_text(json.dumps(timing, indent=2))
         log(f"[{name}] retimed: next step {timing['next_step_ms']:.2f} ms, 5 s {timing['rollout_5s_s']:.2f} s "
@@ -363,14 +414,16 @@ def run_one(settings: Settings, model: str, scenario: str, data: Path, log: Call
         record = train_model(settings, cfg, data, checkpoint, record_path, log)
         update_tuning_log(settings.results, model, scenario, config_file, record)
         log(f"[{name}] trained in {record['training_min']:.2f} min, {record['parameters']:,} parameters")
-    log(f"[{name}] evaluating on {data / 'test'} -> {out}")
-    evaluate_model(settings, cfg, data, checkpoint, out, scenario)
+    if trained and scored_on is not None and scored_on != str(test):
+        log(f"[{name}] results were scored on {scored_on}: re-evaluating on {test}")
+    log(f"[{name}] evaluating on {test} -> {out}")
+    evaluate_model(settings, cfg, test, checkpoint, out, scenario)
     evaluated_timing = (_read_json(out / "metrics.json") or {}).get("timing", {})
     if (evaluated_timing.get("n_samples"), evaluated_timing.get("horizon_steps")) == (TIMING_SAMPLES, horizon):
         # spirob-evaluate already timed exactly Table V's setup (64 x 300 at 60 Hz): no second 5-s run.
         timing = {**evaluated_timing, "source": "spirob-evaluate (metrics.json timing)"}
     else:
-        timing = {**measure_timing(checkpoint, data, horizon=horizon, seed=settings.seed),
+        timing = {**measure_timing(checkpoint, test, horizon=horizon, seed=settings.seed),
                   "source": "reproduce.measure_timing"}
     timing["training_min"] = record["training_min"]
     timing["n_params"] = record["parameters"]
@@ -380,7 +433,7 @@ def run_one(settings: Settings, model: str, scenario: str, data: Path, log: Call
         f"{timing['n_samples']} x {horizon} rollout {timing['rollout_5s_s']:.2f} s")
     if model == "flow":  # Table III's deterministic physics-reference row, from the Flow's fit
         log(f"[physics_{scenario}] evaluating the Flow checkpoint's fitted physics reference")
-        evaluate_model(settings, cfg, data, checkpoint, settings.results / f"physics_{scenario}", scenario,
+        evaluate_model(settings, cfg, test, checkpoint, settings.results / f"physics_{scenario}", scenario,
                        physics=True)
     return "trained and evaluated" if not trained else "evaluated"
 
@@ -393,8 +446,9 @@ def reproduce(settings: Settings, log: Callable[[str], None] = print) -> dict[st
     done = {}
     for scenario in settings.scenarios:
         data = ensure_dataset(settings, scenario, log)
+        test = ensure_test_split(settings, scenario, data, log)
         for model in settings.models:
-            done[f"{model}_{scenario}"] = run_one(settings, model, scenario, data, log)
+            done[f"{model}_{scenario}"] = run_one(settings, model, scenario, data, test, log)
     tables = write_tables(settings.results, settings.results / "README-tables.md")
     log(f"tables -> {tables}")
     return done
@@ -422,7 +476,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--checkpoints", type=Path, default=None, help="checkpoint folder (default: <bags>/checkpoints)")
     p.add_argument("--config-dir", type=Path, default=Path("config/train"), help="training configs")
     p.add_argument("--force", action="store_true", help="retrain and re-evaluate even where results exist")
-    p.add_argument("--seed", type=int, default=0, help="dataset and evaluation seed")
+    p.add_argument("--test-data", action="append", default=[], metavar="SCENARIO=SPLIT_FOLDER",
+                   help="score this test split (a folder of bag folders) instead of the held-out or --data one")
+    p.add_argument("--seed", type=int, default=0, help="generator seed of train/dev, and the evaluation seed")
+    p.add_argument("--test-seed", type=int, default=HELDOUT_TEST_SEED,
+                   help=f"generator seed of the held-out test split (default {HELDOUT_TEST_SEED}; not --seed)")
     p.add_argument("--samples", type=int, default=None, help="K trajectories in evaluation (default 64; quick 8)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--retime", action="store_true",
@@ -432,16 +490,26 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def settings_from_args(args: argparse.Namespace) -> Settings:
-    data = {}
-    for item in args.data:
+def _scenario_folders(items: Sequence[str], flag: str, scenarios: Sequence[str]) -> dict[str, Path]:
+    """{scenario: folder} of repeated ``flag SCENARIO=FOLDER`` arguments."""
+    out = {}
+    for item in items:
         scenario, sep, folder = item.partition("=")
         if not sep or not folder:
-            raise ReproduceError(f"--data expects SCENARIO=FOLDER, got {item!r}")
-        data[scenario] = Path(folder)
-    unused = sorted(set(data) - set(args.scenarios))
+            raise ReproduceError(f"{flag} expects SCENARIO=FOLDER, got {item!r}")
+        out[scenario] = Path(folder)
+    unused = sorted(set(out) - set(scenarios))
     if unused:
-        raise ReproduceError(f"--data names scenarios {unused} that --scenarios {args.scenarios} does not run")
+        raise ReproduceError(f"{flag} names scenarios {unused} that --scenarios {list(scenarios)} does not run")
+    return out
+
+
+def settings_from_args(args: argparse.Namespace) -> Settings:
+    data = _scenario_folders(args.data, "--data", args.scenarios)
+    test_data = _scenario_folders(args.test_data, "--test-data", args.scenarios)
+    if args.test_seed == args.seed:
+        raise ReproduceError(f"--test-seed {args.test_seed} equals --seed: the test split must come from a generator "
+                             "seed that training and selection never saw")
     samples = args.samples if args.samples is not None else (8 if args.quick else 64)
     if samples < 2:
         raise ReproduceError(f"--samples must be >= 2, got {samples}")
@@ -449,7 +517,8 @@ def settings_from_args(args: argparse.Namespace) -> Settings:
         raise ReproduceError(f"config folder {args.config_dir} does not exist (run from the repository root)")
     return Settings(scenarios=args.scenarios, models=args.models, quick=args.quick, bags=args.bags,
                     results=args.results, checkpoints=args.checkpoints or args.bags / "checkpoints",
-                    config_dir=args.config_dir, data=data, force=args.force, seed=args.seed, samples=samples,
+                    config_dir=args.config_dir, data=data, test_data=test_data, force=args.force, seed=args.seed,
+                    test_seed=args.test_seed, samples=samples,
                     counts=(4, 2, 4) if args.quick else (64, 16, 32), progress=not args.no_progress,
                     retime=args.retime)
 

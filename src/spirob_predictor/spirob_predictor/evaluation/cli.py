@@ -146,10 +146,10 @@ def file_sha256(path: str | Path) -> str | None:
 
 
 def _metrics_json(args, forecaster: ForecasterLike, results: list[GroupEvaluation], mean: dict,
-                  config: ProtocolConfig, timing: dict) -> dict:
+                  config: ProtocolConfig, timing: dict, checkpoint_sha256: str | None) -> dict:
     metrics = {
         "name": Path(args.out).name, "model": "physics" if args.physics else getattr(forecaster, "model_type", "?"),
-        "checkpoint": str(args.checkpoint), "checkpoint_sha256": file_sha256(args.checkpoint),
+        "checkpoint": str(args.checkpoint), "checkpoint_sha256": checkpoint_sha256,
         "physics_reference": bool(args.physics), "data": str(args.data),
         "test_split": test_split_record(Path(args.data)),
         "n_samples": config.n_samples, "steps": args.steps, "solver": args.solver, "truncate": bool(args.truncate),
@@ -257,6 +257,7 @@ def run(argv: Sequence[str] | None = None,
         if not data.is_dir():
             raise UsageError(f"data folder {data} does not exist")
         sampling = {"steps": args.steps, "solver": args.solver, "truncate": args.truncate}
+        checkpoint_sha256 = file_sha256(args.checkpoint)  # of what is loaded now, not of a later retrain
         forecaster = loader(args.checkpoint, args.physics, sampling, data)
         robot_yaml = data.parent / "robot.yaml"
         if robot_yaml.is_file() and not forecaster.robot.matches(RobotDescription.load_yaml(robot_yaml)):
@@ -281,7 +282,7 @@ def run(argv: Sequence[str] | None = None,
         timing["training_min"] = minutes
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    metrics = _metrics_json(args, forecaster, results, mean, config, timing)
+    metrics = _metrics_json(args, forecaster, results, mean, config, timing, checkpoint_sha256)
     _write_outputs(out, args, forecaster, results, metrics)
     (out / "command.txt").write_text("spirob-evaluate " + shlex.join(argv) + "\n")
     five = mean[horizon_name(args.horizon)]
