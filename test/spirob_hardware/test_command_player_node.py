@@ -110,8 +110,10 @@ def test_command_player_follows_sim_time():
 
 
 def test_command_player_refuses_bad_parameters_with_exit_code_2():
-    code, output = run_node("command_player", {"rate_hz": 60})  # an integer where a double is declared
-    assert code == 2 and "rate_hz" in output and "DOUBLE" in output
+    code, output = run_node("command_player", {"rate_hz": "fast"})  # a string where a number is declared
+    assert code == 2 and "rate_hz: expected a number, got 'fast'" in output
+    code, output = run_node("command_player", {"rate_hz": 5000.0})
+    assert code == 2 and "rate_hz out of range" in output
     code, output = run_node("command_player", {"profile": "no_such_profile"})
     assert code == 2 and "unknown command profile 'no_such_profile'" in output
     code, output = run_node("command_player", {"plan_rate_hz": 500.0})

@@ -1,7 +1,7 @@
 """ensemble_monitor: the tip region statistics, and the node decoding real ensembles over DDS
 while surviving a malformed one."""
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from ros_helpers import NodeProcess, TestNode
 from std_msgs.msg import Float32MultiArray
 
@@ -64,3 +64,32 @@ def test_monitor_node_reports_regions_and_survives_a_malformed_ensemble():
     assert "ensemble @ 12.500 s (K=16, H=300, n=23)" in out
     assert "t=1.00s r90=" in out and "t=5.00s r90=" in out
     assert "rejected an ensemble" in out
+
+
+def test_monitor_node_is_warn_before_any_ensemble_ok_while_fresh_then_stale():
+    angles = np.random.default_rng(1).normal(scale=0.05, size=(4, 60, 23))
+    times = (np.arange(60) + 1) * DT
+    with TestNode() as test:
+        pub = test.node.create_publisher(Float32MultiArray, "prediction/ensemble", ensemble_qos())
+        diagnostics = test.collect(DiagnosticArray, "/diagnostics", 100)
+
+        def newest():
+            for array in reversed(diagnostics):
+                for status in array.status:
+                    if status.name.startswith("ensemble_monitor"):
+                        return status
+            return None
+
+        params = {"stale_after_s": 0.6, "diagnostics_period_s": 0.1}
+        with NodeProcess("ensemble_monitor", params) as node:
+            test.spin_until(lambda: newest() is not None, 10.0, "the monitor's diagnostics", node)
+            first = newest()
+            assert first.level == DiagnosticStatus.WARN and first.message.startswith("no ensemble received on "
+                                                                                     "/spirob/prediction/ensemble")
+            assert first.hardware_id == "/spirob/ensemble_monitor"  # names the node, absolute /diagnostics
+            test.spin_until(lambda: pub.get_subscription_count() >= 1, 10.0, "the monitor's subscription", node)
+            pub.publish(encode_ensemble(3.0, angles, times))
+            test.spin_until(lambda: newest().level == DiagnosticStatus.OK, 10.0, "OK after an ensemble", node)
+            test.spin_until(lambda: newest().level == DiagnosticStatus.STALE, 10.0, "STALE without ensembles", node)
+            assert newest().message.startswith("no ensemble for ")
+            assert node.stop() == 0

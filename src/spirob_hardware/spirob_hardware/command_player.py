@@ -3,21 +3,22 @@
 Publishes at `rate_hz` the command for now (stamp = now, the time it applies from) and the
 plan for the coming `horizon_s` on `tendon_command_plan`, from a named profile of
 spirob_description or a CSV file (see command_source.py). With `use_sim_time` it follows
-/clock. Diagnostics say what is played, its start time and the profile time.
+/clock. Diagnostics say what is played, its start time and the profile time. Parameters:
+CommandPlayerConfig, all read once at start (read-only; `ros2 param describe`).
 """
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory
 
 from spirob_msgs_py import topics
 from spirob_msgs_py.node_main import spin_node
+from spirob_msgs_py.node_support import NodeParameters, diagnostic_array, diagnostics_publisher, param
 from spirob_msgs_py.codecs import encode_command_plan, encode_tendon_command
 from spirob_msgs_py.qos import command_qos, latched_qos
 
@@ -26,38 +27,47 @@ from .command_source import CommandSchedule, CommandScheduleConfig
 NS_PER_S = 1e9
 
 
+@dataclass(frozen=True)
+class CommandPlayerConfig:
+    """The command player's parameters (config/command_player.yaml), read once at start."""
+
+    profile: str = param("curl", "name of a spirob_description command profile (used when csv is '')")
+    csv: str = param("", "CSV file with header t,tension_1,tension_2 (replaces the profile when set)")
+    rate_hz: float = param(60.0, "command publish rate (Hz); also the plan's point spacing", range=(0.1, 1000.0))
+    horizon_s: float = param(5.0, "how far ahead tendon_command_plan reaches (s)", range=(0.0, 600.0))
+    loop: bool = param(False, "restart the profile at its end (else hold its last value)")
+    start_delay_s: float = param(0.0, "hold the first value this long before profile time 0 (s)",
+                                 range=(0.0, 3600.0))
+    plan_rate_hz: float = param(10.0, "plan publish rate (Hz), rounded to every n-th command", range=(0.01, 1000.0))
+
+    def __post_init__(self) -> None:
+        if not 0 < self.plan_rate_hz <= self.rate_hz:
+            raise ValueError(f"plan_rate_hz must be in (0, rate_hz={self.rate_hz}], got {self.plan_rate_hz}")
+
+    def schedule_config(self) -> CommandScheduleConfig:
+        return CommandScheduleConfig(rate_hz=self.rate_hz, horizon_s=self.horizon_s, loop=self.loop,
+                                     start_delay_s=self.start_delay_s)
+
+
 class CommandPlayer(Node):
     """Timer -> schedule(now - start) -> command + plan; diagnostics every second."""
 
-    def __init__(self) -> None:
-        super().__init__("command_player")
-        p = self._param
-        profile = p("profile", "curl", "name of a spirob_description command profile (used when csv is '')")
-        csv_path = p("csv", "", "CSV file with header t,tension_1,tension_2 (replaces the profile when set)")
-        config = CommandScheduleConfig(
-            rate_hz=p("rate_hz", 60.0, "command publish rate (Hz); also the plan's point spacing"),
-            horizon_s=p("horizon_s", 5.0, "how far ahead tendon_command_plan reaches (s)"),
-            loop=p("loop", False, "restart the profile at its end (else hold its last value)"),
-            start_delay_s=p("start_delay_s", 0.0, "hold the first value this long before profile time 0 (s)"),
-        )
-        plan_rate_hz = p("plan_rate_hz", 10.0, "plan publish rate (Hz), rounded to every n-th command")
-        if not 0 < plan_rate_hz <= config.rate_hz:
-            raise ValueError(f"plan_rate_hz must be in (0, rate_hz={config.rate_hz}], got {plan_rate_hz}")
-        self.schedule = CommandSchedule.from_params("" if csv_path else profile, csv_path, config)
-        self.plan_every = max(1, round(config.rate_hz / plan_rate_hz))
+    def __init__(self, **kwargs) -> None:
+        super().__init__("command_player", **kwargs)
+        cfg = NodeParameters(self, CommandPlayerConfig).config
+        config = cfg.schedule_config()
+        self.schedule = CommandSchedule.from_params("" if cfg.csv else cfg.profile, cfg.csv, config)
+        self.plan_every = max(1, round(config.rate_hz / cfg.plan_rate_hz))
         self.start_ns: int | None = None
         self.ticks = 0
         self.command_pub = self.create_publisher(JointState, topics.TENDON_COMMAND, command_qos())
         # Latched: a predictor that starts late still gets the current plan.
         self.plan_pub = self.create_publisher(JointTrajectory, topics.TENDON_COMMAND_PLAN, latched_qos())
-        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self.diag_pub = diagnostics_publisher(self)
         self.create_timer(1.0 / config.rate_hz, self.on_tick)
         self.create_timer(1.0, self.on_diagnostics)
         self.get_logger().info(f"playing {self.schedule.name} ({self.schedule.duration_s:.2f} s) at "
                                f"{config.rate_hz:g} Hz, plan {config.horizon_s:g} s, loop={config.loop}")
-
-    def _param(self, name: str, default, description: str):
-        return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
 
     def on_tick(self) -> None:
         now_ns = self.get_clock().now().nanoseconds
@@ -76,22 +86,19 @@ class CommandPlayer(Node):
         self.ticks += 1
 
     def on_diagnostics(self) -> None:
-        status = DiagnosticStatus(name=f"{self.get_name()}: {self.schedule.name}", hardware_id="spirob")
         if self.start_ns is None:
-            status.level, status.message = DiagnosticStatus.WARN, "waiting for the clock"
+            level, message = DiagnosticStatus.WARN, "waiting for the clock"
             values = {}
         else:
             elapsed = (self.get_clock().now().nanoseconds - self.start_ns) / NS_PER_S
             finished = self.schedule.finished(elapsed)
-            status.level = DiagnosticStatus.OK
-            status.message = "finished, holding the last value" if finished else "playing"
+            level = DiagnosticStatus.OK
+            message = "finished, holding the last value" if finished else "playing"
             values = {"start_stamp_s": f"{self.start_ns / NS_PER_S:.9f}",
                       "start_delay_s": f"{self.schedule.config.start_delay_s:.9f}",
                       "profile_time_s": f"{float(self.schedule.profile_time(elapsed)[0]):.6f}",
                       "commands_published": str(self.ticks)}
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        header = Header(stamp=self.get_clock().now().to_msg())
-        self.diag_pub.publish(DiagnosticArray(header=header, status=[status]))
+        self.diag_pub.publish(diagnostic_array(self, self.schedule.name, level, message, values))
 
 
 def main(args=None) -> int:
