@@ -71,3 +71,13 @@ def test_launched_spirob_nodes_exist_with_their_parameter_files():
     assert {("spirob_hardware", "command_player"), ("spirob_predictor", "recorder_node"),
             ("spirob_predictor", "ensemble_monitor"), ("spirob_hardware", "j60_driver_node"), ("spirob_sim", "sim_node"),
             ("spirob_predictor", "predictor_node")} <= seen
+
+
+def test_launch_files_record_only_when_asked():
+    """`record` defaults to false, and the recorder's default folder is under bags/ (issue 11)."""
+    for path in LAUNCH_FILES:
+        tree = ast.parse(path.read_text())
+        args = {call.args[0].value: {k.arg: k.value.value for k in call.keywords if isinstance(k.value, ast.Constant)}
+                for call in calls(tree, {"DeclareLaunchArgument"})}
+        assert args["record"]["default_value"] == "false", path.name
+        assert args["bag"]["default_value"] == "" and "bags/recordings" in args["bag"]["description"], path.name

@@ -45,12 +45,12 @@ def test_recorder_reports_a_writer_failure_on_close(tmp_path):
     recorder = BagRecorder(tmp_path / "bag")
     topic = recorder.add_topic("/a", JS)
 
-    def disk_full(*args):
-        raise OSError(28, "No space left on device")
+    def io_error(*args):  # (a full disk is not this: see the disk-full tests below)
+        raise OSError(5, "Input/output error")
 
-    recorder._bag.write_raw = disk_full  # the storage fails under the writer thread
+    recorder._bag.write_raw = io_error  # the storage fails under the writer thread
     recorder.write(topic, 0, ROSBAGS.serialize(encode_tendon_command(0.0, [1.0, 1.0], factory=ROSBAGS)))
-    with pytest.raises(BagError, match="No space left on device"):
+    with pytest.raises(BagError, match="Input/output error"):
         recorder.close()
 
 
@@ -77,3 +77,100 @@ def test_playback_of_a_corrupted_bag_is_a_bag_error(tmp_path):
     playback = BagPlayback(bag)  # the summary is intact: the damage only shows while reading
     with pytest.raises(BagError, match="damaged: metadata counts 400 messages.* only 0 could be read"):
         list(playback.messages())
+
+
+class FakeDisk:
+    """shutil.disk_usage stand-in: `free` bytes, shrinking as the test says."""
+
+    def __init__(self, free: float) -> None:
+        self.free = free
+
+    def __call__(self, path):
+        return type("usage", (), {"free": self.free, "total": 1e12, "used": 0})()
+
+
+def joint_message(k: int) -> bytes:
+    names = [f"joint_{i}" for i in range(1, 24)]
+    return ROSBAGS.serialize(encode_joint_state(1.0 + k / 100, names, np.full(23, k * 1e-3), factory=ROSBAGS))
+
+
+def test_recorder_reports_its_data_rate_and_warns_when_the_disk_lasts_under_ten_minutes(tmp_path):
+    now = [0.0]
+    disk = FakeDisk(50e9)
+    recorder = BagRecorder(tmp_path / "bag", clock=lambda: now[0], disk_usage=disk)
+    topic = recorder.add_topic("/spirob/joint_states", JS)
+    size = len(joint_message(0))
+    for second in range(1, 6):  # 100 messages a second
+        for k in range(100):
+            recorder.write(topic, int(second * 1e9) + k, joint_message(k))
+        while recorder.stats().backlog:
+            pass
+        now[0] = float(second)
+    lines = recorder.report()
+    stats = recorder.stats()
+    assert stats.data_rate_mb_s == pytest.approx(100 * size / 1e6, rel=0.01)
+    assert lines == [("info", lines[0][1])] and f"{100 * size / 1e6:.2f} MB/s" in lines[0][1]
+    disk.free = 100e6 + stats.data_rate_mb_s * 1e6 * 60 * 9  # 9 minutes left above the 100-MB stop
+    recorder._checked_at = -1.0  # (the writer looks again on its next message)
+    recorder.write(topic, int(7e9), joint_message(0))
+    while recorder.stats().backlog:
+        pass
+    warning = [line for level, line in recorder.report() if level == "warn"]
+    assert len(warning) == 1 and warning[0].startswith("free disk lasts 9.0 min at")
+    assert recorder.report() == []  # throttled
+    recorder.close()
+
+
+def test_a_disk_full_error_closes_the_bag_cleanly_and_later_messages_are_dropped_not_raised(tmp_path):
+    """OSError(ENOSPC) from the writer: the bag closes with what was written (readable), the
+    callback side keeps working, close() does not raise, counts add up."""
+    import errno
+
+    recorder = BagRecorder(tmp_path / "bag")
+    topic = recorder.add_topic("/spirob/joint_states", JS)
+    write_raw, calls = recorder._bag.write_raw, [0]
+
+    def filling(*args):
+        calls[0] += 1
+        if calls[0] > 50:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        write_raw(*args)
+
+    recorder._bag.write_raw = filling
+    for k in range(200):
+        recorder.write(topic, int(1e9) + k, joint_message(k))
+    recorder._thread.join(10.0)
+    for k in range(200, 210):
+        recorder.write(topic, int(1e9) + k, joint_message(k))  # after the disk filled: no exception
+    stats = recorder.close()
+    assert stats.disk_full.startswith("disk full (No space left on device): recording stopped after 50 messages")
+    assert stats.topics[0].received == 210 and stats.topics[0].written == 50 and stats.dropped == 160
+    assert stats.backlog == 0 and not stats.error
+    assert [level for level, _ in recorder.report()] == ["error"] and recorder.report() == []
+    assert BagPlayback(tmp_path / "bag").topics[0].count == 50  # a complete bag: metadata.yaml and all
+
+
+def test_recording_stops_before_the_disk_is_full(tmp_path):
+    disk = FakeDisk(1e9)
+    recorder = BagRecorder(tmp_path / "bag", min_free_mb=100.0, disk_usage=disk)
+    topic = recorder.add_topic("/spirob/joint_states", JS)
+    for k in range(20):
+        recorder.write(topic, k, joint_message(k))
+    while recorder.stats().backlog:
+        pass
+    disk.free = 99e6
+    recorder._checked_at = -1.0
+    for k in range(20, 30):
+        recorder.write(topic, k, joint_message(k))
+    recorder._thread.join(10.0)
+    stats = recorder.close()
+    assert stats.disk_full.startswith("disk nearly full (99 MB free, limit 100 MB)")
+    assert stats.topics[0].written == 20 and stats.dropped == 10
+    assert BagPlayback(tmp_path / "bag").topics[0].count == 20
+
+
+def test_default_bag_folder_is_under_bags_never_the_cwd():
+    from spirob_predictor.recording import default_bag_folder
+
+    folder = default_bag_folder()
+    assert folder.parts[:2] == ("bags", "recordings") and folder.name.startswith("spirob_")

@@ -53,8 +53,9 @@ def generate_launch_description():
         DeclareLaunchArgument('checkpoint', default_value='', description="predictor checkpoint ('' = shipped)"),
         DeclareLaunchArgument('camera_driver', default_value='false',
                               description='start v4l2_camera_node publishing camera/image_raw'),
-        DeclareLaunchArgument('record', default_value='true', description='run recorder_node'),
-        DeclareLaunchArgument('bag', default_value='', description="recorder output folder ('' = dated name)"),
+        DeclareLaunchArgument('record', default_value='false', description='run recorder_node (records only when asked)'),
+        DeclareLaunchArgument('bag', default_value='',
+                              description="recorder output folder ('' = bags/recordings/spirob_<date>_<time>)"),
         driver,
         # configure at start; activate once configured (a failed configure leaves the motors off).
         RegisterEventHandler(OnStateTransition(target_lifecycle_node=driver, goal_state='inactive',

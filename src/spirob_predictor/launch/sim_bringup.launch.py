@@ -45,8 +45,9 @@ def generate_launch_description():
         DeclareLaunchArgument('publish_camera', default_value='false', description='render camera/image_raw'),
         DeclareLaunchArgument('profile', default_value='curl', description='command profile of command_player'),
         DeclareLaunchArgument('checkpoint', default_value='', description="predictor checkpoint ('' = shipped)"),
-        DeclareLaunchArgument('record', default_value='true', description='run recorder_node'),
-        DeclareLaunchArgument('bag', default_value='', description="recorder output folder ('' = dated name)"),
+        DeclareLaunchArgument('record', default_value='false', description='run recorder_node (records only when asked)'),
+        DeclareLaunchArgument('bag', default_value='',
+                              description="recorder output folder ('' = bags/recordings/spirob_<date>_<time>)"),
         Node(package='spirob_sim', executable='sim_node', name='sim_node', namespace=ns, output='screen',
              # The simulator is the clock source: it publishes /clock, it does not follow it.
              parameters=params('spirob_sim', 'sim_node')

@@ -7,14 +7,25 @@ each message is due at a given speed, so the player node only sleeps and publish
 Writing goes through `spirob_msgs_py.bags.BagWriter` (msgdefs and RIHS01 hashes from the rosbags
 ROS2_JAZZY typestore, equal to rclpy's), so `ros2 bag`, rosbags and `read_bag_arrays` read the
 result alike. Every problem is a `BagError` that names the folder.
+
+A full disk is not a crash: the recorder measures its data rate, says (in `report()`, for the
+node to log) when the free space would last less than `warn_minutes` at that rate, stops
+writing before the free space falls below `min_free_mb` (or on ENOSPC from the disk) and
+closes the bag cleanly with everything written so far; what arrives after that is counted as
+dropped, never raised into the subscription callback.
 """
 from __future__ import annotations
 
+import datetime
+import errno
 import queue
+import shutil
 import threading
+import time
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import Callable, Iterator, Sequence
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import Reader
@@ -43,12 +54,23 @@ class TopicStats:
 
 @dataclass
 class RecorderStats:
-    """Snapshot for diagnostics: per-topic counts, messages waiting, bytes written, last error."""
+    """Snapshot for diagnostics: per-topic counts, messages waiting, bytes written, last error,
+    data rate, free disk and how long it lasts, messages dropped after the disk filled."""
 
     topics: list[TopicStats] = field(default_factory=list)
     backlog: int = 0
     bytes_written: int = 0
     error: str = ""
+    data_rate_mb_s: float = 0.0
+    disk_free_mb: float = float("nan")
+    minutes_left: float = float("inf")
+    disk_full: str = ""  # why recording stopped for lack of space ('' = it did not)
+    dropped: int = 0  # messages received after that
+
+
+def default_bag_folder(root: str | Path = "bags") -> Path:
+    """`<root>/recordings/spirob_<date>_<time>`: recordings go under bags/, never into the CWD itself."""
+    return Path(root) / "recordings" / f"spirob_{datetime.datetime.now():%Y%m%d_%H%M%S}"
 
 
 _CLOSE = object()
@@ -59,23 +81,46 @@ class BagRecorder:
 
     Args:
         folder: new bag folder (must not exist; its parent is created).
+        min_free_mb: stop writing (and close the bag) before the free space falls below this.
+        warn_minutes: `report()` warns when the free space lasts less than this at the data rate.
+        rate_window_s: the data rate is measured over this much recent time.
+        clock, disk_usage: time source and `shutil.disk_usage` (injected in tests).
 
     `add_topic` and `write` are called from one thread (the executor's); the recorder's own
     thread writes in call order, so every topic keeps its order and nothing is dropped (the
-    queue is unbounded: `stats().backlog` shows how far the disk is behind).
+    queue is unbounded: `stats().backlog` shows how far the disk is behind) until the disk is
+    full (see the module docstring).
     """
 
-    def __init__(self, folder: str | Path) -> None:
+    def __init__(self, folder: str | Path, min_free_mb: float = 100.0, warn_minutes: float = 10.0,
+                 rate_window_s: float = 10.0, clock: Callable[[], float] = time.monotonic,
+                 disk_usage: Callable = shutil.disk_usage) -> None:
         self.folder = Path(folder)
         self.folder.parent.mkdir(parents=True, exist_ok=True)
+        self.min_free_bytes, self.warn_minutes = min_free_mb * 1e6, warn_minutes
+        self.rate_window_s, self._clock, self._disk_usage = rate_window_s, clock, disk_usage
         self._bag = BagWriter(self.folder).open()
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self._topics: list[TopicStats] = []
         self._bytes = 0
         self._error = ""
         self._closed = False
+        self._full = ""
+        self._dropped = 0
+        self._samples: deque[tuple[float, int]] = deque([(clock(), 0)])
+        self._free_bytes = self._free()
+        self._checked_at = clock()
+        self._last_rate_log = -float("inf")
+        self._last_warning = -float("inf")
+        self._full_reported = False
         self._thread = threading.Thread(target=self._run, name="bag-writer", daemon=True)
         self._thread.start()
+
+    def _free(self) -> float:
+        try:
+            return float(self._disk_usage(self.folder.parent).free)
+        except OSError:
+            return float("nan")
 
     def add_topic(self, topic: str, msgtype: str, qos: Qos | None = None) -> int:
         """Register a topic; returns the id to pass to `write`. BagError for types rosbags lacks."""
@@ -86,10 +131,14 @@ class BagRecorder:
         return topic_id
 
     def write(self, topic_id: int, timestamp_ns: int, data: bytes) -> None:
-        """Enqueue one serialized message (cheap: the callback's only work)."""
+        """Enqueue one serialized message (cheap: the callback's only work); after the disk
+        filled, count it as dropped."""
         if self._closed:
             raise BagError(f"recorder of {self.folder} is closed")
         self._topics[topic_id].received += 1
+        if self._full:
+            self._dropped += 1
+            return
         self._queue.put((topic_id, timestamp_ns, data))
 
     @property
@@ -98,9 +147,40 @@ class BagRecorder:
         return sum(t.received for t in self._topics)
 
     def stats(self) -> RecorderStats:
+        """Counts, and the data rate over the last rate_window_s (each call adds a sample)."""
+        now, written = self._clock(), self._bytes
+        self._samples.append((now, written))
+        while len(self._samples) > 2 and self._samples[1][0] <= now - self.rate_window_s:
+            self._samples.popleft()
+        t0, b0 = self._samples[0]
+        rate = (written - b0) / (now - t0) if now > t0 else 0.0
+        free = self._free_bytes
+        left = (free - self.min_free_bytes) / rate / 60 if rate > 0 else float("inf")
         topics = [TopicStats(**vars(t)) for t in self._topics]
-        backlog = sum(t.received for t in topics) - sum(t.written for t in topics)
-        return RecorderStats(topics, backlog, self._bytes, self._error)
+        backlog = sum(t.received for t in topics) - sum(t.written for t in topics) - self._dropped
+        return RecorderStats(topics, backlog, written, self._error, rate / 1e6, free / 1e6, max(left, 0.0),
+                             self._full, self._dropped)
+
+    def report(self, log_every_s: float = 30.0) -> list[tuple[str, str]]:
+        """(level 'info' | 'warn' | 'error', line) for the node to log: the data rate every
+        `log_every_s`, a warning (at most that often) while the disk lasts < warn_minutes, and
+        once the disk filled."""
+        stats, now, lines = self.stats(), self._clock(), []
+        if stats.disk_full:
+            if not self._full_reported:
+                self._full_reported = True
+                lines.append(("error", f"{self.folder}: {stats.disk_full}"))
+            return lines
+        if now - self._last_rate_log >= log_every_s:
+            self._last_rate_log = now
+            lines.append(("info", f"recording {stats.data_rate_mb_s:.2f} MB/s into {self.folder} "
+                                  f"({stats.bytes_written / 1e6:.0f} MB so far, {stats.disk_free_mb / 1e3:.1f} GB free)"))
+        if stats.minutes_left < self.warn_minutes and now - self._last_warning >= log_every_s:
+            self._last_warning = now
+            lines.append(("warn", f"free disk lasts {stats.minutes_left:.1f} min at {stats.data_rate_mb_s:.2f} MB/s "
+                                  f"({stats.disk_free_mb:.0f} MB free; recording stops {self.min_free_bytes / 1e6:.0f} MB "
+                                  f"before full and closes the bag)"))
+        return lines
 
     def close(self, timeout_s: float = 60.0) -> RecorderStats:
         """Write everything queued, close the bag (metadata.yaml) and return the final stats."""
@@ -113,7 +193,7 @@ class BagRecorder:
         stats = self.stats()
         if stats.error:
             raise BagError(f"recording {self.folder} failed: {stats.error}")
-        return stats
+        return stats  # (a disk that filled is no error: the bag is complete up to that point)
 
     def _run(self) -> None:
         names: list[str] = []
@@ -125,13 +205,42 @@ class BagRecorder:
                     names.append(topic)
                     continue
                 topic_id, stamp, data = item
-                self._bag.write_raw(names[topic_id], stamp, data)
+                if self._clock() - self._checked_at >= 0.5:  # free space, twice a second
+                    self._free_bytes, self._checked_at = self._free(), self._clock()
+                if self._free_bytes < self.min_free_bytes + len(data):
+                    self._dropped += 1  # this one
+                    self._stop_full(f"disk nearly full ({self._free_bytes / 1e6:.0f} MB free, limit "
+                                    f"{self.min_free_bytes / 1e6:.0f} MB)")
+                    break
+                try:
+                    self._bag.write_raw(names[topic_id], stamp, data)
+                except OSError as exc:
+                    if exc.errno not in (errno.ENOSPC, errno.EDQUOT):
+                        raise
+                    self._dropped += 1  # this one
+                    self._stop_full(f"disk full ({exc.strerror or exc})")
+                    break
                 self._topics[topic_id].written += 1
                 self._bytes += len(data)
-        except Exception as exc:  # disk full, bad data: report it (close() raises it)
+        except Exception as exc:  # bad data, an I/O error other than a full disk: close() raises it
             self._error = f"{type(exc).__name__}: {exc}"
         finally:
-            self._bag.close()
+            try:
+                self._bag.close()
+            except OSError as exc:  # not even the summary fits: say so (close() raises it)
+                self._error = self._error or f"closing the bag failed: {type(exc).__name__}: {exc}"
+
+    def _stop_full(self, why: str) -> None:
+        """Stop writing: what is queued and what comes later is dropped (counted); the bag closes."""
+        self._full = (f"{why}: recording stopped after {sum(t.written for t in self._topics)} messages, "
+                      f"bag closed with them; later messages dropped")
+        while True:
+            try:
+                item = self._queue.get_nowait()
+            except queue.Empty:
+                return
+            if item is not _CLOSE and item[0] != "topic":
+                self._dropped += 1
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,6 @@ A bag of `/spirob/joint_states` and `/spirob/tendon_command` reads with
 """
 from __future__ import annotations
 
-import datetime
 import functools
 import signal
 import sys
@@ -32,7 +31,7 @@ from spirob_msgs_py.bags import BagError
 from spirob_msgs_py.codecs import RCLPY
 from spirob_msgs_py.node_main import build_node
 
-from ..recording import BagRecorder, offered_qos
+from ..recording import BagRecorder, default_bag_folder, offered_qos
 from . import diagnostic_array
 
 DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
@@ -43,7 +42,7 @@ class RecorderNode(Node):
 
     def __init__(self) -> None:
         super().__init__("recorder_node")
-        output = self._param("output", "", "new bag folder; '' = ./spirob_<date>_<time>")
+        output = self._param("output", "", "new bag folder; '' = bags/recordings/spirob_<date>_<time>")
         listed = self._param("topics", Parameter.Type.STRING_ARRAY,
                              "topics to record (relative names resolve in the node's namespace); unset = all")
         self.exclude = set(self._param("exclude", DEFAULT_EXCLUDE, "topics never recorded when recording all"))
@@ -55,9 +54,8 @@ class RecorderNode(Node):
             raise ValueError(f"need best_effort_depth >= 1 and positive periods, got {self.best_effort_depth}, "
                              f"{discovery_s}, {diagnostics_s}")
         self.wanted = {self.resolve_topic_name(t) for t in (listed or [])}
-        if not output:
-            output = f"spirob_{datetime.datetime.now():%Y%m%d_%H%M%S}"
-        self.recorder = BagRecorder(output)
+        min_free_mb = self._param("min_free_mb", 100.0, "stop recording (closing the bag) this far before the disk is full (MB)")
+        self.recorder = BagRecorder(output or default_bag_folder(), min_free_mb=min_free_mb)
         self.subscribed: dict[str, int] = {}
         self.skipped: dict[str, str] = {}
         self.reliable: dict[str, bool] = {}
@@ -125,16 +123,24 @@ class RecorderNode(Node):
         self.recorder.write(topic_id, self.get_clock().now().nanoseconds, data)
 
     def on_diagnostics(self) -> None:
+        for level, line in self.recorder.report():  # data rate, disk running out, disk full
+            {"info": self.get_logger().info, "warn": self.get_logger().warning, "error": self.get_logger().error}[level](line)
         stats = self.recorder.stats()
         missing = sorted(self.wanted - set(self.subscribed) - set(self.skipped))
         if stats.error:
             level, message = DiagnosticStatus.ERROR, f"writing failed: {stats.error}"
+        elif stats.disk_full:
+            level, message = DiagnosticStatus.ERROR, f"{stats.disk_full} ({stats.dropped} so far)"
+        elif stats.minutes_left < self.recorder.warn_minutes:
+            level, message = DiagnosticStatus.WARN, f"free disk lasts {stats.minutes_left:.1f} min at this rate"
         elif self.skipped or missing or self.unmatched:
             level, message = DiagnosticStatus.WARN, (f"skipped {sorted(self.skipped)}, not yet seen {missing}, "
                                                      f"publishers not matched on {sorted(self.unmatched)}")
         else:
             level, message = DiagnosticStatus.OK, f"recording {len(self.subscribed)} topics"
-        values = {"bag": self.recorder.folder, "backlog": stats.backlog, "bytes_written": stats.bytes_written}
+        values = {"bag": self.recorder.folder, "backlog": stats.backlog, "bytes_written": stats.bytes_written,
+                  "data_rate_mb_s": f"{stats.data_rate_mb_s:.3f}", "disk_free_mb": f"{stats.disk_free_mb:.0f}",
+                  "disk_minutes_left": f"{stats.minutes_left:.1f}", "dropped_disk_full": stats.dropped}
         values.update({f"messages {t.topic}": t.written for t in stats.topics})
         values.update({f"skipped {t}": reason for t, reason in self.skipped.items()})
         values.update({f"unmatched {t}": reason for t, reason in self.unmatched.items()})
@@ -159,6 +165,8 @@ class RecorderNode(Node):
         stats = self.recorder.close()
         total = sum(t.written for t in stats.topics)
         self.get_logger().info(f"closed {self.recorder.folder}: {total} messages on {len(stats.topics)} topics")
+        if stats.disk_full:
+            self.get_logger().error(f"{stats.disk_full}: {stats.dropped} messages not recorded")
 
 
 def main(args=None) -> int:
