@@ -87,6 +87,10 @@ class ModelConfig:
         type: "flow" | "cvae" | "diffusion" | "physics" (physics: the fitted reference alone).
         use_physics: feed q_phys to the condition encoder (False: the "without physics" ablation).
         gru_hidden, gru_layers: recurrent history encoder.
+        history_encoder: "window" (the paper: the GRU re-encodes the last L samples from a zero
+            state at every transition, L steps each) or "stream" (its state is carried through a
+            rollout, one GRU step per transition, so it has seen everything since the rollout's
+            history began; trained on histories of those lengths, see train.stream_history_steps).
         cond_dim, cond_hidden, cond_layers: condition encoder E_c output width, hidden width and
             number of hidden layers (computed once per transition, so cheap to make wide).
         head_hidden, head_layers, time_embed_dim: the velocity field v_theta.
@@ -96,6 +100,7 @@ class ModelConfig:
     use_physics: bool = True
     gru_hidden: int = 192
     gru_layers: int = 1
+    history_encoder: str = "window"
     cond_dim: int = 256
     cond_hidden: int = 704
     cond_layers: int = 3
@@ -109,6 +114,8 @@ class ModelConfig:
                      "time_embed_dim"):
             _check(int(getattr(self, name)) >= 1, f"model.{name} must be >= 1, got {getattr(self, name)}")
         _check(self.time_embed_dim % 2 == 0, f"model.time_embed_dim must be even, got {self.time_embed_dim}")
+        _check(self.history_encoder in ("window", "stream"),
+               f"model.history_encoder must be 'window' or 'stream', got {self.history_encoder!r}")
 
 
 @dataclass
@@ -153,6 +160,10 @@ class TrainConfig:
         lambda_per_window: recalibrate lambda_geo at every new rollout window (the geometric
             gradient grows with the window; False: once, at the first window).
         calibration_batches: training batches averaged by that calibration.
+        stream_history_steps: with model.history_encoder "stream", stage 1 runs the GRU from
+            a zero state over L + j recorded samples, j uniform in [0, stream_history_steps]
+            (clipped at the execution's start), which is what its state has seen j transitions
+            into a rollout (300: the 5-s window at 60 Hz).
         val_starts, val_horizon, val_samples, val_sample_steps: the dev-split validation, which
             selects the best checkpoint: the test protocol on the dev split, i.e. per dev
             command group, val_samples rollouts of val_horizon transitions from the repeats'
@@ -180,6 +191,7 @@ class TrainConfig:
     rollout_samples: int = 4
     rollout_sample_steps: int = 4
     rollout_grad_block: int | None = None
+    stream_history_steps: int = 300
     geo_weights: dict[str, float] = field(default_factory=lambda: {"body": 1.0, "ee": 0.5, "terminal": 0.5,
                                                                   "motion": 0.5})
     lambda_geo: float | None = None
@@ -216,6 +228,8 @@ class TrainConfig:
         _check(self.lambda_geo is None or self.lambda_geo >= 0, f"train.lambda_geo must be >= 0 or null, got {self.lambda_geo}")
         _check(self.rollout_grad_block is None or int(self.rollout_grad_block) >= 1,
                f"train.rollout_grad_block must be >= 1 or null (full backpropagation), got {self.rollout_grad_block}")
+        _check(int(self.stream_history_steps) >= 0,
+               f"train.stream_history_steps must be >= 0, got {self.stream_history_steps}")
         _check(self.geo_grad_ratio >= 0, f"train.geo_grad_ratio must be >= 0, got {self.geo_grad_ratio}")
 
 

@@ -63,11 +63,19 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
     spurious -1 / sigma_Delta gradient through q_t). ``grad_block`` truncates backpropagation
     through the recursion: the model's inputs keep gradients only back to the start of the
     current block of ``grad_block`` transitions, while each output keeps its gradient to all
-    earlier increments through q_{t+1} = q_t + Delta_t (values are unchanged)."""
+    earlier increments through q_{t+1} = q_t + Delta_t (values are unchanged).
+
+    A streaming model (``model.streams_history``) encodes the window once and then advances
+    its GRU state by one step per transition; it keeps only the last two configurations (the
+    physics reference's inputs) instead of the whole sliding window."""
     k, (b, horizon) = n_samples, u_future.shape[:2]
     qh = q_hist.repeat(k, 1, 1)  # row r = sample r // B of history r % B
     uh = u_hist.repeat(k, 1, 1)
     uf = u_future.repeat(k, 1, 1)
+    stream = model.streams_history
+    state = model.history_encoder.initial_state(qh, uh, model.normalizer) if stream else None
+    if stream:
+        qh, uh = qh[:, -2:], uh[:, -2:]  # the encoder never re-reads the window
     q_out = qh[:, -1]  # the output chain (differs from qh[:, -1] only in its graph)
     out = []
     for j in range(horizon):
@@ -75,17 +83,21 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
         q_phys = physics_condition(physics, qh, u_now, dt) if model.uses_physics else None
         if q_phys is not None and qh.requires_grad:
             q_phys = q_phys + (qh[:, -1] - qh[:, -1].detach())
-        q_next = model.sample_next(qh, uh, u_now, q_phys, generator, steps, solver, truncate)
+        q_next = model.sample_next(qh, uh, u_now, q_phys, generator, steps, solver, truncate,
+                                   history=None if state is None else state[-1])
         if grad_block is not None:
             free = ((q_next > model.lower) & (q_next < model.upper)).to(q_next.dtype)
             q_out = q_next + free * (q_out - qh[:, -1])
             out.append(q_out)
         else:
             out.append(q_next)
+        if stream and j + 1 < horizon:
+            state = model.history_encoder.step(state, q_next, qh[:, -1], u_now, model.normalizer)
         qh = torch.cat([qh[:, 1:], q_next[:, None]], 1)
         uh = torch.cat([uh[:, 1:], u_now[:, None]], 1)
         if grad_block is not None and (j + 1) % grad_block == 0:
             qh = qh.detach()
+            state = None if state is None else state.detach()
     return torch.stack(out, 1).reshape(k, b, horizon, -1)
 
 

@@ -39,24 +39,33 @@ class TransitionModel(nn.Module):
     def uses_physics(self) -> bool:
         return self.cfg.use_physics
 
-    def condition(self, q_hist, u_hist, u_now, q_phys) -> torch.Tensor:
-        """c_t [B, C] (eq. 8)."""
-        history = self.history_encoder(q_hist, u_hist, self.normalizer)
+    @property
+    def streams_history(self) -> bool:
+        """The history code is carried through rollouts (model.history_encoder "stream")."""
+        return getattr(self.cfg, "history_encoder", "window") == "stream"
+
+    def condition(self, q_hist, u_hist, u_now, q_phys, history: torch.Tensor | None = None) -> torch.Tensor:
+        """c_t [B, C] (eq. 8). ``history``: the history code [B, hidden] where the caller has
+        it (a streamed state); else the GRU encodes the window q_hist, u_hist."""
+        if history is None:
+            history = self.history_encoder(q_hist, u_hist, self.normalizer)
         return self.condition_encoder(history, q_hist[:, -1], u_now, q_phys, self.normalizer)
 
-    def loss(self, q_hist, u_hist, u_now, q_phys, q_next, generator=None) -> torch.Tensor:
+    def loss(self, q_hist, u_hist, u_now, q_phys, q_next, generator=None,
+             history: torch.Tensor | None = None) -> torch.Tensor:
         """The head's one-step loss on z1 = (q_{t+1} - q_t - mu) / sigma (eqs. 9-10)."""
         z1 = self.normalizer.delta_to_z(q_next - q_hist[:, -1])
-        return self.head.loss(z1, self.condition(q_hist, u_hist, u_now, q_phys), generator)
+        return self.head.loss(z1, self.condition(q_hist, u_hist, u_now, q_phys, history), generator)
 
     def project(self, q: torch.Tensor) -> torch.Tensor:
         """Pi of eq. 12: clip every joint to its limits."""
         return torch.maximum(torch.minimum(q, self.upper), self.lower)
 
     def sample_next(self, q_hist, u_hist, u_now, q_phys, generator=None, steps: int = 40, solver: str = "euler",
-                    truncate: bool = False) -> torch.Tensor:
+                    truncate: bool = False, history: torch.Tensor | None = None) -> torch.Tensor:
         """One draw of q_{t+1} [B, n] per row (eqs. 11-12), differentiable."""
-        z = self.head.sample(self.condition(q_hist, u_hist, u_now, q_phys), generator, steps, solver, truncate)
+        z = self.head.sample(self.condition(q_hist, u_hist, u_now, q_phys, history), generator, steps, solver,
+                             truncate)
         return self.project(q_hist[:, -1] + self.normalizer.z_to_delta(z))
 
 

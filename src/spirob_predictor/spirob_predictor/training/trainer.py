@@ -196,9 +196,31 @@ class Trainer:
         return tc.lr * (tc.min_lr_scale + (1 - tc.min_lr_scale) * 0.5 * (1 + math.cos(math.pi * min(progress, 1.0))))
 
     def _fm_loss(self, rows: torch.Tensor, noise: torch.Generator) -> torch.Tensor:
+        history = None
+        if self.model.streams_history:
+            rows, history = self._streamed_rows(rows, noise)
         q_hist, u_hist, u_now, q_next = self.train_set.one_step(rows)
         q_phys = None if self.q_phys_train is None else self.q_phys_train[rows]
-        return self.model.loss(q_hist, u_hist, u_now, q_phys, q_next, noise)
+        return self.model.loss(q_hist, u_hist, u_now, q_phys, q_next, noise, history)
+
+    def _streamed_rows(self, rows: torch.Tensor, noise: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+        """Rows and codes of a streaming encoder as a rollout reaches them: j transitions after
+        its window, its state is the GRU from a zero state over the L + j samples ending at t.
+        One GRU pass over each of len(rows) // 16 sequences (ending at the first rows, L +
+        stream_history_steps samples, clipped at the execution's start) gives the code after
+        every prefix; len(rows) of those with at least L samples are drawn uniformly (j uniform
+        up to stream_history_steps), at the cost of one windowed pass over the whole batch."""
+        ts, length = self.train_set, self.history_length
+        anchors = rows[:max(1, len(rows) // 16)]
+        starts = torch.as_tensor(ts.starts)
+        first = starts[torch.searchsorted(starts, anchors, right=True) - 1]
+        n = length + torch.clamp(anchors - first - length, min=0, max=self.cfg.train.stream_history_steps)
+        steps = torch.arange(int(n.max()))
+        positions = torch.minimum((anchors - n + 1)[:, None] + steps, anchors[:, None])  # padded after its end
+        codes = self.model.history_encoder.sequence(ts.q[positions], ts.u[positions - 1], self.model.normalizer)
+        seq, pos = ((steps[None] >= length - 1) & (steps[None] < n[:, None])).nonzero(as_tuple=True)
+        pick = torch.randint(len(seq), rows.shape, generator=noise)
+        return positions[seq[pick], pos[pick]], codes[seq[pick], pos[pick]]
 
     def _geo_loss(self, rows: torch.Tensor, horizon: int, noise: torch.Generator):
         tc, sc = self.cfg.train, self.cfg.sampling

@@ -1,0 +1,115 @@
+"""Cheap transitions (issue 10): the streaming history encoder against the windowed GRU it
+replaces, the streamed rollout against re-encoding everything, stage 1's streamed histories,
+and a few-step sampler's Energy Score against the 40-step sampler's."""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from spirob_description import default_robot
+from spirob_predictor.config import ExperimentConfig
+from spirob_predictor.data.normalizer import Normalizer
+from spirob_predictor.forecaster import physics_condition, recursive_rollout
+from spirob_predictor.models.transition import TransitionModel
+from spirob_predictor.physics.reference import PhysicsReference
+
+ROOT = Path(__file__).resolve().parents[2]
+TINY = ROOT / "config" / "train" / "flow_tiny.yaml"
+ROBOT = default_robot()
+
+
+def _model(history_encoder: str, seed: int = 0) -> TransitionModel:
+    cfg = dataclasses.replace(ExperimentConfig.load(TINY).model, history_encoder=history_encoder)
+    torch.manual_seed(seed)
+    norm = Normalizer(ROBOT.n_joints)
+    norm.delta_std.fill_(2e-3)
+    norm.q_std.fill_(0.3)
+    norm.u_std.fill_(2.0)
+    return TransitionModel(cfg, norm, torch.as_tensor(ROBOT.lower), torch.as_tensor(ROBOT.upper)).eval()
+
+
+def _sequences(batch: int, steps: int, seed: int = 1):
+    gen = torch.Generator().manual_seed(seed)
+    q = torch.cumsum(torch.randn(batch, steps, ROBOT.n_joints, generator=gen) * 3e-3, 1)
+    u = torch.rand(batch, steps, 2, generator=gen) * 5
+    return q, u
+
+
+def test_streamed_state_equals_the_windowed_gru_over_everything_seen():
+    model = _model("stream")
+    enc, norm = model.history_encoder, model.normalizer
+    q, u = _sequences(3, 6 + 9)
+    with torch.no_grad():
+        state = enc.initial_state(q[:, :6], u[:, :6], norm)
+        assert torch.allclose(state[-1], enc(q[:, :6], u[:, :6], norm), atol=1e-6)
+        for i in range(6, 15):
+            state = enc.step(state, q[:, i], q[:, i - 1], u[:, i], norm)
+            assert torch.allclose(state[-1], enc(q[:, :i + 1], u[:, :i + 1], norm), atol=1e-5)
+        # It is not the windowed code of the last 6 samples (it remembers more).
+        assert not torch.allclose(state[-1], enc(q[:, -6:], u[:, -6:], norm), atol=1e-3)
+        # The code after every prefix in one call.
+        codes = enc.sequence(q, u, norm)
+        for n in (1, 6, 11, 15):
+            assert torch.allclose(codes[:, n - 1], enc(q[:, :n], u[:, :n], norm), atol=1e-5)
+
+
+def test_streamed_rollout_equals_reencoding_the_whole_history_each_transition():
+    """recursive_rollout of a streaming model gives, draw for draw, what sample_next gives with
+    the history code recomputed from scratch over the window and every sample appended since."""
+    model = _model("stream")
+    physics = PhysicsReference(ROBOT, substeps=2)
+    q, u = _sequences(2, 6)
+    u_future = torch.rand(2, 7, 2, generator=torch.Generator().manual_seed(3)) * 5
+    with torch.no_grad():
+        out = recursive_rollout(model, physics, 1 / 60, q, u, u_future, 3, torch.Generator().manual_seed(4), steps=3)
+        gen = torch.Generator().manual_seed(4)
+        qs, us, uf = q.repeat(3, 1, 1), u.repeat(3, 1, 1), u_future.repeat(3, 1, 1)
+        expected = []
+        for j in range(7):
+            code = model.history_encoder(qs, us, model.normalizer)
+            q_phys = physics_condition(physics, qs, uf[:, j], 1 / 60)
+            q_next = model.sample_next(qs[:, -6:], us[:, -6:], uf[:, j], q_phys, gen, 3, history=code)
+            expected.append(q_next)
+            qs, us = torch.cat([qs, q_next[:, None]], 1), torch.cat([us, uf[:, j, None]], 1)
+    expected = torch.stack(expected, 1).reshape(3, 2, 7, -1)
+    assert torch.allclose(out, expected, atol=1e-5)
+    # The first transition is the windowed model's (same weights, same noise): both encode the window.
+    window = _model("window")
+    window.load_state_dict(model.state_dict())
+    with torch.no_grad():
+        first = recursive_rollout(window, physics, 1 / 60, q, u, u_future[:, :1], 3, torch.Generator().manual_seed(4),
+                                  steps=3)
+    assert torch.allclose(first[:, :, 0], out[:, :, 0], atol=1e-6)
+
+
+def test_stage_one_trains_the_stream_on_rollout_length_histories(synthetic_dataset, tmp_path):
+    """Each row's code is the GRU over the L + j samples ending at its t (j <= stream_history_steps,
+    inside its execution), and j varies between rows."""
+    from spirob_predictor.training.trainer import Trainer
+    cfg = ExperimentConfig.load(TINY)
+    cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, history_encoder="stream"),
+                              train=dataclasses.replace(cfg.train, stream_history_steps=12))
+    trainer = Trainer(cfg, synthetic_dataset, tmp_path / "s.pt", debug=True, progress=False, log=lambda _m: None)
+    ts, length, model = trainer.train_set, trainer.history_length, trainer.model
+    rows = ts.samples[torch.randperm(len(ts.samples), generator=torch.Generator().manual_seed(0))[:64]]
+    with torch.no_grad():
+        picked, codes = trainer._streamed_rows(rows, torch.Generator().manual_seed(1))
+    assert picked.shape == rows.shape and codes.shape == (64, cfg.model.gru_hidden)
+    seen = []
+    for b, t in enumerate(picked.tolist()):
+        first = int(ts.starts[np.searchsorted(ts.starts, t, side="right") - 1])
+        assert t - first >= length  # a full window and u_{t-L} exist: a training row
+        matches = []
+        for n in range(length, min(length + 12, t - first) + 1):
+            idx = torch.arange(t - n + 1, t + 1)
+            with torch.no_grad():
+                code = model.history_encoder(ts.q[idx][None], ts.u[idx - 1][None], model.normalizer)[0]
+            if torch.allclose(code, codes[b], atol=1e-5):
+                matches.append(n)
+        assert matches, f"row {t}: no history of length {length}..{length + 12} inside its execution gives its code"
+        seen.append(matches[0])
+    assert len(set(seen)) > 5  # j varies
