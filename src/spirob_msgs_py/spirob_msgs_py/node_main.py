@@ -10,7 +10,9 @@ convert call argument") and worker threads may be publishing ("publisher's conte
 invalid"), and SIGTERM killed the process without cleanup. Here rclpy's handlers are off, the
 first signal only sets a flag, the loop ends between callbacks, and then, in this order: the
 node's `cleanup` (worker threads joined while the context is still valid), destroy_node,
-rclpy shutdown. A second signal during a slow cleanup ends it at once (exit 130 / 143).
+rclpy shutdown. A second signal during a slow cleanup (the recorder's drain) cuts the
+cleanup short with KeyboardInterrupt, which spin_node catches: the node is still destroyed.
+A signal before the node is built (module imports, the first ~1 s) is Python's default.
 """
 from __future__ import annotations
 
@@ -38,7 +40,7 @@ class StopRequest:
 
     def _handle(self, signum: int, frame: Any) -> None:
         if self.event.is_set():  # a second signal: stop waiting for the cleanup
-            sys.exit(128 + signum)
+            raise KeyboardInterrupt
         self.signum = signum
         self.event.set()
 
@@ -84,10 +86,12 @@ def spin_until_stopped(executor: Any, stop: StopRequest, done: Callable[[], bool
 
 
 def spin_node(name: str, factory: Callable[[], NodeT], args=None,
-              cleanup: Callable[[NodeT], None] | None = None,
+              cleanup: Callable[[NodeT, Any], int | None] | None = None,
               start: Callable[[NodeT], bool] | None = None) -> int:
     """Init rclpy, build the node with ``factory``, run ``start(node)`` (False -> exit 2, e.g. a
-    lifecycle node whose autostart configure failed), spin it; 0 on a clean stop."""
+    lifecycle node whose autostart configure failed), spin it until stopped; then
+    ``cleanup(node, executor)`` (it may still spin the executor; a returned int is the exit
+    code) and destroy_node. 0 on a clean stop."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -104,8 +108,11 @@ def spin_node(name: str, factory: Callable[[], NodeT], args=None,
         else:
             spin_until_stopped(executor, stop)
     finally:
-        if cleanup is not None:
-            cleanup(node)
+        try:
+            if cleanup is not None and (result := cleanup(node, executor)) is not None:
+                code = result
+        except KeyboardInterrupt:  # a second signal: the cleanup was cut short
+            pass
         executor.remove_node(node)
         node.destroy_node()  # nodes join their own threads here before the context goes
         executor.shutdown(timeout_sec=1.0)

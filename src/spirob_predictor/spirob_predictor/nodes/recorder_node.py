@@ -12,63 +12,66 @@ A bag of `/spirob/joint_states` and `/spirob/tendon_command` reads with
 from __future__ import annotations
 
 import functools
-import signal
 import sys
-import threading
 import time
+from dataclasses import dataclass
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from spirob_msgs_py import topics as spirob_topics
 from spirob_msgs_py.bags import BagError
 from spirob_msgs_py.codecs import RCLPY
-from spirob_msgs_py.node_main import build_node
+from spirob_msgs_py.node_main import spin_node
+from spirob_msgs_py.node_support import NodeParameters, diagnostic_array, diagnostics_publisher, param
 
 from ..recording import BagRecorder, default_bag_folder, offered_qos
-from . import diagnostic_array
 
 DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
 
 
-class RecorderNode(Node):
-    """Discovery timer -> raw subscriptions -> BagRecorder; diagnostics with counts and backlog."""
+@dataclass(frozen=True)
+class RecorderConfig:
+    """The recorder's parameters (config/recorder_node.yaml), read once at start."""
 
-    def __init__(self) -> None:
-        super().__init__("recorder_node")
-        output = self._param("output", "", "new bag folder; '' = bags/recordings/spirob_<date>_<time>")
-        listed = self._param("topics", Parameter.Type.STRING_ARRAY,
-                             "topics to record (relative names resolve in the node's namespace); unset = all")
-        self.exclude = set(self._param("exclude", DEFAULT_EXCLUDE, "topics never recorded when recording all"))
-        self.best_effort_depth = self._param("best_effort_depth", 1000, "queue depth of best-effort subscriptions")
-        discovery_s = self._param("discovery_period_s", 0.2, "how often to look for new topics (s)")
-        diagnostics_s = self._param("diagnostics_period_s", 1.0, "diagnostics period (s)")
-        self.drain_s = self._param("drain_s", 10.0, "on Ctrl-C, take the messages DDS still holds, at most this long (s)")
-        if self.best_effort_depth < 1 or discovery_s <= 0 or diagnostics_s <= 0:
-            raise ValueError(f"need best_effort_depth >= 1 and positive periods, got {self.best_effort_depth}, "
-                             f"{discovery_s}, {diagnostics_s}")
-        self.wanted = {self.resolve_topic_name(t) for t in (listed or [])}
-        min_free_mb = self._param("min_free_mb", 100.0, "stop recording (closing the bag) this far before the disk is full (MB)")
-        self.recorder = BagRecorder(output or default_bag_folder(), min_free_mb=min_free_mb)
+    output: str = param("", "new bag folder; '' = bags/recordings/spirob_<date>_<time>")
+    topics: list = param([], "topics to record (relative names resolve in the node's namespace); [] = all",
+                         item=str)
+    exclude: list = param(list(DEFAULT_EXCLUDE), "topics never recorded when recording all", item=str)
+    best_effort_depth: int = param(1000, "queue depth of best-effort subscriptions", range=(1, 1_000_000))
+    discovery_period_s: float = param(0.2, "how often to look for new topics (s)", range=(0.01, 60.0))
+    diagnostics_period_s: float = param(1.0, "diagnostics period (s)", range=(0.01, 3600.0))
+    drain_s: float = param(10.0, "on Ctrl-C, take the messages DDS still holds, at most this long (s)",
+                           range=(0.0, 3600.0))
+    min_free_mb: float = param(100.0, "stop recording (closing the bag) this far before the disk is full (MB)",
+                               range=(0.0, None))
+
+
+class RecorderNode(Node):
+    """Discovery timer -> raw subscriptions -> BagRecorder; diagnostics with counts and backlog.
+
+    It records the absolute names it sees (`/joint_states` when started in `/`, `/spirob/...`
+    from the launch files); the bag readers find topics by relative name either way."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("recorder_node", **kwargs)
+        cfg = NodeParameters(self, RecorderConfig).config
+        self.exclude = set(cfg.exclude)
+        self.best_effort_depth = cfg.best_effort_depth
+        discovery_s, diagnostics_s, self.drain_s = cfg.discovery_period_s, cfg.diagnostics_period_s, cfg.drain_s
+        self.wanted = {self.resolve_topic_name(t) for t in cfg.topics}
+        self.recorder = BagRecorder(cfg.output or default_bag_folder(), min_free_mb=cfg.min_free_mb)
         self.subscribed: dict[str, int] = {}
         self.skipped: dict[str, str] = {}
         self.reliable: dict[str, bool] = {}
         self.unmatched: dict[str, str] = {}
-        self.diag_pub = self.create_publisher(DiagnosticArray, spirob_topics.DIAGNOSTICS, 10)
+        self.diag_pub = diagnostics_publisher(self)
         self.create_timer(discovery_s, self.on_discovery)
         self.create_timer(diagnostics_s, self.on_diagnostics)
         self.on_discovery()
         what = sorted(self.wanted) if self.wanted else "all topics"
         self.get_logger().info(f"recording {what} into {self.recorder.folder}")
-
-    def _param(self, name: str, default, description: str):
-        return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
 
     def on_discovery(self) -> None:
         for topic, types in self.get_topic_names_and_types():
@@ -169,43 +172,24 @@ class RecorderNode(Node):
             self.get_logger().error(f"{stats.disk_full}: {stats.dropped} messages not recorded")
 
 
-def main(args=None) -> int:
-    # Not the usual Jazzy form on purpose: rclpy's SIGINT handler shuts the context down at once,
-    # and a KeyboardInterrupt can land inside a callback between take and write. Here the first
-    # SIGINT/SIGTERM only sets a flag: the loop ends between callbacks, the messages DDS still
-    # holds are drained, and the bag is closed. A second signal closes with what is there.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-
-    def request_stop(signum, frame) -> None:
-        if stop.is_set():
-            raise KeyboardInterrupt
-        stop.set()
-
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
-    node = build_node("recorder_node", RecorderNode)
-    if node is None:
-        return 2
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    code = 0
+def finish(node: RecorderNode, executor) -> int | None:
+    """After SIGINT/SIGTERM (node_main's stop: the loop ended between callbacks): drain what
+    DDS still holds, then close a complete bag; a second signal cuts the drain short and the
+    bag closes with what is there. 1 if the bag could not be closed."""
     try:
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=0.1)
         node.drain(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except KeyboardInterrupt:
         pass
-    finally:
-        try:
-            node.close()
-        except BagError as err:
-            print(f"recorder_node: {err}", file=sys.stderr)
-            code = 1
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    try:
+        node.close()
+    except BagError as err:
+        print(f"recorder_node: {err}", file=sys.stderr)
+        return 1
+    return None
+
+
+def main(args=None) -> int:
+    return spin_node("recorder_node", RecorderNode, args, cleanup=finish)
 
 
 if __name__ == "__main__":
