@@ -135,10 +135,25 @@ def test_sim_node_config_checks_and_camera_decimation():
             SimNodeConfig(**bad)
 
 
-def test_a_pacer_that_takes_over_the_counts_carries_on_from_them():
-    """A live real_time_factor change builds a new pacer with the old step and drop counts."""
+def test_a_retimed_pacer_carries_on_from_the_old_one():
+    """A live real_time_factor change: counts, skipped and start-up time carry over."""
     dt = 1 / 60
-    pacer = SimNodeConfig(real_time_factor=2.0).pacer(dt)
-    pacer.steps, pacer.dropped = 600, 90
+    old = SimNodeConfig().pacer(dt, created_wall_s=9.5)
+    old.due(10.0)
+    old.steps, old.dropped = 600, 90
+    pacer = old.retimed(2.0)
     assert pacer.due(50.0) == 0 and pacer.due(50.0 + dt) == 2
-    assert pacer.stamp(0.0, pacer.steps * dt) == pytest.approx((602 + 90) * dt) and pacer.report() == ""
+    assert pacer.stamp(0.0, pacer.steps * dt) == pytest.approx((602 + 90) * dt + 0.5) and pacer.report() == ""
+
+
+def test_stamps_include_the_wait_before_the_first_tick():
+    """The node takes its stamp origin (system time) at start; its first tick may come seconds
+    later under load: stamps must not lag the wall clock by that wait for the whole run."""
+    dt = 1 / 60
+    pacer = SimNodeConfig().pacer(dt, created_wall_s=100.0)
+    pacer.due(100.8)  # first tick 0.8 s after the origin
+    pacer.due(100.8 + 6 * dt + 1e-9)
+    assert pacer.stamp(5000.0, pacer.steps * dt) == pytest.approx(5000.0 + 0.8 + 6 * dt)
+    fixed = SimNodeConfig(start_time_s=5000.0).pacer(dt, created_wall_s=100.0)  # explicit stamps: as given
+    fixed.due(100.8)
+    assert not fixed.stamps_follow_wall and fixed.stamp(5000.0, 0.1) == 5000.1

@@ -73,7 +73,7 @@ class SimNode(Node):
         self.config = cfg = self.params.config
         self.sim = Simulator(load_scenario(cfg.scenario), cfg.seed)
         state = self.restart()
-        self.pacer = cfg.pacer(self.sim.dt)
+        self.pacer = cfg.pacer(self.sim.dt, time.monotonic())  # the wait for the first tick goes into the stamps
         self.camera_every = cfg.camera_every(self.sim.scenario.sample_rate_hz)
         self.start_time_s = cfg.start_time_s if cfg.start_time_s >= 0 else time.time()
         self.marker_ids = np.arange(len(self.sim.robot.marker_links))
@@ -116,9 +116,7 @@ class SimNode(Node):
             camera_every = new.camera_every(self.sim.scenario.sample_rate_hz)  # ValueError above 60 Hz
         hold = CommandHoldConfig(self.sim.mechanics.pretension_n, new.command_timeout_s, new.decay_time_s)
         if "real_time_factor" in changed:
-            pacer = new.pacer(self.sim.dt)
-            pacer.steps, pacer.dropped = self.pacer.steps, self.pacer.dropped
-            self.pacer = pacer
+            self.pacer = self.pacer.retimed(new.real_time_factor)
             self.destroy_timer(self.tick_timer)
             self.tick_timer = self.create_timer(self.pacer.tick_period_s, self.on_tick, clock=self.steady)
             self.last_report = (time.monotonic(), self.sim.time)

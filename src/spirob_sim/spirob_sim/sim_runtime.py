@@ -111,10 +111,13 @@ class StepPacer:
         real_time_factor: simulated seconds per wall second; 0 = as fast as possible.
         max_steps_per_tick: most steps one tick runs (catch-up limit, and the batch at r = 0).
         stamps_follow_wall: `stamp()` adds the skipped simulated time (False: /clock is the time base).
+        created_wall_s: wall (monotonic) time at which the caller took its stamp origin; the
+            wait from then to the first tick (node start-up, seconds under load) is added to
+            the stamps like skipped time, else every stamp would lag the wall clock by it.
     """
 
     def __init__(self, dt_s: float, real_time_factor: float, max_steps_per_tick: int = 30,
-                 stamps_follow_wall: bool = True) -> None:
+                 stamps_follow_wall: bool = True, created_wall_s: float | None = None) -> None:
         if not (math.isfinite(dt_s) and dt_s > 0):
             raise ValueError(f"dt_s must be finite and > 0, got {dt_s}")
         if not (math.isfinite(real_time_factor) and real_time_factor >= 0):
@@ -131,6 +134,8 @@ class StepPacer:
         self._origin_wall_s: float | None = None
         self._origin_steps = 0
         self._reported_dropped = 0
+        self._created_wall_s = created_wall_s
+        self.startup_s = 0.0  # simulated time between the stamp origin and the first tick
 
     @property
     def tick_period_s(self) -> float:
@@ -143,9 +148,15 @@ class StepPacer:
         return self.dropped * self.dt_s
 
     def stamp(self, start_s: float, t_s: float) -> float:
-        """The stamp of simulated time t_s: start + t_s, plus the skipped time when stamps follow
-        the wall clock (so they never drift behind it)."""
-        return start_s + t_s + (self.skipped_s if self.stamps_follow_wall else 0.0)
+        """The stamp of simulated time t_s: start + t_s, plus the start-up wait and the skipped
+        time when stamps follow the wall clock (so they never lag it)."""
+        return start_s + t_s + (self.startup_s + self.skipped_s if self.stamps_follow_wall else 0.0)
+
+    def retimed(self, real_time_factor: float) -> "StepPacer":
+        """A pacer for another real-time factor that carries on from this one (counts, stamps)."""
+        pacer = StepPacer(self.dt_s, real_time_factor, self.max_steps_per_tick, self.stamps_follow_wall)
+        pacer.steps, pacer.dropped, pacer.startup_s = self.steps, self.dropped, self.startup_s
+        return pacer
 
     def report(self) -> str:
         """What was skipped since the last report ('' if nothing), for diagnostics."""
@@ -163,6 +174,8 @@ class StepPacer:
             return self.max_steps_per_tick
         if self._origin_wall_s is None:  # (also a pacer that took over another's counts)
             self._origin_wall_s, self._origin_steps, self._reported_dropped = float(wall_s), self.steps, self.dropped
+            if self._created_wall_s is not None:
+                self.startup_s = max(float(wall_s) - self._created_wall_s, 0.0) * self.real_time_factor
             return 0
         target = self._origin_steps + math.floor(
             (wall_s - self._origin_wall_s) * self.real_time_factor / self.dt_s + 1e-9)
@@ -237,11 +250,13 @@ class SimNodeConfig:
             return float(self.settle_s)
         return max(scenario_settle_s, CURL_SETTLE_S) if self.initial_tensions else float(scenario_settle_s)
 
-    def pacer(self, dt_s: float) -> StepPacer:
-        """The node's pacer: catch-up limit max_catch_up_s; stamps follow the wall clock unless
-        /clock is published (then the simulated time is the time base)."""
+    def pacer(self, dt_s: float, created_wall_s: float | None = None) -> StepPacer:
+        """The node's pacer: catch-up limit max_catch_up_s; stamps follow the wall clock when
+        they start at the system time (start_time_s < 0) and no /clock is published (with
+        /clock, the simulated time is the time base)."""
+        follow = not self.publish_clock and self.start_time_s < 0
         return StepPacer(dt_s, self.real_time_factor, max(1, int(round(self.max_catch_up_s / dt_s))),
-                         stamps_follow_wall=not self.publish_clock)
+                         stamps_follow_wall=follow, created_wall_s=created_wall_s if follow else None)
 
     def camera_every(self, sample_rate_hz: float) -> int:
         """Render every n-th step so that frames come at about camera_rate_hz."""
