@@ -340,3 +340,34 @@ def test_state_changes_are_logged_once_and_throttled():
     assert lines[0].startswith("history reset (1 since the last line; the last: gap: ")
     assert lines[1] == "state: not predicting: filling 1/4"
     assert core.events(9.9) == [] and core.events(20.0) == []
+
+
+def test_late_bursts_of_a_busy_node_are_not_read_as_a_clock_offset():
+    """While the node samples (0.7 s), messages wait; joint states (deep queue) then arrive all
+    at once with lags from 0.7 s down to 0, commands (shallow queue) only the newest few: the
+    transport floor of both is ~0, so no offset."""
+    core = predictor()
+    now = 1000.0
+    for cycle in range(8):
+        stall = [now + i * DT for i in range(42)]  # 0.7 s of messages sent during a stall
+        now = stall[-1] + DT
+        for stamp in stall:  # all taken at `now`
+            core.add_joint_state(stamp, ramp(stamp), received_s=now, clock_s=now)
+        for stamp in stall[-10:]:
+            core.add_command(stamp, np.array([1.0, 1.0]), clock_s=now)
+    status = core.status()
+    assert status.offset_s == 0.0 and "aligned as stamped" in status.clock, status.clock
+
+
+def test_a_few_lost_samples_are_bridged_not_a_reset():
+    """Under load DDS can lose a few joint states: up to bridge_s (0.2 s) is interpolated over
+    and counted; a longer pause still resets."""
+    core = predictor()
+    feed(core, 1.0 + np.arange(10) * DT)
+    feed(core, 1.0 + np.arange(16, 20) * DT)  # 6 samples (0.1 s) lost
+    status = core.status()
+    assert status.resets == {} and status.bridged == 1 and core.history.ready
+    np.testing.assert_allclose(np.stack(core.history.positions), np.stack([ramp(t) for t in core.history.times]),
+                               atol=1e-12)  # the ramp is linear: the interpolation is exact
+    feed(core, [1.0 + 19 * DT + 0.25])
+    assert core.status().resets == {"gap": 1}

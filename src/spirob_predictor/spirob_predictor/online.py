@@ -69,7 +69,10 @@ class OnlineConfig:
         horizon_s: prediction horizon (s); H = round(horizon_s / dt) steps of the checkpoint.
         n_samples: K sampled trajectories per ensemble.
         max_gap_s: a longer interval between valid joint states resets the history;
-            0 = automatic, 2.5 x max(dt, the median input interval).
+            0 = automatic, 2.5 x max(dt, the median input interval) but at least bridge_s.
+        bridge_s: with the automatic max_gap, a pause up to this long (a few samples lost in
+            transport under load) is interpolated over and counted, not a reset that would
+            cost a whole history length of waiting.
         rate_tolerance: |median input interval - dt| / dt above this counts as another rate.
         clock_jump_s: a stamp this much older than the newest one is a restart of the source
             (history and commands reset) rather than one out-of-order message.
@@ -85,12 +88,13 @@ class OnlineConfig:
     horizon_s: float = 5.0
     n_samples: int = 64
     max_gap_s: float = 0.0
+    bridge_s: float = 0.2
     rate_tolerance: float = 0.05
     clock_jump_s: float = 1.0
     command_window_s: float = 1.0
     max_commands: int = 4096
     clock_offset_tolerance_s: float = 0.1
-    offset_window: int = 64
+    offset_window: int = 128
     log_interval_s: float = 2.0
 
     def __post_init__(self) -> None:
@@ -100,6 +104,8 @@ class OnlineConfig:
             raise ValueError(f"K (n_samples) must be >= 2 (an ensemble needs a spread), got {self.n_samples}")
         if not (math.isfinite(self.max_gap_s) and self.max_gap_s >= 0):
             raise ValueError(f"max_gap_s must be >= 0 (0 = automatic), got {self.max_gap_s}")
+        if not (math.isfinite(self.bridge_s) and self.bridge_s >= 0):
+            raise ValueError(f"bridge_s must be >= 0, got {self.bridge_s}")
         if not 0 < self.rate_tolerance < 0.5:
             raise ValueError(f"rate_tolerance must be in (0, 0.5), got {self.rate_tolerance}")
         if not self.clock_jump_s > 0 or not self.command_window_s > 0:
@@ -116,11 +122,13 @@ class OnlineConfig:
 
 
 class ClockOffset:
-    """How far one stream's stamps lag the receiving node's clock (s): the 20th percentile of
-    (clock at receipt - stamp) over the last `window` messages. Late deliveries only raise
-    single values, and a few absurd stamps move a percentile little."""
+    """How far one stream's stamps lag the receiving node's clock (s): the 5th percentile of
+    (clock at receipt - stamp) over the last `window` messages, i.e. the transport floor.
+    Late deliveries only raise single values (a node busy sampling takes a burst of messages
+    late: their lags spread from the stall down to the floor, and a median would read the
+    stall as an offset), and a few absurd stamps move a low percentile little."""
 
-    PERCENTILE = 20.0
+    PERCENTILE = 5.0
 
     def __init__(self, window: int) -> None:
         self.lags: deque[float] = deque(maxlen=window)
@@ -151,6 +159,7 @@ class ResampledHistory:
         self.rejected: Counter = Counter()
         self.resets: Counter = Counter()
         self.accepted = 0
+        self.bridged = 0  # pauses up to bridge_s interpolated over
         self.last_reset = ""
         self._last: tuple[float, np.ndarray] | None = None
         self._anchor = 0.0
@@ -180,14 +189,18 @@ class ResampledHistory:
                     f"(linear interpolation)")
         return f"input at the checkpoint's rate ({1 / self.dt:.1f} Hz), no resampling"
 
+    def expected_interval_s(self) -> float:
+        return max(self.dt, self.input_interval_s() or self.dt)
+
     def max_gap_s(self) -> float:
-        """The configured limit, or 2.5 intervals of the input (or of the checkpoint if slower);
-        until three input intervals are known, the input rate is unknown: up to 0.5 s."""
+        """The configured limit, or 2.5 intervals of the input (or of the checkpoint if slower)
+        but at least bridge_s; until three input intervals are known, the input rate is
+        unknown: up to 0.5 s."""
         if self.config.max_gap_s > 0:
             return self.config.max_gap_s
         if len(self.intervals) < 3:
             return max(2.5 * self.dt, 0.5)
-        return 2.5 * max(self.dt, self.input_interval_s())
+        return max(2.5 * self.expected_interval_s(), self.config.bridge_s)
 
     def reset(self, reason: str) -> None:
         self.times.clear()
@@ -212,6 +225,8 @@ class ResampledHistory:
             elif interval > self.max_gap_s():
                 self.reset(f"gap: {interval:.3f} s without joint states (> {self.max_gap_s():.3f} s)")
             else:
+                if interval > 2.5 * self.expected_interval_s():
+                    self.bridged += 1  # samples lost: interpolated over below
                 self.intervals.append(interval)
         self.accepted += 1
         if self._last is None:
@@ -377,6 +392,7 @@ class OnlineStatus:
     commands_kept: int = 0
     clock: str = ""  # the measured lags of both streams and whether an offset is applied
     offset_s: float = 0.0  # applied clock offset (0 = none)
+    bridged: int = 0  # short pauses in the joint states interpolated over
 
 
 class StateLog:
@@ -558,7 +574,7 @@ class OnlinePredictor:
                             else "aligned as stamped"))
             return OnlineStatus(h.state(), h.note(), rejected, dict(h.resets), h.last_reset, h.accepted,
                                 c.received, age, plan, waiting, len(h.times), len(c.stamps), clock,
-                                self.offset_s if self.offset_applied else 0.0)
+                                self.offset_s if self.offset_applied else 0.0, h.bridged)
 
     def events(self, now_s: float) -> list[str]:
         """The state changes since the last call, as log lines (throttled; see StateLog)."""

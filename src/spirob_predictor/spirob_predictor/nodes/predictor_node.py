@@ -107,7 +107,8 @@ class PredictorNodeConfig:
     horizon_s: float = param(5.0, "prediction horizon (s)", range=(0.0, 60.0), when=CONFIGURE)
     K: int = param(64, "sampled trajectories per ensemble", range=(2, 4096), when=LIVE)
     max_gap_s: float = param(0.0, "a longer pause between joint states resets the history (s); "
-                             "0 = 2.5 x max(checkpoint interval, input interval)", range=(0.0, None), when=CONFIGURE)
+                             "0 = 2.5 x max(checkpoint interval, input interval), at least 0.2 s (shorter pauses, "
+                             "e.g. samples lost under load, are interpolated over)", range=(0.0, None), when=CONFIGURE)
     rate_tolerance: float = param(0.05, "relative rate difference above which input is resampled",
                                   range=(0.0, 0.5), when=CONFIGURE)
     steps: int = param(0, "ODE steps per transition; 0 = the checkpoint's sampling config", range=(0, 1000), when=LIVE)
@@ -388,6 +389,7 @@ class PredictorNode(LifecycleNode):
                   "lifecycle_state": state, "ensembles_published": self.published, "publish_rate_hz": f"{self.publish_rate_hz():.3f}",
                   "history": status.history, "resampling": status.note, "accepted_joint_states": status.accepted,
                   "resets": sum(status.resets.values()), "last_reset": status.last_reset,
+                  "gaps_bridged": status.bridged,
                   "commands_received": status.commands, "plan": status.plan,
                   "history_points": status.history_points, "commands_kept": status.commands_kept,
                   "command_age_s": "none" if status.command_age_s is None else f"{status.command_age_s:.3f}",
