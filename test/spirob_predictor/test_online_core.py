@@ -371,3 +371,10 @@ def test_a_few_lost_samples_are_bridged_not_a_reset():
                                atol=1e-12)  # the ramp is linear: the interpolation is exact
     feed(core, [1.0 + 19 * DT + 0.25])
     assert core.status().resets == {"gap": 1}
+
+
+def test_a_queueing_lag_below_the_tolerance_is_no_clock_offset():
+    """A node that cannot keep up reads its deep joint-state queue ~0.3 s late, its shallow
+    command queue fresh: the stamps (one clock) stay authoritative."""
+    status = clocked_core(joint_lag_s=0.3, command_lag_s=0.002).status()
+    assert status.offset_s == 0.0 and "aligned as stamped" in status.clock and status.waiting_for == ""

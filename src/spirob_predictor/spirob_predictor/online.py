@@ -15,7 +15,7 @@
   percentile over recent messages: the transport floor, robust to late deliveries and to a few
   absurd stamps). When joint states and commands lag by different amounts (two publishers'
   clocks disagree, e.g. a sim that fell behind the wall clock) by more than
-  `clock_offset_tolerance_s`, commands are looked up at joint-state time + that difference, and
+  `clock_offset_tolerance_s` (0.5 s), commands are looked up at joint-state time + that difference, and
   diagnostics say so; commands are kept in their own stamps, so a changing offset never
   corrupts them. (A controller that stamps commands ahead of when it sends them looks like an
   offset: commands are expected to be sent when they apply, as command_player does.)
@@ -80,7 +80,10 @@ class OnlineConfig:
         max_commands: hard bound on the commands kept (a 1 kHz command flood stays bounded).
         clock_offset_tolerance_s: a difference between the lags of joint-state and command stamps
             behind the node's clock above this is a clock offset between their publishers,
-            measured and applied (below half of it, no longer applied: hysteresis).
+            measured and applied (below half of it, no longer applied: hysteresis). Smaller
+            differences are left alone: a node that cannot keep up takes a deep queue (joint
+            states) later than a shallow one (commands), a lag that is no clock offset, and
+            the stall this prevents needs offsets beyond the ~1 s of commands kept.
         offset_window: messages per stream over which the lag is measured.
         log_interval_s: at most one state-change log line per this many seconds (throttle).
     """
@@ -93,7 +96,7 @@ class OnlineConfig:
     clock_jump_s: float = 1.0
     command_window_s: float = 1.0
     max_commands: int = 4096
-    clock_offset_tolerance_s: float = 0.1
+    clock_offset_tolerance_s: float = 0.5
     offset_window: int = 128
     log_interval_s: float = 2.0
 

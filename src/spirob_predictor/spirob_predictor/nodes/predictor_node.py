@@ -20,7 +20,7 @@ checkpoint's interval with resampling, zero-order-hold commands, the plan over t
 The subscription callbacks never wait for sampling; every buffer is bounded.
 Stamps are compared on one time base: each stream's lag behind this node's clock (wall time,
 or /clock with use_sim_time) is measured, and an offset between the joint-state and command
-publishers' clocks beyond 0.1 s is applied to align them (diagnostics `clock`). Every change
+publishers' clocks beyond 0.5 s is applied to align them (diagnostics `clock`). Every change
 of state (predicting, not predicting and why, a history reset, an offset in use) is logged
 once, throttled. Inputs rejected, counted in diagnostics as `rejected_<reason>`:
 joint_states: non_finite, wrong_count, unknown_names, malformed (codec refusals),
