@@ -74,7 +74,7 @@ def test_reconstructed_joint_states_feed_the_predictor(checkpoint_20hz):
                         "diagnostics_period_s": 0.5}
     with TestNode("e2e_check") as test, \
             NodeProcess("predictor_node", predictor_params) as predictor, \
-            NodeProcess("camera_node", {"rate_hz": 20.0}) as camera:
+            NodeProcess("camera_node", {"rate_hz": 20.0, "image_reliability": "reliable"}) as camera:
         reconstructed = test.collect(JointState, "joint_states", sensor_qos())
         ensembles = test.collect(Float32MultiArray, "prediction/ensemble", ensemble_qos())
         diagnostics = test.collect(DiagnosticArray, "/diagnostics", 50)

@@ -62,7 +62,8 @@ def test_camera_node_turns_image_messages_into_joint_states_and_markers():
         markers = test.collect(PointCloud2, "markers", sensor_qos())
         diagnostics = test.collect(DiagnosticArray, "/diagnostics", 50)
         publisher = test.node.create_publisher(Image, "camera/image_raw", sensor_qos(100))
-        with NodeProcess("camera_node", shipped_parameters(diagnostics_period_s=0.5)) as node:
+        params = shipped_parameters(diagnostics_period_s=0.5, image_reliability="reliable")  # every frame counts
+        with NodeProcess("camera_node", params) as node:
             test.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0, "camera_node's subscription", node)
             for k, (stamp, q) in enumerate(zip(stamps, truths)):
                 pixels = camera.render(q, rng=rng)
@@ -72,6 +73,8 @@ def test_camera_node_turns_image_messages_into_joint_states_and_markers():
                     publisher.publish(image_msg(pixels, stamp))
                 if k == 20:  # bad images in the stream: wrong size, unknown encoding, truncated data
                     publisher.publish(image_msg(pixels[:240, :320], stamp + 0.01))
+                    small = cv2.cvtColor(pixels[:240, :320], cv2.COLOR_GRAY2RGB)
+                    publisher.publish(image_msg(small, stamp + 0.015, "rgb8"))  # said as rgb8, not mono8
                     publisher.publish(image_msg(pixels, stamp + 0.02, "yuv422"))
                     bad = image_msg(pixels, stamp + 0.03)
                     bad.data = array.array("B", pixels.tobytes()[:1000])
@@ -81,7 +84,7 @@ def test_camera_node_turns_image_messages_into_joint_states_and_markers():
                 test.spin_for(0.05)
             test.spin_until(lambda: len(joints) >= n_frames and len(markers) >= n_frames, 15.0,
                             f"{n_frames} joint states and markers", node)
-            test.spin_until(lambda: any(int(v.get("bad_images", 0)) >= 3 and int(v.get("published", 0)) == n_frames
+            test.spin_until(lambda: any(int(v.get("bad_images", 0)) >= 4 and int(v.get("published", 0)) == n_frames
                                         for v, _ in diagnostic_values(diagnostics)),
                             5.0, "diagnostics counting every frame and the bad images", node)
             assert node.running()
@@ -101,9 +104,11 @@ def test_camera_node_turns_image_messages_into_joint_states_and_markers():
     values = diagnostic_values(diagnostics)
     rejected = [s.message for _, s in values if "rejected" in s.message]
     assert any("640x480" in m for m in rejected) and any("yuv422" in m for m in rejected)
+    [colour] = [m for m in rejected if "320x240 rgb8" in m]  # said in the image's own encoding
+    assert colour.endswith("image is 320x240 rgb8; the calibration expects 640x480") and "mono8" not in colour
     assert any("needs" in m for m in rejected)  # the truncated buffer
     last, status = values[-1]
-    assert int(last["published"]) == n_frames and int(last["bad_images"]) == 3 and int(last["skipped"]) == 1
+    assert int(last["published"]) == n_frames and int(last["bad_images"]) == 4 and int(last["skipped"]) == 1
     assert int(last["valid_markers"]) == 18
     assert float(last["residual_px"]) < 1.0 and float(last["processing_ms"]) > 0
 
@@ -141,3 +146,23 @@ def test_camera_node_refuses_bad_parameters_with_exit_code_2(tmp_path):
     assert code == 2 and "cannot open capture device" in output
     code, output = run_node("camera_node", {"tracker.gate_px": -1.0})
     assert code == 2 and "gate_px must be positive" in output
+
+
+def test_camera_node_hears_a_camera_driver_publishing_with_sensor_data_qos():
+    """v4l2_camera and usb_cam publish best effort: the default subscription matches them (a
+    reliable one would not: "offering incompatible QoS")."""
+    from rclpy.qos import qos_profile_sensor_data
+
+    camera = SyntheticCamera()
+    rng = np.random.default_rng(2)
+    with TestNode() as test:
+        joints = test.collect(JointState, "joint_states", sensor_qos())
+        publisher = test.node.create_publisher(Image, "camera/image_raw", qos_profile_sensor_data)
+        with NodeProcess("camera_node", shipped_parameters()) as node:
+            test.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0,
+                            "camera_node's subscription matching a best-effort publisher", node)
+            for k in range(20):
+                publisher.publish(image_msg(camera.render(pose(k / 20.0), rng=rng), T0 + k / 20.0))
+                test.spin_for(0.05)
+            test.spin_until(lambda: len(joints) >= 5, 15.0, "joint states from best-effort images", node)
+            assert node.stop() == 0, node.output()

@@ -7,6 +7,7 @@
     start_delay_s: 0.0         # device only: wait before grabbing (lets subscribers connect)
     rate_hz: 20.0              # camera rate: device grab rate; faster image topics are decimated to it
     image_queue_depth: 30      # images held while one is processed (1.5 s at 20 Hz): none lost under load
+    image_reliability: best_effort  # sensor-data QoS, what camera drivers publish; "reliable" for the sim's camera
     initial_q: []              # known start configuration (23 rad); [] = acquire the chain from the image
     frame_id: spirob_base
     diagnostics_period_s: 1.0

@@ -51,13 +51,14 @@ def param(default: Any, description: str, *, range: tuple[Any, Any] | None = Non
 class ParamSpec:
     """One parameter: name, default (as declared), its kind and metadata."""
 
-    name: str
+    name: str  # the ROS parameter's name (prefix + field)
     default: Any
     description: str
     range: tuple[Any, Any] | None = None
     choices: tuple[str, ...] | None = None
     when: str = STARTUP
     item: type | None = None
+    field: str = ""  # the dataclass field ('' = name)
 
     @property
     def kind(self) -> type:
@@ -125,11 +126,12 @@ def _end(value: Any) -> str:
     return "inf" if value is None else str(value)
 
 
-def param_specs(config_cls: type, defaults: Any = None, **overrides: Mapping[str, Any]) -> list[ParamSpec]:
+def param_specs(config_cls: type, defaults: Any = None, prefix: str = "",
+                **overrides: Mapping[str, Any]) -> list[ParamSpec]:
     """The ParamSpecs of a config dataclass: every field with a description (in its metadata or
     in `overrides[name]`, which updates a field's metadata: a node may say, for a config it
     shares, which fields it applies live). Defaults from `defaults` (an instance) or the fields;
-    an Enum default becomes its value, a string parameter."""
+    an Enum default becomes its value, a string parameter. Parameter names are prefix + field."""
     specs = []
     for f in dataclasses.fields(config_cls):
         meta = {k: f.metadata.get(k) for k in ("description", "range", "choices", "item")}
@@ -143,7 +145,7 @@ def param_specs(config_cls: type, defaults: Any = None, **overrides: Mapping[str
             default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
         if isinstance(default, enum.Enum):
             default = default.value
-        specs.append(ParamSpec(f.name, default, **meta))
+        specs.append(ParamSpec(prefix + f.name, default, field=f.name, **meta))
     return specs
 
 
@@ -157,15 +159,16 @@ class NodeParameters(Generic[ConfigT]):
             change or raises ValueError with the reason (then nothing changes).
         configured: for CONFIGURE fields: returns True while the node is configured (refused).
         defaults: an instance whose values are the defaults (else the fields' defaults).
+        prefix: parameter names are prefix + field name (e.g. 'detector.' for a section).
         overrides: per-field metadata updates (see param_specs).
     """
 
     def __init__(self, node: Any, config_cls: type[ConfigT],
                  apply: Callable[[ConfigT, set[str]], None] | None = None,
                  configured: Callable[[], bool] | None = None, defaults: ConfigT | None = None,
-                 overrides: Mapping[str, Mapping[str, Any]] | None = None) -> None:
+                 prefix: str = "", overrides: Mapping[str, Mapping[str, Any]] | None = None) -> None:
         self.node, self.config_cls, self.apply, self.configured = node, config_cls, apply, configured
-        self.specs = {s.name: s for s in param_specs(config_cls, defaults, **(overrides or {}))}
+        self.specs = {s.name: s for s in param_specs(config_cls, defaults, prefix, **(overrides or {}))}
         values = {}
         for spec in self.specs.values():
             declared = list(spec.default) if isinstance(spec.default, tuple) else spec.default
@@ -175,7 +178,7 @@ class NodeParameters(Generic[ConfigT]):
 
     def build(self, values: Mapping[str, Any]) -> ConfigT:
         """The config from parameter values; ValueError with the reason."""
-        coerced = {name: self.specs[name].coerce(value) for name, value in values.items()}
+        coerced = {self.specs[name].field: self.specs[name].coerce(value) for name, value in values.items()}
         try:
             return self.config_cls(**coerced)
         except (TypeError, ValueError) as err:

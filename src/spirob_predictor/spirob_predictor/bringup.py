@@ -120,7 +120,7 @@ class Watcher:
         self.joint_states = 0
         self._diagnostics: dict[str, dict[str, str]] = {}
         self.node.create_subscription(JointState, "joint_states", self.on_joint_state, sensor_qos())
-        self.node.create_subscription(DiagnosticArray, "diagnostics", self.on_diagnostics, 10)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 10)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 

@@ -198,7 +198,8 @@ def run_execution(planned: PlannedExecution, folder: Path, logs: Path, cfg: Sess
     watcher = None
     try:
         watcher = Watcher(cfg.domain_id, "lab_session_watcher")
-        group.start("camera_node", {"rate_hz": cfg.rate_hz})
+        # The sim's rendered frames come reliable: take every one (the default, best effort, is for drivers).
+        group.start("camera_node", {"rate_hz": cfg.rate_hz, "image_reliability": "reliable"})
         startup = 60.0
         first = [float(v) for v in get_profile(planned.profile)(np.zeros(1))[0]]
         group.start("sim_node", {"scenario": SCENARIO, "seed": planned.seed, "publish_camera": True,
