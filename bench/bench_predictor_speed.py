@@ -1,26 +1,31 @@
-"""Speed of the Flow predictor (issue 3, section 8): parameters, training time per epoch,
-next-step time for 64 states and the 5-s 64 x 300 ensemble, at 40 Euler steps and at 1, 2,
-4, 8, 16 steps with Euler and midpoint. The paper (Apple M4 Max): 21.6 ms next step, 4.94 s
-for 64 x 300.
+"""Speed of the Flow predictor (issues 3 and 10): next-step time for 64 states and the 5-s
+64 x 300 ensemble per sampling setting, today's path (``--reference``: the torch physics
+reference with its dense Cholesky) beside the new one (the compiled O(n) physics kernel; a
+checkpoint with ``model.history_encoder: stream`` also advances its GRU by one step per
+transition instead of re-encoding the window), for every checkpoint named, in one run. With
+``--es-data``, the 5-s Energy Score of each setting through the evaluation protocol (the two
+physics paths agree to 1e-15 rad, so their ES agree; the reference path's ES is measured at
+the checkpoint's default setting to show it). Then the cost of one transition by part, and the
+yardstick: one-thread 64x512x512 matmul GFLOP/s in fp32 and bf16, measured at the start and
+the end of the run, with the CPU model and the load average (this 2-core machine is shared;
+goals scale with the fp32 figure against 159 GFLOP/s). The paper (Apple M4 Max): 21.6 ms next
+step, 4.94 s for 64 x 300.
 
-    .venv/bin/python bench/bench_predictor_speed.py [--checkpoint C] [--data bags/<dataset>]
-        [--es-data bags/<dataset>/test] [--config config/train/flow.yaml] [--threads 1 2] [--quick]
+    .venv/bin/python bench/bench_predictor_speed.py [--checkpoints C ...] [--es-data bags/<dataset>/test]
+        [--settings euler:40 euler:2 ...] [--threads 1 2] [--bf16] [--data bags/<dataset> --config C.yaml] [--quick]
 
-Without --checkpoint the first of checkpoints/*.pt and spirob_predictor/data/*.pt is used, else
-an untrained model of --config is timed (sampling cost does not depend on the weights; the
-header says which). --data adds training seconds per epoch (stage 1, extrapolated from timed
-steps; stage 2 per window). --es-data adds the 5-s Energy Score per setting through the
-evaluation protocol (spirob_predictor.evaluation), for a trained checkpoint. Timings are the
-best of the repeats; the header prints the load average, since this machine's 2 cores are
-shared (under load, 2 intra-op threads are several times slower than 1). Last, the cost of one
-transition by part at the fastest setting (the floor) and the setting proposed as the
-predictor node's default: the fastest whose 5-s ES is within --es-tolerance of 40 Euler steps.
+Without --checkpoints the two shipped checkpoints are timed. --data adds training seconds per
+epoch of --config (stage 1 extrapolated from timed steps; stage 2 per window). --bf16 adds the
+new path under bf16 autocast at the default setting and at 40 Euler steps (kept as a default
+only if its 5-s ES moves by less than 1 %).
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import functools
 import os
+import platform
 import sys
 import time
 from pathlib import Path
@@ -29,28 +34,60 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # no ROS is
 
 import torch  # noqa: E402
 
-from spirob_description import default_robot, forward_kinematics  # noqa: E402
+from spirob_description import forward_kinematics  # noqa: E402
 from spirob_predictor.config import ExperimentConfig  # noqa: E402
-from spirob_predictor.data.normalizer import Normalizer  # noqa: E402
 from spirob_predictor.forecaster import GenerativeForecaster  # noqa: E402
-from spirob_predictor.models.transition import TransitionModel, count_parameters  # noqa: E402
-from spirob_predictor.physics.reference import PhysicsReference  # noqa: E402
+from spirob_predictor.models.transition import count_parameters  # noqa: E402
+from spirob_predictor.physics import fast  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-CHECKPOINT_GLOBS = ("checkpoints/*.pt", "src/spirob_predictor/spirob_predictor/data/*.pt")
+DATA = ROOT / "src" / "spirob_predictor" / "spirob_predictor" / "data"
+SHIPPED = (DATA / "flow_online_friction_variation.pt", DATA / "flow_friction_variation.pt")
 SETTINGS = [("euler", 40)] + [(solver, n) for solver in ("euler", "midpoint") for n in (1, 2, 4, 8, 16)]
+PATHS = ("reference", "new")
 
 
-def untrained_forecaster(cfg: ExperimentConfig) -> GenerativeForecaster:
-    robot = default_robot()
-    torch.manual_seed(0)
-    norm = Normalizer(robot.n_joints)
-    norm.delta_std.fill_(1e-3)
-    norm.q_std.fill_(0.2)
-    model = TransitionModel(cfg.model, norm, torch.as_tensor(robot.lower), torch.as_tensor(robot.upper))
-    physics = PhysicsReference(robot, substeps=cfg.physics.substeps, armature_kgm2=cfg.physics.armature_kgm2)
-    dt = 1 / 60
-    return GenerativeForecaster(model, physics, dt, cfg.data.history_length(dt), robot, cfg.sampling)
+def machine() -> str:
+    model = platform.processor()
+    try:
+        model = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                     if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return f"{model}, {os.cpu_count()} CPUs, {platform.machine()}"
+
+
+def matmul_gflops(dtype: torch.dtype, repeats: int = 200) -> float:
+    """One-thread 64x512x512 matmul (the issue's yardstick), best of 5 rounds."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    a, b = torch.randn(64, 512, dtype=dtype), torch.randn(512, 512, dtype=dtype)
+    best = float("inf")
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            a @ b
+        best = min(best, (time.perf_counter() - t0) / repeats)
+    torch.set_num_threads(threads)
+    return 2 * 64 * 512 * 512 / best / 1e9
+
+
+def yardstick() -> str:
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    return (f"fp32 {matmul_gflops(torch.float32):.0f} GFLOP/s, bf16 {matmul_gflops(torch.bfloat16):.0f} GFLOP/s "
+            f"(1 thread, 64x512x512); load average {load}")
+
+
+@contextlib.contextmanager
+def path_of(fc: GenerativeForecaster, path: str, bf16: bool = False):
+    """Run ``fc`` on today's path ("reference": the torch physics) or the new one, optionally
+    under bf16 autocast (the matmuls in bf16, everything else fp32)."""
+    fc.physics.fast = path == "new"
+    try:
+        with torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext():
+            yield
+    finally:
+        fc.physics.fast = True
 
 
 def timed(fn, repeats: int, warm_up=None) -> float:
@@ -71,41 +108,40 @@ def bench_inputs(fc: GenerativeForecaster, horizon: int):
     return q_hist, u_hist, u_future
 
 
-def sampling_rows(fc: GenerativeForecaster, horizon: int, repeats: int, threads: int, es_hook=None) -> list[tuple]:
+def time_setting(fc: GenerativeForecaster, horizon: int, repeats: int, solver: str, steps: int) -> tuple[float, float]:
+    """(next step for 64 states in ms, 64 x horizon ensemble in s), both including FK (the paper's figure does)."""
     q_hist, u_hist, u_future = bench_inputs(fc, horizon)
-    rows = []
-    for solver, steps in SETTINGS:
-        def next_step():
-            out = fc.one_step(q_hist[None], u_hist[None], u_future[:1], 64, steps=steps, solver=solver)
-            forward_kinematics(out, fc.robot)  # the paper's figure includes FK
 
-        def five_seconds(h=horizon):
-            out = fc.rollout(q_hist, u_hist, u_future[:h], 64, steps=steps, solver=solver)
-            forward_kinematics(out, fc.robot)
+    def next_step():
+        out = fc.one_step(q_hist[None], u_hist[None], u_future[:1], 64, steps=steps, solver=solver)
+        forward_kinematics(out, fc.robot)
 
-        ms = timed(next_step, 5) * 1e3
-        sec = timed(five_seconds, repeats, warm_up=lambda: five_seconds(5))
-        es = es_hook(solver, steps) if es_hook else None
-        rows.append((threads, solver, steps, ms, sec, es))
-        print(f"  {threads} thread(s) {solver:8s} {steps:3d} steps: next step {ms:8.2f} ms, 64 x {horizon}: "
-              f"{sec:7.2f} s" + ("" if es is None else f", 5-s ES {es:.3f} mm"), flush=True)
-    return rows
+    def ensemble(h=horizon):
+        out = fc.rollout(q_hist, u_hist, u_future[:h], 64, steps=steps, solver=solver)
+        forward_kinematics(out, fc.robot)
+
+    return timed(next_step, 5) * 1e3, timed(ensemble, repeats, warm_up=lambda: ensemble(5))
 
 
-def transition_parts(fc: GenerativeForecaster, solver: str, steps: int) -> list[tuple[str, float]]:
+def transition_parts(fc: GenerativeForecaster, solver: str, steps: int, path: str) -> list[tuple[str, float]]:
     """Milliseconds of one transition for K = 64 rows by part (best of 20)."""
     q_hist, u_hist, u_future = bench_inputs(fc, 1)
-    k, model = 64, fc.model
+    k, model, norm = 64, fc.model, fc.model.normalizer
     qh = (q_hist + 0.01 * torch.randn(k, *q_hist.shape)).contiguous()
     uh, u_now = u_hist.expand(k, -1, -1).contiguous(), u_future[:1].expand(k, -1).contiguous()
-    with torch.inference_mode():
+    with torch.inference_mode(), path_of(fc, path):
         q_phys = fc.physics.next_configuration(qh[:, -1], qh[:, -2], u_now, fc.dt) if model.uses_physics else None
-        history = model.history_encoder(qh, uh, model.normalizer)
-        c = model.condition_encoder(history, qh[:, -1], u_now, q_phys, model.normalizer)
-        parts = [("physics reference", lambda: fc.physics.next_configuration(qh[:, -1], qh[:, -2], u_now, fc.dt)),
-                 (f"history GRU (L = {fc.history_length})", lambda: model.history_encoder(qh, uh, model.normalizer)),
-                 ("condition encoder", lambda: model.condition_encoder(history, qh[:, -1], u_now, q_phys,
-                                                                       model.normalizer)),
+        state = model.history_encoder.initial_state(qh, uh, norm)
+        history = state[-1]
+        c = model.condition_encoder(history, qh[:, -1], u_now, q_phys, norm)
+        if model.streams_history:
+            gru = ("history GRU (one streamed step)",
+                   lambda: model.history_encoder.step(state, qh[:, -1], qh[:, -2], u_now, norm))
+        else:
+            gru = (f"history GRU (window, L = {fc.history_length})", lambda: model.history_encoder(qh, uh, norm))
+        parts = [(f"physics reference ({'torch' if path == 'reference' else 'kernel'})",
+                  lambda: fc.physics.next_configuration(qh[:, -1], qh[:, -2], u_now, fc.dt)), gru,
+                 ("condition encoder", lambda: model.condition_encoder(history, qh[:, -1], u_now, q_phys, norm)),
                  (f"head, {solver} {steps}", lambda: model.head.sample(c, None, steps, solver))]
         return [(name, timed(fn, 20) * 1e3) for name, fn in parts if model.uses_physics or "physics" not in name]
 
@@ -141,108 +177,115 @@ def training_rows(cfg: ExperimentConfig, data: Path) -> list[tuple[str, float]]:
 
 
 def es_hook_for(fc, split: Path):
-    """5-s ES (mm) per sampling setting through the evaluation protocol, if it is there."""
-    try:
-        from spirob_predictor.evaluation.protocol import (ProtocolConfig, evaluate_forecaster, group_by_command,
-                                                          load_executions)
-    except ImportError:
-        print("  (no spirob_predictor.evaluation.protocol: ES column left empty)")
-        return None
+    """5-s ES (mm) per (path, bf16, solver, steps) through the evaluation protocol (K = 64, one seed)."""
+    from spirob_predictor.evaluation.protocol import (ProtocolConfig, evaluate_forecaster, group_by_command,
+                                                      load_executions)
     groups = group_by_command(load_executions(split, fc.robot, progress=False))
     config = ProtocolConfig(prefix_horizons_s=(), n_queries=1)
 
     @functools.lru_cache(maxsize=None)  # the ES does not depend on the thread count
-    def hook(solver: str, steps: int) -> float:
+    def hook(path: str, bf16: bool, solver: str, steps: int) -> float:
+        saved = fc.solver, fc.steps
         fc.solver, fc.steps = solver, steps
-        _, mean = evaluate_forecaster(fc, groups, config, progress=False)
+        try:
+            with path_of(fc, path, bf16):
+                _, mean = evaluate_forecaster(fc, groups, config, progress=False)
+        finally:
+            fc.solver, fc.steps = saved
         return float(mean["5s"].es_mm)
 
     return hook
 
 
-def find_checkpoint() -> Path | None:
-    for pattern in CHECKPOINT_GLOBS:
-        found = sorted(ROOT.glob(pattern))
-        if found:
-            return found[0]
-    return None
+def parse_setting(text: str) -> tuple[str, int]:
+    solver, _, steps = text.partition(":")
+    if solver not in ("euler", "midpoint") or not steps.isdigit() or int(steps) < 1:
+        raise argparse.ArgumentTypeError(f"a setting is solver:steps (euler|midpoint, steps >= 1), got {text!r}")
+    return solver, int(steps)
 
 
-def node_default(rows: list[tuple], tolerance: float) -> tuple | None:
-    """The fastest setting whose 5-s ES is within ``tolerance`` (relative) of 40 Euler steps,
-    or the fastest overall when there is no ES column."""
-    reference = {t: r[5] for r in rows if (r[1], r[2]) == ("euler", 40) for t in [r[0]]}
-    ok = [r for r in rows if r[5] is None or reference.get(r[0]) is None
-          or r[5] <= (1 + tolerance) * reference[r[0]]]
-    return min(ok, key=lambda r: r[4]) if ok else None
+def bench_checkpoint(path: Path, args, horizon: int) -> None:
+    from spirob_predictor.checkpoint import load_forecaster
+
+    fc = load_forecaster(path)
+    default = (fc.solver, fc.steps)
+    settings = list(dict.fromkeys([default] + (args.settings or SETTINGS)))
+    enc = getattr(fc.model.cfg, "history_encoder", "window")
+    print(f"\n## {path.name}: {count_parameters(fc.model):,} parameters, L = {fc.history_length}, "
+          f"{fc.physics.substeps} physics substep(s), history encoder {enc}, default {default[0]} {default[1]}",
+          flush=True)
+    es = es_hook_for(fc, args.es_data) if args.es_data else None
+    rows = []
+    for threads in args.threads:
+        torch.set_num_threads(threads)
+        for solver, steps in settings:
+            variants = [(p, False) for p in args.paths]
+            if args.bf16 and "new" in args.paths and (solver, steps) in (default, ("euler", 40)):
+                variants.append(("new", True))
+            for p, bf16 in variants:
+                with path_of(fc, p, bf16):
+                    ms, sec = time_setting(fc, horizon, 1 if args.quick else 2, solver, steps)
+                score = None
+                if es is not None and not args.quick and (p == "new" or (solver, steps) == default):
+                    score = es(p, bf16, solver, steps)
+                rows.append((threads, solver, steps, p + (" bf16" if bf16 else ""), ms, sec, score))
+                print(f"  {threads} thread(s) {solver:8s} {steps:3d} steps {rows[-1][3]:13s}: next step {ms:8.2f} ms, "
+                      f"64 x {horizon}: {sec:7.3f} s" + ("" if score is None else f", 5-s ES {score:.3f} mm"),
+                      flush=True)
+    torch.set_num_threads(args.threads[0])
+    print(f"\n| threads | solver | steps | path | next step, 64 states (ms) | 64 x {horizon} ensemble (s) | "
+          "5-s ES (mm) |")
+    print("|---:|---|---:|---|---:|---:|---:|")
+    for threads, solver, steps, p, ms, sec, score in rows:
+        mark = "**" if (solver, steps) == default else ""
+        print(f"| {threads} | {mark}{solver}{mark} | {mark}{steps}{mark} | {p} | {ms:.2f} | {sec:.3f} | "
+              f"{'' if score is None else f'{score:.2f}'} |")
+    for p in args.paths:
+        parts = transition_parts(fc, *default, p)
+        total = sum(ms for _, ms in parts)
+        print(f"\nOne transition, K = 64, {args.threads[0]} thread(s), {p} path, {default[0]} {default[1]}, by part (ms):")
+        print("| part | ms | x 300 (s) |\n|---|---:|---:|")
+        for name, ms in parts:
+            print(f"| {name} | {ms:.3f} | {ms * 0.3:.3f} |")
+        print(f"| sum of parts | {total:.3f} | {total * 0.3:.3f} |")
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--config", type=Path, default=ROOT / "config" / "train" / "flow.yaml")
-    parser.add_argument("--checkpoint", type=Path)
-    parser.add_argument("--untrained", action="store_true", help="time an untrained --config model even if a "
-                        "checkpoint is found")
+    parser.add_argument("--checkpoints", type=Path, nargs="+", default=list(SHIPPED))
+    parser.add_argument("--es-data", type=Path, help="test split for the 5-s ES column")
+    parser.add_argument("--settings", type=parse_setting, nargs="+", help="solver:steps (default: 11 settings)")
+    parser.add_argument("--paths", nargs="+", choices=PATHS, default=list(PATHS),
+                        help="reference: today's torch physics; new: the compiled kernel")
+    parser.add_argument("--reference", action="store_true", help="today's path only (same as --paths reference)")
+    parser.add_argument("--bf16", action="store_true", help="also the new path under bf16 autocast")
+    parser.add_argument("--config", type=Path, default=ROOT / "config" / "train" / "flow_online.yaml",
+                        help="training config whose epoch times --data measures")
     parser.add_argument("--data", type=Path, help="dataset folder for training time per epoch")
-    parser.add_argument("--es-data", type=Path, help="test split for the 5-s ES column (needs a trained model)")
-    parser.add_argument("--es-tolerance", type=float, default=0.05,
-                        help="relative 5-s ES increase over 40 Euler steps allowed for the node default")
     parser.add_argument("--threads", type=int, nargs="+", default=[1], help="intra-op thread counts to time")
-    parser.add_argument("--quick", action="store_true", help="30 instead of 300 transitions, one repeat")
+    parser.add_argument("--quick", action="store_true", help="30 instead of 300 transitions, one repeat, no ES")
     args = parser.parse_args(argv)
+    if args.reference:
+        args.paths = ["reference"]
     if any(t < 1 for t in args.threads):
         parser.error(f"--threads must be >= 1, got {args.threads}")
-    for name in ("checkpoint", "data", "es_data"):
-        path = getattr(args, name)
+    for path in [*args.checkpoints, args.data, args.es_data]:
         if path is not None and not path.exists():
-            parser.error(f"--{name.replace('_', '-')} {path} does not exist")
-    cfg = ExperimentConfig.load(args.config)
-    checkpoint = None if args.untrained else (args.checkpoint or find_checkpoint())
-    if checkpoint:
-        from spirob_predictor.checkpoint import load_forecaster
-
-        fc = load_forecaster(checkpoint)
-        what = f"trained checkpoint {checkpoint}"
-    else:
-        fc = untrained_forecaster(cfg)
-        what = f"UNTRAINED {args.config.name} (no checkpoint; no ES column)"
-    horizon = 30 if args.quick else int(round(5.0 / fc.dt))
-    n_params = count_parameters(fc.model)
-    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
-    print(f"Flow predictor speed, torch {torch.__version__}, {os.cpu_count()} CPUs, load average {load}; "
-          f"{what}; {n_params:,} parameters; L = {fc.history_length}", flush=True)
-    es_hook = es_hook_for(fc, args.es_data) if (args.es_data and checkpoint) else None
-    rows = []
-    for threads in args.threads:
-        torch.set_num_threads(threads)
-        rows += sampling_rows(fc, horizon, 1 if args.quick else 2, threads, es_hook)
-    fastest = min(rows, key=lambda r: r[4])
-    torch.set_num_threads(fastest[0])
-    parts = transition_parts(fc, fastest[1], fastest[2])
-    train = training_rows(cfg, args.data) if args.data else []
-    print()
-    print(f"| threads | solver | steps | next step, 64 states (ms) | 64 x {horizon} ensemble (s) | 5-s ES (mm) |")
-    print("|---:|---|---:|---:|---:|---:|")
-    for threads, solver, steps, ms, sec, es in rows:
-        print(f"| {threads} | {solver} | {steps} | {ms:.1f} | {sec:.2f} | {'' if es is None else f'{es:.3f}'} |")
-    print("| paper (M4 Max) | euler | 40 | 21.6 | 4.94 | 12.05 / 9.29 |")
-    print()
-    print(f"One transition, K = 64, {fastest[0]} thread(s), by part (ms):")
-    print("| part | ms | x 300 (s) |\n|---|---:|---:|")
-    for name, ms in parts:
-        print(f"| {name} | {ms:.2f} | {ms * 0.3:.2f} |")
-    print(f"| sum | {sum(ms for _, ms in parts):.2f} | {sum(ms for _, ms in parts) * 0.3:.2f} |")
-    print()
-    print(f"| quantity | value |\n|---|---:|\n| parameters | {n_params:,} |")
-    for name, value in train:
-        print(f"| {name} | {value:.1f} |")
-    choice = node_default(rows, args.es_tolerance)
-    if choice and not args.quick:
-        threads, solver, steps, _, sec, es = choice
-        verdict = "meets" if sec <= 1.0 else "misses"
-        basis = "fastest" if es is None else f"fastest with 5-s ES within {args.es_tolerance:.0%} of 40 Euler steps"
-        print(f"\nNode default ({basis}): {solver} {steps} steps, {threads} thread(s): a fresh 64 x {horizon} "
-              f"ensemble in {sec:.2f} s, {verdict} the 1-s goal.")
+            parser.error(f"{path} does not exist")
+    torch.set_num_threads(args.threads[0])
+    kernel = "compiled" if fast.chain_kernel() is not None else f"UNAVAILABLE ({fast.kernel_error()})"
+    print(f"Flow predictor speed: {machine()}; torch {torch.__version__}; physics kernel {kernel}", flush=True)
+    print(f"Yardstick at the start: {yardstick()}", flush=True)
+    horizon = 30 if args.quick else 300
+    for path in args.checkpoints:
+        bench_checkpoint(path, args, horizon)
+    if args.data:
+        cfg = ExperimentConfig.load(args.config)
+        print(f"\nTraining {args.config.name} on {args.data}:\n| quantity | s |\n|---|---:|")
+        for name, value in training_rows(cfg, args.data):
+            print(f"| {name} | {value:.1f} |")
+    print(f"\nYardstick at the end: {yardstick()}", flush=True)
+    print("Paper (Apple M4 Max), paper-size Flow, Euler 40: next step 21.6 ms, 64 x 300 in 4.94 s.")
     return 0
 
 

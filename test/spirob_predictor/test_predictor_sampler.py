@@ -113,3 +113,78 @@ def test_stage_one_trains_the_stream_on_rollout_length_histories(synthetic_datas
         assert matches, f"row {t}: no history of length {length}..{length + 12} inside its execution gives its code"
         seen.append(matches[0])
     assert len(set(seen)) > 5  # j varies
+
+
+def test_distilled_one_step_sampler_matches_the_forty_step_energy_score():
+    """A tiny Flow head on a bimodal target (two conditions, modes at +-1.5 along one axis each):
+    its 1-step Euler sampler blurs the modes (ES > 1.2x its 40-step ES); after few-step
+    distillation (FlowHead.distillation_loss, the trainer's train.distill_*) the 1-step sampler
+    is within 6 % of the 40-step teacher."""
+    import copy
+
+    from spirob_predictor.models.heads.flow import FlowHead
+
+    torch.manual_seed(0)
+    conds = torch.eye(2, 4)
+    gen = torch.Generator().manual_seed(1)
+
+    def target(idx):
+        sign = torch.where(torch.rand(idx.shape, generator=gen) < 0.5, -1.5, 1.5)
+        z = 0.1 * torch.randn(len(idx), 2, generator=gen)
+        z[idx == 0, 0] += sign[idx == 0]
+        z[idx == 1, 1] += sign[idx == 1]
+        return z
+
+    def energy_score(head, steps):
+        total = 0.0
+        for i in range(2):
+            obs = target(torch.full((400,), i))
+            pred = head.integrate(torch.randn(256, 2, generator=gen), conds[i].expand(256, 4), steps)
+            total += float(torch.cdist(pred, obs).mean() - torch.cdist(pred, pred).sum() / (2 * 256 * 255)) / 2
+        return total
+
+    head = FlowHead(2, 4, hidden=48, layers=3, time_embed_dim=16)
+    opt = torch.optim.Adam(head.parameters(), 3e-3)
+    for _ in range(200):
+        idx = torch.randint(2, (128,), generator=gen)
+        loss = head.loss(target(idx), conds[idx], gen)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    teacher = copy.deepcopy(head).requires_grad_(False)
+    with torch.no_grad():
+        es40, es1 = energy_score(teacher, 40), energy_score(teacher, 1)
+    assert es1 > 1.2 * es40, (es1, es40)
+    opt = torch.optim.Adam(head.parameters(), 1e-3)
+    for _ in range(100):
+        c = conds[torch.randint(2, (128,), generator=gen)]
+        loss = head.distillation_loss(torch.randn(128, 2, generator=gen), c, teacher, c, 1, "euler", 40)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    with torch.no_grad():
+        distilled = energy_score(head, 1)
+    assert distilled < 1.06 * es40, (distilled, es40)
+
+
+def test_trainer_distils_after_stage_one_and_resumes_with_its_teacher(synthetic_dataset, tmp_path):
+    """A distill phase follows stage 1; the teacher is the stage-1 model, frozen, and a resumed
+    run gets the same teacher back from the state file."""
+    from spirob_predictor.training.trainer import Trainer
+    cfg = ExperimentConfig.load(TINY)
+    cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, history_encoder="stream"),
+                              train=dataclasses.replace(cfg.train, stream_history_steps=12, distill_epochs=1,
+                                                        distill_weight=1.0, distill_teacher_steps=8))
+    out = tmp_path / "d.pt"
+    trainer = Trainer(cfg, synthetic_dataset, out, debug=True, progress=False, log=lambda _m: None)
+    assert [p.kind for p in trainer.phases] == ["one_step", "distill", "rollout"]
+    trainer.run(max_epochs=1)
+    stage1 = {k: v.clone() for k, v in trainer.model.state_dict().items()}
+    trainer.run(max_epochs=1)
+    assert trainer.history[-1]["phase"] == "distill" and np.isfinite(trainer.history[-1]["distill"])
+    assert all(torch.equal(v, stage1[k]) for k, v in trainer.teacher.state_dict().items())
+    assert not all(torch.equal(v, stage1[k]) for k, v in trainer.model.state_dict().items())
+    resumed = Trainer(cfg, synthetic_dataset, out, debug=True, resume=True, progress=False, log=lambda _m: None)
+    assert all(torch.equal(v, stage1[k]) for k, v in resumed.teacher.state_dict().items())
+    resumed.run()
+    assert np.isfinite(resumed.history[-1]["distill"]) and out.is_file()

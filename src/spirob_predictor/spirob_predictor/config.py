@@ -164,6 +164,13 @@ class TrainConfig:
             a zero state over L + j recorded samples, j uniform in [0, stream_history_steps]
             (clipped at the execution's start), which is what its state has seen j transitions
             into a rollout (300: the 5-s window at 60 Hz).
+        distill_epochs, distill_weight, distill_teacher_steps: few-step sampling (Flow only).
+            With distill_weight > 0 the model at the end of stage 1, frozen, is a teacher: from
+            the same source draw z0 and history, the sampler the model ships with
+            (sampling.steps, sampling.solver) is trained to land where the teacher's
+            distill_teacher_steps Euler steps land (mean squared z distance, weight
+            distill_weight, added to L_FM) for distill_epochs epochs after stage 1 and in every
+            stage-2 epoch. 0: off (the paper).
         val_starts, val_horizon, val_samples, val_sample_steps: the dev-split validation, which
             selects the best checkpoint: the test protocol on the dev split, i.e. per dev
             command group, val_samples rollouts of val_horizon transitions from the repeats'
@@ -192,6 +199,9 @@ class TrainConfig:
     rollout_sample_steps: int = 4
     rollout_grad_block: int | None = None
     stream_history_steps: int = 300
+    distill_epochs: int = 0
+    distill_weight: float = 0.0
+    distill_teacher_steps: int = 40
     geo_weights: dict[str, float] = field(default_factory=lambda: {"body": 1.0, "ee": 0.5, "terminal": 0.5,
                                                                   "motion": 0.5})
     lambda_geo: float | None = None
@@ -228,6 +238,9 @@ class TrainConfig:
         _check(self.lambda_geo is None or self.lambda_geo >= 0, f"train.lambda_geo must be >= 0 or null, got {self.lambda_geo}")
         _check(self.rollout_grad_block is None or int(self.rollout_grad_block) >= 1,
                f"train.rollout_grad_block must be >= 1 or null (full backpropagation), got {self.rollout_grad_block}")
+        _check(int(self.distill_epochs) >= 0 and self.distill_weight >= 0 and int(self.distill_teacher_steps) >= 1,
+               f"train.distill_epochs >= 0, distill_weight >= 0 and distill_teacher_steps >= 1 needed, got "
+               f"{self.distill_epochs}, {self.distill_weight}, {self.distill_teacher_steps}")
         _check(int(self.stream_history_steps) >= 0,
                f"train.stream_history_steps must be >= 0, got {self.stream_history_steps}")
         _check(self.geo_grad_ratio >= 0, f"train.geo_grad_ratio must be >= 0, got {self.geo_grad_ratio}")

@@ -9,6 +9,7 @@ recomputed without gradients (``PhysicsReference`` runs under ``torch.no_grad``)
 """
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass
@@ -27,6 +28,7 @@ from ..data.dataset import TransitionSet, load_dataset
 from ..data.normalizer import Normalizer
 from ..evaluation import protocol
 from ..forecaster import recursive_rollout
+from ..models.heads.base import source_noise
 from ..models.transition import TransitionModel, count_parameters
 from ..physics.fit import fit_physics, rollout_rmse_mm
 from ..physics.reference import PhysicsParams, PhysicsReference, physics_identity
@@ -100,6 +102,9 @@ class Trainer:
         self.q_phys_train = self._physics_condition(self.train_set) if cfg.model.use_physics else None
         self.epoch, self.best_val, self.lambda_geo, self.history = 0, math.inf, tc.lambda_geo, []
         self.lambda_horizon = 0  # the window lambda_geo was last calibrated for
+        self.teacher: TransitionModel | None = None  # few-step distillation's frozen stage-1 model
+        if tc.distill_weight > 0 and cfg.model.type != "flow":
+            raise ConfigError(f"train.distill_weight > 0 distils a Flow sampler; model.type is {cfg.model.type!r}")
         if self.resume_state is not None:
             self._restore(self.resume_state)
 
@@ -107,9 +112,9 @@ class Trainer:
     def _phases(self) -> list[Phase]:
         tc = self.cfg.train
         if self.debug:
-            return [Phase("one_step")] * min(1, tc.stage1_epochs) + [Phase("rollout", tc.rollout_windows[0])] * min(
-                1, tc.rollout_epochs)
-        return [Phase("one_step")] * tc.stage1_epochs + [
+            return [Phase("one_step")] * min(1, tc.stage1_epochs) + [Phase("distill")] * min(1, tc.distill_epochs) + [
+                Phase("rollout", tc.rollout_windows[0])] * min(1, tc.rollout_epochs)
+        return [Phase("one_step")] * tc.stage1_epochs + [Phase("distill")] * tc.distill_epochs + [
             Phase("rollout", int(h)) for h in tc.rollout_windows for _ in range(tc.rollout_epochs)]
 
     def _fit_physics(self) -> dict:
@@ -169,6 +174,9 @@ class Trainer:
         self.epoch, self.best_val = int(state["epoch"]), float(state["best_val"])
         self.lambda_geo, self.history = state["lambda_geo"], list(state["history"])
         self.lambda_horizon = int(state.get("lambda_horizon", 0))
+        if state.get("teacher") is not None:
+            self.teacher = copy.deepcopy(self.model).eval().requires_grad_(False)
+            self.teacher.load_state_dict(state["teacher"])
         self.log(f"resumed after epoch {self.epoch} (best dev ES {self.best_val:.3f} mm)")
 
     def _save_state(self) -> None:
@@ -176,7 +184,8 @@ class Trainer:
                  "optimizer": self.optimizer.state_dict(), "epoch": self.epoch, "best_val": self.best_val,
                  "lambda_geo": self.lambda_geo, "lambda_horizon": self.lambda_horizon, "history": self.history,
                  "physics_params": self.physics.params.to_dict(), "fit": self.fit_report,
-                 "physics_identity": physics_identity(self.mechanics)}
+                 "physics_identity": physics_identity(self.mechanics),
+                 "teacher": None if self.teacher is None else self.teacher.state_dict()}
         tmp = self.state_path.with_name(self.state_path.name + ".tmp")
         torch.save(state, tmp)
         tmp.replace(self.state_path)
@@ -189,7 +198,7 @@ class Trainer:
     # --- steps -----------------------------------------------------------------------
     def _lr(self, epoch: int, step: int, steps: int) -> float:
         tc = self.cfg.train
-        if self.phases[epoch].kind == "rollout":
+        if self.phases[epoch].kind != "one_step":
             return tc.lr * tc.rollout_lr_scale
         n1 = sum(p.kind == "one_step" for p in self.phases)
         progress = (epoch + step / max(steps, 1)) / max(n1, 1)
@@ -203,13 +212,33 @@ class Trainer:
         q_phys = None if self.q_phys_train is None else self.q_phys_train[rows]
         return self.model.loss(q_hist, u_hist, u_now, q_phys, q_next, noise, history)
 
-    def _streamed_rows(self, rows: torch.Tensor, noise: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+    def _distill_loss(self, rows: torch.Tensor, noise: torch.Generator) -> torch.Tensor:
+        """Few-step distillation (train.distill_*): the shipped sampler (sampling.steps,
+        sampling.solver) from z0 against the frozen stage-1 teacher's distill_teacher_steps Euler
+        steps from the same z0 and history, mean squared distance in z."""
+        tc, sc = self.cfg.train, self.cfg.sampling
+        if self.teacher is None:
+            self.teacher = copy.deepcopy(self.model).eval().requires_grad_(False)
+        student_code = teacher_code = None
+        if self.model.streams_history:
+            (rows, student_code), (_, teacher_code) = self._streamed_rows(rows, noise, (self.model, self.teacher))
+        q_hist, u_hist, u_now, _ = self.train_set.one_step(rows)
+        q_phys = None if self.q_phys_train is None else self.q_phys_train[rows]
+        z0 = source_noise((len(rows), q_hist.shape[-1]), noise, sc.truncate)
+        with torch.no_grad():
+            c_teacher = self.teacher.condition(q_hist, u_hist, u_now, q_phys, teacher_code)
+        c = self.model.condition(q_hist, u_hist, u_now, q_phys, student_code)
+        return self.model.head.distillation_loss(z0, c, self.teacher.head, c_teacher, sc.steps, sc.solver,
+                                                 tc.distill_teacher_steps)
+
+    def _streamed_rows(self, rows: torch.Tensor, noise: torch.Generator, models: tuple | None = None):
         """Rows and codes of a streaming encoder as a rollout reaches them: j transitions after
         its window, its state is the GRU from a zero state over the L + j samples ending at t.
         One GRU pass over each of len(rows) // 16 sequences (ending at the first rows, L +
         stream_history_steps samples, clipped at the execution's start) gives the code after
         every prefix; len(rows) of those with at least L samples are drawn uniformly (j uniform
-        up to stream_history_steps), at the cost of one windowed pass over the whole batch."""
+        up to stream_history_steps), at the cost of one windowed pass over the whole batch.
+        ``models``: the same rows encoded by each of these models ([(rows, codes)] per model)."""
         ts, length = self.train_set, self.history_length
         anchors = rows[:max(1, len(rows) // 16)]
         starts = torch.as_tensor(ts.starts)
@@ -217,10 +246,13 @@ class Trainer:
         n = length + torch.clamp(anchors - first - length, min=0, max=self.cfg.train.stream_history_steps)
         steps = torch.arange(int(n.max()))
         positions = torch.minimum((anchors - n + 1)[:, None] + steps, anchors[:, None])  # padded after its end
-        codes = self.model.history_encoder.sequence(ts.q[positions], ts.u[positions - 1], self.model.normalizer)
         seq, pos = ((steps[None] >= length - 1) & (steps[None] < n[:, None])).nonzero(as_tuple=True)
         pick = torch.randint(len(seq), rows.shape, generator=noise)
-        return positions[seq[pick], pos[pick]], codes[seq[pick], pos[pick]]
+        seq, pos = seq[pick], pos[pick]
+        q, u = ts.q[positions], ts.u[positions - 1]
+        out = [(positions[seq, pos], m.history_encoder.sequence(q, u, m.normalizer)[seq, pos])
+               for m in (models or (self.model,))]
+        return out if models else out[0]
 
     def _geo_loss(self, rows: torch.Tensor, horizon: int, noise: torch.Generator):
         tc, sc = self.cfg.train, self.cfg.sampling
@@ -269,7 +301,7 @@ class Trainer:
         tc, phase = self.cfg.train, self.phases[epoch]
         data, noise = _generator(tc.seed, epoch), _generator(tc.seed, epoch, self.dist.rank)
         samples = self.train_set.samples
-        if phase.kind == "one_step":
+        if phase.kind in ("one_step", "distill"):
             order = samples[torch.randperm(len(samples), generator=data)]
             steps = self.cfg.train.debug_steps if self.debug else max(1, len(order) // tc.batch_size)
         else:
@@ -290,6 +322,12 @@ class Trainer:
                 rows = order[(step * tc.batch_size) % len(order):][:tc.batch_size]
                 fm = self._fm_loss(self.dist.shard(rows), noise)
                 loss, parts = fm, {"fm": float(fm.detach())}
+            elif phase.kind == "distill":
+                rows = self.dist.shard(order[(step * tc.batch_size) % len(order):][:tc.batch_size])
+                fm = self._fm_loss(rows, noise)
+                distill = self._distill_loss(rows, noise)
+                loss = fm + tc.distill_weight * distill
+                parts = {"fm": float(fm.detach()), "distill": float(distill.detach())}
             else:
                 rows = samples[torch.randint(len(samples), (tc.batch_size,), generator=data)]
                 fm = self._fm_loss(self.dist.shard(rows), noise)
@@ -297,11 +335,15 @@ class Trainer:
                 geo, geo_parts = self._geo_loss(self.dist.shard(starts_rows), phase.horizon, noise)
                 loss = fm + self.lambda_geo * geo
                 parts = {"fm": float(fm.detach()), "geo": float(geo.detach()), **geo_parts}
+                if tc.distill_weight > 0:
+                    distill = self._distill_loss(self.dist.shard(rows), noise)
+                    loss = loss + tc.distill_weight * distill
+                    parts["distill"] = float(distill.detach())
             parts["grad_norm"] = self._optimizer_step(loss, lr)
             for key, value in parts.items():
                 sums[key] = sums.get(key, 0.0) + value
             if step % tc.log_every == 0:
-                bar.set_postfix({k: f"{v:.4f}" for k, v in parts.items() if k in ("fm", "geo")})
+                bar.set_postfix({k: f"{v:.4f}" for k, v in parts.items() if k in ("fm", "geo", "distill")})
         return {k: v / steps for k, v in sums.items()}
 
     @torch.no_grad()

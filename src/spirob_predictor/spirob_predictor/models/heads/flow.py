@@ -65,9 +65,24 @@ class FlowHead(GenerativeHead):
     def sample(self, c: torch.Tensor, generator: torch.Generator | None = None, steps: int = 40,
                solver: str = "euler", truncate: bool = False) -> torch.Tensor:
         """Integrate eq. 11 from tau = 0 to 1 with ``steps`` Euler or midpoint steps."""
+        return self.integrate(source_noise((c.shape[0], self.dim), generator, truncate, c.dtype), c, steps, solver)
+
+    def distillation_loss(self, z0: torch.Tensor, c: torch.Tensor, teacher: "FlowHead", c_teacher: torch.Tensor,
+                          steps: int, solver: str, teacher_steps: int = 40) -> torch.Tensor:
+        """Few-step distillation: this head's ``steps``-step sampler from z0 [B, D] against the
+        frozen ``teacher``'s ``teacher_steps`` Euler steps from the same z0 (its own condition
+        c_teacher), mean squared distance. It trains the map the shipped sampler applies, so
+        the few-step ensemble inherits the many-step one's distribution (the teacher's coupling
+        of source and sample), instead of averaging over the curved paths it cannot follow."""
+        with torch.no_grad():
+            target = teacher.integrate(z0, c_teacher, teacher_steps, "euler")
+        return (self.integrate(z0, c, steps, solver) - target).pow(2).mean()
+
+    def integrate(self, z: torch.Tensor, c: torch.Tensor, steps: int = 40, solver: str = "euler") -> torch.Tensor:
+        """The sampler's map from a source draw z [B, D] to z at tau = 1 (differentiable: a
+        distilled few-step sampler is trained through it)."""
         if steps < 1 or solver not in ("euler", "midpoint"):
             raise ValueError(f"need steps >= 1 and solver euler|midpoint, got {steps}, {solver!r}")
-        z = source_noise((c.shape[0], self.dim), generator, truncate, c.dtype)
         c_features = self.c_in(c)
         h = 1.0 / steps
         grid = torch.arange(steps, dtype=c.dtype) * h
