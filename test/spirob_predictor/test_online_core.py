@@ -378,3 +378,12 @@ def test_a_queueing_lag_below_the_tolerance_is_no_clock_offset():
     command queue fresh: the stamps (one clock) stay authoritative."""
     status = clocked_core(joint_lag_s=0.3, command_lag_s=0.002).status()
     assert status.offset_s == 0.0 and "aligned as stamped" in status.clock and status.waiting_for == ""
+
+
+def test_joint_states_that_stop_are_named_as_the_reason():
+    core, grid = ready_core()
+    core.add_command(9.0, np.array([1.0, 1.0]))
+    received = core.history.received[-1]
+    assert core.status(received + 0.01).waiting_for == ""
+    assert core.status(received + 3.0).waiting_for == "no joint states for 3.0 s"
+    assert core.events(received + 3.0) == ["state: not predicting: no joint states for 3.0 s"]

@@ -550,7 +550,9 @@ class OnlinePredictor:
         positions = forward_kinematics(angles.astype(np.float64), self.robot).astype(np.float32)
         return Prediction(query.stamp_s, self.times.copy(), angles, positions, query)
 
-    def status(self) -> OnlineStatus:
+    def status(self, now_s: float | None = None) -> OnlineStatus:
+        """What diagnostics show; with `now_s` (the monotonic clock of received_s), a stream of
+        joint states that stopped is named as such."""
         with self.lock:
             h, c = self.history, self.commands
             rejected = dict(self.rejected_inputs + h.rejected + c.rejected)
@@ -560,7 +562,10 @@ class OnlinePredictor:
             else:
                 plan = f"stamp {c.plan.stamp_s:.3f} s, reaches {c.plan.end_s:.3f} s"
             waiting = ""
-            if not h.ready:
+            silent_s = None if now_s is None or not h.received else now_s - h.received[-1]
+            if silent_s is not None and silent_s > h.max_gap_s():
+                waiting = f"no joint states for {silent_s:.1f} s"
+            elif not h.ready:
                 waiting = h.state()
             elif not c.stamps:
                 waiting = "no tendon_command received"
@@ -580,8 +585,9 @@ class OnlinePredictor:
                                 self.offset_s if self.offset_applied else 0.0, h.bridged)
 
     def events(self, now_s: float) -> list[str]:
-        """The state changes since the last call, as log lines (throttled; see StateLog)."""
-        status = self.status()
+        """The state changes since the last call, as log lines (throttled; see StateLog);
+        `now_s` on the monotonic clock of received_s."""
+        status = self.status(now_s)
         state = f"not predicting: {status.waiting_for}" if status.waiting_for else "predicting"
         return self.log.update(now_s, state, sum(status.resets.values()), status.last_reset,
                                status.offset_s != 0.0, status.clock)

@@ -381,7 +381,7 @@ class PredictorNode(LifecycleNode):
             self.diag_pub.publish(diagnostic_array(self, "prediction", level, message,
                                                    {"lifecycle_state": state, "ensembles_published": self.published}))
             return
-        status = core.status()
+        status = core.status(time.monotonic())
         for line in core.events(time.monotonic()):  # each state change once, throttled
             self.get_logger().info(line) if line == "state: predicting" else self.get_logger().warning(line)
         values = {"clock": status.clock, "clock_offset_s": f"{status.offset_s:.3f}",
