@@ -23,3 +23,4 @@
     status_layout: sdk_be16 # sdk_be16: word = data[0] << 8 | data[1] (vendor SDK); first_byte: data[0]
     publish_rate_hz: 100.0  # tendon_state / tendon_command_applied rate (+ one per new command)
     diagnostics_rate_hz: 1.0
+    autostart: false        # true: configure + activate at start; else `ros2 lifecycle set` (the launch file does it)

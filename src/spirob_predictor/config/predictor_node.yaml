@@ -18,3 +18,4 @@
     marker_paths: 16           # sampled tip paths drawn in RViz
     frame_id: spirob_base
     diagnostics_period_s: 1.0
+    autostart: true            # configure + activate at start (ros2 run); the launch files set false and drive the lifecycle

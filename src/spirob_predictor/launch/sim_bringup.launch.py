@@ -2,21 +2,28 @@
 
     ros2 launch spirob_predictor sim_bringup.launch.py profile:=curl record:=true
 
-sim_node (MuJoCo, real time) <- command_player (profile + plan) ; predictor_node publishes
-prediction/ensemble and prediction/markers ; ensemble_monitor logs the tip's 90 % region ;
-recorder_node (optional) records the session into a bag. Everything lives in `namespace`.
-Parameters come from each package's config/<node>.yaml; launch arguments override a few.
-Here (pip ROS, no launch) `make demo` brings up the same nodes itself.
+sim_node (MuJoCo, real time) <- command_player (profile + plan) ; predictor_node (lifecycle:
+configured, then activated here) publishes prediction/ensemble and prediction/markers ;
+ensemble_monitor logs the tip's 90 % region ; recorder_node (optional) records the session
+into a bag. Everything lives in `namespace`; every topic has one publisher (the sim's ground
+truth is on sim/tendon_state and sim/markers). Parameters come from each package's
+config/<node>.yaml; launch arguments override a few. Here (pip ROS, no launch) `make demo`
+brings up the same nodes itself, and the tests run this file's node set
+(test/launch_shim.py).
 """
 import os
 
+import launch.events
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
-from launch_ros.actions import Node
+from launch_ros.actions import LifecycleNode, Node
+from launch_ros.event_handlers import OnStateTransition
+from launch_ros.events.lifecycle import ChangeState
 from launch_ros.parameter_descriptions import ParameterValue
+from lifecycle_msgs.msg import Transition
 
 
 def text(argument, value_type=str):
@@ -30,9 +37,18 @@ def params(package, node):
     return [path] if os.path.isfile(path) else []
 
 
+def change_state(node, transition_id):
+    return EmitEvent(event=ChangeState(lifecycle_node_matcher=launch.events.matches_action(node),
+                                       transition_id=transition_id))
+
+
 def generate_launch_description():
     ns = LaunchConfiguration('namespace')
-    sim_time = {'use_sim_time': LaunchConfiguration('use_sim_time')}
+    sim_time = {'use_sim_time': text('use_sim_time', bool)}
+    predictor = LifecycleNode(
+        package='spirob_predictor', executable='predictor_node', name='predictor_node', namespace=ns,
+        output='screen', parameters=params('spirob_predictor', 'predictor_node')
+        + [sim_time, {'checkpoint': text('checkpoint'), 'autostart': False}])  # this file drives the lifecycle
     return LaunchDescription([
         DeclareLaunchArgument('namespace', default_value='spirob', description='namespace of every node'),
         DeclareLaunchArgument('use_sim_time', default_value='false',
@@ -58,10 +74,11 @@ def generate_launch_description():
              output='screen',
              parameters=params('spirob_hardware', 'command_player')
              + [sim_time, {'profile': text('profile')}]),
-        Node(package='spirob_predictor', executable='predictor_node', name='predictor_node', namespace=ns,
-             output='screen',
-             parameters=params('spirob_predictor', 'predictor_node')
-             + [sim_time, {'checkpoint': text('checkpoint')}]),
+        predictor,
+        # configure (loads and checks the checkpoint), then activate once inactive.
+        RegisterEventHandler(OnStateTransition(target_lifecycle_node=predictor, goal_state='inactive',
+                                               entities=[change_state(predictor, Transition.TRANSITION_ACTIVATE)])),
+        change_state(predictor, Transition.TRANSITION_CONFIGURE),
         Node(package='spirob_predictor', executable='ensemble_monitor', name='ensemble_monitor', namespace=ns,
              output='screen', parameters=params('spirob_predictor', 'ensemble_monitor') + [sim_time]),
         Node(package='spirob_predictor', executable='recorder_node', name='recorder_node', namespace=ns,
