@@ -46,6 +46,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--hogs", type=int, default=1, help="busy CPU-hog processes beside the nodes")
     parser.add_argument("--period", type=float, default=0.0, help="predictor period (s); 0 = its default")
     parser.add_argument("--out", default="", help="folder for the recorder's bag (default: a temporary one, deleted)")
+    parser.add_argument("--json", default="", help="also write the tables here as {scenario: {figure: value}}")
     parser.add_argument("--flood-child", type=float, default=0.0, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     bad = [s for s in args.scenarios if s not in SCENARIOS]
@@ -177,11 +178,15 @@ def pct(values, q) -> str:
     return f"{np.percentile(values, q) * 1e3:.0f}" if len(values) else "-"
 
 
+TABLES: dict[str, dict[str, str]] = {}
+
+
 def table(title: str, rows: list[tuple[str, str]]) -> str:
     width = max(len(r[0]) for r in rows)
     lines = [f"\n{title}", f"| {'figure':<{width}} | value |", f"|{'-' * (width + 2)}|-------|"]
     lines += [f"| {name:<{width}} | {value} |" for name, value in rows]
     print("\n".join(lines), flush=True)
+    TABLES[title.split(":")[0]] = {name: str(value) for name, value in rows}
     return "\n".join(lines)
 
 
@@ -381,7 +386,12 @@ def scenario_d(obs: Observer) -> str:
             d = obs.diagnostics.get("predictor_node", {})
             rows += [(f"{factor:g}x ({1 / interval:.0f} Hz +/-30 %): joint states sent / ensembles",
                       f"{count} / {got}"),
-                     (f"{factor:g}x: predictor says", d.get("resampling", "-"))]
+                     (f"{factor:g}x: predictor says", d.get("resampling", "-")),
+                     (f"{factor:g}x: resets / gaps bridged / state", f"{d.get('resets', '-')} / "
+                                                                     f"{d.get('gaps_bridged', '-')} / "
+                                                                     f"{obs.messages.get('predictor_node', '-')}"),
+                     (f"{factor:g}x: predictor latency p50 / compute p50 (ms, diag)",
+                      f"{d.get('latency_ms_p50', '-')} / {d.get('compute_ms_p50', '-')}")]
             obs.spin(1.0)
     finally:
         for h in hog_procs:
@@ -486,6 +496,10 @@ def main() -> int:
     finally:
         obs.close()
     print(machine_line(), flush=True)
+    if ARGS.json:
+        import json
+
+        Path(ARGS.json).write_text(json.dumps(TABLES, indent=1))
     return 0
 
 
