@@ -20,7 +20,8 @@ import numpy as np
 
 MODELS = ("flow", "flow_no_physics", "flow_short_history", "cvae")
 SCENARIOS = ("friction_variation", "actuation_disturbance")
-METRICS = (("5s", "es_mm", "5-s ES (mm)", 2), ("5s", "shape_mm", "5-s Shape (mm)", 2), ("5s", "spread_ratio", "5-s D", 2),
+METRICS = (("5s", "es_mm", "5-s ES (mm)", 2), ("5s", "es_to_floor", "5-s ES / floor", 2),
+           ("5s", "shape_mm", "5-s Shape (mm)", 2), ("5s", "spread_ratio", "5-s D", 2),
            ("5s", "s90_pct", "5-s S90 (%)", 1), ("one_step", "es_mm", "one-step ES (mm)", 3))
 
 
@@ -39,7 +40,8 @@ def main(argv: list[str] | None = None) -> int:
              "Written by `results/seeds/seed_summary.py` (commands: `results/seeds/run_seeds.sh`). Each cell: "
              "mean +/- standard deviation over the seeds found (n), then the per-seed values (seeds 0, 1, 2). "
              "Protocol of the paper (K = 64, 40 Euler steps, mean initial history, 300 transitions), "
-             "evaluation seed 0.", ""]
+             "evaluation seed 0. ES / floor: over the test split's floor (`spirob_predictor.evaluation.floor`: "
+             "each test repeat scored against the other repeats of its command), the same for every seed.", ""]
     header = "| scenario | model | n | " + " | ".join(m[2] for m in METRICS) + " |"
     lines += [header, "|---|---|---:|" + "---:|" * len(METRICS)]
     for scenario in SCENARIOS:
@@ -51,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
             entry = {"seeds": sorted(per_seed)}
             cells = []
             for horizon, key, _, digits in METRICS:
-                values = np.array([float(per_seed[s][horizon][key]) for s in sorted(per_seed)])
+                values = np.array([float(per_seed[s][horizon].get(key) or np.nan) for s in sorted(per_seed)])
                 entry[f"{horizon}.{key}"] = {"values": values.tolist(), "mean": float(values.mean()),
                                              "std": float(values.std(ddof=1)) if len(values) > 1 else None}
                 spread = f" +/- {values.std(ddof=1):.{digits}f}" if len(values) > 1 else ""

@@ -126,11 +126,14 @@ def floors_from_result(folder: str | Path, data: str | Path | None = None) -> di
 
 
 def backfill(folder: str | Path) -> dict:
-    """Add the floor to one result folder's metrics.json and table.md; returns the metrics."""
+    """Add the floor (and, where missing, the test split record) to one result folder's
+    metrics.json and table.md; returns the metrics."""
+    from .cli import test_split_record
     from .tables import parse_result_name, single_result_markdown
 
     root = Path(folder)
     metrics = attach_floor(json.loads((root / "metrics.json").read_text()), floors_from_result(root))
+    metrics.setdefault("test_split", test_split_record(Path(metrics["data"])))
     (root / "metrics.json").write_text(json.dumps(metrics, indent=2))
     parsed = parse_result_name(root.name)
     (root / "table.md").write_text(single_result_markdown(metrics, *(parsed or (None, None))))

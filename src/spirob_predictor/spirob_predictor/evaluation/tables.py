@@ -357,9 +357,14 @@ def write_tables(results_dir: str | Path, out_path: str | Path, figure: bool = T
                   "`results/heldout_<variant>_<scenario>/`: each scenario's test split from a generator seed that "
                   "training and dev selection never saw (column 3).", "", table_heldout(heldout), ""]
     if figure:
-        fig = side_by_side_figure(results, out.parent / "fig_fans_side_by_side.png")
+        fig_path = out.parent / "fig_fans_side_by_side.png"
+        fig = side_by_side_figure(results, fig_path)
         if fig is not None:
             parts += ["## Five-second fans side by side", "", f"![fans]({fig.name})", ""]
+        elif fig_path.is_file():  # ensembles_*.npz are not versioned: keep the figure of the run that had them
+            parts += ["## Five-second fans side by side", "",
+                      "Drawn by the run that had the ensembles (`ensembles_*.npz` are not in the repository); "
+                      "not redrawn here.", "", f"![fans]({fig_path.name})", ""]
     out.write_text("\n".join(parts))
     summary = {f"{v}_{s}": {"mean": r.metrics.get("mean", {}), "timing": r.timing} for (v, s), r in results.items()}
     summary.update({f"{HELDOUT_PREFIX}{v}_{s}": {"mean": r.metrics.get("mean", {}),
