@@ -5,7 +5,9 @@ It starts in the namespace it is given (`/` from a plain `ros2 run`, the launch 
 spirob_sim.Simulator one sampling interval (1/60 s) at a time, paced by the wall clock
 (`real_time_factor`, 0 = as fast as possible; with `publish_clock` the simulated time goes out
 on /clock for nodes running with use_sim_time). After every step it publishes, all with the
-same stamp = `start_time_s` + simulated time of the measurement:
+same stamp = `start_time_s` + simulated time of the measurement (+ the start-up wait and any
+time skipped after falling more than `max_catch_up_s` behind, unless /clock or start_time_s
+sets the time base: so the stamps never drift behind the wall clock; StepPacer.stamp):
 - `joint_states` (joint_1..joint_23: position, velocity),
 - `sim/tendon_state` (tendon_1, tendon_2: position = tendon length m, velocity m/s, effort =
   the nominal tension applied over the last step; never the hidden disturbed tension),
