@@ -1,6 +1,7 @@
 # Parameters of `ros2 run spirob_sim sim_node` (see sim_node.py and spirob_sim/sim_runtime.py,
 # SimNodeConfig, where each one is described). Every stamp (joint_states, tendon_state, markers,
-# camera/image_raw, /clock, diagnostics) is start_time_s + the simulated time of the measurement.
+# camera/image_raw, /clock, diagnostics) is start_time_s + the simulated time of the measurement
+# (+ the start-up wait and any skipped time while following the wall clock: StepPacer.stamp).
 /**/sim_node:
   ros__parameters:
     scenario: nominal          # nominal | friction_variation | actuation_disturbance | a scenario YAML path
@@ -12,6 +13,7 @@
     publish_clock: false       # simulated time on /clock, for nodes with use_sim_time
     publish_camera: false      # render camera/image_raw (rgb8 640x480, top-down, MUJOCO_GL=egl)
     camera_rate_hz: 20.0       # one frame every round(60 / rate) steps
+    max_catch_up_s: 0.5        # a late tick runs up to this much backlog; beyond, the time is skipped (stamps jump)
     command_timeout_s: 0.5     # a tendon_command older than this (simulated s) is stale ...
     decay_time_s: 1.0          # ... and ramps linearly to the pretension (0.5 N) over this time
     start_time_s: -1.0         # stamp of t = 0 (s since the epoch); < 0 = system time at start
