@@ -46,8 +46,10 @@ reproduce: $(STAMP)
 bench: $(STAMP)
 	for f in bench/bench_*.py; do $(PY) $$f || exit 1; done
 
+# colcon-bash (pinned) writes install/setup.bash, which the README's lab-machine section sources.
 colcon: $(STAMP)
 	$(VENV)/bin/colcon build --base-paths src --build-base build --install-base install
+	test -f install/setup.bash
 
 clean:
 	rm -rf build install log demo_out

@@ -41,6 +41,16 @@ def test_colcon_build_installs_every_executable(tmp_path):
             assert path.is_file() and os.access(path, os.X_OK), f"{pkg}: {exe} not installed at {path}"
             found += 1
     assert found >= 1
+    # colcon-bash writes the setup script the README sources; it puts every package on the paths.
+    assert (tmp_path / "install" / "setup.bash").is_file()
+    env = subprocess.run(["bash", "-c", "source install/setup.bash && echo $AMENT_PREFIX_PATH"], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=60)
+    assert env.returncode == 0 and all(str(tmp_path / "install" / pkg) in env.stdout for pkg in PACKAGES), env
+    for pkg, files in (("spirob_predictor", ["launch/sim_bringup.launch.py", "config/predictor_node.yaml"]),
+                       ("spirob_hardware", ["launch/hardware_bringup.launch.py", "config/camera_node.yaml"]),
+                       ("spirob_sim", ["config/sim_node.yaml"])):
+        for rel in files:
+            assert (tmp_path / "install" / pkg / "share" / pkg / rel).is_file(), f"{pkg}: {rel} not installed"
     # The installed description carries its data (mechanics, camera) and loads from the install space.
     site = next((tmp_path / "install" / "spirob_description" / "lib").glob("python*/site-packages"))
     code = "from spirob_description import NominalMechanics as M; print(M.load().winch_radius_m)"

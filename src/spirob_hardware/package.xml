@@ -23,7 +23,13 @@
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
-  <!-- rosbags (pip: rosbags==0.11.9) has no rosdep key: install it with pip on a lab machine. -->
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>spirob_sim</exec_depend>  <!-- hardware_bringup.launch.py emulate:=true runs sim_node -->
+  <!-- The launch file also starts spirob_predictor's nodes; declaring spirob_predictor here would
+       be a cycle (spirob_predictor's demo starts this package's nodes): build the whole workspace. -->
+  <!-- python3-opencv and python3-can are rosdep keys (Ubuntu's packages); requirements.txt pins the
+       pip builds used here (opencv-python-headless==4.12.0.88, python-can==4.6.1). rosbags (pip
+       rosbags==0.11.9) has no rosdep system key: install it with pip on a lab machine. -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -17,7 +17,10 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>spirob_description</exec_depend>
 
-  <!-- rosbags (pip: rosbags==0.11.9) has no rosdep key: install it with pip on a lab machine. -->
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <!-- rosbags (bags.py; pip rosbags==0.11.9) has no rosdep system key: install it with
+       `pip install -r requirements.txt -c constraints.txt` on a lab machine. -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -26,7 +26,13 @@
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
-  <!-- rosbags (pip: rosbags==0.11.9) has no rosdep key: install it with pip on a lab machine. -->
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <!-- python3-torch is the rosdep key of Ubuntu's torch; the project pins torch==2.13.0 (CPU build)
+       in requirements.txt, which a lab machine installs with pip. rosbags (pip rosbags==0.11.9) and
+       mujoco (the demo's simulator, through spirob_sim; pip mujoco==4.0.0) have no rosdep system
+       keys: install them with `pip install -r requirements.txt -c constraints.txt`. -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -17,7 +17,11 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- mujoco (pip, 4.0.x) and rosbags (pip) have no rosdep keys: requirements.txt pins them. -->
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <!-- Runtime dependencies without a rosdep system key: mujoco (the simulator, pip mujoco==4.0.0;
+       offscreen rendering with MUJOCO_GL=egl) and rosbags (pip rosbags==0.11.9). Install them with
+       `pip install -r requirements.txt -c constraints.txt` (versions pinned there). -->
 
   <test_depend>python3-pytest</test_depend>
 
