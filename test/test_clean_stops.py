@@ -81,6 +81,7 @@ def test_signals_stop_every_node_cleanly(executable, feeders, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1200)  # 20 starts of a torch node under a CPU hog take minutes
 @pytest.mark.parametrize("executable", sorted(NODES))
 def test_twenty_random_stops_per_node(executable, feeders, tmp_path):
     stop_at_random_moments(executable, max(STOPS, 20), tmp_path)

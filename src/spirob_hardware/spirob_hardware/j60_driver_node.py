@@ -15,13 +15,13 @@ import sys
 from dataclasses import dataclass
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 
 from spirob_msgs_py import codecs, qos, topics
 from spirob_msgs_py.node_main import spin_node
-from spirob_msgs_py.node_support import CONFIGURE, STARTUP, NodeParameters, diagnostics_publisher, param
+from spirob_msgs_py.node_support import (CONFIGURE, STARTUP, NodeParameters, diagnostic_statuses,
+                                        diagnostics_publisher, param)
 
 from .j60.config import J60DriverConfig
 from .j60.driver import CycleReport, J60Driver, J60DriverError
@@ -177,13 +177,8 @@ class J60DriverNode(LifecycleNode):
         if self.driver is None:
             return
         bus = f"{self.driver.config.interface}:{self.driver.config.channel}"
-        msg = DiagnosticArray(status=[DiagnosticStatus(
-            level=bytes([r.level]), name=f"{self.get_name()}: {r.name}", message=r.message,
-            hardware_id=self.get_fully_qualified_name(),
-            values=[KeyValue(key=k, value=v) for k, v in {"bus": bus, **r.values}.items()])
-            for r in self.driver.diagnostics()])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self.diagnostics_pub.publish(msg)
+        self.diagnostics_pub.publish(diagnostic_statuses(
+            self, [(r.name, r.level, r.message, {"bus": bus, **r.values}) for r in self.driver.diagnostics()]))
 
     def destroy_node(self) -> None:
         self.release()  # Ctrl-C while active still ramps down and disables the motors

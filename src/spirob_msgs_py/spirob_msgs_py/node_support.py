@@ -24,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
-from typing import Any, Callable, Generic, Mapping, TypeVar
+from typing import Any, Callable, Generic, Iterable, Mapping, TypeVar
 
 STARTUP, CONFIGURE, LIVE = "startup", "configure", "live"
 _WHEN_TEXT = {STARTUP: "read once at start (read-only)",
@@ -212,21 +212,27 @@ class NodeParameters(Generic[ConfigT]):
 # ---------------------------------------------------------------------- diagnostics
 def diagnostic_array(node: Any, name: str, level: Any, message: str, values: Mapping[str, Any],
                      stamp: Any = None) -> Any:
-    """DiagnosticArray with one status `<node name>: <name>`, hardware_id = the node's fully
-    qualified name (diagnostic_aggregator groups by it), stamped with the node's clock unless
-    `stamp` (a builtin_interfaces Time) is given.
+    """DiagnosticArray with one status `<node name>: <name>` (see diagnostic_statuses)."""
+    return diagnostic_statuses(node, [(name, level, message, values)], stamp)
+
+
+def diagnostic_statuses(node: Any, reports: Iterable[tuple[str, Any, str, Mapping[str, Any]]],
+                        stamp: Any = None) -> Any:
+    """DiagnosticArray of (name, level, message, values) reports, each status named
+    `<node name>: <name>` with hardware_id = the node's fully qualified name (diagnostic_aggregator
+    groups by it), stamped with the node's clock unless `stamp` (a builtin_interfaces Time).
 
     `level` is a DiagnosticStatus constant (OK, WARN, ERROR, STALE: bytes in rclpy) or an int."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from std_msgs.msg import Header
 
-    if isinstance(level, int):
-        level = bytes([level])
-    status = DiagnosticStatus(level=level, name=f"{node.get_name()}: {name}", message=message,
-                              hardware_id=node.get_fully_qualified_name(),
-                              values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()])
+    statuses = [DiagnosticStatus(level=bytes([level]) if isinstance(level, int) else level,
+                                 name=f"{node.get_name()}: {name}", message=message,
+                                 hardware_id=node.get_fully_qualified_name(),
+                                 values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()])
+                for name, level, message, values in reports]
     return DiagnosticArray(header=Header(stamp=stamp if stamp is not None else node.get_clock().now().to_msg()),
-                           status=[status])
+                           status=statuses)
 
 
 def diagnostics_publisher(node: Any) -> Any:
@@ -240,4 +246,4 @@ def diagnostics_publisher(node: Any) -> Any:
 
 
 __all__ = ["STARTUP", "CONFIGURE", "LIVE", "param", "ParamSpec", "param_specs", "NodeParameters",
-           "diagnostic_array", "diagnostics_publisher"]
+           "diagnostic_array", "diagnostic_statuses", "diagnostics_publisher"]
