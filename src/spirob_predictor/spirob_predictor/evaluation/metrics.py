@@ -99,15 +99,40 @@ def _pairwise_distance_sums(x: np.ndarray, weights: np.ndarray) -> np.ndarray:
     block [chunk, K, H*J] stays under ``_CHUNK_BYTES``.
     """
     k = x.shape[0]
-    flat = x.reshape(k, -1, 2)
-    chunk = max(1, _CHUNK_BYTES // (k * flat.shape[1] * 8 * 3))
+    xs, ys = _coordinates(x.reshape(k, -1, 2))
+    chunk = max(1, _CHUNK_BYTES // (k * xs.shape[1] * 8 * 2))
     totals = np.zeros(weights.shape[0])
     for start in range(0, k, chunk):
-        block = flat[start:start + chunk, None] - flat[None]  # [c, K, HJ, 2]
-        sq = np.einsum("abpc,abpc->abp", block, block)  # [c, K, HJ]
+        sq = _squared_distances(xs[start:start + chunk, None], ys[start:start + chunk, None], xs[None], ys[None])
         d = np.sqrt(np.maximum(sq @ weights.T, 0.0))  # [c, K, M]
         totals += d.sum((0, 1))  # diagonal terms are exactly 0
     return totals
+
+
+def _coordinates(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """x and y of points [..., P, 2] as two contiguous arrays [..., P]: the pairwise squared
+    distances below run on contiguous memory (4x faster than on the interleaved pairs)."""
+    return np.ascontiguousarray(flat[..., 0]), np.ascontiguousarray(flat[..., 1])
+
+
+def _squared_distances(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray) -> np.ndarray:
+    """(ax - bx)^2 + (ay - by)^2, broadcast, in place on the temporaries."""
+    dx, dy = ax - bx, ay - by
+    dx *= dx
+    dy *= dy
+    dx += dy
+    return dx
+
+
+def _unique_rows(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of a bool mask [N, P] and each row's index among them (np.unique
+    with axis=0 sorts the rows: 0.1 s for 8 x 6900, more than the score itself)."""
+    first: dict[bytes, int] = {}
+    inverse = np.array([first.setdefault(row.tobytes(), len(first)) for row in mask], dtype=np.int64)
+    rows = np.empty((len(first), mask.shape[1]), dtype=bool)
+    for key, i in first.items():
+        rows[i] = np.frombuffer(key, dtype=bool)
+    return rows, inverse
 
 
 def _support_weights(mask: np.ndarray) -> np.ndarray:
@@ -159,15 +184,15 @@ def energy_score_mm(predicted, measured, valid=None) -> float:
     """
     p, m, v = _check(predicted, measured, valid)
     k, n = p.shape[0], m.shape[0]
-    masks, inverse = np.unique(v.reshape(n, -1), axis=0, return_inverse=True)
+    masks, inverse = _unique_rows(v.reshape(n, -1))
     weights = _support_weights(masks)  # [M, HJ]
     spread = _pairwise_distance_sums(p, weights) / (2.0 * k * (k - 1))  # [M]
-    flat_p = p.reshape(k, -1, 2)
+    px, py = _coordinates(p.reshape(k, -1, 2))
+    mx, my = _coordinates(m.reshape(n, -1, 2))
     scores = np.empty(n)
     for i in range(n):
         w = weights[inverse[i]]
-        diff = flat_p - m[i].reshape(1, -1, 2)
-        d = np.sqrt(np.einsum("kpc,kpc->kp", diff, diff) @ w)  # [K]
+        d = np.sqrt(_squared_distances(px, py, mx[i][None], my[i][None]) @ w)  # [K]
         scores[i] = d.mean() - spread[inverse[i]]
     return float(scores.mean() * _MM)
 
