@@ -1,8 +1,10 @@
 """ES and D against horizon from spirob-evaluate ensembles (results/<name>/ensembles_<command>.npz).
 
-Why: the 5-s score is one number; the curve shows where in the rollout two models separate.
-The value at t is the metric of the leading t of the rollout (as spirob-evaluate's horizons),
-averaged over commands.
+Why: the 5-s score is one number; the curve shows where in the rollout two models separate,
+and how far each is from the split's floor at every horizon (``evaluation.floor``: the test
+repeats scored against each other). The value at t is the metric of the leading t of the
+rollout (as spirob-evaluate's horizons), averaged over commands. All folders must be scored
+on one split (the floor is drawn once).
 
     .venv/bin/python results/es_vs_horizon.py --out results/flow_long_actuation_disturbance \
         flow_long=results/flow_long_actuation_disturbance ...
@@ -20,6 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from spirob_predictor.evaluation.floor import leave_one_out_es_mm  # noqa: E402
 from spirob_predictor.evaluation.metrics import energy_score_mm, spread_ratio  # noqa: E402
 
 
@@ -28,7 +31,7 @@ def curves(folder: Path, stride: int) -> dict[str, list[float]]:
     files = sorted(folder.glob("ensembles_*.npz"))
     if not files:
         raise FileNotFoundError(f"{folder}: no ensembles_*.npz (run spirob-evaluate without deleting them)")
-    es, d, t_s = [], [], None
+    es, d, floor, t_s, measured = [], [], [], None, []
     for f in files:
         data = np.load(f)
         pred, meas, t = data["predicted"], data["measured"], data["t"]
@@ -37,9 +40,13 @@ def curves(folder: Path, stride: int) -> dict[str, list[float]]:
             steps.append(pred.shape[1])
         es.append([energy_score_mm(pred[:, :s], meas[:, :s]) for s in steps])
         d.append([spread_ratio(pred[:, :s], meas[:, :s]) for s in steps])
+        by_step = leave_one_out_es_mm(meas, {str(s): s for s in steps})
+        floor.append([by_step[str(s)] for s in steps])
+        measured.append(meas)
         dt = float(t[1] - t[0])
         t_s = [s * dt for s in steps]  # horizon: time after the rollout start
-    return {"t_s": t_s, "es_mm": np.mean(es, axis=0).tolist(), "spread_ratio": np.mean(d, axis=0).tolist()}
+    return {"t_s": t_s, "es_mm": np.mean(es, axis=0).tolist(), "spread_ratio": np.mean(d, axis=0).tolist(),
+            "floor_es_mm": np.mean(floor, axis=0).tolist(), "_measured": measured}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -53,6 +60,12 @@ def main(argv: list[str] | None = None) -> int:
         if any(len(p) != 2 for p in pairs):
             raise ValueError(f"models must be label=folder, got {args.models}")
         data = {label: curves(Path(folder), args.stride) for label, folder in pairs}
+        first = next(iter(data.values()))["_measured"]
+        for label, c in data.items():
+            mine = c.pop("_measured")
+            if len(mine) != len(first) or not all(a.shape == b.shape and np.array_equal(a, b)
+                                                  for a, b in zip(mine, first)):
+                raise ValueError(f"{label} was scored on another split or window than {pairs[0][0]}")
     except (ValueError, FileNotFoundError) as exc:
         print(f"es_vs_horizon: {exc}", file=sys.stderr)
         return 2
@@ -63,6 +76,8 @@ def main(argv: list[str] | None = None) -> int:
     for label, c in data.items():
         ax_es.plot(c["t_s"], c["es_mm"], label=label)
         ax_d.plot(c["t_s"], c["spread_ratio"], label=label)
+    floor = next(iter(data.values()))
+    ax_es.plot(floor["t_s"], floor["floor_es_mm"], "k--", lw=1.2, label="floor (repeats vs each other)")
     ax_es.set(xlabel="horizon (s)", ylabel="ES of the leading horizon (mm)", title="Energy Score vs horizon")
     ax_d.axhline(1.0, color="k", lw=0.8, ls="--")
     ax_d.set(xlabel="horizon (s)", ylabel="D (spread ratio, -> 1)", title="D vs horizon")
@@ -71,7 +86,8 @@ def main(argv: list[str] | None = None) -> int:
         ax.legend()
     fig.tight_layout()
     fig.savefig(out / "fig_es_vs_horizon.png", dpi=110)
-    print(json.dumps({k: {"es_5s_mm": v["es_mm"][-1], "d_5s": v["spread_ratio"][-1]} for k, v in data.items()}))
+    print(json.dumps({k: {"es_5s_mm": v["es_mm"][-1], "floor_5s_mm": v["floor_es_mm"][-1],
+                          "d_5s": v["spread_ratio"][-1]} for k, v in data.items()}))
     return 0
 
 
