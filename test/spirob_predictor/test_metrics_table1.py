@@ -160,3 +160,17 @@ def test_nan_and_bad_masks_are_refused():
     empty[0] = False
     with pytest.raises(ValueError, match=r"repeat\(s\) \[0\] have no valid"):
         M.forecast_metrics(pred, meas, valid=empty)
+
+
+def test_an_unobserved_link_gives_no_rmse_and_its_repeat_is_left_out():
+    """Marker observations: a repeat whose tip marker was occluded throughout has no EE RMSE;
+    per repeat, the others are averaged; with nothing observed the value is NaN, not an error."""
+    rng = np.random.default_rng(7)
+    pred, meas = _bodies(rng, 8, h=4), _bodies(rng, 3, h=4)
+    valid = np.ones((3, 4, 23), bool)
+    valid[1, :, -1] = False
+    seen = M.ee_rmse_mm(pred, meas[[0, 2]], per_repeat=True)
+    assert M.ee_rmse_mm(pred, meas, valid, per_repeat=True) == pytest.approx(seen, rel=1e-12)
+    valid[:, :, -1] = False
+    assert np.isnan(M.ee_rmse_mm(pred, meas, valid, per_repeat=True)) and np.isnan(M.ee_rmse_mm(pred, meas, valid))
+    assert np.isfinite(M.forecast_metrics(pred, meas, valid).es_mm)

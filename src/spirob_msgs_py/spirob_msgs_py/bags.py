@@ -16,9 +16,10 @@ import numpy as np
 
 from spirob_description import joint_names as default_joint_names
 
-from .codecs import (ROSBAGS, CodecError, decode_joint_state, decode_tendon_command, encode_joint_state,
-                     encode_tendon_command, seconds_to_nanoseconds, stamp_to_nanoseconds)
-from .topics import BAG_JOINT_STATES, BAG_TENDON_COMMAND, BAG_TENDON_COMMAND_APPLIED, JOINT_STATE_TYPE, find_bag_topic
+from .codecs import (ROSBAGS, CodecError, decode_joint_state, decode_markers, decode_tendon_command,
+                     encode_joint_state, encode_tendon_command, seconds_to_nanoseconds, stamp_to_nanoseconds)
+from .topics import (BAG_JOINT_STATES, BAG_TENDON_COMMAND, BAG_TENDON_COMMAND_APPLIED, JOINT_STATE_TYPE, MARKERS,
+                     absolute, find_bag_topic)
 
 BAG_VERSION = 9
 
@@ -206,6 +207,59 @@ def read_bag_arrays(folder: str | Path, joint_names: Sequence[str] | None = None
     qdot = np.stack([s.velocity for s in samples])[keep] if with_velocity[0] else None
     u = np.stack(commands)[held[keep]]
     return BagArrays(joint_ns[keep] * 1e-9, q, u, qdot, names, command_topic)
+
+
+@dataclass(frozen=True)
+class BagMarkers:
+    """The camera's marker observations of one bag, by marker id (columns sorted by id)."""
+
+    t: np.ndarray  # [T] s, the image stamps
+    ids: np.ndarray  # [M]
+    xy: np.ndarray  # [T, M, 2] m, base frame; 0 where not seen
+    valid: np.ndarray  # [T, M] bool: False for occluded or unmatched markers
+
+
+def read_bag_markers(folder: str | Path, topic: str = absolute(MARKERS)) -> BagMarkers:
+    """camera_node's `markers` (PointCloud2) of a bag folder as arrays (rosbags only); a BagError
+    names the folder and the problem (no such topic, ids changing between frames, bad clouds)."""
+    from rosbags.rosbag2 import Reader
+
+    folder = Path(folder)
+    if not (folder / "metadata.yaml").is_file():
+        raise BagError(f"bag folder {folder} has no metadata.yaml (not a rosbag2 bag, or not closed)")
+    try:
+        with Reader(folder) as reader:
+            connections = {c.topic: c for c in reader.connections}
+            found = find_bag_topic(connections, topic)
+            if found is None:
+                raise BagError(f"bag {folder}: no markers topic {topic}; it has {sorted(connections)} "
+                               "(record camera_node's markers beside the joint states)")
+            msgs = [ROSBAGS.deserialize(data, connections[found].msgtype)
+                    for _, _, data in reader.messages(connections=[connections[found]])]
+    except BagError:
+        raise
+    except Exception as err:  # the storage plugins raise many kinds on damaged files
+        raise BagError(f"bag {folder} is truncated or corrupt: {type(err).__name__}: {err}") from None
+    if not msgs:
+        raise BagError(f"bag {folder}: topic {found} has no messages")
+    frames = []
+    for k, msg in enumerate(msgs):
+        try:
+            frames.append(decode_markers(msg))
+        except CodecError as err:
+            raise BagError(f"bag {folder}: {found} message {k}: {err}") from None
+    order = np.argsort(frames[0].ids)
+    ids = frames[0].ids[order]
+    for k, f in enumerate(frames):
+        if not np.array_equal(np.sort(f.ids), ids):
+            raise BagError(f"bag {folder}: {found} message {k} holds marker ids {sorted(f.ids.tolist())}, "
+                           f"message 0 {ids.tolist()}")
+    sort = [np.argsort(f.ids) for f in frames]
+    valid = np.stack([f.valid[s] for f, s in zip(frames, sort)])
+    xy = np.where(valid[..., None], np.stack([f.xy[s] for f, s in zip(frames, sort)]), 0.0)
+    stamps = np.array([seconds_to_nanoseconds(f.stamp_s) for f in frames], dtype=np.int64)
+    _check_strictly_increasing(stamps, f"bag {folder}: {found} header stamps")
+    return BagMarkers(stamps * 1e-9, ids, xy, valid)
 
 
 def _check_strictly_increasing(stamps_ns: np.ndarray, what: str) -> None:

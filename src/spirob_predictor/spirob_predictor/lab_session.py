@@ -5,7 +5,7 @@
 
 Per execution, in a ROS domain of its own on loopback, as subprocesses (spirob_predictor
 imports neither spirob_sim nor spirob_hardware): recorder_node (`/spirob/joint_states`,
-`/spirob/tendon_command`), camera_node (markers -> joint angles at `rate_hz`), command_player
+`/spirob/tendon_command`, `/spirob/markers`), camera_node (markers -> joint angles at `rate_hz`), command_player
 (the execution's profile, on the simulated clock) and sim_node (friction_variation, its own
 seed, camera frames at `rate_hz`, simulated time on /clock, its ground-truth joint states and
 markers remapped to `sim/...`). So the bag's joint states are the camera's reconstructions,
@@ -43,7 +43,9 @@ SPLITS = ("train", "dev", "test")
 TRAIN_PROFILES = ("hw_train_1", "hw_train_2", "hw_train_3")
 TEST_PROFILES = ("hw_test_1", "hw_test_2")
 SCENARIO = "friction_variation"
-RECORDED = ["joint_states", "tendon_command"]  # relative to /spirob: the camera's joint states
+#: Relative to /spirob: the camera's joint states and its marker observations (the physical
+#: protocol scores on valid markers: spirob-evaluate --observations markers).
+RECORDED = ["joint_states", "tendon_command", "markers"]
 HOLD_S = 1.0  # the command player holds the profile's first value (the settle tension) this long
 
 

@@ -155,6 +155,7 @@ def _metrics_json(args, forecaster: ForecasterLike, results: list[GroupEvaluatio
         "n_samples": config.n_samples, "steps": args.steps, "solver": args.solver, "truncate": bool(args.truncate),
         "seed": config.seed, "dt": float(forecaster.dt), "history_length": int(forecaster.history_length),
         "cov_reg_mm": config.cov_reg_mm, "rmse_per_repeat": config.rmse_per_repeat,
+        "observations": config.observations,
         "horizons": {"one_step": 1, **{horizon_name(h): horizon_steps(forecaster.dt, h)
                                        for h in [*config.prefix_horizons_s, config.horizon_s]}},
         "one_step_queries": config.n_queries,
@@ -221,6 +222,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "here for every model, whatever its own history length")
     p.add_argument("--cov-reg-mm", type=float, default=0.5, help="S90 regularisation (0.5 sim, 0.556 physical)")
     p.add_argument("--rmse-per-repeat", action="store_true", help="physical protocol: RMSE per repeat, averaged")
+    p.add_argument("--observations", choices=("links", "markers"), default="links",
+                   help="score against link centres of the measured joint angles (simulation) or against the "
+                        "camera's valid marker observations (the physical protocol: the bags must hold markers)")
     p.add_argument("--align-commands", type=float, default=None, metavar="TOL_N",
                    help="recorded sessions: align repeats on their command onset and group commands "
                         "equal within TOL_N newtons (e.g. 0.1); default: exact equality (simulated data)")
@@ -250,7 +254,8 @@ def run(argv: Sequence[str] | None = None,
                                     prefix_horizons_s=tuple(h for h in (1.0, 2.0) if h < args.horizon),
                                     start_index=args.start, common_history_s=args.common_history,
                                     n_queries=args.queries, cov_reg_mm=args.cov_reg_mm,
-                                    rmse_per_repeat=args.rmse_per_repeat, seed=args.seed)
+                                    rmse_per_repeat=args.rmse_per_repeat, seed=args.seed,
+                                    observations=args.observations)
         except ValueError as exc:
             raise UsageError(str(exc)) from exc
         data = Path(args.data)
@@ -263,7 +268,8 @@ def run(argv: Sequence[str] | None = None,
         if robot_yaml.is_file() and not forecaster.robot.matches(RobotDescription.load_yaml(robot_yaml)):
             raise UsageError(f"the checkpoint's robot differs from the data's {robot_yaml}")
         try:
-            executions = load_executions(data, forecaster.robot, progress=not args.no_progress)
+            executions = load_executions(data, forecaster.robot, progress=not args.no_progress,
+                                         markers=args.observations == "markers")
             tol = args.align_commands  # None: simulated data, exact equality, no onset alignment
             groups = group_by_command(executions, atol=1e-9 if tol is None else tol, align_onset_n=tol)
             torch.manual_seed(args.seed)

@@ -35,23 +35,38 @@ MIN_REPEATS = 3
 FLOOR_KEY, RATIO_KEY = "floor_es_mm", "es_to_floor"
 
 
-def leave_one_out_es_mm(measured, steps: Mapping[str, int]) -> dict[str, float]:
-    """The floor (mm) per horizon: measured [N, H, J, 2] link centres (m) of one command's
-    repeats over the scored window, ``steps`` {horizon name: leading steps scored}. NaN for
-    fewer than ``MIN_REPEATS`` repeats (no floor can be estimated)."""
+def leave_one_out_es_mm(measured, steps: Mapping[str, int], valid=None) -> dict[str, float]:
+    """The floor (mm) per horizon: measured [N, H, J, 2] positions (m) of one command's repeats
+    over the scored window, ``steps`` {horizon name: leading steps scored}. NaN for fewer than
+    ``MIN_REPEATS`` repeats (no floor can be estimated).
+
+    ``valid`` [N, H, J] (marker observations: occluded or unmatched markers are False): repeat
+    i is scored on its points that every other repeat observed too (the ensemble of the others
+    must be complete where it is scored); invalid entries of ``measured`` may be NaN. A repeat
+    with no such point is left out; NaN if fewer than ``MIN_REPEATS`` remain."""
     m = np.asarray(measured, np.float64)
     if m.ndim != 4 or m.shape[-1] != 2:
         raise ValueError(f"measured must have shape [N, H, J, 2], got {m.shape}")
+    v = np.ones(m.shape[:3], bool) if valid is None else np.asarray(valid)
+    if v.dtype != bool or v.shape != m.shape[:3]:
+        raise ValueError(f"valid must be a bool mask of shape {m.shape[:3]}, got {v.dtype} {v.shape}")
+    if not np.all(np.isfinite(m[v])):
+        raise ValueError("measured holds NaN or inf at a valid point")
     out: dict[str, float] = {}
     for name, n_steps in steps.items():
         if not 1 <= int(n_steps) <= m.shape[1]:
             raise ValueError(f"horizon {name!r}: {n_steps} steps, the window holds {m.shape[1]}")
-        if m.shape[0] < MIN_REPEATS:
-            out[name] = math.nan
-            continue
-        window = m[:, :int(n_steps)]
-        scores = [energy_score_mm(np.delete(window, i, axis=0), window[i:i + 1]) for i in range(m.shape[0])]
-        out[name] = float(np.mean(scores))
+        window, ok = m[:, :int(n_steps)], v[:, :int(n_steps)]
+        scores = []
+        for i in range(m.shape[0]) if m.shape[0] >= MIN_REPEATS else ():
+            others = np.delete(np.arange(m.shape[0]), i)
+            support = ok[i] & ok[others].all(0)
+            if not support.any():
+                continue
+            ensemble = np.where(support[None, ..., None], window[others], 0.0)  # unscored points: any finite value
+            scores.append(energy_score_mm(ensemble, np.where(support[..., None], window[i], 0.0)[None],
+                                          None if valid is None else support[None]))
+        out[name] = float(np.mean(scores)) if len(scores) >= MIN_REPEATS else math.nan
     return out
 
 

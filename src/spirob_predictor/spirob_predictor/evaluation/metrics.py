@@ -143,7 +143,8 @@ def _support_weights(mask: np.ndarray) -> np.ndarray:
 
 def rmse_mm(predicted, measured, valid=None, links: slice | int = slice(None),
             per_repeat: bool = False) -> float:
-    """RMSE (mm) of the ensemble mean against the measured mean (Table I) over ``links``.
+    """RMSE (mm) of the ensemble mean against the measured mean (Table I) over ``links``; NaN
+    where no selected point was observed (ForecastMetrics.mean skips it).
 
     ``per_repeat=True`` instead takes each repeat's RMSE against the same ensemble mean and
     averages over repeats (the physical protocol: "RMSE measures the error of its mean ... averaged
@@ -153,15 +154,18 @@ def rmse_mm(predicted, measured, valid=None, links: slice | int = slice(None),
     sel = slice(links, links + 1 if links != -1 else None) if isinstance(links, int) else links
     mean_pred = p.mean(0)[:, sel]  # [H, j, 2]
     m, v = m[:, :, sel], v[:, :, sel]
-    if per_repeat:
+    if per_repeat:  # a repeat that never saw the selected links (an occluded tip marker) is left out
         sq = np.sum((m - mean_pred[None]) ** 2, -1)  # [N, H, j]
         counts = v.sum((1, 2))
-        if np.any(counts == 0):
-            raise ValueError("a measured repeat has no valid point on the selected links")
-        per = np.sqrt(np.where(v, sq, 0.0).sum((1, 2)) / counts)
+        seen = counts > 0
+        if not seen.any():
+            return float("nan")
+        per = np.sqrt(np.where(v, sq, 0.0).sum((1, 2))[seen] / counts[seen])
         return float(per.mean() * _MM)
     counts = v.sum(0)  # [H, j]
     seen = counts > 0
+    if not seen.any():
+        return float("nan")
     mean_meas = np.where(v[..., None], m, 0.0).sum(0) / np.maximum(counts, 1)[..., None]
     sq = np.sum((mean_pred - mean_meas) ** 2, -1)
     return float(np.sqrt(sq[seen].mean()) * _MM)

@@ -28,7 +28,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from spirob_description import RobotDescription, forward_kinematics
+from spirob_description import RobotDescription, forward_kinematics, marker_positions
 
 from .floor import leave_one_out_es_mm
 from .metrics import DEFAULT_COV_REG_MM, ForecastMetrics, forecast_metrics
@@ -48,12 +48,22 @@ class ForecasterLike(Protocol):
 
 @dataclass(frozen=True)
 class Execution:
-    """One recorded execution: stamps t [T] (s), joint angles q [T, n] (rad), commands u [T, 2] (N)."""
+    """One recorded execution: stamps t [T] (s), joint angles q [T, n] (rad), commands u [T, 2]
+    (N); optionally the camera's marker observations on the same stamps, markers [T, M, 2] (m,
+    base frame; any value where unseen) and marker_valid [T, M] (False: occluded or unmatched)."""
 
     name: str
     t: np.ndarray
     q: np.ndarray
     u: np.ndarray
+    markers: np.ndarray | None = None
+    marker_valid: np.ndarray | None = None
+
+    def sliced(self, index: slice) -> "Execution":
+        """The execution restricted to samples ``index`` (markers too)."""
+        cut = (lambda a: None if a is None else a[index])  # noqa: E731
+        return Execution(self.name, self.t[index], self.q[index], self.u[index], cut(self.markers),
+                         cut(self.marker_valid))
 
     def __post_init__(self) -> None:
         t, q, u = (np.asarray(a, np.float64) for a in (self.t, self.q, self.u))
@@ -70,6 +80,17 @@ class Execution:
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "q", q)
         object.__setattr__(self, "u", u)
+        if (self.markers is None) != (self.marker_valid is None):
+            raise ValueError(f"execution {self.name}: markers and marker_valid come together")
+        if self.markers is not None:
+            xy, ok = np.asarray(self.markers, np.float64), np.asarray(self.marker_valid)
+            if xy.ndim != 3 or xy.shape[0] != len(t) or xy.shape[2] != 2 or ok.dtype != bool or ok.shape != xy.shape[:2]:
+                raise ValueError(f"execution {self.name}: need markers [T, M, 2] and a bool marker_valid [T, M] "
+                                 f"on the {len(t)} stamps, got {xy.shape}, {ok.dtype} {ok.shape}")
+            if not np.all(np.isfinite(xy[ok])):
+                raise ValueError(f"execution {self.name}: a valid marker holds NaN or inf")
+            object.__setattr__(self, "markers", np.where(ok[..., None], xy, 0.0))
+            object.__setattr__(self, "marker_valid", ok)
 
 
 @dataclass(frozen=True)
@@ -98,15 +119,23 @@ class CommandGroup:
     def dt(self) -> float:
         return float(np.median(np.diff(self.executions[0].t)))
 
+    @property
+    def markers(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Stacked marker observations ([N, T, M, 2] m, valid [N, T, M]), or None if any repeat has none."""
+        if any(e.markers is None for e in self.executions):
+            return None
+        return np.stack([e.markers for e in self.executions]), np.stack([e.marker_valid for e in self.executions])
+
 
 def load_executions(split_folder: str | Path, robot: RobotDescription,
-                    progress: bool = True) -> list[Execution]:
+                    progress: bool = True, markers: bool = False) -> list[Execution]:
     """Every rosbag2 execution folder directly under ``split_folder`` (sorted by name).
 
-    Reads only the bags (joint states, tendon commands); the sidecar is never opened.
+    Reads only the bags (joint states, tendon commands; with ``markers`` also the camera's
+    marker observations, see ``marker_observations``); the sidecar is never opened.
     Raises FileNotFoundError / ValueError with the folder's name on a bad split.
     """
-    from spirob_msgs_py.bags import read_bag_arrays
+    from spirob_msgs_py.bags import read_bag_arrays, read_bag_markers
 
     root = Path(split_folder)
     if not root.is_dir():
@@ -117,8 +146,28 @@ def load_executions(split_folder: str | Path, robot: RobotDescription,
     out = []
     for folder in tqdm(folders, desc="reading bags", disable=not progress, leave=False):
         arrays = read_bag_arrays(folder, joint_names=list(robot.joint_names), drop_before_first_command=True)
-        out.append(Execution(folder.name, arrays.t, arrays.q, arrays.u))
+        seen = marker_observations(read_bag_markers(folder), arrays.t, robot, folder.name) if markers else (None, None)
+        out.append(Execution(folder.name, arrays.t, arrays.q, arrays.u, *seen))
     return out
+
+
+def marker_observations(bag_markers, t: np.ndarray, robot: RobotDescription, name: str,
+                        tol_s: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """The markers observed at each joint-state stamp t [T]: (xy [T, M, 2], valid [T, M]).
+
+    camera_node stamps a frame's markers and joint state with the same image stamp; a stamp
+    without a markers message counts as unobserved (all invalid), never interpolated. The ids
+    must be the robot's markers 0..M-1 (ids index ``robot.marker_links``)."""
+    n_markers = len(robot.marker_links)
+    if not np.array_equal(bag_markers.ids, np.arange(n_markers)):
+        raise ValueError(f"execution {name}: marker ids {bag_markers.ids.tolist()}, the robot has markers "
+                         f"0..{n_markers - 1}")
+    at = np.clip(np.searchsorted(bag_markers.t, t), 0, len(bag_markers.t) - 1)
+    before = np.clip(at - 1, 0, len(bag_markers.t) - 1)
+    nearest = np.where(np.abs(bag_markers.t[before] - t) < np.abs(bag_markers.t[at] - t), before, at)
+    matched = np.abs(bag_markers.t[nearest] - t) <= tol_s
+    valid = bag_markers.valid[nearest] & matched[:, None]
+    return np.where(valid[..., None], bag_markers.xy[nearest], 0.0), valid
 
 
 def _repeat_stem(name: str) -> str:
@@ -158,12 +207,12 @@ def align_on_command_onset(executions: Sequence[Execution], tol_n: float) -> lis
     out = []
     for e, onset in zip(executions, onsets):
         start = 0 if onset is None else onset - lead
-        out.append(Execution(e.name, e.t[start:], e.q[start:], e.u[start:]))
+        out.append(e.sliced(slice(start, None)))
     return out
 
 
 def _crop(e: Execution, length: int) -> Execution:
-    return e if len(e.t) == length else Execution(e.name, e.t[:length], e.q[:length], e.u[:length])
+    return e if len(e.t) == length else e.sliced(slice(0, length))
 
 
 def group_by_command(executions: Sequence[Execution], atol: float = 1e-9,
@@ -195,6 +244,10 @@ def group_by_command(executions: Sequence[Execution], atol: float = 1e-9,
     return [CommandGroup(label, tuple(g)) for label, g in zip(labels, groups)]
 
 
+#: What predictions can be scored against (ProtocolConfig.observations).
+OBSERVATIONS = ("links", "markers")
+
+
 @dataclass
 class ProtocolConfig:
     """How a forecaster is queried and scored.
@@ -216,6 +269,10 @@ class ProtocolConfig:
             mean-vs-mean (Table I).
         seed: torch generator seed for sampling.
         max_batch: most one-step queries (repeats x query times) per forecaster call.
+        observations: what the predictions are scored against: "links" (link centres by
+            forward kinematics of the measured joint angles) or "markers" (the physical
+            protocol: the camera's marker observations, occluded or unmatched ones excluded;
+            predicted markers by forward kinematics of the predicted joint angles).
     """
 
     n_samples: int = 64
@@ -229,6 +286,7 @@ class ProtocolConfig:
     rmse_per_repeat: bool = False
     seed: int = 0
     max_batch: int = 64
+    observations: str = "links"
 
     def common_start(self, history_length: int, dt: float) -> int:
         """The first query / rollout start index: max(L, common_history_s / dt)."""
@@ -249,6 +307,8 @@ class ProtocolConfig:
             raise ValueError(f"n_queries and figure_queries must be >= 1, got {self.n_queries}, {self.figure_queries}")
         if self.max_batch < 1:
             raise ValueError(f"max_batch must be >= 1, got {self.max_batch}")
+        if self.observations not in OBSERVATIONS:
+            raise ValueError(f"observations must be one of {OBSERVATIONS}, got {self.observations!r}")
 
 
 def horizon_name(seconds: float) -> str:
@@ -400,14 +460,29 @@ def recursive_forecast(forecaster: ForecasterLike, group: CommandGroup, horizon_
                          q_hist=w.q_hist, start_index=s, seconds=seconds)
 
 
+def _scored_positions(predicted_q, measured_q, robot: RobotDescription, markers=None):
+    """(predicted, measured, valid) positions that a score compares: link centres by forward
+    kinematics, or with ``markers`` = (xy [N, ..., M, 2], valid [N, ..., M]) the predicted
+    markers against the observed ones (valid None: every point observed)."""
+    if markers is None:
+        return (forward_kinematics(np.asarray(predicted_q, np.float64), robot),
+                forward_kinematics(np.asarray(measured_q, np.float64), robot), None)
+    xy, ok = markers
+    return marker_positions(np.asarray(predicted_q, np.float64), robot), np.asarray(xy, np.float64), np.asarray(ok)
+
+
 def one_step_metrics(result: OneStepResult, robot: RobotDescription, cov_reg_mm: float,
-                     rmse_per_repeat: bool = False) -> ForecastMetrics:
-    """H = 1 metrics of each (repeat, query) against that repeat's next state, averaged."""
-    pred = forward_kinematics(result.predicted_q, robot)  # [K, N, Q, J, 2]
-    meas = forward_kinematics(result.measured_q, robot)  # [N, Q, J, 2]
-    items = [forecast_metrics(pred[:, r, i][:, None], meas[r, i][None, None], cov_reg_mm=cov_reg_mm,
+                     rmse_per_repeat: bool = False, markers=None) -> ForecastMetrics:
+    """H = 1 metrics of each (repeat, query) against that repeat's next state, averaged;
+    ``markers`` (xy [N, Q, M, 2], valid [N, Q, M]): against its observed markers, a query
+    whose next frame has no valid marker left out."""
+    pred, meas, valid = _scored_positions(result.predicted_q, result.measured_q, robot, markers)
+    items = [forecast_metrics(pred[:, r, i][:, None], meas[r, i][None, None],
+                              None if valid is None else valid[r, i][None, None], cov_reg_mm=cov_reg_mm,
                               rmse_per_repeat=rmse_per_repeat)
-             for r in range(meas.shape[0]) for i in range(meas.shape[1])]
+             for r in range(meas.shape[0]) for i in range(meas.shape[1]) if valid is None or valid[r, i].any()]
+    if not items:
+        raise ValueError("no one-step query has a valid marker observation in its next frame")
     return ForecastMetrics.mean(items)
 
 
@@ -418,17 +493,19 @@ def rollout_metrics(result: RolloutResult, robot: RobotDescription, dt: float, h
 
 
 def score_rollout(predicted_q, measured_q, robot: RobotDescription, dt: float, horizons_s: Sequence[float],
-                  cov_reg_mm: float = DEFAULT_COV_REG_MM, rmse_per_repeat: bool = False) -> dict[str, ForecastMetrics]:
+                  cov_reg_mm: float = DEFAULT_COV_REG_MM, rmse_per_repeat: bool = False,
+                  markers=None) -> dict[str, ForecastMetrics]:
     """Table I metrics of predicted_q [K, H, n] against measured_q [N, H, n] (rad) over the
     leading round(h / dt) steps, per horizon h (keyed ``horizon_name``): the one scoring of a
-    recursive forecast, for the test protocol and the trainer's dev selection alike."""
-    pred = forward_kinematics(np.asarray(predicted_q, np.float64), robot)
-    meas = forward_kinematics(np.asarray(measured_q, np.float64), robot)
+    recursive forecast, for the test protocol and the trainer's dev selection alike.
+    ``markers`` (xy [N, H, M, 2] m, valid [N, H, M]): scored on the observed markers instead."""
+    pred, meas, valid = _scored_positions(predicted_q, measured_q, robot, markers)
     out = {}
     for h in horizons_s:
         steps = min(pred.shape[1], max(1, int(round(h / dt))))
-        out[horizon_name(h)] = forecast_metrics(pred[:, :steps], meas[:, :steps], cov_reg_mm=cov_reg_mm,
-                                                rmse_per_repeat=rmse_per_repeat)
+        out[horizon_name(h)] = forecast_metrics(pred[:, :steps], meas[:, :steps],
+                                                None if valid is None else valid[:, :steps],
+                                                cov_reg_mm=cov_reg_mm, rmse_per_repeat=rmse_per_repeat)
     return out
 
 
@@ -449,11 +526,21 @@ def evaluate_group(forecaster: ForecasterLike, group: CommandGroup, config: Prot
     one = one_step_queries(forecaster, group, indices, config.n_samples, generator, config.max_batch)
     start = config.start_index if config.start_index is not None else first
     roll = recursive_forecast(forecaster, group, steps, config.n_samples, start, generator)
-    metrics = {"one_step": one_step_metrics(one, forecaster.robot, config.cov_reg_mm, config.rmse_per_repeat)}
+    observed = group.markers if config.observations == "markers" else None
+    if config.observations == "markers" and observed is None:
+        raise ValueError(f"command {group.label!r}: no marker observations to score on (record the camera's "
+                         "markers topic with the joint states)")
+    window = slice(roll.start_index + 1, roll.start_index + 1 + steps)
+    roll_markers = None if observed is None else (observed[0][:, window], observed[1][:, window])
+    one_markers = None if observed is None else (observed[0][:, indices + 1], observed[1][:, indices + 1])
+    metrics = {"one_step": one_step_metrics(one, forecaster.robot, config.cov_reg_mm, config.rmse_per_repeat,
+                                            one_markers)}
     horizons = [*config.prefix_horizons_s, config.horizon_s]
-    metrics.update(rollout_metrics(roll, forecaster.robot, dt, horizons, config.cov_reg_mm, config.rmse_per_repeat))
-    floor = leave_one_out_es_mm(forward_kinematics(roll.measured_q, forecaster.robot),
-                                {horizon_name(h): horizon_steps(dt, h) for h in horizons})
+    metrics.update(score_rollout(roll.predicted_q, roll.measured_q, forecaster.robot, dt, horizons, config.cov_reg_mm,
+                                 config.rmse_per_repeat, roll_markers))
+    floor_positions, floor_valid = roll_markers or (forward_kinematics(roll.measured_q, forecaster.robot), None)
+    floor = leave_one_out_es_mm(floor_positions, {horizon_name(h): horizon_steps(dt, h) for h in horizons},
+                                floor_valid)
     shown = np.unique(np.linspace(0, len(indices) - 1, min(config.figure_queries, len(indices))).round().astype(int))
     return GroupEvaluation(group, metrics, one, roll, shown.tolist(), floor)
 
