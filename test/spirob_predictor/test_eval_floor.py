@@ -149,3 +149,12 @@ def test_heldout_results_get_their_own_table_with_seed_floor_and_ratio(split, tm
     table_iii = text.split("## Table III")[1].split("## Table IV")[0]
     assert "Online Flow" not in table_iii  # held-out numbers stay out of the own-split tables
     assert "heldout_flow_online_friction_variation" in (results / "tables.json").read_text()
+
+
+def test_test_split_record_reads_both_dataset_yaml_layouts(tmp_path):
+    split = tmp_path / "lab" / "test"
+    (split / "x").mkdir(parents=True)
+    (split / "x" / "metadata.yaml").write_text("")
+    (split.parent / "dataset.yaml").write_text("scenario: friction_variation\nseed: 3\n")  # lab_session's
+    assert cli.test_split_record(split) == {"folder": str(split), "split": "test", "generator_seed": 3,
+                                            "scenario": "friction_variation", "n_executions": 1}

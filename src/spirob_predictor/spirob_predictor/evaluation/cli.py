@@ -134,7 +134,8 @@ def test_split_record(split: Path) -> dict:
         except yaml.YAMLError as exc:
             raise UsageError(f"{meta} is not valid YAML: {exc}") from exc
         record["generator_seed"] = info.get("seed")
-        record["scenario"] = (info.get("scenario") or {}).get("name")
+        scenario = info.get("scenario")  # spirob-dataset: the scenario's config; lab_session: its name
+        record["scenario"] = scenario.get("name") if isinstance(scenario, dict) else scenario
     return record
 
 
