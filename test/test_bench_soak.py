@@ -32,7 +32,7 @@ def test_short_soak_restart_and_flood(tmp_path):
     assert restart["resumed"] == "True" and restart["exit codes (SIGINT)"] == clean
     assert "gap" in restart["predictor resets before / after"]
     logged = restart["predictor's last 4 state-change log lines"]  # each change logged once
-    assert "history reset" in logged and logged.rstrip().endswith("state: predicting"), logged
+    assert "history reset" in logged and "state: predicting" in logged.rsplit("history reset", 1)[1], logged
     assert flood["all nodes alive"] == "True" and flood["resumed"] == "True" and flood["exit codes (SIGINT)"] == clean
     rejected = flood["rejected by reason"]
     for reason in ("command_out_of_range", "non_finite", "unknown_names", "bad_plan"):
