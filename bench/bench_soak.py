@@ -310,14 +310,23 @@ def scenario_b(obs: Observer) -> str:
             h.kill()
         codes = stop_all(nodes)
     delay = first_ens - first_js
-    logged = [line.split("]: ", 1)[-1] for line in out.splitlines() if "state:" in line or "history reset" in line]
+    logged = [line.split("]: ", 1)[-1] for line in out.splitlines()
+              if ("state:" in line or "history reset" in line) and log_time(line) > killed]
     rows = [("sim down for", "2 s (SIGKILL), then restarted"),
             ("first new joint state -> first ensemble on it (s)", f"{delay:.2f}"),
             ("bound: 1 s + one history length (s)", f"{1 + history_s:.2f} ({'met' if delay <= 1 + history_s else 'MISSED'})"),
             ("predictor resets before / after", f"{resets_before} / {d.get('resets', '-')} (last: {d.get('last_reset', '-')})"),
-            ("predictor's last 4 state-change log lines", " / ".join(logged[-4:]) or "-"),
+            ("predictor's state-change log lines after the kill", " / ".join(logged) or "-"),
             ("resumed", str(resumed)), ("exit codes (SIGINT)", str(codes))]
     return table("b: sim_node killed and restarted", rows)
+
+
+def log_time(line: str) -> float:
+    """The wall time of a ROS console line '[LEVEL] [<sec.nsec>] [node]: ...' (0 if none)."""
+    try:
+        return float(line.split("] [", 1)[1].split("]", 1)[0])
+    except (IndexError, ValueError):
+        return 0.0
 
 
 def scenario_c(obs: Observer) -> str:

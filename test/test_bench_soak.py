@@ -31,7 +31,7 @@ def test_short_soak_restart_and_flood(tmp_path):
     assert "ensemble 0" not in soak["recorder: messages in bag by topic"]
     assert restart["resumed"] == "True" and restart["exit codes (SIGINT)"] == clean
     assert "gap" in restart["predictor resets before / after"]
-    logged = restart["predictor's last 4 state-change log lines"]  # each change logged once
+    logged = restart["predictor's state-change log lines after the kill"]  # each change logged once
     assert "history reset" in logged and "state: predicting" in logged.rsplit("history reset", 1)[1], logged
     assert flood["all nodes alive"] == "True" and flood["resumed"] == "True" and flood["exit codes (SIGINT)"] == clean
     rejected = flood["rejected by reason"]
