@@ -42,7 +42,9 @@ def feeders():
     """A CPU hog, and sim_node + command_player + a predictor (feed_predictor) in /spirob: joint
     states and commands for the predictor under test, ensembles for the monitor, a busy graph
     for the recorder."""
-    hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    # Niced: it takes every idle cycle of the node under test, but does not starve the timing-
+    # sensitive tests (the J60 driver's 1 kHz loop) that run beside this one under `pytest -n 2`.
+    hog = subprocess.Popen([sys.executable, "-c", "import os\nos.nice(10)\nwhile True: pass"])
     with NodeProcess("sim_node", {"real_time_factor": 1.0}) as sim, \
             NodeProcess("command_player", {"profile": "curl_chirp", "loop": True}) as player, \
             NodeProcess("predictor_node", FAST_PREDICTOR, extra_args=["-r", "__node:=feed_predictor"]) as _:

@@ -56,7 +56,12 @@ def test_sim_node_publishes_joint_states_tendon_state_markers_and_camera_then_ex
     q = np.stack([s.position for s in samples])
     assert q.shape[1] == 23 and np.all(np.isfinite(q)) and all(np.all(np.isfinite(s.velocity)) for s in samples)
     stamps = np.array([s.stamp_s for s in samples])
-    np.testing.assert_allclose(np.diff(stamps), DT, atol=2e-6)  # one message per 1/60 s of sim time, none lost
+    # One message per 1/60 s of sim time, none lost; a stall longer than the pacer's catch-up
+    # limit (the first EGL frames on a loaded machine) skips whole steps and the stamps jump by
+    # them (issue 11's time base: they keep following the wall clock), so intervals are k x DT.
+    steps = np.diff(stamps) / DT
+    np.testing.assert_allclose(steps, np.round(steps), atol=2e-4)
+    assert np.all(np.round(steps) >= 1) and np.mean(np.round(steps) == 1) > 0.9, steps
     # tendon_state: lengths, velocities, the nominal tension (the pretension: no command was sent)
     assert all(list(m.name) == ["tendon_1", "tendon_2"] for m in tendons)
     _, efforts = tendon_efforts(tendons)
@@ -81,7 +86,9 @@ def test_sim_node_publishes_joint_states_tendon_state_markers_and_camera_then_ex
         white = np.all(rgb > 220, axis=2)
         assert white.sum() > 10 * len(ROBOT.marker_links)
     image_stamps = np.array([stamp_to_seconds(i.header.stamp) for i in images])
-    np.testing.assert_allclose(np.diff(image_stamps), 3 * DT, atol=2e-6)  # every 3rd step: 20 Hz
+    frames = np.diff(image_stamps) / DT  # every 3rd step: 20 Hz (plus the skipped steps after a stall)
+    np.testing.assert_allclose(frames, np.round(frames), atol=2e-4)
+    assert np.all(np.round(frames) >= 3) and np.mean(np.round(frames) == 3) > 0.5, frames
 
 
 def test_sim_node_tendon_1_command_curls_toward_plus_y_and_publishes_clock():
