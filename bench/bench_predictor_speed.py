@@ -224,7 +224,7 @@ def bench_checkpoint(path: Path, args, horizon: int) -> None:
                 variants.append(("new", True))
             for p, bf16 in variants:
                 with path_of(fc, p, bf16):
-                    ms, sec = time_setting(fc, horizon, 1 if args.quick else 2, solver, steps)
+                    ms, sec = time_setting(fc, horizon, 1 if args.quick else args.repeats, solver, steps)
                 score = None
                 if es is not None and not args.quick and (p == "new" or (solver, steps) == default):
                     score = es(p, bf16, solver, steps)
@@ -263,6 +263,7 @@ def main(argv=None) -> int:
                         help="training config whose epoch times --data measures")
     parser.add_argument("--data", type=Path, help="dataset folder for training time per epoch")
     parser.add_argument("--threads", type=int, nargs="+", default=[1], help="intra-op thread counts to time")
+    parser.add_argument("--repeats", type=int, default=2, help="timed 64 x 300 ensembles per setting (best of)")
     parser.add_argument("--quick", action="store_true", help="30 instead of 300 transitions, one repeat, no ES")
     args = parser.parse_args(argv)
     if args.reference:
