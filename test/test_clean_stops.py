@@ -2,8 +2,9 @@
 0 and no traceback on stderr, with a CPU hog beside it and data flowing, so stops land in
 callbacks, in the predictor's sampling thread and in the J60 driver's loop.
 
-The default run stops each node STOPS times (alternating SIGINT / SIGTERM); the slow run
-(`-m slow`, or SPIROB_STOP_REPEATS=20) stops each node 20 times. A stop is sent at a random
+The default run stops each node twice (SIGINT, then SIGTERM); SPIROB_STOP_REPEATS=20 gives the
+issue's 20 stops per node, alternating (about 25 min for the 8 nodes on this 2-core machine,
+too long for every `make test`). A stop is sent at a random
 moment 0-1.5 s after the node is up (in the graph, past its imports: a signal before
 node_main installs its handler is Python's default, see node_main)."""
 from __future__ import annotations
@@ -77,13 +78,7 @@ def stop_at_random_moments(executable: str, repeats: int, tmp_path: Path) -> Non
     assert not failures, "\n".join(failures)
 
 
+@pytest.mark.timeout(1500)  # with SPIROB_STOP_REPEATS=20: 20 starts of a torch node under a hog take minutes
 @pytest.mark.parametrize("executable", sorted(NODES))
 def test_signals_stop_every_node_cleanly(executable, feeders, tmp_path):
     stop_at_random_moments(executable, STOPS, tmp_path)
-
-
-@pytest.mark.slow
-@pytest.mark.timeout(1200)  # 20 starts of a torch node under a CPU hog take minutes
-@pytest.mark.parametrize("executable", sorted(NODES))
-def test_twenty_random_stops_per_node(executable, feeders, tmp_path):
-    stop_at_random_moments(executable, max(STOPS, 20), tmp_path)
