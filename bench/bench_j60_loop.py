@@ -74,7 +74,7 @@ def bench_node(rate_hz: float, seconds: float) -> dict[str, float]:
             assert future.result().success, proc.output()
         pub = test.node.create_publisher(JointState, "/spirob/tendon_command", qos.command_qos())
         applied = test.collect(JointState, "/spirob/tendon_command_applied", qos.sensor_qos())
-        diagnostics = test.collect(DiagnosticArray, "/spirob/diagnostics", qos.sensor_qos(10))
+        diagnostics = test.collect(DiagnosticArray, "/diagnostics", qos.sensor_qos(10))
         test.spin_until(lambda: pub.get_subscription_count() > 0 and applied, 10.0, "driver up", proc)
         sent: list[tuple[float, float]] = []  # (time sent, tension); consecutive values differ by 1 N
         start, k = time.monotonic(), 0
