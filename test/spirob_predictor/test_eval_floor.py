@@ -149,6 +149,7 @@ def test_heldout_results_get_their_own_table_with_seed_floor_and_ratio(split, tm
     table_iii = text.split("## Table III")[1].split("## Table IV")[0]
     assert "Online Flow" not in table_iii  # held-out numbers stay out of the own-split tables
     assert "heldout_flow_online_friction_variation" in (results / "tables.json").read_text()
+    assert f"Test splits: `{split}` (generator seed 7919)." in text  # under both tables: the same split here
 
 
 def test_test_split_record_reads_both_dataset_yaml_layouts(tmp_path):

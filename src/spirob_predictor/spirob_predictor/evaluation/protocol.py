@@ -84,7 +84,8 @@ class Execution:
             raise ValueError(f"execution {self.name}: markers and marker_valid come together")
         if self.markers is not None:
             xy, ok = np.asarray(self.markers, np.float64), np.asarray(self.marker_valid)
-            if xy.ndim != 3 or xy.shape[0] != len(t) or xy.shape[2] != 2 or ok.dtype != bool or ok.shape != xy.shape[:2]:
+            shaped = xy.ndim == 3 and xy.shape[0] == len(t) and xy.shape[2] == 2
+            if not shaped or ok.dtype != bool or ok.shape != xy.shape[:2]:
                 raise ValueError(f"execution {self.name}: need markers [T, M, 2] and a bool marker_valid [T, M] "
                                  f"on the {len(t)} stamps, got {xy.shape}, {ok.dtype} {ok.shape}")
             if not np.all(np.isfinite(xy[ok])):

@@ -330,6 +330,18 @@ def side_by_side_figure(results: dict, out_path: Path) -> Path | None:
                                   "5-s predicted fans (blue, colour = time) vs measured repeats (black)")
 
 
+def test_splits_line(results: dict) -> str:
+    """Which test splits (and generator seeds) the results were scored on, from metrics.json."""
+    seen: dict[str, set] = {}
+    for r in results.values():
+        split = r.metrics.get("test_split") or {"folder": r.metrics.get("data", "?"), "generator_seed": None}
+        seen.setdefault(str(split.get("folder")), set()).add(split.get("generator_seed"))
+    name = lambda seed: "unrecorded" if seed is None else str(seed)  # noqa: E731
+    parts = [f"`{folder}` (generator seed {', '.join(name(x) for x in sorted(seeds, key=str))})"
+             for folder, seeds in sorted(seen.items())]
+    return "Test splits: " + ("; ".join(parts) if parts else "none") + "."
+
+
 def write_tables(results_dir: str | Path, out_path: str | Path, figure: bool = True) -> Path:
     """All tables into one Markdown file (+ tables.json beside it and the side-by-side figure)."""
     results = collect_results(results_dir)
@@ -343,6 +355,7 @@ def write_tables(results_dir: str | Path, out_path: str | Path, figure: bool = T
              f"Results found: {found}.", "",
              "## Table II: one-step prediction from measured histories", "", table_one_step(results), "",
              "## Table III: five-second recursive prediction", "", table_five_s(results), "",
+             test_splits_line(results), "",
              "Floor: the ES of each test repeat scored against the other repeats of its command (leave one out, "
              "same 5-s window after the common history, same Energy Score): what a perfect model scores on the "
              "split. ES / floor: the model's mean ES over the mean floor.", "",
@@ -355,7 +368,8 @@ def write_tables(results_dir: str | Path, out_path: str | Path, figure: bool = T
     if heldout:
         parts += ["## Held-out test splits: five-second recursive prediction", "",
                   "`results/heldout_<variant>_<scenario>/`: each scenario's test split from a generator seed that "
-                  "training and dev selection never saw (column 3).", "", table_heldout(heldout), ""]
+                  "training and dev selection never saw (column 3).", "", table_heldout(heldout), "",
+                  test_splits_line(heldout), ""]
     if figure:
         fig_path = out.parent / "fig_fans_side_by_side.png"
         fig = side_by_side_figure(results, fig_path)
