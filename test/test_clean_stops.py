@@ -82,3 +82,29 @@ def stop_at_random_moments(executable: str, repeats: int, tmp_path: Path) -> Non
 @pytest.mark.parametrize("executable", sorted(NODES))
 def test_signals_stop_every_node_cleanly(executable, feeders, tmp_path):
     stop_at_random_moments(executable, STOPS, tmp_path)
+
+
+@pytest.mark.parametrize("executable", ["predictor_node", "sim_node"])
+def test_a_stop_while_the_node_is_still_starting_is_clean(executable, tmp_path):
+    """node_main.stop_early: a signal during the heavy imports (torch, MuJoCo) or the constructor
+    ends the node right after it is built, exit 0, no traceback."""
+    params, namespace, _ = NODES[executable]
+    rng = random.Random(7)
+    for k, signum in enumerate((signal.SIGINT, signal.SIGTERM)):
+        with NodeProcess(executable, params, namespace="/early_stop", cwd=tmp_path, stderr_apart=True) as node:
+            end = time.monotonic() + 60.0
+            while not catches_sigterm(node.proc.pid):  # stop_early ran: our handlers are in
+                assert time.monotonic() < end and node.running(), node.output()
+                time.sleep(0.005)
+            time.sleep(rng.uniform(0.0, 0.3))  # still inside the imports (torch, MuJoCo take seconds)
+            code = node.stop(60.0, signum)
+            errors = node.errors()
+        assert code == 0 and "Traceback" not in errors, (k, code, errors[-3000:])
+
+
+def catches_sigterm(pid: int) -> bool:
+    """Whether the process has a handler for SIGTERM (Python installs none by default)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+    return False

@@ -18,6 +18,10 @@ Parameters: CameraNodeConfig and the pipeline's `detector.*`, `tracker.*`,
 """
 from __future__ import annotations
 
+from spirob_msgs_py.node_main import stop_early
+
+stop_early(__name__, "camera_node")  # clean SIGINT/SIGTERM also while the imports below load
+
 import math
 import sys
 from dataclasses import dataclass, fields

@@ -8,6 +8,10 @@ CommandPlayerConfig, all read once at start (read-only; `ros2 param describe`).
 """
 from __future__ import annotations
 
+from spirob_msgs_py.node_main import stop_early
+
+stop_early(__name__, "command_player")  # clean SIGINT/SIGTERM also while the imports below load
+
 import sys
 from dataclasses import dataclass
 

@@ -11,6 +11,10 @@ are enabled only on request) configures and activates at start.
 """
 from __future__ import annotations
 
+from spirob_msgs_py.node_main import stop_early
+
+stop_early(__name__, "j60_driver_node")  # clean SIGINT/SIGTERM also while the imports below load
+
 import sys
 from dataclasses import dataclass
 

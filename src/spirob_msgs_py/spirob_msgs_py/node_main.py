@@ -12,13 +12,15 @@ first signal only sets a flag, the loop ends between callbacks, and then, in thi
 node's `cleanup` (worker threads joined while the context is still valid), destroy_node,
 rclpy shutdown. A second signal during a slow cleanup (the recorder's drain) cuts the
 cleanup short with KeyboardInterrupt, which spin_node catches: the node is still destroyed.
-A signal before the node is built (module imports, the first ~1 s) is Python's default.
+Node modules call `stop_early` before their heavy imports (torch, MuJoCo: seconds), so a stop
+during start-up is also clean; only the interpreter's own first ~0.3 s remain Python's default.
 """
 from __future__ import annotations
 
 import signal
 import sys
 import threading
+from pathlib import Path
 from typing import Any, Callable, TypeVar
 
 NodeT = TypeVar("NodeT")
@@ -48,12 +50,24 @@ class StopRequest:
         return self.event.is_set()
 
 
+_EARLY: StopRequest | None = None
+
+
+def stop_early(module_name: str, executable: str) -> None:
+    """Take SIGINT/SIGTERM from now on if this process runs the node (`python -m` the module, or
+    its console script `executable`): called at the top of a node module, before its heavy
+    imports. A no-op when the module is merely imported (tests, other programs)."""
+    global _EARLY
+    if _EARLY is None and (module_name == "__main__" or Path(sys.argv[0]).stem == executable):
+        _EARLY = StopRequest()
+
+
 def init(args=None) -> StopRequest:
-    """rclpy.init without rclpy's signal handlers, ours installed instead."""
+    """rclpy.init without rclpy's signal handlers, ours installed instead (or stop_early's)."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    stop = StopRequest()
+    stop = _EARLY or StopRequest()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     return stop
 
@@ -120,4 +134,4 @@ def spin_node(name: str, factory: Callable[[], NodeT], args=None,
     return code
 
 
-__all__ = ["CONFIG_ERRORS", "POLL_S", "StopRequest", "init", "build_node", "spin_until_stopped", "spin_node"]
+__all__ = ["CONFIG_ERRORS", "POLL_S", "StopRequest", "stop_early", "init", "build_node", "spin_until_stopped", "spin_node"]

@@ -28,6 +28,10 @@ broke off (decaying), for rejected commands and when the real-time factor falls 
 """
 from __future__ import annotations
 
+from spirob_msgs_py.node_main import stop_early
+
+stop_early(__name__, "sim_node")  # clean SIGINT/SIGTERM also while the imports below load
+
 import sys
 import time
 

@@ -11,6 +11,10 @@ stale_after_s change live).
 """
 from __future__ import annotations
 
+from spirob_msgs_py.node_main import stop_early
+
+stop_early(__name__, "ensemble_monitor")  # clean SIGINT/SIGTERM also while the imports below load
+
 import math
 import sys
 import time

@@ -15,6 +15,10 @@ recorded names. Parameters: PlayerConfig, read once (`ros2 param describe`).
 """
 from __future__ import annotations
 
+from spirob_msgs_py.node_main import stop_early
+
+stop_early(__name__, "player_node")  # clean SIGINT/SIGTERM also while the imports below load
+
 import sys
 import time
 from dataclasses import dataclass

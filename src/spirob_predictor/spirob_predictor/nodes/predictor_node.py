@@ -38,6 +38,10 @@ message and exit code 2.
 """
 from __future__ import annotations
 
+from spirob_msgs_py.node_main import stop_early
+
+stop_early(__name__, "predictor_node")  # clean SIGINT/SIGTERM also while the imports below load
+
 import importlib.resources
 import math
 import sys

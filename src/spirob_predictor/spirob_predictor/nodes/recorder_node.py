@@ -11,6 +11,10 @@ A bag of `/spirob/joint_states` and `/spirob/tendon_command` reads with
 """
 from __future__ import annotations
 
+from spirob_msgs_py.node_main import stop_early
+
+stop_early(__name__, "recorder_node")  # clean SIGINT/SIGTERM also while the imports below load
+
 import functools
 import sys
 import time
