@@ -1,5 +1,5 @@
-"""Forecasters: the contract's interface (contracts.md) over a learned transition model or
-the physics reference alone.
+"""Forecasters: the one interface every consumer samples through (evaluation, the online
+predictor, the benches), over a learned transition model or the physics reference alone.
 
 Time index t, history length L: q_hist [B, L, n] = q_{t-L+1..t}; u_hist [B, L, 2] =
 u_{t-L..t-1}; u_now [B, 2] = u_t; u_future [H, 2] with u_future[0] = u_t. All float32, CPU.
@@ -112,7 +112,7 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
 
 
 class GenerativeForecaster:
-    """A trained transition model (Flow, later CVAE/diffusion) as a Forecaster.
+    """A trained transition model (Flow, CVAE or diffusion) as a Forecaster.
 
     ``steps``, ``solver`` and ``truncate`` default to the checkpoint's sampling config and
     may be changed on the object or per call (the speed benchmark sweeps them).

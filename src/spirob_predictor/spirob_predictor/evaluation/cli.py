@@ -29,9 +29,10 @@ import yaml
 
 from spirob_description import RobotDescription, forward_kinematics
 
+from ..forecaster import Forecaster
 from .floor import attach_floor
 from .plots import plot_one_step, plot_rollout
-from .protocol import (ForecasterLike, GroupEvaluation, ProtocolConfig, evaluate_forecaster, group_by_command,
+from .protocol import (GroupEvaluation, ProtocolConfig, evaluate_forecaster, group_by_command,
                        horizon_name, horizon_steps, load_executions)
 from .tables import parse_result_name, single_result_markdown
 
@@ -40,7 +41,7 @@ class UsageError(Exception):
     """A bad argument or input: reported on stderr with exit code 2."""
 
 
-def _default_loader(checkpoint: str, physics: bool, sampling: dict, data: Path) -> ForecasterLike:
+def _default_loader(checkpoint: str, physics: bool, sampling: dict, data: Path) -> Forecaster:
     """Load a forecaster through ``spirob_predictor.checkpoint.load_forecaster``.
 
     Sampling options (steps, solver, truncate) go to ``load_forecaster`` where it accepts
@@ -102,7 +103,7 @@ def _parameter_count(forecaster) -> int | None:
     return None
 
 
-def measure_timing(forecaster: ForecasterLike, group, config: ProtocolConfig, rollout_seconds: float) -> dict:
+def measure_timing(forecaster: Forecaster, group, config: ProtocolConfig, rollout_seconds: float) -> dict:
     """Next-step latency for n_samples states from one history (median of 5 after a warm-up)
     and the measured wall time of the recursive ensemble (Table V's two latencies)."""
     length = forecaster.history_length
@@ -146,7 +147,7 @@ def file_sha256(path: str | Path) -> str | None:
     return hashlib.sha256(p.read_bytes()).hexdigest()[:16] if p.is_file() else None
 
 
-def _metrics_json(args, forecaster: ForecasterLike, results: list[GroupEvaluation], mean: dict,
+def _metrics_json(args, forecaster: Forecaster, results: list[GroupEvaluation], mean: dict,
                   config: ProtocolConfig, timing: dict, checkpoint_sha256: str | None) -> dict:
     metrics = {
         "name": Path(args.out).name, "model": "physics" if args.physics else getattr(forecaster, "model_type", "?"),
@@ -174,7 +175,7 @@ def _metrics_json(args, forecaster: ForecasterLike, results: list[GroupEvaluatio
     return attach_floor(metrics, {r.group.label: r.floor_es_mm for r in results})
 
 
-def _write_outputs(out: Path, args, forecaster: ForecasterLike, results: list[GroupEvaluation],
+def _write_outputs(out: Path, args, forecaster: Forecaster, results: list[GroupEvaluation],
                    metrics: dict) -> None:
     robot: RobotDescription = forecaster.robot
     name = metrics["name"]
@@ -236,7 +237,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def run(argv: Sequence[str] | None = None,
-        loader: Callable[[str, bool, dict, Path], ForecasterLike] = _default_loader) -> int:
+        loader: Callable[[str, bool, dict, Path], Forecaster] = _default_loader) -> int:
     """Entry point body; ``loader(checkpoint, physics, sampling_options, data_folder)`` builds the forecaster."""
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)

@@ -12,7 +12,7 @@ analysis only). Per command group:
   (5 s: 300 steps at 60 Hz, 100 at 20 Hz), scored against all N repeats, with the metrics
   also reported on the leading 1-s and 2-s prefixes of the same ensemble.
 
-Index convention (contracts.md): q_hist = q_{s-L+1..s}, u_hist = u_{s-L..s-1}, u_future =
+Index convention (spirob_predictor.forecaster): q_hist = q_{s-L+1..s}, u_hist = u_{s-L..s-1}, u_future =
 u_{s..s+H-1}, the rollout predicts q_{s+1..s+H}; so the first usable start is s = L.
 """
 from __future__ import annotations
@@ -22,7 +22,7 @@ import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol, Sequence
+from typing import Sequence
 
 import numpy as np
 import torch
@@ -30,20 +30,9 @@ from tqdm import tqdm
 
 from spirob_description import RobotDescription, forward_kinematics, marker_positions
 
+from ..forecaster import Forecaster
 from .floor import leave_one_out_es_mm
 from .metrics import DEFAULT_COV_REG_MM, ForecastMetrics, forecast_metrics
-
-
-class ForecasterLike(Protocol):
-    """The forecaster interface of contracts.md (spirob_predictor.forecaster.Forecaster)."""
-
-    dt: float
-    history_length: int
-    robot: RobotDescription
-
-    def one_step(self, q_hist, u_hist, u_now, n_samples: int, generator=None) -> torch.Tensor: ...
-
-    def rollout(self, q_hist, u_hist, u_future, n_samples: int, generator=None) -> torch.Tensor: ...
 
 
 @dataclass(frozen=True)
@@ -373,7 +362,7 @@ def _to_numpy(x, expected: tuple[int, ...], what: str) -> np.ndarray:
     return arr
 
 
-def check_compatible(forecaster: ForecasterLike, group: CommandGroup, dt_rtol: float = 0.02) -> None:
+def check_compatible(forecaster: Forecaster, group: CommandGroup, dt_rtol: float = 0.02) -> None:
     """Refuse a forecaster whose sampling interval or joint count differs from the data's."""
     n = group.executions[0].q.shape[1]
     if forecaster.robot.n_joints != n:
@@ -392,7 +381,7 @@ def query_indices(length: int, n_steps: int, n_queries: int, first: int | None =
     return np.unique(np.linspace(lo, hi, n_queries).round().astype(int))
 
 
-def one_step_queries(forecaster: ForecasterLike, group: CommandGroup, indices: np.ndarray,
+def one_step_queries(forecaster: Forecaster, group: CommandGroup, indices: np.ndarray,
                      n_samples: int, generator: torch.Generator | None = None,
                      max_batch: int = 64) -> OneStepResult:
     """Next-step samples from every repeat's own history at every query index (batched)."""
@@ -444,7 +433,7 @@ def rollout_window(group: CommandGroup, start_index: int, history_length: int, h
     return RolloutWindow(q_hist, u_hist, group.u[s:s + horizon_steps], q[:, s + 1:s + 1 + horizon_steps], s)
 
 
-def recursive_forecast(forecaster: ForecasterLike, group: CommandGroup, horizon_steps: int,
+def recursive_forecast(forecaster: Forecaster, group: CommandGroup, horizon_steps: int,
                        n_samples: int, start_index: int | None = None,
                        generator: torch.Generator | None = None) -> RolloutResult:
     """K trajectories from the repeats' mean history under the group's nominal commands."""
@@ -515,7 +504,7 @@ def horizon_steps(dt: float, seconds: float) -> int:
     return max(1, int(round(seconds / dt)))
 
 
-def evaluate_group(forecaster: ForecasterLike, group: CommandGroup, config: ProtocolConfig,
+def evaluate_group(forecaster: Forecaster, group: CommandGroup, config: ProtocolConfig,
                    generator: torch.Generator | None = None) -> GroupEvaluation:
     """One-step and recursive evaluation of one command group (metrics keyed by horizon)."""
     check_compatible(forecaster, group)
@@ -546,7 +535,7 @@ def evaluate_group(forecaster: ForecasterLike, group: CommandGroup, config: Prot
     return GroupEvaluation(group, metrics, one, roll, shown.tolist(), floor)
 
 
-def evaluate_forecaster(forecaster: ForecasterLike, groups: Sequence[CommandGroup], config: ProtocolConfig,
+def evaluate_forecaster(forecaster: Forecaster, groups: Sequence[CommandGroup], config: ProtocolConfig,
                         progress: bool = True) -> tuple[list[GroupEvaluation], dict[str, ForecastMetrics]]:
     """Evaluate every command group; also the equal-weight mean over commands per horizon."""
     if not groups:
