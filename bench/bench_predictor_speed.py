@@ -252,7 +252,7 @@ def bench_checkpoint(path: Path, args, horizon: int) -> None:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--checkpoints", type=Path, nargs="+", default=list(SHIPPED))
+    parser.add_argument("--checkpoints", "--checkpoint", type=Path, nargs="+", default=list(SHIPPED))
     parser.add_argument("--es-data", type=Path, help="test split for the 5-s ES column")
     parser.add_argument("--settings", type=parse_setting, nargs="+", help="solver:steps (default: 11 settings)")
     parser.add_argument("--paths", nargs="+", choices=PATHS, default=list(PATHS),
