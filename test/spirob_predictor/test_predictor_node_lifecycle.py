@@ -146,7 +146,9 @@ def test_namespace_comes_from_the_command_line():
         test.spin_until(lambda: test.node.count_publishers("/lab_b/prediction/ensemble") > 0
                         and test.node.count_subscribers("/lab_b/joint_states") > 0, 60.0, "endpoints in /lab_b", node)
         assert test.lifecycle_state("/lab_b/predictor_node", node) == "active"
-        assert test.node.count_publishers("/spirob/prediction/ensemble") == 0
-        names = [n for n, _ in test.node.get_topic_names_and_types()]
-        assert "/diagnostics" in names and not any(n.startswith("/spirob") for n in names), names
+        published = {n for n, _ in test.node.get_publisher_names_and_types_by_node("predictor_node", "/lab_b")}
+        subscribed = {n for n, _ in test.node.get_subscriber_names_and_types_by_node("predictor_node", "/lab_b")}
+        assert "/diagnostics" in published and {"/lab_b/joint_states", "/lab_b/tendon_command"} <= subscribed
+        topics = {n for n in published | subscribed if n not in ("/diagnostics", "/rosout", "/parameter_events")}
+        assert all(n.startswith("/lab_b/") for n in topics), topics  # nothing fixed to /spirob
         assert node.stop() == 0, node.output()

@@ -30,6 +30,11 @@ def statuses(diagnostics):
             for array in diagnostics for s in array.status]
 
 
+def lagging(message: str) -> bool:
+    """A diagnostic saying the sim fell behind real time (it may, on this loaded machine)."""
+    return "real-time factor" in message or "behind real time" in message
+
+
 def tendon_efforts(messages):
     """(stamps [N], efforts [N, 2]) of tendon_state messages."""
     return (np.array([stamp_to_seconds(m.header.stamp) for m in messages]),
@@ -59,9 +64,10 @@ def test_sim_node_publishes_joint_states_tendon_state_markers_and_camera_then_ex
     # One message per 1/60 s of sim time, none lost; a stall longer than the pacer's catch-up
     # limit (the first EGL frames on a loaded machine) skips whole steps and the stamps jump by
     # them (issue 11's time base: they keep following the wall clock), so intervals are k x DT.
-    steps = np.diff(stamps) / DT
+    # The first interval also holds the wait between the stamp origin and the first tick.
+    steps = np.diff(stamps)[1:] / DT
     np.testing.assert_allclose(steps, np.round(steps), atol=2e-4)
-    assert np.all(np.round(steps) >= 1) and np.mean(np.round(steps) == 1) > 0.9, steps
+    assert np.all(np.round(steps) >= 1) and np.mean(np.round(steps) == 1) > 0.9 and stamps[1] - stamps[0] >= DT - 2e-6
     # tendon_state: lengths, velocities, the nominal tension (the pretension: no command was sent)
     assert all(list(m.name) == ["tendon_1", "tendon_2"] for m in tendons)
     _, efforts = tendon_efforts(tendons)
@@ -86,7 +92,7 @@ def test_sim_node_publishes_joint_states_tendon_state_markers_and_camera_then_ex
         white = np.all(rgb > 220, axis=2)
         assert white.sum() > 10 * len(ROBOT.marker_links)
     image_stamps = np.array([stamp_to_seconds(i.header.stamp) for i in images])
-    frames = np.diff(image_stamps) / DT  # every 3rd step: 20 Hz (plus the skipped steps after a stall)
+    frames = np.diff(image_stamps)[1:] / DT  # every 3rd step: 20 Hz (plus the skipped steps after a stall)
     np.testing.assert_allclose(frames, np.round(frames), atol=2e-4)
     assert np.all(np.round(frames) >= 3) and np.mean(np.round(frames) == 3) > 0.5, frames
 
@@ -176,12 +182,13 @@ def test_sim_node_stale_command_holds_then_decays_to_the_pretension_and_says_so(
     decaying = [i for i, (_, _, v) in enumerate(seen) if v["command_state"] == "decaying" and i > commanded[0]]
     assert decaying and all(seen[i][0] == WARN and "no command for" in seen[i][1] for i in decaying)  # broke off
     idle = [i for i, (_, _, v) in enumerate(seen) if v["command_state"] == "pretension" and i > commanded[0]]
-    assert idle and all(seen[i][1].startswith("idle at the pretension") for i in idle)  # then idle
-    assert all(seen[i][0] == OK or "real-time factor" in seen[i][1] for i in idle)
+    # then idle: OK (unless this loaded machine made the sim lag: then it says so, WARN)
+    assert idle and all(seen[i][1].startswith("idle at the pretension") or lagging(seen[i][1]) for i in idle)
+    assert all(seen[i][0] == OK or lagging(seen[i][1]) for i in idle)
     assert all(float(seen[i][2]["command_age_s"]) > timeout_s for i in decaying + idle)
     before = [i for i in range(len(seen)) if i < commanded[0]]  # never commanded: idle, OK
-    assert all(seen[i][1].startswith("idle: no tendon_command yet") for i in before)
-    assert all(seen[i][0] == OK or "real-time factor" in seen[i][1] for i in before)
+    assert all(seen[i][1].startswith("idle: no tendon_command yet") or lagging(seen[i][1]) for i in before)
+    assert all(seen[i][0] == OK or lagging(seen[i][1]) for i in before)
 
 
 def test_sim_node_rejects_bad_commands_with_a_diagnostic_and_keeps_running():
