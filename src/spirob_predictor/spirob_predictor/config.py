@@ -13,9 +13,17 @@ from typing import Any, Union, get_args, get_origin, get_type_hints
 
 import yaml
 
-MODEL_TYPES = ("flow", "cvae", "diffusion", "physics")
+#: model.type values besides the generative heads' (models.heads.HEADS, the one registry of heads).
+REFERENCE_TYPE = "physics"
 SOLVERS = ("euler", "midpoint")
 DISTANCES = ("body", "ee", "terminal", "motion")
+
+
+def model_types() -> tuple[str, ...]:
+    """The legal model.type values: every registered generative head, and the physics reference."""
+    from .models.heads import HEADS  # late: the heads import torch, the config module need not
+
+    return (*HEADS, REFERENCE_TYPE)
 
 
 class ConfigError(ValueError):
@@ -109,7 +117,7 @@ class ModelConfig:
     time_embed_dim: int = 64
 
     def __post_init__(self) -> None:
-        _check(self.type in MODEL_TYPES, f"model.type must be one of {MODEL_TYPES}, got {self.type!r}")
+        _check(self.type in model_types(), f"model.type must be one of {model_types()}, got {self.type!r}")
         for name in ("gru_hidden", "gru_layers", "cond_dim", "cond_hidden", "cond_layers", "head_hidden", "head_layers",
                      "time_embed_dim"):
             _check(int(getattr(self, name)) >= 1, f"model.{name} must be >= 1, got {getattr(self, name)}")

@@ -54,18 +54,13 @@ from .evaluation import cli
 from .evaluation.tables import SCENARIOS, write_tables
 from .physics.reference import physics_identity
 from .training.trainer import Trainer, state_path_for
+from .variants import TRAINED, ablation_of, names
 
 SIM_SCENARIOS = ("friction_variation", "actuation_disturbance")
 #: Generator seed of the held-out test splits (train/dev: --seed): no training or dev split uses it.
 HELDOUT_TEST_SEED = 7919
-#: Table-level model name -> (base config name, overrides of the base config).
-MODELS: dict[str, tuple[str, dict]] = {
-    "flow": ("flow", {}),
-    "cvae": ("cvae", {}),
-    "diffusion": ("diffusion", {}),
-    "flow_short_history": ("flow", {"data": {"history_steps": 2}}),
-    "flow_no_physics": ("flow", {"model": {"use_physics": False}}),
-}
+#: What reproduce trains (spirob_predictor.variants: the models, then the ablations).
+MODELS: tuple[str, ...] = TRAINED
 #: train.* keys that make up the training budget: equal for every model (checked).
 BUDGET_KEYS = ("seed", "batch_size", "stage1_epochs", "rollout_windows", "rollout_epochs", "rollout_steps_per_epoch",
                "rollout_batch", "rollout_samples", "rollout_sample_steps", "val_starts", "val_horizon", "val_samples",
@@ -118,10 +113,18 @@ def config_sha(config_dict: dict) -> str:
 
 def model_config(settings: Settings, model: str, scenario: str) -> tuple[ExperimentConfig, Path]:
     """(ExperimentConfig, config file) of ``model``: ``<model>[_tiny].yaml`` where it exists,
-    else (an ablation without its own tiny file) the base file plus the model's overrides."""
-    base, overrides = MODELS[model]
+    else (an ablation without its own tiny file) its base's tiny file plus the ablation's
+    override, read from the ablation's own config (variants.ablation_of)."""
+    if model not in MODELS:
+        raise ReproduceError(f"unknown model {model!r}; known {list(MODELS)}")
     own = settings.config_dir / f"{model}{settings.suffix}.yaml"
-    path = own if own.is_file() else settings.config_dir / f"{base}{settings.suffix}.yaml"
+    path, overrides = own, {}
+    if not own.is_file():
+        try:
+            base, overrides = ablation_of(settings.config_dir / f"{model}.yaml")
+        except (OSError, ValueError) as exc:
+            raise ReproduceError(f"{own} does not exist and {model} is no ablation of another config: {exc}") from None
+        path = settings.config_dir / f"{base}{settings.suffix}.yaml"
     try:
         raw = ExperimentConfig.load(path).to_dict()
         if path != own:
@@ -136,13 +139,13 @@ def check_budgets(settings: Settings, scenario: str) -> None:
     """Every model must train with the Flow's budget (epochs, steps, batches, samples) on the
     Flow's data and physics settings; only the head (or the one ablated input) may differ."""
     reference, ref_path = model_config(settings, "flow", scenario)
-    ablated = {model: set(_flatten(overrides)) for model, (_, overrides) in MODELS.items()}
+    ablated = {model: set(_flatten(ablation_of(settings.config_dir / f"{model}.yaml")[1])) for model in names("ablation")}
     for model in settings.models:
         cfg, path = model_config(settings, model, scenario)
         differ = [f"train.{k}" for k in BUDGET_KEYS if getattr(cfg.train, k) != getattr(reference.train, k)]
         for section in ("data", "physics"):
             mine, ref = _flatten({section: cfg.to_dict()[section]}), _flatten({section: reference.to_dict()[section]})
-            differ += [k for k in mine if mine[k] != ref.get(k) and k not in ablated[model]]
+            differ += [k for k in mine if mine[k] != ref.get(k) and k not in ablated.get(model, set())]
         if differ:
             raise ReproduceError(f"{path} differs from {ref_path} in {differ}: every model gets the Flow's data, "
                                  "physics reference and training budget")

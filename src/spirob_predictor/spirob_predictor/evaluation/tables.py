@@ -29,29 +29,22 @@ from typing import Sequence
 
 import numpy as np
 
+from ..variants import LABELS, names
+
 #: Scenario folder suffixes, in table order, and their labels.
 SCENARIOS: dict[str, str] = {
     "friction_variation": "Internal friction variation",
     "actuation_disturbance": "Actuation disturbances",
     "physical": "Physical robot",
 }
-#: Variant folder prefixes and their table labels.
-VARIANTS: dict[str, str] = {
-    "cvae": "CVAE",
-    "diffusion": "Diffusion",
-    "flow": "Flow",
-    "flow_short_history": "Short history",
-    "flow_no_physics": "Without physics",
-    "flow_online": "Online Flow (shipped, its own sampling)",
-    "flow_online_steps40": "Online Flow, 40 Euler steps",
-    "physics": "Physics reference (deterministic)",
-}
+#: Variant folder prefixes and their table labels (spirob_predictor.variants).
+VARIANTS: dict[str, str] = LABELS
 #: Folder prefix of results on a held-out test split.
 HELDOUT_PREFIX = "heldout_"
-MODELS = ("cvae", "diffusion", "flow")
-ABLATIONS = ("flow_short_history", "flow_no_physics", "flow")
+MODELS = names("model")
+ABLATIONS = (*names("ablation"), "flow")
 #: Rows of the held-out table, in order.
-HELDOUT_VARIANTS = ("flow_online", "flow_online_steps40", *MODELS, "flow_short_history", "flow_no_physics", "physics")
+HELDOUT_VARIANTS = (*names("online"), *MODELS, *names("ablation"), *names("reference"))
 #: timing.json keys: parameter count, training wall minutes, next-step latency for 64 states
 #: (ms), 5-s ensemble (64 x 300) wall seconds; optional: device, solver, steps, n_samples,
 #: horizon_steps (free-form, shown in a note).
