@@ -7,7 +7,7 @@ undisturbed execution of uncurl_recurl (actuation_disturbance's command, nominal
 the reference rolled out open loop from the same settled start under the same commands at
 nominal parameters; RMS link-centre distance (mm) at a few times.
 
-    .venv/bin/python results/physics_vs_sim.py [--out results/physics_vs_sim.json]
+    .venv/bin/python bench/physics_vs_sim.py [--out results/physics_vs_sim.json] [--times 0.17 1 2 3 5]
 """
 from __future__ import annotations
 
@@ -55,10 +55,15 @@ def reference_rollout(q0: np.ndarray, u: np.ndarray, dt: float, params: PhysicsP
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("results/physics_vs_sim.json"))
+    parser.add_argument("--times", type=float, nargs="+", default=list(TIMES_S),
+                        help="rollout times (s) at which the error is reported")
     args = parser.parse_args(argv)
+    times = sorted(args.times)
+    if times[0] <= 0:
+        parser.error(f"--times must be > 0, got {args.times}")
     robot, mechanics = default_robot(), NominalMechanics.load()
     frictionless = dataclasses.replace(mechanics, tendon_frictionloss_n=0.0, joint_frictionloss_base_nm=0.0)
-    steps = int(round(max(TIMES_S) * 60)) + 1
+    steps = int(round(max(times) * 60)) + 1
     no_friction = PhysicsParams(surface_friction_scale=0.0, internal_friction_scale=0.0)
     cases = {  # simulator variant, reference params
         "table + friction (the scenarios), reference with friction": (None, mechanics, PhysicsParams()),
@@ -71,9 +76,9 @@ def main(argv: list[str] | None = None) -> int:
         q, u, dt = simulate(options, sim_mechanics, steps)
         predicted = reference_rollout(q[0], u, dt, params, mechanics)
         err = np.sqrt(((forward_kinematics(predicted, robot) - forward_kinematics(q, robot)) ** 2).sum(-1).mean(-1))
-        rows[name] = {f"{t:g}s": float(err[int(round(t / dt))] * 1e3) for t in TIMES_S}
-    lines = ["| simulator, reference | " + " | ".join(f"{t:g} s" for t in TIMES_S) + " |",
-             "|---|" + "---:|" * len(TIMES_S)]
+        rows[name] = {f"{t:g}s": float(err[int(round(t / dt))] * 1e3) for t in times}
+    lines = ["| simulator, reference | " + " | ".join(f"{t:g} s" for t in times) + " |",
+             "|---|" + "---:|" * len(times)]
     lines += [f"| {name} | " + " | ".join(f"{v:.1f}" for v in row.values()) + " |" for name, row in rows.items()]
     print("\n".join(lines))
     args.out.write_text(json.dumps(rows, indent=2))

@@ -6,8 +6,8 @@ repeats scored against each other). The value at t is the metric of the leading 
 rollout (as spirob-evaluate's horizons), averaged over commands. All folders must be scored
 on one split (the floor is drawn once).
 
-    .venv/bin/python results/es_vs_horizon.py --out results/flow_long_actuation_disturbance \
-        flow_long=results/flow_long_actuation_disturbance ...
+    .venv/bin/python -m spirob_predictor.evaluation.horizon --out results/<figure folder> \
+        "Flow=results/flow_friction_variation" "physics=results/physics_friction_variation" ...
 """
 from __future__ import annotations
 
@@ -22,8 +22,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from spirob_predictor.evaluation.floor import leave_one_out_es_mm  # noqa: E402
-from spirob_predictor.evaluation.metrics import energy_score_mm, spread_ratio  # noqa: E402
+from .floor import leave_one_out_es_mm  # noqa: E402
+from .metrics import energy_score_mm, spread_ratio  # noqa: E402
+
+
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text}")
+    return value
 
 
 def curves(folder: Path, stride: int) -> dict[str, list[float]]:
@@ -52,7 +59,7 @@ def curves(folder: Path, stride: int) -> dict[str, list[float]]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", required=True, help="folder for es_vs_horizon.json and fig_es_vs_horizon.png")
-    parser.add_argument("--stride", type=int, default=5, help="steps between evaluated horizons")
+    parser.add_argument("--stride", type=_positive, default=5, help="steps between evaluated horizons")
     parser.add_argument("models", nargs="+", help="label=results_folder")
     args = parser.parse_args(argv)
     try:
@@ -67,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
                                                   for a, b in zip(mine, first)):
                 raise ValueError(f"{label} was scored on another split or window than {pairs[0][0]}")
     except (ValueError, FileNotFoundError) as exc:
-        print(f"es_vs_horizon: {exc}", file=sys.stderr)
+        print(f"horizon: {exc}", file=sys.stderr)
         return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
