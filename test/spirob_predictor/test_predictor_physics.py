@@ -235,3 +235,18 @@ def test_compiled_chain_kernel_equals_the_torch_reference(substeps, armature, pa
     physics.params = PhysicsParams(damping_scale=3.0)
     assert torch.allclose(physics.integrate(q, qd, u, 1 / 60)[0], physics.integrate(q, qd, u, 1 / 60, reference=True)[0],
                           rtol=0, atol=1e-12)
+
+
+def test_without_a_compiler_the_reference_warns_and_keeps_the_torch_path(monkeypatch, tmp_path):
+    from spirob_predictor.physics import fast
+    monkeypatch.setattr(fast, "_kernel", None)
+    monkeypatch.setattr(fast, "_error", None)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))  # nothing compiled there yet
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+    with pytest.warns(RuntimeWarning, match="kernel unavailable"):
+        assert fast.chain_kernel() is None
+    physics = PhysicsReference(ROBOT)
+    q = torch.full((3, 23), 0.1, dtype=torch.float64)
+    out = physics.integrate(q, torch.zeros_like(q), torch.ones(3, 2, dtype=torch.float64), 1 / 60)
+    assert torch.equal(out[0], physics.integrate(q, torch.zeros_like(q), torch.ones(3, 2, dtype=torch.float64), 1 / 60,
+                                                 reference=True)[0])

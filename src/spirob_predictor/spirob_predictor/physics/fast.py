@@ -7,8 +7,8 @@ the matrix (see its header); it equals the torch path to ~1e-12 rad (test_predic
 
 The kernel is compiled once per machine with the system C compiler into a per-user cache
 (``$XDG_CACHE_HOME/spirob_predictor``, keyed by the source, the flags and the CPU) and loaded
-with ctypes. Where no compiler is found, ``chain_kernel()`` returns None with the reason in
-``kernel_error()`` and the reference keeps its torch path.
+with ctypes. Where no compiler is found, ``chain_kernel()`` warns once, returns None with the
+reason in ``kernel_error()``, and the reference keeps its torch path.
 """
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ import platform
 import shutil
 import subprocess
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -84,6 +85,7 @@ def chain_kernel() -> ctypes.CDLL | None:
         _kernel = lib
     except (OSError, RuntimeError) as err:
         _error = f"physics chain kernel unavailable ({err}); using the torch reference path"
+        warnings.warn(_error, RuntimeWarning, stacklevel=2)  # once: the fallback is ~20x slower
     return _kernel
 
 
