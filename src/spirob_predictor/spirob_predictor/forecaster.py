@@ -73,28 +73,29 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
     uh = u_hist.repeat(k, 1, 1)
     uf = u_future.repeat(k, 1, 1)
     stream = model.streams_history
-    # The K copies of a history share its code and its first physics step: computed on B rows.
+    # The K copies of a history share its code, its first physics step and so its first
+    # condition c_t: computed on the B distinct rows, then repeated.
+    state = model.history_encoder.initial_state(q_hist, u_hist, model.normalizer)
+    q_phys0 = physics_condition(physics, q_hist, u_future[:, 0], dt) if model.uses_physics else None
+    first = model.condition(q_hist, u_hist, u_future[:, 0], q_phys0, state[-1]).repeat(k, 1)
+    state = state.repeat(1, k, 1) if stream else None
     if stream:
-        state = model.history_encoder.initial_state(q_hist, u_hist, model.normalizer).repeat(1, k, 1)
         qh, uh = qh[:, -2:], uh[:, -2:]  # the encoder never re-reads the window
-    else:
-        state = model.history_encoder.initial_state(q_hist, u_hist, model.normalizer).repeat(1, k, 1)[-1:]
     q_out = qh[:, -1]  # the output chain (differs from qh[:, -1] only in its graph)
     out = []
     for j in range(horizon):
         u_now = uf[:, j]
-        if not model.uses_physics:
-            q_phys = None
-        elif j == 0:
-            q_phys = physics_condition(physics, q_hist, u_future[:, 0], dt).repeat(k, 1)
-        else:
+        condition = None
+        if j == 0:
+            q_phys, condition = None, first
+        elif model.uses_physics:
             q_phys = physics_condition(physics, qh, u_now, dt)
-        if q_phys is not None and qh.requires_grad:
-            q_phys = q_phys + (qh[:, -1] - qh[:, -1].detach())
+            if qh.requires_grad:
+                q_phys = q_phys + (qh[:, -1] - qh[:, -1].detach())
+        else:
+            q_phys = None
         q_next = model.sample_next(qh, uh, u_now, q_phys, generator, steps, solver, truncate,
-                                   history=None if state is None else state[-1])
-        if not stream:
-            state = None  # a windowed model re-encodes its window from the next transition on
+                                   history=None if state is None else state[-1], condition=condition)
         if grad_block is not None:
             free = ((q_next > model.lower) & (q_next < model.upper)).to(q_next.dtype)
             q_out = q_next + free * (q_out - qh[:, -1])

@@ -62,10 +62,12 @@ class TransitionModel(nn.Module):
         return torch.maximum(torch.minimum(q, self.upper), self.lower)
 
     def sample_next(self, q_hist, u_hist, u_now, q_phys, generator=None, steps: int = 40, solver: str = "euler",
-                    truncate: bool = False, history: torch.Tensor | None = None) -> torch.Tensor:
-        """One draw of q_{t+1} [B, n] per row (eqs. 11-12), differentiable."""
-        z = self.head.sample(self.condition(q_hist, u_hist, u_now, q_phys, history), generator, steps, solver,
-                             truncate)
+                    truncate: bool = False, history: torch.Tensor | None = None,
+                    condition: torch.Tensor | None = None) -> torch.Tensor:
+        """One draw of q_{t+1} [B, n] per row (eqs. 11-12), differentiable. ``condition``: c_t
+        where the caller has it (rows that share a history share it)."""
+        c = self.condition(q_hist, u_hist, u_now, q_phys, history) if condition is None else condition
+        z = self.head.sample(c, generator, steps, solver, truncate)
         return self.project(q_hist[:, -1] + self.normalizer.z_to_delta(z))
 
 
