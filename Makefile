@@ -29,7 +29,7 @@ venv: $(STAMP)
 # simulated body shapes of both scenarios (repeats overlaid).
 demo: $(STAMP)
 	$(PY) -m spirob_sim.demo_shapes --out demo_out/shapes --repeats 6
-	$(PY) -m spirob_predictor.demo --out demo_out/online
+	$(PY) -m spirob_predictor.apps.demo --out demo_out/online
 
 test: $(STAMP)
 	$(PY) -m pytest -n 2 test
@@ -41,7 +41,7 @@ test-fast: $(STAMP)
 # The paper's comparison (issue 4): datasets, every model on both scenarios, evaluation, tables.
 # Resumable: finished models are skipped, so the work can be spread over several sessions.
 reproduce: $(STAMP)
-	$(PY) -m spirob_predictor.reproduce
+	$(PY) -m spirob_predictor.apps.reproduce
 
 bench: $(STAMP)
 	for f in bench/bench_*.py; do $(PY) $$f || exit 1; done

@@ -35,7 +35,7 @@ from ros_helpers import NodeProcess, TestNode  # noqa: E402
 from spirob_msgs_py.bags import read_bag_arrays  # noqa: E402
 from spirob_msgs_py.codecs import encode_joint_state, encode_tendon_command, ensemble_stamp_s  # noqa: E402
 from spirob_msgs_py.qos import command_qos, ensemble_qos, sensor_qos  # noqa: E402
-from spirob_predictor.nodes.predictor_node import shipped_checkpoint  # noqa: E402
+from spirob_predictor.runtime.nodes.predictor_node import shipped_checkpoint  # noqa: E402
 from yardstick import machine_line  # noqa: E402
 
 BAG = ROOT / "bags/samples/friction_variation/test/001_curl_chirp"

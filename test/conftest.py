@@ -9,7 +9,7 @@ _worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
 _base = int(os.environ.get("SPIROB_TEST_DOMAIN_BASE", "60"))
 os.environ["ROS_DOMAIN_ID"] = str(_base + int(_worker.removeprefix("gw") or 0))
 
-_ROS_USES = ("import rclpy", "from rclpy", "ros_helpers", "spirob_predictor.bringup", "from spirob_predictor import bringup")
+_ROS_USES = ("import rclpy", "from rclpy", "ros_helpers", "spirob_predictor.apps.bringup", "from spirob_predictor.apps import bringup")
 
 
 def pytest_collection_modifyitems(config, items):

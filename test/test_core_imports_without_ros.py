@@ -12,7 +12,7 @@ ROS_SIDE = {
     "spirob_msgs_py.node_main", "spirob_msgs_py.node_support", "spirob_msgs_py.qos",
     "spirob_sim.sim_node",
     "spirob_hardware.camera_node", "spirob_hardware.command_player", "spirob_hardware.j60_driver_node",
-    "spirob_predictor.bringup", "spirob_predictor.nodes",
+    "spirob_predictor.apps.bringup", "spirob_predictor.runtime.nodes",
 }
 
 BLOCKER = """

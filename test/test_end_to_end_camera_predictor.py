@@ -1,7 +1,7 @@
 """End to end in simulation (issue 6): sim_node renders camera frames, camera_node reconstructs
 joint states at 20 Hz, and predictor_node, with a checkpoint trained on bags of that same 20 Hz
 pipeline (a tiny Flow, truncated source, trained here on a small dataset that
-spirob_predictor.lab_session records through sim_node -> camera_node -> recorder_node),
+spirob_predictor.apps.lab_session records through sim_node -> camera_node -> recorder_node),
 predicts from them. The recorded bags must be the camera's (20 Hz image stamps, not the sim's
 60 Hz ground truth) and pass the training loader; the ensembles must be conditioned on the
 reconstructed joint states (their stamps are camera stamps, the history is fed at the
@@ -23,7 +23,7 @@ from spirob_msgs_py.bags import read_bag_arrays
 from spirob_msgs_py.codecs import decode_ensemble, stamp_to_seconds
 from spirob_msgs_py.qos import ensemble_qos, sensor_qos
 from spirob_predictor.checkpoint import read_checkpoint
-from spirob_predictor.lab_session import SessionConfig, record_session
+from spirob_predictor.apps.lab_session import SessionConfig, record_session
 from spirob_predictor.training.cli import main as train_main
 
 ROOT = Path(__file__).resolve().parents[1]

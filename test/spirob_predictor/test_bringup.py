@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from spirob_predictor.bringup import BringupError, NodeGroup, Watcher, bad_exit_codes, node_env
+from spirob_predictor.apps.bringup import BringupError, NodeGroup, Watcher, bad_exit_codes, node_env
 
 
 def test_failed_node_is_reported_and_the_rest_stopped(tmp_path):

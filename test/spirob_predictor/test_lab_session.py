@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from spirob_msgs_py.bags import write_execution_bag
-from spirob_predictor.lab_session import (IrregularRecording, LabSessionError, SessionConfig, check_recording,
+from spirob_predictor.apps.lab_session import (IrregularRecording, LabSessionError, SessionConfig, check_recording,
                                           main, plan_executions)
 
 DT = 0.05

@@ -7,7 +7,7 @@ from std_msgs.msg import Float32MultiArray
 
 from spirob_msgs_py.codecs import Ensemble, encode_ensemble
 from spirob_msgs_py.qos import ensemble_qos
-from spirob_predictor.nodes.ensemble_monitor_node import tip_regions
+from spirob_predictor.runtime.nodes.ensemble_monitor_node import tip_regions
 
 DT = 1 / 60
 K = 8000

@@ -5,7 +5,7 @@ import pytest
 
 from spirob_msgs_py.bags import BagError, read_bag_arrays, write_execution_bag
 from spirob_msgs_py.codecs import ROSBAGS, encode_joint_state, encode_tendon_command
-from spirob_predictor.recording import BagPlayback, BagRecorder, offered_qos
+from spirob_predictor.runtime.recording import BagPlayback, BagRecorder, offered_qos
 
 JS = "sensor_msgs/msg/JointState"
 
@@ -170,7 +170,7 @@ def test_recording_stops_before_the_disk_is_full(tmp_path):
 
 
 def test_default_bag_folder_is_under_bags_never_the_cwd():
-    from spirob_predictor.recording import default_bag_folder
+    from spirob_predictor.runtime.recording import default_bag_folder
 
     folder = default_bag_folder()
     assert folder.parts[:2] == ("bags", "recordings") and folder.name.startswith("spirob_")

@@ -1,4 +1,4 @@
-"""The predictor node's ROS-free core (spirob_predictor.online): history on the checkpoint's
+"""The predictor node's ROS-free core (spirob_predictor.runtime.online): history on the checkpoint's
 grid with resampling, validation, commands and plans, the prediction step, RViz markers.
 The forecaster here is a stand-in that records its inputs (the code around it is under test);
 the real-node tests use real checkpoints."""
@@ -10,7 +10,7 @@ import torch
 
 from spirob_description import default_robot, forward_kinematics, joint_names
 from spirob_msgs_py.codecs import CodecError, decode_joint_state, encode_joint_state
-from spirob_predictor.online import (OnlineConfig, OnlinePredictor, PredictionError, marker_specs,
+from spirob_predictor.runtime.online import (OnlineConfig, OnlinePredictor, PredictionError, marker_specs,
                                      rejection_reason)
 
 DT = 1.0 / 60.0

@@ -1,4 +1,4 @@
-"""python -m spirob_predictor.reproduce: configs and budgets, argument errors, and the whole
+"""python -m spirob_predictor.apps.reproduce: configs and budgets, argument errors, and the whole
 pipeline (tiny Flow, CVAE and diffusion trained for a few steps on a small generated bag
 dataset, evaluated, timed, tables regenerated; a second run skips what is done)."""
 import json
@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from spirob_predictor import reproduce
+from spirob_predictor.apps import reproduce
 from spirob_predictor.evaluation.tables import TIMING_KEYS
 from test_eval_support import write_split
 

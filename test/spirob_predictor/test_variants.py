@@ -3,7 +3,8 @@ from pathlib import Path
 
 import pytest
 
-from spirob_predictor import reproduce, variants
+from spirob_predictor import variants
+from spirob_predictor.apps import reproduce
 from spirob_predictor.config import ConfigError, ExperimentConfig, model_types
 from spirob_predictor.evaluation import tables
 from spirob_predictor.models.heads import HEADS

@@ -1,6 +1,6 @@
 """Record a dataset through the camera pipeline, as a lab session on the physical robot would.
 
-    python -m spirob_predictor.lab_session --out bags/<name> --train N --dev N --test N --seed S
+    python -m spirob_predictor.apps.lab_session --out bags/<name> --train N --dev N --test N --seed S
         [--rate-hz 20] [--duration 10] [--real-time-factor 1] [--domain-id 78] [--retries 2]
 
 Per execution, in a ROS domain of its own on loopback, as subprocesses (spirob_predictor
@@ -153,7 +153,7 @@ def check_recording(folder: Path, cfg: SessionConfig, profile_start_s: float) ->
     frames, LabSessionError for anything else it would refuse."""
     from spirob_msgs_py.bags import BagError, read_bag_arrays
 
-    from .data.dataset import DatasetError, sampling_interval
+    from ..data.dataset import DatasetError, sampling_interval
 
     try:
         arrays = read_bag_arrays(folder, drop_before_first_command=True)
@@ -301,7 +301,7 @@ def _count(text: str) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m spirob_predictor.lab_session", description=(
+    parser = argparse.ArgumentParser(prog="python -m spirob_predictor.apps.lab_session", description=(
         "Record a dataset through the simulated camera pipeline (sim_node -> camera_node) into "
         "<out>/<split>/<index>_<profile>/ bags, the layout spirob-train and spirob-evaluate read."))
     parser.add_argument("--out", required=True, type=Path, help="new or empty dataset folder, e.g. bags/camera_20hz")

@@ -1,6 +1,6 @@
 """The paper's simulation comparison by one command: datasets, training, evaluation, tables.
 
-    python -m spirob_predictor.reproduce [--scenarios friction_variation,actuation_disturbance]
+    python -m spirob_predictor.apps.reproduce [--scenarios friction_variation,actuation_disturbance]
         [--models flow,cvae,diffusion,flow_short_history,flow_no_physics] [--quick]
         [--data SCENARIO=FOLDER ...] [--results results] [--force]
 
@@ -48,13 +48,13 @@ import yaml
 from spirob_description import NominalMechanics, forward_kinematics
 from spirob_msgs_py.bags import read_bag_arrays
 
-from .checkpoint import load_forecaster, read_checkpoint
-from .config import ConfigError, ExperimentConfig, _merge
-from .evaluation import cli
-from .evaluation.tables import SCENARIOS, write_tables
-from .physics.reference import physics_identity
-from .training.trainer import Trainer, state_path_for
-from .variants import TRAINED, ablation_of, names
+from ..checkpoint import load_forecaster, read_checkpoint
+from ..config import ConfigError, ExperimentConfig, _merge
+from ..evaluation import cli
+from ..evaluation.tables import SCENARIOS, write_tables
+from ..physics.reference import physics_identity
+from ..training.trainer import Trainer, state_path_for
+from ..variants import TRAINED, ablation_of, names
 
 SIM_SCENARIOS = ("friction_variation", "actuation_disturbance")
 #: Generator seed of the held-out test splits (train/dev: --seed): no training or dev split uses it.
@@ -358,7 +358,7 @@ def _update_tuning_log(results: Path, model: str, scenario: str, config_file: Pa
     log_path.parent.mkdir(parents=True, exist_ok=True)
     log_path.write_text(json.dumps({"entries": entries}, indent=2))
     lines = ["# Configurations tried per model", "",
-             "Written by `python -m spirob_predictor.reproduce` (one row per trained configuration; "
+             "Written by `python -m spirob_predictor.apps.reproduce` (one row per trained configuration; "
              "`results/tuning.json` holds the full model sections). Every model trains with the Flow's budget "
              f"(train.{{{', '.join(BUDGET_KEYS)}}} equal, checked before training); only the generative head, or "
              "for the ablations the one ablated input, differs.", ""]
@@ -466,7 +466,7 @@ def _csv(value: str, known: Sequence[str], what: str) -> list[str]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m spirob_predictor.reproduce", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m spirob_predictor.apps.reproduce", description=__doc__.split("\n\n")[0])
     p.add_argument("--scenarios", type=lambda v: _csv(v, list(SCENARIOS), "scenario"), default=list(SIM_SCENARIOS),
                    help="comma-separated (default: both simulated scenarios)")
     p.add_argument("--models", type=lambda v: _csv(v, list(MODELS), "model"), default=list(MODELS),

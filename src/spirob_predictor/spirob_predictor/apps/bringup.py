@@ -1,5 +1,5 @@
 """Bring nodes up as subprocesses and watch them (no ros2 CLI, no launch here): shared by the
-online demo (`spirob_predictor.demo`) and the lab session (`spirob_predictor.lab_session`).
+online demo (`spirob_predictor.apps.demo`) and the lab session (`spirob_predictor.apps.lab_session`).
 
 Nodes of other packages (sim_node, camera_node, command_player) are started by name as
 `python -m <module>` subprocesses: spirob_predictor never imports them. Every node gets a
@@ -25,8 +25,8 @@ import yaml
 #: console script -> module of each node that can be brought up; run as `python -m module`.
 NODES = {"sim_node": "spirob_sim.sim_node", "camera_node": "spirob_hardware.camera_node",
          "command_player": "spirob_hardware.command_player",
-         "predictor_node": "spirob_predictor.nodes.predictor_node",
-         "recorder_node": "spirob_predictor.nodes.recorder_node"}
+         "predictor_node": "spirob_predictor.runtime.nodes.predictor_node",
+         "recorder_node": "spirob_predictor.runtime.nodes.recorder_node"}
 
 
 class BringupError(RuntimeError):

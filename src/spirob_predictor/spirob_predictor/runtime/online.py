@@ -457,7 +457,7 @@ class OnlinePredictor:
             if steps is not None and steps < 1:
                 raise ValueError(f"steps must be >= 1, got {steps}")
             self.sampling = {"steps": steps or forecaster.steps, "solver": solver or forecaster.solver}
-            from .config import SOLVERS
+            from ..config import SOLVERS
             if self.sampling["solver"] not in SOLVERS:
                 raise ValueError(f"solver must be one of {SOLVERS}, got {self.sampling['solver']!r}")
         self.lock = threading.Lock()

@@ -15,7 +15,7 @@ it waits for `ros2 lifecycle set predictor_node configure|activate|deactivate|cl
   spirob_msgs_py.codecs.encode_ensemble) and `prediction/markers` (MarkerArray for RViz); with
   `cloud_every` n > 0 also every n-th ensemble as `prediction/ensemble_cloud` (PointCloud2);
 - deactivate stops sampling and keeps the history (still subscribed); cleanup frees the model.
-The inputs feed spirob_predictor.online.OnlinePredictor (validation, rolling history on the
+The inputs feed spirob_predictor.runtime.online.OnlinePredictor (validation, rolling history on the
 checkpoint's interval with resampling, zero-order-hold commands, the plan over the horizon).
 The subscription callbacks never wait for sampling; every buffer is bounded.
 Stamps are compared on one time base: each stream's lag behind this node's clock (wall time,
@@ -67,8 +67,8 @@ from spirob_msgs_py.codecs import (BASE_FRAME, CodecError, decode_command_plan, 
                                    decode_tendon_command, encode_ensemble, encode_ensemble_cloud, seconds_to_stamp)
 from spirob_msgs_py.qos import command_qos, ensemble_qos, sensor_qos
 
-from ..checkpoint import CheckpointError, load_forecaster
-from ..config import SOLVERS
+from ...checkpoint import CheckpointError, load_forecaster
+from ...config import SOLVERS
 from ..online import MarkerSpec, OnlineConfig, OnlinePredictor, PredictionError, marker_specs, rejection_reason
 
 SHIPPED_CHECKPOINT = "flow_online_friction_variation.pt"

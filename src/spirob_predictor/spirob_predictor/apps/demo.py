@@ -1,6 +1,6 @@
 """The online demo (`make demo`): the predictor node forecasting the simulated SpiRob live.
 
-    python -m spirob_predictor.demo --out demo_out
+    python -m spirob_predictor.apps.demo --out demo_out
 
 Brings up, as subprocesses in a ROS domain of its own on loopback (no ROS CLI needed),
 recorder_node, predictor_node (the shipped checkpoint), sim_node (friction_variation scenario,
@@ -105,8 +105,8 @@ def score(out: Path, robot=None) -> list[InstantScore]:
     from spirob_description import default_robot, forward_kinematics
     from spirob_msgs_py.bags import read_bag_arrays
 
-    from .evaluation.metrics import S90_THRESHOLD, energy_score_mm, mahalanobis_sq
-    from .evaluation.plots import MEASURED, draw_fan
+    from ..evaluation.metrics import S90_THRESHOLD, energy_score_mm, mahalanobis_sq
+    from ..evaluation.plots import MEASURED, draw_fan
 
     robot = robot or default_robot()
     actual = read_bag_arrays(out / "bag", drop_before_first_command=True)
@@ -143,7 +143,7 @@ def score(out: Path, robot=None) -> list[InstantScore]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .nodes.predictor_node import shipped_checkpoint
+    from ..runtime.nodes.predictor_node import shipped_checkpoint
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("demo_out"), help="output folder (bag, PNGs, logs)")
@@ -164,7 +164,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.duration <= args.horizon or args.K < 2 or args.period <= 0 or not 0 <= args.domain_id <= 232:
         parser.error(f"need --duration > --horizon, --K >= 2, --period > 0, 0 <= --domain-id <= 232; got "
                      f"{args.duration}, {args.horizon}, {args.K}, {args.period}, {args.domain_id}")
-    from .checkpoint import CheckpointError, read_checkpoint
+    from ..checkpoint import CheckpointError, read_checkpoint
 
     try:
         read_checkpoint(args.checkpoint)
