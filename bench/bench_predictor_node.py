@@ -1,4 +1,4 @@
-"""Speed of predictor_node online (issue 5, Speed): end-to-end latency (newest joint state in
+"""Speed of predictor_node online: end-to-end latency (newest joint state in
 -> ensemble out) and publish rate for K = 64 over 5 s at 60 Hz with the checkpoint's solver
 (or --steps / --solver), on this machine.
 

@@ -1,4 +1,4 @@
-"""Soak and fault runs of the online chain (issue 11, point 6), each bounded in time.
+"""Soak and fault runs of the online chain, each bounded in time.
 
     .venv/bin/python bench/bench_soak.py [a b c d e] [--minutes 10] [--seconds 30] [--domain 131]
 

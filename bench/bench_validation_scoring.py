@@ -1,7 +1,8 @@
-"""Benchmark: the scoring part of Trainer.validate per dev start, before and after issue 13.
+"""Benchmark: the scoring part of Trainer.validate per dev start: the trainer's former scoring beside the
+protocol's, which it now uses.
 
-Before: the trainer's own torch Energy Score and D (float32, removed from training/losses.py in
-issue 13, inlined here as it was). After: ``evaluation.protocol.score_rollout``, the scoring of
+Before: the trainer's own torch Energy Score and D (float32, since removed from training/losses.py,
+inlined here as it was). After: ``evaluation.protocol.score_rollout``, the scoring of
 spirob-evaluate (float64 numpy, all Table I metrics) for the 1-s, 2-s and 5-s windows. The
 rollouts themselves are unchanged and not timed. Random ensembles of the dev split's shapes
 (K = val_samples, N repeats, 300 steps at 60 Hz, 23 joints).

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
-import yaml
+from spirob_predictor.apps.bringup import node_command, ros_args, write_parameter_file
 
 BIN = Path(sys.executable).parent
 
@@ -35,7 +35,8 @@ def ros_env(**extra: str) -> dict[str, str]:
 
 
 class NodeProcess:
-    """A node executable (`<venv>/bin/<executable>`) in a subprocess.
+    """A node executable in a subprocess, started as the tools start it
+    (spirob_predictor.apps.bringup.node_command: the installed console script).
 
     Args:
         executable: console-script name, e.g. 'recorder_node'.
@@ -51,8 +52,7 @@ class NodeProcess:
                  extra_args: list[str] | None = None, cwd: str | Path | None = None,
                  argv: list[str] | None = None, stderr_apart: bool = False) -> None:
         self._dir = tempfile.TemporaryDirectory(prefix=f"{executable}_")
-        param_file = Path(self._dir.name) / "params.yaml"
-        param_file.write_text(yaml.safe_dump({"/**": {"ros__parameters": params or {}}}))
+        param_file = write_parameter_file(Path(self._dir.name) / "params.yaml", params or {})
         self.log_path = Path(self._dir.name) / "output.log"
         self.err_path = Path(self._dir.name) / "stderr.log"
         self._final_output: str | None = None
@@ -60,8 +60,8 @@ class NodeProcess:
         self._log = self.log_path.open("w")
         self._err = self.err_path.open("w") if stderr_apart else None
         if argv is None:
-            argv = ["--ros-args", "--params-file", str(param_file), "-r", f"__ns:={namespace}", *(extra_args or [])]
-        self.proc = subprocess.Popen([str(BIN / executable), *argv], stdout=self._log,
+            argv = ros_args(param_file, namespace, extra_args or [])
+        self.proc = subprocess.Popen(node_command(executable, argv), stdout=self._log,
                                      stderr=self._err if stderr_apart else subprocess.STDOUT, env=ros_env(), cwd=cwd)
 
     def output(self) -> str:

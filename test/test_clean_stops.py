@@ -1,4 +1,4 @@
-"""Clean stops (issue 11): SIGINT and SIGTERM at random moments stop every node with exit code
+"""Clean stops: SIGINT and SIGTERM at random moments stop every node with exit code
 0 and no traceback on stderr, with a CPU hog beside it and data flowing, so stops land in
 callbacks, in the predictor's sampling thread and in the J60 driver's loop.
 

@@ -1,4 +1,4 @@
-"""End to end in simulation (issue 6): sim_node renders camera frames, camera_node reconstructs
+"""End to end in simulation: sim_node renders camera frames, camera_node reconstructs
 joint states at 20 Hz, and predictor_node, with a checkpoint trained on bags of that same 20 Hz
 pipeline (a tiny Flow, truncated source, trained here on a small dataset that
 spirob_predictor.apps.lab_session records through sim_node -> camera_node -> recorder_node),

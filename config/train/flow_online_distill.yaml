@@ -1,5 +1,5 @@
 # flow_online_stream.yaml with ONE velocity evaluation per transition, made to match 40 Euler
-# steps by few-step distillation (issue 10, point 3): after stage 1 the model, frozen, is the
+# steps by few-step distillation: after stage 1 the model, frozen, is the
 # teacher; for 3 epochs and through stage 2 the 1-step sampler is trained to land, from the same
 # source draw and history, where the teacher's 40 Euler steps land (train.distill_*). Stage-2
 # rollouts and dev selection use the 1-step sampler the node runs.

@@ -1,16 +1,12 @@
 """The lab-machine launch files (launch_ros does not exist here): they compile, define
 generate_launch_description, and every SpiRob node they start is a declared console script
-whose parameter file exists. Nodes still being written are listed in PENDING; the test fails
-as soon as one of them lands, so the list cannot go stale."""
+whose parameter file exists."""
 import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH_FILES = [ROOT / "src/spirob_predictor/launch/sim_bringup.launch.py",
                 ROOT / "src/spirob_hardware/launch/hardware_bringup.launch.py"]
-# (package, executable) started by a launch file but not written yet (none left).
-PENDING: set[tuple[str, str]] = set()
-PENDING_PARAMS: set[tuple[str, str]] = set()
 
 
 def console_scripts(package):
@@ -57,24 +53,17 @@ def test_launched_spirob_nodes_exist_with_their_parameter_files():
             if not package.startswith("spirob_"):
                 continue  # third-party drivers (v4l2_camera) come from the lab machine's ROS install
             seen.add((package, executable))
-            declared = executable in console_scripts(package)
-            if (package, executable) in PENDING:
-                assert not declared, f"{package}/{executable} has landed: remove it from PENDING"
-            else:
-                assert declared, f"{path.name} starts {package}/{executable}, not a console script"
+            assert executable in console_scripts(package), f"{path.name} starts {package}/{executable}, not a console script"
         for package, node in param_files(tree):
-            exists = (ROOT / "src" / package / "config" / f"{node}.yaml").is_file()
-            if (package, node) in PENDING_PARAMS:
-                assert not exists, f"config/{node}.yaml of {package} has landed: remove it from PENDING_PARAMS"
-            else:
-                assert exists, f"{path.name} loads {package}/config/{node}.yaml, which does not exist"
+            assert (ROOT / "src" / package / "config" / f"{node}.yaml").is_file(), \
+                f"{path.name} loads {package}/config/{node}.yaml, which does not exist"
     assert {("spirob_hardware", "command_player"), ("spirob_predictor", "recorder_node"),
             ("spirob_predictor", "ensemble_monitor"), ("spirob_hardware", "j60_driver_node"), ("spirob_sim", "sim_node"),
             ("spirob_predictor", "predictor_node")} <= seen
 
 
 def test_launch_files_record_only_when_asked():
-    """`record` defaults to false, and the recorder's default folder is under bags/ (issue 11)."""
+    """`record` defaults to false, and the recorder's default folder is under bags/."""
     for path in LAUNCH_FILES:
         tree = ast.parse(path.read_text())
         args = {call.args[0].value: {k.arg: k.value.value for k in call.keywords if isinstance(k.value, ast.Constant)}

@@ -74,6 +74,20 @@ def test_same_rate_input_passes_through_unchanged():
     np.testing.assert_allclose(np.array(core.history.times), stamps[-L:], atol=1e-12)
 
 
+@pytest.mark.parametrize("jump", [DT / 3, -DT / 3, 2 * DT + DT / 3])
+def test_same_rate_input_whose_phase_jumps_keeps_its_newest_sample_on_a_uniform_grid(jump):
+    """A source that skips part of a step (a sim catching up under load): the grid moves onto
+    the new samples, so the newest history point (the ensemble's stamp) is an observation."""
+    core = predictor()
+    stamps = np.concatenate([5.0 + np.arange(8) * DT, 5.0 + 7 * DT + jump + np.arange(1, 4) * DT])
+    assert all(r is None for r in feed(core, stamps))
+    times = np.array(core.history.times)
+    assert core.history.ready and core.history.rephased == 1
+    np.testing.assert_allclose(times, stamps[-1] - DT * np.arange(L - 1, -1, -1), atol=1e-12)  # the new phase
+    np.testing.assert_allclose(times[-3:], stamps[-3:], atol=1e-12)  # the samples after the jump, unchanged
+    np.testing.assert_allclose(np.stack(core.history.positions), np.stack([ramp(t) for t in times]), atol=1e-9)
+
+
 def test_out_of_order_and_repeated_stamps_are_rejected_and_leave_the_history_alone():
     core = predictor()
     feed(core, 1.0 + np.arange(6) * DT)

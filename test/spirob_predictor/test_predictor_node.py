@@ -243,7 +243,6 @@ def test_missing_or_corrupt_checkpoint_is_a_clear_error_and_exit_code_2(tmp_path
 
 @pytest.mark.parametrize("params, message", [({"period": 0.0}, "period out of range"), ({"K": 1}, "K out of range"),
                                              ({"K": 2.5}, "K: expected an integer"),
-                                             ({"device": "cuda"}, "device: 'cuda' is not one of ['cpu']"),
                                              ({"solver": "rk4"}, "'rk4'"),
                                              ({"marker_times_s": [1.0, -2.0]}, "marker_times_s must be finite and > 0")])
 def test_bad_parameters_are_a_clear_error(tiny_checkpoint, params, message):

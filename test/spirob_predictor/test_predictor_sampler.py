@@ -1,4 +1,4 @@
-"""Cheap transitions (issue 10): the streaming history encoder against the windowed GRU it
+"""Cheap transitions: the streaming history encoder against the windowed GRU it
 replaces, the streamed rollout against re-encoding everything, stage 1's streamed histories,
 and a few-step sampler's Energy Score against the 40-step sampler's."""
 from __future__ import annotations

@@ -63,7 +63,7 @@ def test_sim_node_publishes_joint_states_tendon_state_markers_and_camera_then_ex
     stamps = np.array([s.stamp_s for s in samples])
     # One message per 1/60 s of sim time, none lost; a stall longer than the pacer's catch-up
     # limit (the first EGL frames on a loaded machine) skips whole steps and the stamps jump by
-    # them (issue 11's time base: they keep following the wall clock), so intervals are k x DT.
+    # them (the time base: they keep following the wall clock), so intervals are k x DT.
     # The first interval also holds the wait between the stamp origin and the first tick.
     steps = np.diff(stamps)[1:] / DT
     np.testing.assert_allclose(steps, np.round(steps), atol=2e-4)

@@ -1,4 +1,4 @@
-"""sim_node's stamps stay on the wall clock through a stall (issue 11): the process is stopped
+"""sim_node's stamps stay on the wall clock through a stall: the process is stopped
 for 2 s (SIGSTOP, as a starved CPU would), then continues. It catches up 0.5 s, skips the rest,
 says so in diagnostics, and its joint_states stamps lag the wall clock afterwards as little as
 before (the old pacer re-anchored and kept them ~2 s behind for good)."""

@@ -1,6 +1,6 @@
 """The robot description: the numbers every other package uses, derived from a SpiralDesign.
 
-Conventions (ARCHITECTURE.md): frame ``spirob_base`` has its origin at joint 1 (the fixed base
+Conventions: frame ``spirob_base`` has its origin at joint 1 (the fixed base
 unit's distal joint) and x along the straight robot. Link i (1..23) runs from joint i to
 joint i + 1 (link 23 to the tip); its centre lies on its axis ``link_center_offsets_m[i-1]``
 from joint i. Positive joint angles turn counter-clockwise (toward +y, the side of tendon 1).

@@ -1,4 +1,4 @@
-"""Topic names and message type names of the SpiRob wire (ARCHITECTURE.md, "Topics").
+"""Topic names and message type names of the SpiRob wire (relative names: the namespace comes from outside).
 
 Nodes use relative names and never pick their namespace: a plain `ros2 run` puts them in `/`,
 the launch files in their `namespace` argument (default `spirob`), `--ros-args -r __ns:=/x`

@@ -1,15 +1,14 @@
-# Parameters of `ros2 run spirob_predictor predictor_node` (see nodes/predictor_node.py and
-# spirob_predictor/online.py, OnlineConfig).
+# Parameters of `ros2 run spirob_predictor predictor_node` (see runtime/nodes/predictor_node.py
+# and runtime/online.py, OnlineConfig; `ros2 param describe` lists ranges and when each applies).
+# Sampling speed and ES per solver setting: README.md, "Sampling speed".
 /**/predictor_node:
   ros__parameters:
     checkpoint: ""             # checkpoint file; "" = the pretrained one shipped in the package
     K: 64                      # sampled trajectories per ensemble
     horizon_s: 5.0             # prediction horizon (s): round(horizon_s / dt) steps of the checkpoint
     steps: 0                   # ODE steps per transition; 0 = the checkpoint's sampling config (shipped: 2)
-    solver: ""                 # euler | midpoint; "" = the checkpoint's (shipped: euler; 64 x 300 in ~0.68 s;
-                               # midpoint 4: 5-s ES 28 -> 21 mm but ~0.91 s, no headroom for the 1-s period)
+    solver: ""                 # euler | midpoint; "" = the checkpoint's (shipped: euler)
     period: 1.0                # a new ensemble every period s (steady clock); slower if sampling takes longer
-    device: cpu                # the forecasters run on the CPU
     seed: 0                    # sampling noise seed
     threads: 1                 # torch intra-op threads (1 is fastest on a busy 2-core machine)
     max_gap_s: 0.0             # a longer pause between joint states resets the history; 0 = automatic

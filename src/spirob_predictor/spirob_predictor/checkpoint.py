@@ -1,4 +1,4 @@
-"""The checkpoint: ONE file with everything needed to sample (ARCHITECTURE.md).
+"""The checkpoint: ONE file with everything needed to sample.
 
 Keys: format, model_type, config (ExperimentConfig dict), state_dict (weights and the
 normalizer's buffers; None for the physics-only model), dt, history_length, physics_params,

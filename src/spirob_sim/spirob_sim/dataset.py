@@ -1,6 +1,6 @@
 """Scenario datasets as bags: one rosbag2 (mcap) folder per simulated execution.
 
-Layout (ARCHITECTURE.md): ``<out>/robot.yaml``, ``<out>/dataset.yaml`` (scenario, counts,
+Layout: ``<out>/robot.yaml``, ``<out>/dataset.yaml`` (scenario, counts,
 seed) and ``<out>/<split>/<index>_<profile>/`` holding the bag (``/spirob/joint_states``,
 ``/spirob/tendon_command``, stamps in sim time from 0) plus its sidecar ``execution.yaml``
 (scenario, hidden parameters, command profile, repeat, seed: for analysis only).

@@ -12,7 +12,7 @@ simulator steps are due so that simulated time follows the wall clock.
   stalled process loses nothing. A longer backlog is skipped (the simulation cannot spiral),
   counted in ``dropped``, and ``stamp()`` adds the skipped time to the stamps, so that they
   keep following the wall clock like every other publisher's, instead of falling further
-  behind with each stall (the stall of issue 11: sim stamps 1.2-1.5 s behind the wall clock,
+  behind with each stall (the stall this prevents: sim stamps 1.2-1.5 s behind the wall clock,
   commands on it). The skip shows as a jump in the stamps (a gap the predictor resets on) and
   in the diagnostics. Where the simulated time is itself the time base (``/clock``,
   ``stamps_follow_wall`` False), stamps are the time reached and diagnostics say how far it is

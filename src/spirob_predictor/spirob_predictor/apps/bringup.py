@@ -1,8 +1,9 @@
 """Bring nodes up as subprocesses and watch them (no ros2 CLI, no launch here): shared by the
 online demo (`spirob_predictor.apps.demo`) and the lab session (`spirob_predictor.apps.lab_session`).
 
-Nodes of other packages (sim_node, camera_node, command_player) are started by name as
-`python -m <module>` subprocesses: spirob_predictor never imports them. Every node gets a
+Nodes of other packages (sim_node, camera_node, command_player) are started by name
+(`node_command`: their console script, else `python -m <module>`): spirob_predictor never
+imports them. The tests start nodes through the same `node_command`. Every node gets a
 parameter file, the namespace /spirob, a log file, and an environment on loopback with its
 own ROS_DOMAIN_ID. `NodeGroup.stop()` ends them in reverse start order with SIGINT (so a
 recorder started first closes its bag last), killing only a node that hangs; use it in a
@@ -22,11 +23,37 @@ from typing import Callable, Sequence
 
 import yaml
 
-#: console script -> module of each node that can be brought up; run as `python -m module`.
+#: console script -> module of every SpiRob node (`python -m module` where no script is installed).
 NODES = {"sim_node": "spirob_sim.sim_node", "camera_node": "spirob_hardware.camera_node",
          "command_player": "spirob_hardware.command_player",
+         "j60_driver_node": "spirob_hardware.j60_driver_node",
          "predictor_node": "spirob_predictor.runtime.nodes.predictor_node",
-         "recorder_node": "spirob_predictor.runtime.nodes.recorder_node"}
+         "recorder_node": "spirob_predictor.runtime.nodes.recorder_node",
+         "player_node": "spirob_predictor.runtime.nodes.player_node",
+         "ensemble_monitor": "spirob_predictor.runtime.nodes.ensemble_monitor_node"}
+
+
+def node_command(executable: str, argv: Sequence[str] = ()) -> list[str]:
+    """The command line that starts node `executable` with `argv` (its `--ros-args ...`): the
+    console script installed beside this interpreter (what `ros2 run` runs), else `python -m`
+    its module. The one way the tools here and the tests start a node process."""
+    script = Path(sys.executable).parent / executable
+    if script.is_file():
+        return [str(script), *argv]
+    if executable not in NODES:
+        raise ValueError(f"unknown node {executable!r}; known: {sorted(NODES)}")
+    return [sys.executable, "-m", NODES[executable], *argv]
+
+
+def write_parameter_file(path: Path, params: dict) -> Path:
+    """ROS parameters for any node name (`/**: ros__parameters:`), as `--params-file` reads them."""
+    Path(path).write_text(yaml.safe_dump({"/**": {"ros__parameters": params}}))
+    return Path(path)
+
+
+def ros_args(param_file: Path, namespace: str = "/spirob", extra: Sequence[str] = ()) -> list[str]:
+    """`--ros-args` of a node started with a parameter file in `namespace`."""
+    return ["--ros-args", "--params-file", str(param_file), "-r", f"__ns:={namespace}", *extra]
 
 
 class BringupError(RuntimeError):
@@ -56,11 +83,9 @@ class NodeGroup:
         """Start node `name` (a key of NODES) with ROS parameters `params` and more `--ros-args`."""
         if name not in NODES:
             raise ValueError(f"unknown node {name!r}; known: {sorted(NODES)}")
-        param_file = Path(self._params.name) / f"{name}.yaml"
-        param_file.write_text(yaml.safe_dump({"/**": {"ros__parameters": params}}))
+        param_file = write_parameter_file(Path(self._params.name) / f"{name}.yaml", params)
         log = (self.log_dir / f"{name}.log").open("w")
-        cmd = [sys.executable, "-m", NODES[name], "--ros-args", "--params-file", str(param_file),
-               "-r", "__ns:=/spirob", *extra]
+        cmd = node_command(name, ros_args(param_file, "/spirob", extra))
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=self.env)
         self.procs.append((name, proc, log))
         return proc

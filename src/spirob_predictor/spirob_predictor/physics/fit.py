@@ -44,13 +44,6 @@ class FitReport:
                 "windows": self.windows, "window_steps": self.window_steps}
 
 
-def one_step_rmse_mm(physics: PhysicsReference, q_prev, q_t, u_t, q_next, dt: float) -> float:
-    """RMS link-centre error (mm) of q_phys_{t+1} against the recorded q_{t+1}."""
-    pred = physics.next_configuration(q_t.double(), q_prev.double(), u_t.double(), dt)
-    err = forward_kinematics(pred, physics.robot) - forward_kinematics(q_next.double(), physics.robot)
-    return float(err.pow(2).sum(-1).mean().sqrt()) * 1e3
-
-
 def _least_squares(physics: PhysicsReference, q_prev, q_t, q_next, u_t, dt: float, ridge: float) -> np.ndarray:
     q_prev, q_t, q_next, u_t = (x.double() for x in (q_prev, q_t, q_next, u_t))
     v = (q_next - q_prev) / (2 * dt)

@@ -278,10 +278,6 @@ class PhysicsReference:
         tendon = (self.tendon_parts(q, u, jac) * gain.to(q.dtype)[:, None]).sum(-2)
         return -(q - self.q_ref) @ elastic.to(q.dtype) - limit_k * over - damping * qd + tendon
 
-    def applied_torque(self, q: torch.Tensor, qd: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        """Elastic, damping and tendon torques (everything of eq. 7 but the inertial terms)."""
-        return self._applied(q, qd, u, self._linear_terms(1.0))
-
     # --- integration -----------------------------------------------------------------
     def _kernel_constants(self) -> np.ndarray:
         """The compiled kernel's constants at the current params (chain_kernel.c's layout),

@@ -163,6 +163,7 @@ class ResampledHistory:
         self.resets: Counter = Counter()
         self.accepted = 0
         self.bridged = 0  # pauses up to bridge_s interpolated over
+        self.rephased = 0  # same-rate input whose phase jumped: the grid moved onto its samples
         self.last_reset = ""
         self._last: tuple[float, np.ndarray] | None = None
         self._anchor = 0.0
@@ -237,6 +238,11 @@ class ResampledHistory:
         # A grid point this close to a sample is that sample, stamp included (jitter at equal
         # rates: input at the checkpoint's rate passes through unchanged).
         tolerance = 0.1 * min(self.dt, self.input_interval_s() or self.dt)
+        if self._last is not None and self.times and not self.resampling():
+            off = stamp_s - self._anchor - self._next_index * self.dt
+            if abs(off - round(off / self.dt) * self.dt) > tolerance:
+                self._rephase(stamp_s, position, received_s)  # e.g. a source that skipped a step
+                return None
         while (grid := self._anchor + self._next_index * self.dt) <= stamp_s + tolerance:
             if self._last is None or grid >= stamp_s - tolerance:
                 grid, q = stamp_s, position
@@ -249,6 +255,30 @@ class ResampledHistory:
             self._next_index += 1
         self._last = (stamp_s, np.array(position, dtype=np.float64))
         return None
+
+    def _rephase(self, stamp_s: float, position: np.ndarray, received_s: float) -> None:
+        """Same-rate input whose phase jumped (a source that skipped part of a step): move the
+        grid onto the new sample, stamp_s - k dt, interpolating the kept points onto it, so the
+        newest point stays an observation (the ensemble's stamp) and the grid stays uniform."""
+        times = np.array([*self.times, stamp_s])
+        positions = np.stack([*self.positions, np.asarray(position, dtype=np.float64)])
+        received = [*self.received, received_s]
+        count = min(self.length, int(np.floor((stamp_s - times[0]) / self.dt + 1e-9)) + 1)
+        grid = stamp_s - self.dt * np.arange(count - 1, -1, -1)
+        after = np.clip(np.searchsorted(times, grid, side="left"), 1, len(times) - 1)
+        w = ((grid - times[after - 1]) / (times[after] - times[after - 1]))[:, None]
+        q = (1.0 - w) * positions[after - 1] + w * positions[after]
+        q[-1] = positions[-1]
+        self.times.clear()
+        self.positions.clear()
+        self.received.clear()
+        for t, qk, k in zip(grid, q, after):
+            self.times.append(float(t))
+            self.positions.append(qk)
+            self.received.append(received[k])
+        self._anchor, self._next_index = stamp_s, 1
+        self._last = (stamp_s, np.array(position, dtype=np.float64))
+        self.rephased += 1
 
     def state(self) -> str:
         if self.ready:
@@ -440,7 +470,7 @@ class OnlinePredictor:
     """Forecaster + history + commands; thread-safe intake, sampling outside the lock.
 
     Args:
-        forecaster: a Forecaster (contracts.md); its dt, history_length and robot rule.
+        forecaster: a Forecaster (spirob_predictor.forecaster); its dt, history_length and robot rule.
         config: OnlineConfig.
         steps, solver: ODE sampling overrides for a generative forecaster (None = the checkpoint's).
     """
@@ -475,6 +505,9 @@ class OnlinePredictor:
 
     # ------------------------------------------------------------------ intake
     def reject(self, reason: str) -> None:
+        """Count one rejected input under `reason`, one of REASONS (the documented list)."""
+        if reason not in REASONS:
+            raise ValueError(f"undocumented rejection reason {reason!r}; add it to REASONS and the README")
         with self.lock:
             self.rejected_inputs[reason] += 1
 

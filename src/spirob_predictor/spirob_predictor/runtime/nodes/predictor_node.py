@@ -5,12 +5,12 @@ configures and activates itself, so the one-line `ros2 run` predicts; with `auto
 it waits for `ros2 lifecycle set predictor_node configure|activate|deactivate|cleanup`:
 - configure loads and checks the checkpoint (default: the one shipped in the package,
   data/flow_online_friction_variation.pt, the compact online Flow of
-  config/train/flow_online.yaml, a 64 x 300 ensemble in about 0.65 s) and subscribes to
+  config/train/flow_online.yaml; its speed: README.md, "Sampling speed") and subscribes to
   `joint_states`, `tendon_command` and `tendon_command_plan`; a missing or corrupt checkpoint
   is FAILURE with the reason logged and in diagnostics, the node stays unconfigured;
 - activate starts the worker thread: every `period` seconds (steady clock) it samples K
   trajectories and publishes `prediction/ensemble` (std_msgs/Float32MultiArray of joint angles,
-  dims sample, step, joint, 1.77 MB for 64 x 300; reliable; its stamp = the newest
+  dims sample, step, joint; reliable; its stamp = the newest
   configuration it was conditioned on, carried in the step label: see
   spirob_msgs_py.codecs.encode_ensemble) and `prediction/markers` (MarkerArray for RViz); with
   `cloud_every` n > 0 also every n-th ensemble as `prediction/ensemble_cloud` (PointCloud2);
@@ -119,8 +119,6 @@ class PredictorNodeConfig:
     solver: str = param("", "ODE solver; '' = the checkpoint's", choices=("", *SOLVERS), when=LIVE)
     period: float = param(1.0, "a new ensemble every this many seconds (steady clock)", range=(0.01, 3600.0),
                           when=LIVE)
-    device: str = param("cpu", "torch device of the forecaster (the forecasters run on the CPU only)",
-                        choices=("cpu",), when=CONFIGURE)
     seed: int = param(0, "seed of the sampling noise (same inputs and seed -> same ensembles); reset at configure",
                       when=CONFIGURE)
     threads: int = param(1, "torch intra-op threads for sampling (1 is fastest on a shared 2-core machine)",
