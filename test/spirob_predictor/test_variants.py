@@ -47,6 +47,7 @@ def test_quick_ablation_configs_apply_the_ablations_own_override():
 
 def test_model_types_are_the_heads_and_the_reference(tmp_path):
     assert set(model_types()) == {*HEADS, "physics"}
+    assert {t.name for t in variants.MODEL_TYPES if t.head is None} == {"physics"}
     bad = tmp_path / "bad.yaml"
     bad.write_text("model:\n  type: gan\n")
     with pytest.raises(ConfigError, match="gan"):

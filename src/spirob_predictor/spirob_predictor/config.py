@@ -13,17 +13,15 @@ from typing import Any, Union, get_args, get_origin, get_type_hints
 
 import yaml
 
-#: model.type values besides the generative heads' (models.heads.HEADS, the one registry of heads).
-REFERENCE_TYPE = "physics"
 SOLVERS = ("euler", "midpoint")
 DISTANCES = ("body", "ee", "terminal", "motion")
 
 
 def model_types() -> tuple[str, ...]:
-    """The legal model.type values: every registered generative head, and the physics reference."""
-    from .models.heads import HEADS  # late: the heads import torch, the config module need not
+    """The legal model.type values (spirob_predictor.variants.MODEL_TYPES)."""
+    from .variants import MODEL_TYPES
 
-    return (*HEADS, REFERENCE_TYPE)
+    return tuple(t.name for t in MODEL_TYPES)
 
 
 class ConfigError(ValueError):

@@ -1,14 +1,14 @@
-"""The variants of the paper's comparison in one place: what `make reproduce` trains, which
-tables show them, and their labels.
+"""The one registry of models: the model types (`model.type`: a generative head, or the
+physics reference alone) and the variants of the paper's comparison (what `make reproduce`
+trains, which tables show them, and their labels).
 
 A variant's definition is its training config `config/train/<name>.yaml`; an ablation's file is
 its base config plus the one ablated input (`base: flow.yaml` and a single override), and that
 override is read from the file wherever it is needed (the quick run's tiny configs, the budget
-check), so it is stated once. A model *type* (`model.type`) is a generative head registered in
-`models.heads.HEADS`.
+check), so it is stated once.
 
-Adding a model: a head file in `models/heads/` registered in HEADS, its config (and `_tiny`
-config for the quick run), and one Variant here.
+Adding a model: its head file in `models/heads/` (a GenerativeHead with `from_config`), its
+config (and `_tiny` config for the quick run), and here one ModelType and one Variant.
 """
 from __future__ import annotations
 
@@ -18,6 +18,26 @@ from pathlib import Path
 import yaml
 
 ROLES = ("model", "ablation", "online", "reference")
+
+
+@dataclass(frozen=True)
+class ModelType:
+    """Args:
+        name: the `model.type` value of a config.
+        head: "module:Class" of its GenerativeHead (built by `Class.from_config(model_cfg,
+            dim)`, imported only when a model is built); None for the physics reference alone.
+    """
+
+    name: str
+    head: str | None
+
+
+MODEL_TYPES: tuple[ModelType, ...] = (
+    ModelType("flow", "spirob_predictor.models.heads.flow:FlowHead"),
+    ModelType("cvae", "spirob_predictor.models.heads.cvae:CVAEHead"),
+    ModelType("diffusion", "spirob_predictor.models.heads.diffusion:DiffusionHead"),
+    ModelType("physics", None),
+)
 
 
 @dataclass(frozen=True)

@@ -66,6 +66,11 @@ class CVAEHead(GenerativeHead):
         beta_start, beta_max, kl_crossover, kl_divisor: the sigmoid KL-annealing schedule (steps).
     """
 
+    @classmethod
+    def from_config(cls, cfg, dim: int) -> "CVAEHead":
+        """The head a ModelConfig describes (cond_dim, head_hidden, head_layers)."""
+        return cls(dim, cfg.cond_dim, cfg.head_hidden, cfg.head_layers)
+
     def __init__(self, dim: int, cond_dim: int, hidden: int = 384, layers: int = 3, latent_dim: int = 16,
                  free_bits: float = 0.05, beta_start: float = 1e-4, beta_max: float = 1.0, kl_crossover: int = 400,
                  kl_divisor: float = 100.0) -> None:

@@ -34,6 +34,11 @@ class FlowHead(GenerativeHead):
     per transition and the time features once per ODE step, not once per (step, sample).
     """
 
+    @classmethod
+    def from_config(cls, cfg, dim: int) -> "FlowHead":
+        """The head a ModelConfig describes (cond_dim, head_hidden, head_layers, time_embed_dim)."""
+        return cls(dim, cfg.cond_dim, cfg.head_hidden, cfg.head_layers, cfg.time_embed_dim)
+
     def __init__(self, dim: int, cond_dim: int, hidden: int = 512, layers: int = 4, time_embed_dim: int = 64) -> None:
         super().__init__(dim, cond_dim)
         self.time_embed_dim = time_embed_dim
