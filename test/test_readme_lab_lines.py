@@ -80,11 +80,13 @@ def test_readme_run_lines_connect_record_and_replay(tmp_path):
         assert codes == [0] * len(procs) and not any("Traceback" in e for e in errors), (codes, errors)
         assert (cwd / "bags/session_1/metadata.yaml").is_file()
 
+        test.spin_for(1.0)  # take what the live chain still had in flight before counting
         count = len(ensembles)
         joints = test.collect(JointState, "/joint_states", sensor_qos())
         procs = [start(argv, cwd) for argv in replay]
         try:
-            test.spin_until(lambda: len(ensembles) > count, 120.0, "ensembles from the replayed recording", procs[1])
+            test.spin_until(lambda: len(ensembles) > count and joints, 120.0, "ensembles from the replayed recording",
+                            procs[1])
             assert joints, "the player replays /joint_states"
             publishers = {i.node_name for i in test.node.get_publishers_info_by_topic("/prediction/ensemble")}
             assert publishers == {"predictor_node"}, publishers  # the recorded ensembles are not replayed

@@ -144,7 +144,9 @@ def test_namespace_comes_from_the_command_line():
     with TestNode("ns_test", namespace="/lab_b") as test, \
             NodeProcess("predictor_node", PARAMS, namespace="/lab_b") as node:
         test.spin_until(lambda: test.node.count_publishers("/lab_b/prediction/ensemble") > 0
-                        and test.node.count_subscribers("/lab_b/joint_states") > 0, 60.0, "endpoints in /lab_b", node)
+                        and test.node.count_subscribers("/lab_b/joint_states") > 0
+                        and ("predictor_node", "/lab_b") in test.node.get_node_names_and_namespaces(),
+                        60.0, "endpoints and the node in /lab_b", node)
         assert test.lifecycle_state("/lab_b/predictor_node", node) == "active"
         published = {n for n, _ in test.node.get_publisher_names_and_types_by_node("predictor_node", "/lab_b")}
         subscribed = {n for n, _ in test.node.get_subscriber_names_and_types_by_node("predictor_node", "/lab_b")}

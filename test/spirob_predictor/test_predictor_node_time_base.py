@@ -41,11 +41,12 @@ def test_a_publisher_clock_offset_is_measured_applied_and_logged_and_bad_tension
 
         test.spin_until(lambda: joint_pub.get_subscription_count() and command_pub.get_subscription_count(),
                         60.0, "the predictor's subscriptions", node)
-        command_pub.publish(encode_tendon_command(time.time(), [-5.0, 1.0]))  # cables only pull
-        command_pub.publish(encode_tendon_command(time.time(), [1.0, 100.0]))  # above 40 N
         sent, until = [], time.monotonic() + 20.0
         while time.monotonic() < until:
             now, k = time.time(), len(sent)
+            if k == 30:  # once the stream flows (both ends matched): two out-of-range commands
+                command_pub.publish(encode_tendon_command(now, [-5.0, 1.0]))  # cables only pull
+                command_pub.publish(encode_tendon_command(now, [1.0, 100.0]))  # above 40 N
             command_pub.publish(encode_tendon_command(now, u[k % len(u)]))
             joint_pub.publish(encode_joint_state(now - LAG_S, names, q[k % len(q)]))
             sent.append(now - LAG_S)
