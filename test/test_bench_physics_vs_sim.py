@@ -5,9 +5,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 BENCH = Path(__file__).resolve().parents[1] / "bench" / "physics_vs_sim.py"
 
 
+@pytest.mark.slow  # three short simulations: out of make test-fast
 def test_physics_vs_sim_short_run(tmp_path):
     out = tmp_path / "physics_vs_sim.json"
     proc = subprocess.run([sys.executable, str(BENCH), "--out", str(out), "--times", "0.17", "0.5"],

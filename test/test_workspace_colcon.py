@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ["spirob_description", "spirob_msgs_py", "spirob_sim", "spirob_hardware", "spirob_predictor"]
 
@@ -22,6 +24,7 @@ def console_scripts(setup_py: Path) -> list[str]:
     return []
 
 
+@pytest.mark.slow  # tens of seconds: out of make test-fast, in make test
 def test_colcon_build_installs_every_executable(tmp_path):
     colcon = Path(sys.executable).parent / "colcon"
     src = tmp_path / "src"

@@ -181,6 +181,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.slow  # tens of seconds: out of make test-fast, in make test
 def test_data_parallel_ranks_stay_in_sync(synthetic_dataset, tmp_path):
     script = tmp_path / "ddp_train.py"
     script.write_text(DDP_SCRIPT)

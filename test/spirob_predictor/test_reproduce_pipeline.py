@@ -82,6 +82,7 @@ def dataset(tmp_path_factory):
     return root
 
 
+@pytest.mark.slow  # tens of seconds: out of make test-fast, in make test
 def test_quick_reproduction_end_to_end(dataset, tmp_path, capsys):
     results, checkpoints = tmp_path / "results", tmp_path / "ck"
     argv = ["--quick", "--scenarios", "friction_variation", "--models", ",".join(HEADS), "--data",
