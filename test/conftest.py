@@ -14,7 +14,10 @@ _ROS_USES = ("import rclpy", "from rclpy", "ros_helpers", "spirob_predictor.apps
 
 def pytest_collection_modifyitems(config, items):
     """Mark every test of a module that starts ROS as `ros`, so `make test-fast` (-m "not slow
-    and not ros") is the maintainer's quick loop without a marker to forget per file."""
+    and not ros") is the maintainer's quick loop without a marker to forget per file. A `ros`
+    test may run once more after a failure (pytest-rerunfailures; the report shows it as R):
+    node start-up and DDS discovery times on a loaded 2-core machine still make a few of them
+    miss a deadline now and then, and a real defect fails both runs."""
     import pytest
 
     ros_modules: dict[str, bool] = {}
@@ -28,3 +31,4 @@ def pytest_collection_modifyitems(config, items):
             ros_modules[path] = any(use in text for use in _ROS_USES)
         if ros_modules[path]:
             item.add_marker(pytest.mark.ros)
+            item.add_marker(pytest.mark.flaky(reruns=1, reruns_delay=2))

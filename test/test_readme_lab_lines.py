@@ -90,7 +90,7 @@ def test_readme_run_lines_connect_record_and_replay(tmp_path):
             assert joints, "the player replays /joint_states"
             publishers = {i.node_name for i in test.node.get_publishers_info_by_topic("/prediction/ensemble")}
             assert publishers == {"predictor_node"}, publishers  # the recorded ensembles are not replayed
-            codes = [p.stop(30.0) for p in reversed(procs)]
+            codes = [procs[1].stop(30.0), procs[0].wait(60.0)]  # the player ends by itself at the bag's end
         finally:
             for p in procs:
                 p.close()

@@ -187,7 +187,8 @@ def test_sim_node_stale_command_holds_then_decays_to_the_pretension_and_says_so(
     assert all(seen[i][0] == OK or lagging(seen[i][1]) for i in idle)
     assert all(float(seen[i][2]["command_age_s"]) > timeout_s for i in decaying + idle)
     before = [i for i in range(len(seen)) if i < commanded[0]]  # never commanded: idle, OK
-    assert all(seen[i][1].startswith("idle: no tendon_command yet") or lagging(seen[i][1]) for i in before)
+    assert all(seen[i][1].startswith("idle: no tendon_command yet") or lagging(seen[i][1]) for i in before), \
+        [seen[i][1] for i in before]
     assert all(seen[i][0] == OK or lagging(seen[i][1]) for i in before)
 
 

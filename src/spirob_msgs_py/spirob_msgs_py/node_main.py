@@ -62,6 +62,14 @@ def stop_early(module_name: str, executable: str) -> None:
         _EARLY = StopRequest()
 
 
+def ignore_late_signals() -> None:
+    """Once a node has stopped and only the interpreter's exit is left: ignore SIGINT/SIGTERM.
+    Python restores the default handlers while it finalises (seconds with torch loaded), and a
+    signal then would end an already clean exit with -2/-15 instead of its code."""
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, signal.SIG_IGN)
+
+
 def init(args=None) -> StopRequest:
     """rclpy.init without rclpy's signal handlers, ours installed instead (or stop_early's)."""
     import rclpy
@@ -131,7 +139,9 @@ def spin_node(name: str, factory: Callable[[], NodeT], args=None,
         node.destroy_node()  # nodes join their own threads here before the context goes
         executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
+        ignore_late_signals()
     return code
 
 
-__all__ = ["CONFIG_ERRORS", "POLL_S", "StopRequest", "stop_early", "init", "build_node", "spin_until_stopped", "spin_node"]
+__all__ = ["CONFIG_ERRORS", "POLL_S", "StopRequest", "stop_early", "init", "build_node", "spin_until_stopped",
+           "spin_node", "ignore_late_signals"]

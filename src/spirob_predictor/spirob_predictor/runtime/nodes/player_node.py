@@ -35,7 +35,7 @@ from rosgraph_msgs.msg import Clock
 from spirob_msgs_py import topics as spirob_topics
 from spirob_msgs_py.bags import BagError
 from spirob_msgs_py.codecs import RCLPY
-from spirob_msgs_py.node_main import build_node, init
+from spirob_msgs_py.node_main import build_node, ignore_late_signals, init
 from spirob_msgs_py.node_support import NodeParameters, diagnostic_array, diagnostics_publisher, param
 
 from ..recording import BagPlayback
@@ -171,6 +171,7 @@ def main(args=None) -> int:
         node.destroy_node()
         executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
+        ignore_late_signals()
     return code
 
 
