@@ -14,15 +14,12 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 from typing import Any, Callable
 
 from spirob_predictor.apps.bringup import node_command, ros_args, write_parameter_file
-
-BIN = Path(sys.executable).parent
 
 
 def ros_env(**extra: str) -> dict[str, str]:

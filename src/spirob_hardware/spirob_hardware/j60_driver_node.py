@@ -24,7 +24,7 @@ from sensor_msgs.msg import JointState
 
 from spirob_msgs_py import codecs, qos, topics
 from spirob_msgs_py.node_main import spin_node
-from spirob_msgs_py.node_support import (CONFIGURE, STARTUP, NodeParameters, diagnostic_statuses,
+from spirob_msgs_py.node_support import (CONFIGURE, STARTUP, NodeParameters, ReleasingTransitions, diagnostic_statuses,
                                         diagnostics_publisher, param)
 
 from .j60.config import J60DriverConfig
@@ -70,7 +70,7 @@ class J60NodeSettings:
                             when=STARTUP)
 
 
-class J60DriverNode(LifecycleNode):
+class J60DriverNode(ReleasingTransitions, LifecycleNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("j60_driver", **kwargs)
         configured = lambda: self.driver is not None  # noqa: E731
@@ -125,21 +125,9 @@ class J60DriverNode(LifecycleNode):
         self.driver.deactivate()
         return super().on_deactivate(state)
 
-    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
-        """Close the bus (and the emulator), drop publishers -> unconfigured."""
-        self.release()
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
-        """From any state: ramp down and disable if active, close everything -> finalized."""
-        self.release()
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.release()
-        return TransitionCallbackReturn.SUCCESS
-
     def release(self) -> None:
+        """cleanup, shutdown, error (ReleasingTransitions): ramp down and disable if active,
+        close the bus (and the emulator), drop the publishers."""
         if self.driver is not None:
             self.driver.close()
             self.driver = None

@@ -245,5 +245,29 @@ def diagnostics_publisher(node: Any) -> Any:
     return node.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
 
 
+class ReleasingTransitions:
+    """The end transitions every SpiRob lifecycle node shares: cleanup (-> unconfigured),
+    shutdown (from any state -> finalized) and error all free what configure built through the
+    node's own idempotent `release()` and succeed. Mix in before LifecycleNode."""
+
+    def release(self) -> None:
+        raise NotImplementedError
+
+    def _released(self):
+        from rclpy.lifecycle import TransitionCallbackReturn
+
+        self.release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state):
+        return self._released()
+
+    def on_shutdown(self, state):
+        return self._released()
+
+    def on_error(self, state):
+        return self._released()
+
+
 __all__ = ["STARTUP", "CONFIGURE", "LIVE", "param", "ParamSpec", "param_specs", "NodeParameters",
-           "diagnostic_array", "diagnostic_statuses", "diagnostics_publisher"]
+           "diagnostic_array", "diagnostic_statuses", "diagnostics_publisher", "ReleasingTransitions"]

@@ -62,7 +62,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from spirob_msgs_py import topics
 from spirob_msgs_py.node_main import spin_node
-from spirob_msgs_py.node_support import CONFIGURE, LIVE, NodeParameters, diagnostic_array, diagnostics_publisher, param
+from spirob_msgs_py.node_support import (CONFIGURE, LIVE, NodeParameters, ReleasingTransitions, diagnostic_array,
+                                         diagnostics_publisher, param)
 from spirob_msgs_py.codecs import (BASE_FRAME, CodecError, decode_command_plan, decode_joint_state,
                                    decode_tendon_command, encode_ensemble, encode_ensemble_cloud, seconds_to_stamp)
 from spirob_msgs_py.qos import command_qos, ensemble_qos, sensor_qos
@@ -141,7 +142,7 @@ class PredictorNodeConfig:
                             rate_tolerance=self.rate_tolerance)
 
 
-class PredictorNode(LifecycleNode):
+class PredictorNode(ReleasingTransitions, LifecycleNode):
     """Lifecycle: configure loads and checks the checkpoint and subscribes (the history fills
     from then on); activate starts the sampling thread and the ensemble publishers; deactivate
     stops sampling and keeps the history; cleanup frees the model. Diagnostics in every state.
@@ -254,20 +255,9 @@ class PredictorNode(LifecycleNode):
         self.stop()
         return super().on_deactivate(state)
 
-    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
-        """Unsubscribe, drop the publishers, free the model and history -> unconfigured."""
-        self.release()
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.release()
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.release()
-        return TransitionCallbackReturn.SUCCESS
-
     def release(self) -> None:
+        """cleanup, shutdown, error (ReleasingTransitions): stop sampling, unsubscribe, drop the
+        publishers, free the model and history."""
         self.stop()
         for sub in self.subscriptions_:
             self.destroy_subscription(sub)
