@@ -3,7 +3,8 @@ tests): a fixed history from a committed sample bag, a fixed seed, K = 8 traject
 H = 12 transitions at each checkpoint's own sampling settings.
 
 Regenerate after retraining a shipped checkpoint (and only then), from the workspace root:
-    .venv/bin/python test/artifacts/shipped_checkpoints.py
+    .venv/bin/python test/artifacts/shipped_checkpoints.py [NAME ...]
+(NAME: a checkpoint's stem, e.g. flow_online_actuation_disturbance; default: every shipped one).
 """
 from __future__ import annotations
 
@@ -54,10 +55,14 @@ def sample(checkpoint: Path, q_hist: np.ndarray, u_hist: np.ndarray, u_future: n
     return out.numpy()
 
 
-def main() -> None:
+def main(names: list[str] | None = None) -> None:
     from spirob_predictor.checkpoint import load_forecaster
 
-    for checkpoint in shipped_checkpoints():
+    checkpoints = [c for c in shipped_checkpoints() if not names or c.stem in names]
+    missing = sorted(set(names or ()) - {c.stem for c in checkpoints})
+    if missing:
+        raise SystemExit(f"not shipped: {missing}; shipped: {[c.stem for c in shipped_checkpoints()]}")
+    for checkpoint in checkpoints:
         inputs = frozen_inputs(load_forecaster(checkpoint).history_length)
         angles = sample(checkpoint, *inputs)
         np.savez_compressed(artifact_path(checkpoint), q_hist=inputs[0], u_hist=inputs[1], u_future=inputs[2],
@@ -66,4 +71,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    main(sys.argv[1:])

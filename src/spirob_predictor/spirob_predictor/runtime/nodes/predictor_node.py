@@ -5,9 +5,11 @@ configures and activates itself, so the one-line `ros2 run` predicts; with `auto
 it waits for `ros2 lifecycle set predictor_node configure|activate|deactivate|cleanup`:
 - configure loads and checks the checkpoint (default: the one shipped in the package,
   data/flow_online_friction_variation.pt, the compact online Flow of
-  config/train/flow_online.yaml; its speed: README.md, "Sampling speed") and subscribes to
+  config/train/flow_online.yaml; its speed: README.md, "Sampling speed"; `checkpoint` takes a
+  file or a shipped checkpoint's name, e.g. flow_online_actuation_disturbance) and subscribes to
   `joint_states`, `tendon_command` and `tendon_command_plan`; a missing or corrupt checkpoint
-  is FAILURE with the reason logged and in diagnostics, the node stays unconfigured;
+  is FAILURE with the reason logged and in diagnostics (naming the shipped checkpoints when
+  the value is neither a file nor one of their names), the node stays unconfigured;
 - activate starts the worker thread: every `period` seconds (steady clock) it samples K
   trajectories and publishes `prediction/ensemble` (std_msgs/Float32MultiArray of joint angles,
   dims sample, step, joint; reliable; its stamp = the newest
@@ -49,6 +51,7 @@ import threading
 import time
 from collections import deque
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -75,9 +78,37 @@ from ..online import MarkerSpec, OnlineConfig, OnlinePredictor, PredictionError,
 SHIPPED_CHECKPOINT = "flow_online_friction_variation.pt"
 
 
-def shipped_checkpoint() -> str:
-    """Path of the pretrained checkpoint inside the installed package."""
-    return str(importlib.resources.files("spirob_predictor") / "data" / SHIPPED_CHECKPOINT)
+def shipped_checkpoints() -> dict[str, str]:
+    """{name: path} of the pretrained checkpoints inside the installed package; a name is the
+    file's stem (``flow_online_friction_variation``, ``flow_online_actuation_disturbance``, ...)."""
+    folder = importlib.resources.files("spirob_predictor") / "data"
+    return {entry.name[:-3]: str(entry) for entry in sorted(folder.iterdir(), key=lambda e: e.name)
+            if entry.name.endswith(".pt") and entry.is_file()}
+
+
+def shipped_checkpoint(name: str = "") -> str:
+    """Path of the shipped checkpoint ``name`` (its file stem, ``.pt`` optional); '' = the
+    default, SHIPPED_CHECKPOINT. An unknown name: CheckpointError naming the shipped ones."""
+    stem = (name or SHIPPED_CHECKPOINT).removesuffix(".pt")
+    shipped = shipped_checkpoints()
+    if stem not in shipped:
+        raise CheckpointError(f"no shipped checkpoint named {name!r}; shipped: {', '.join(shipped) or 'none'}")
+    return shipped[stem]
+
+
+def resolve_checkpoint(value: str) -> str:
+    """The file the ``checkpoint`` parameter names: '' -> the shipped default, an existing
+    file -> itself, else the name of a shipped checkpoint -> its file. Neither a file nor a
+    shipped name: CheckpointError saying so and naming the shipped checkpoints."""
+    if not value:
+        return shipped_checkpoint()
+    if Path(value).is_file():
+        return value
+    shipped = shipped_checkpoints()
+    if value.removesuffix(".pt") in shipped:
+        return shipped[value.removesuffix(".pt")]
+    raise CheckpointError(f"checkpoint not found: {value} is neither a file nor the name of a shipped checkpoint "
+                          f"(shipped: {', '.join(shipped) or 'none'})")
 
 
 def to_marker_array(specs: list[MarkerSpec], stamp_s: float, frame_id: str) -> MarkerArray:
@@ -108,7 +139,9 @@ class PredictorNodeConfig:
     parameter (spirob_msgs_py.node_support): LIVE ones apply at the next sampling cycle,
     CONFIGURE ones are read at configure (set them while unconfigured), STARTUP ones once."""
 
-    checkpoint: str = param("", "checkpoint file; '' = the pretrained one shipped in the package", when=CONFIGURE)
+    checkpoint: str = param("", "checkpoint file, or the name of one shipped in the package (e.g. "
+                            "flow_online_actuation_disturbance); '' = the shipped flow_online_friction_variation",
+                            when=CONFIGURE)
     horizon_s: float = param(5.0, "prediction horizon (s)", range=(0.0, 60.0), when=CONFIGURE)
     K: int = param(64, "sampled trajectories per ensemble", range=(2, 4096), when=LIVE)
     max_gap_s: float = param(0.0, "a longer pause between joint states resets the history (s); "
@@ -213,8 +246,8 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
         SUCCESS -> inactive; FAILURE (missing or corrupt checkpoint, settings it refuses) ->
         unconfigured, with the reason logged and in diagnostics."""
         cfg = self.config = self.params.config
-        path = cfg.checkpoint or shipped_checkpoint()
         try:
+            path = resolve_checkpoint(cfg.checkpoint)
             torch.set_num_threads(cfg.threads)
             forecaster = load_forecaster(path)
             core = OnlinePredictor(forecaster, cfg.online_config(), cfg.steps or None, cfg.solver or None)
