@@ -1,22 +1,24 @@
 """Speed of the Flow predictor (issues 3 and 10): next-step time for 64 states and the 5-s
-64 x 300 ensemble per sampling setting, today's path (``--reference``: the torch physics
-reference with its dense Cholesky) beside the new one (the compiled O(n) physics kernel; a
-checkpoint with ``model.history_encoder: stream`` also advances its GRU by one step per
-transition instead of re-encoding the window), for every checkpoint named, in one run. With
-``--es-data``, the 5-s Energy Score of each setting through the evaluation protocol (the two
-physics paths agree to 1e-15 rad, so their ES agree; the reference path's ES is measured at
-the checkpoint's default setting to show it). Then the cost of one transition by part, and the
-yardstick: one-thread 64x512x512 matmul GFLOP/s in fp32 and bf16, measured at the start and
-the end of the run, with the CPU model and the load average (this 2-core machine is shared;
-goals scale with the fp32 figure against 159 GFLOP/s). The paper (Apple M4 Max): 21.6 ms next
-step, 4.94 s for 64 x 300.
+64 x 300 ensemble per sampling setting, on three paths, for every checkpoint named, in one run:
+``reference`` (the issue's starting point: torch throughout, the torch physics reference with
+its dense Cholesky), ``torch`` (torch with the compiled O(n) physics kernel; a checkpoint with
+``model.history_encoder: stream`` also advances its GRU by one step per transition) and
+``compiled`` (the whole rollout in one compiled call, models/compiled_flow.py: the same draws,
+the same ensemble to float32 rounding). With ``--es-data``, the 5-s Energy Score of each setting
+through the evaluation protocol (on the compiled path, and on the other paths at the
+checkpoint's default setting to show they agree). Then the cost of one transition by part on
+each path, and the yardstick: one-thread 64x512x512 matmul GFLOP/s in fp32 and bf16, measured at
+the start and the end of the run, with the CPU model and the load average (machines differ and
+this one is shared; goals scale with the fp32 figure against 159 GFLOP/s). The paper (Apple M4
+Max): 21.6 ms next step, 4.94 s for 64 x 300.
 
     .venv/bin/python bench/bench_predictor_speed.py [--checkpoints C ...] [--es-data bags/<dataset>/test]
-        [--settings euler:40 euler:2 ...] [--threads 1 2] [--bf16] [--data bags/<dataset> --config C.yaml] [--quick]
+        [--settings euler:40 euler:2 ...] [--paths reference torch compiled] [--threads 1 2] [--bf16]
+        [--data bags/<dataset> --config C.yaml] [--quick]
 
 Without --checkpoints the two shipped checkpoints are timed. --data adds training seconds per
 epoch of --config (stage 1 extrapolated from timed steps; stage 2 per window). --bf16 adds the
-new path under bf16 autocast at the default setting and at 40 Euler steps (kept as a default
+torch path under bf16 autocast at the default setting and at 40 Euler steps (kept as a default
 only if its 5-s ES moves by less than 1 %).
 """
 from __future__ import annotations
@@ -32,11 +34,13 @@ from pathlib import Path
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # no ROS is started; house rule
 
+import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from spirob_description import forward_kinematics  # noqa: E402
 from spirob_predictor.config import ExperimentConfig  # noqa: E402
 from spirob_predictor.forecaster import GenerativeForecaster  # noqa: E402
+from spirob_predictor.models.compiled_flow import PARTS as COMPILED_PARTS, compiled_rollout  # noqa: E402
 from spirob_predictor.models.transition import count_parameters  # noqa: E402
 from spirob_predictor.physics import fast  # noqa: E402
 
@@ -44,7 +48,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "src" / "spirob_predictor" / "spirob_predictor" / "data"
 SHIPPED = (DATA / "flow_online_friction_variation.pt", DATA / "flow_friction_variation.pt")
 SETTINGS = [("euler", 40)] + [(solver, n) for solver in ("euler", "midpoint") for n in (1, 2, 4, 8, 16)]
-PATHS = ("reference", "new")
+PATHS = ("reference", "torch", "compiled")
 
 
 def machine() -> str:
@@ -80,14 +84,15 @@ def yardstick() -> str:
 
 @contextlib.contextmanager
 def path_of(fc: GenerativeForecaster, path: str, bf16: bool = False):
-    """Run ``fc`` on today's path ("reference": the torch physics) or the new one, optionally
-    under bf16 autocast (the matmuls in bf16, everything else fp32)."""
-    fc.physics.fast = path == "new"
+    """Run ``fc`` on one of PATHS, optionally under bf16 autocast (the torch path's matmuls in
+    bf16, everything else fp32)."""
+    fc.physics.fast = path != "reference"
+    fc.compiled = path == "compiled"
     try:
         with torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext():
             yield
     finally:
-        fc.physics.fast = True
+        fc.physics.fast, fc.compiled = True, True
 
 
 def timed(fn, repeats: int, warm_up=None) -> float:
@@ -124,7 +129,20 @@ def time_setting(fc: GenerativeForecaster, horizon: int, repeats: int, solver: s
 
 
 def transition_parts(fc: GenerativeForecaster, solver: str, steps: int, path: str) -> list[tuple[str, float]]:
-    """Milliseconds of one transition for K = 64 rows by part (best of 20)."""
+    """Milliseconds of one transition for K = 64 rows by part (torch paths: each part alone, best
+    of 20; compiled: the kernel's own clock over a 64 x 300 rollout, per transition)."""
+    if path == "compiled":
+        runner = compiled_rollout(fc.model)
+        if runner is None:
+            return []
+        q_hist, u_hist, u_future = bench_inputs(fc, 300)
+        seconds = np.zeros(len(COMPILED_PARTS))
+        runner.rollout(fc.physics, fc.dt, q_hist[None], u_hist[None], u_future[None], 64, None, steps, solver,
+                       parts=seconds)
+        names = {"history GRU": f"history GRU ({'one streamed step' if fc.model.streams_history else f'window, L = {fc.history_length}'})",
+                 "head ODE steps": f"head, {solver} {steps}"}
+        return [(names.get(name, name), 1e3 * sec / 300) for name, sec in zip(COMPILED_PARTS, seconds)
+                if fc.model.uses_physics or "physics" not in name]
     q_hist, u_hist, u_future = bench_inputs(fc, 1)
     k, model, norm = 64, fc.model, fc.model.normalizer
     qh = (q_hist + 0.01 * torch.randn(k, *q_hist.shape)).contiguous()
@@ -220,13 +238,13 @@ def bench_checkpoint(path: Path, args, horizon: int) -> None:
         torch.set_num_threads(threads)
         for solver, steps in settings:
             variants = [(p, False) for p in args.paths]
-            if args.bf16 and "new" in args.paths and (solver, steps) in (default, ("euler", 40)):
-                variants.append(("new", True))
+            if args.bf16 and "torch" in args.paths and (solver, steps) in (default, ("euler", 40)):
+                variants.append(("torch", True))
             for p, bf16 in variants:
                 with path_of(fc, p, bf16):
                     ms, sec = time_setting(fc, horizon, 1 if args.quick else args.repeats, solver, steps)
                 score = None
-                if es is not None and not args.quick and (p == "new" or (solver, steps) == default):
+                if es is not None and not args.quick and (p == "compiled" or bf16 or (solver, steps) == default):
                     score = es(p, bf16, solver, steps)
                 rows.append((threads, solver, steps, p + (" bf16" if bf16 else ""), ms, sec, score))
                 print(f"  {threads} thread(s) {solver:8s} {steps:3d} steps {rows[-1][3]:13s}: next step {ms:8.2f} ms, "
@@ -256,7 +274,8 @@ def main(argv=None) -> int:
     parser.add_argument("--es-data", type=Path, help="test split for the 5-s ES column")
     parser.add_argument("--settings", type=parse_setting, nargs="+", help="solver:steps (default: 11 settings)")
     parser.add_argument("--paths", nargs="+", choices=PATHS, default=list(PATHS),
-                        help="reference: today's torch physics; new: the compiled kernel")
+                        help="reference: torch throughout; torch: with the physics kernel; compiled: one compiled "
+                             "call per rollout")
     parser.add_argument("--reference", action="store_true", help="today's path only (same as --paths reference)")
     parser.add_argument("--bf16", action="store_true", help="also the new path under bf16 autocast")
     parser.add_argument("--config", type=Path, default=ROOT / "config" / "train" / "flow_online.yaml",
@@ -275,7 +294,7 @@ def main(argv=None) -> int:
             parser.error(f"{path} does not exist")
     torch.set_num_threads(args.threads[0])
     kernel = "compiled" if fast.chain_kernel() is not None else f"UNAVAILABLE ({fast.kernel_error()})"
-    print(f"Flow predictor speed: {machine()}; torch {torch.__version__}; physics kernel {kernel}", flush=True)
+    print(f"Flow predictor speed: {machine()}; torch {torch.__version__}; kernels {kernel}", flush=True)
     print(f"Yardstick at the start: {yardstick()}", flush=True)
     horizon = 30 if args.quick else 300
     for path in args.checkpoints:

@@ -16,6 +16,7 @@ import torch
 from spirob_description import RobotDescription
 
 from .config import SamplingConfig
+from .models.compiled_flow import compiled_rollout
 from .models.transition import TransitionModel
 from .physics.reference import PhysicsReference
 
@@ -112,11 +113,30 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
     return torch.stack(out, 1).reshape(k, b, horizon, -1)
 
 
+def sample_rollout(model: TransitionModel, physics: PhysicsReference, dt: float, q_hist: torch.Tensor,
+                   u_hist: torch.Tensor, u_future: torch.Tensor, n_samples: int,
+                   generator: torch.Generator | None = None, steps: int = 40, solver: str = "euler",
+                   truncate: bool = False, compiled: bool = True) -> torch.Tensor:
+    """``recursive_rollout`` for inference, no autograd: [K, B, H, n], a tensor the caller owns.
+
+    With ``compiled`` (and the physics kernel on, ``physics.fast``), a model the compiled rollout
+    runs (models/compiled_flow.py: Flow heads) takes it: the same draws from ``generator``, the
+    same ensemble to float32 rounding, 3-8x faster. Anything else runs the torch path."""
+    runner = compiled_rollout(model) if compiled and physics.fast else None
+    if runner is not None:
+        return runner.rollout(physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate)
+    with torch.inference_mode():
+        out = recursive_rollout(model, physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver,
+                                truncate)
+    return out.clone()
+
+
 class GenerativeForecaster:
     """A trained transition model (Flow, CVAE or diffusion) as a Forecaster.
 
     ``steps``, ``solver`` and ``truncate`` default to the checkpoint's sampling config and
-    may be changed on the object or per call (the speed benchmark sweeps them).
+    may be changed on the object or per call (the speed benchmark sweeps them). ``compiled``
+    (default True) samples Flow models through the compiled rollout (``sample_rollout``).
     """
 
     def __init__(self, model: TransitionModel, physics: PhysicsReference, dt: float, history_length: int,
@@ -129,19 +149,17 @@ class GenerativeForecaster:
         self.model_type = model_type
         sampling = sampling or SamplingConfig()
         self.steps, self.solver, self.truncate = sampling.steps, sampling.solver, sampling.truncate
+        self.compiled = True
 
     def _sampling(self, steps, solver, truncate):
         return (self.steps if steps is None else steps, self.solver if solver is None else solver,
                 self.truncate if truncate is None else truncate)
 
     def _sample(self, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate) -> torch.Tensor:
-        """recursive_rollout under inference mode (no autograd bookkeeping); the result is
-        cloned out of it, so callers may write to it or use it in autograd."""
+        """``sample_rollout``: no autograd bookkeeping, and a result callers may write to."""
         steps, solver, truncate = self._sampling(steps, solver, truncate)
-        with torch.inference_mode():
-            out = recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, n_samples,
-                                    generator, steps, solver, truncate)
-        return out.clone()
+        return sample_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, n_samples, generator, steps,
+                              solver, truncate, self.compiled)
 
     def one_step(self, q_hist, u_hist, u_now, n_samples, generator=None, steps=None, solver=None, truncate=None):
         _check_history(q_hist, u_hist, self.history_length, self.robot.n_joints)

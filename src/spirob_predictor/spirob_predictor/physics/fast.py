@@ -5,92 +5,37 @@ dense 23 x 23 Cholesky per substep, which is dispatch-bound at the predictor's b
 64: ~1.5 ms a transition). The C kernel does the same arithmetic in float64 without forming
 the matrix (see its header); it equals the torch path to ~1e-12 rad (test_predictor_physics.py).
 
-The kernel is compiled once per machine with the system C compiler into a per-user cache
-(``$XDG_CACHE_HOME/spirob_predictor``, keyed by the source, the flags and the CPU) and loaded
-with ctypes. Where no compiler is found, ``chain_kernel()`` warns once, returns None with the
-reason in ``kernel_error()``, and the reference keeps its torch path.
+It is part of the compiled library of ``spirob_predictor.native`` (built once per machine).
+Where that cannot be built, ``chain_kernel()`` returns None with the reason in
+``kernel_error()``, and the reference keeps its torch path.
 """
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
-import platform
-import shutil
-import subprocess
-import tempfile
-import warnings
-from pathlib import Path
 
 import numpy as np
 
-SOURCE = Path(__file__).with_name("chain_kernel.c")
-# No -ffast-math (it would let the compiler reorder the sums); -fno-math-errno lets sqrt vectorise.
-FLAGS = ("-O3", "-march=native", "-mprefer-vector-width=512", "-fPIC", "-shared", "-fno-math-errno")
-# Vector sin/cos from glibc's libmvec where it exists; else scalar calls.
-VARIANTS = (("-DCHAIN_MVEC", "-lmvec", "-lm"), ("-lm",))
+from .. import native
+
 N_MAX = 64
 _kernel: ctypes.CDLL | None = None
-_error: str | None = None
-
-
-def _cpu_tag() -> str:
-    try:
-        text = Path("/proc/cpuinfo").read_text()
-        flags = next((line for line in text.splitlines() if line.startswith("flags")), "")
-        model = next((line for line in text.splitlines() if line.startswith("model name")), "")
-        return model + flags
-    except OSError:
-        return platform.processor()
-
-
-def _cache_dir() -> Path:
-    root = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(root) / "spirob_predictor"
-
-
-def _compile(target: Path) -> None:
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        raise RuntimeError("no C compiler (cc/gcc) on PATH")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
-        out = Path(tmp) / target.name
-        for extra in VARIANTS:
-            proc = subprocess.run([cc, *FLAGS, str(SOURCE), "-o", str(out), *extra], capture_output=True, text=True)
-            if proc.returncode == 0:
-                os.replace(out, target)  # atomic: concurrent first uses see a whole library or none
-                return
-        raise RuntimeError(f"{cc} failed: {proc.stderr.strip()[:500]}")
 
 
 def chain_kernel() -> ctypes.CDLL | None:
     """The loaded kernel, compiling it on first use; None (and ``kernel_error()``) if that fails."""
-    global _kernel, _error
-    if _kernel is not None or _error is not None:
-        return _kernel
-    key = hashlib.sha256(SOURCE.read_bytes() + repr((FLAGS, VARIANTS)).encode() + _cpu_tag().encode()).hexdigest()[:16]
-    target = _cache_dir() / f"chain_kernel_{key}.so"
-    try:
-        if not target.is_file():
-            _compile(target)
-        lib = ctypes.CDLL(str(target))
-        fn = lib.chain_integrate
-        fn.restype = ctypes.c_int
+    global _kernel
+    if _kernel is None and (lib := native.library()) is not None:
         ptr = ctypes.POINTER(ctypes.c_double)
-        fn.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_double, ptr, ptr, ptr, ptr]
-        fn = lib.chain_next
-        fn.restype = ctypes.c_int
-        fn.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_double, ptr] + [ctypes.c_void_p] * 4
+        lib.chain_integrate.restype = ctypes.c_int
+        lib.chain_integrate.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_double, ptr, ptr, ptr, ptr]
+        lib.chain_next.restype = ctypes.c_int
+        lib.chain_next.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_double, ptr] + [ctypes.c_void_p] * 4
         _kernel = lib
-    except (OSError, RuntimeError) as err:
-        _error = f"physics chain kernel unavailable ({err}); using the torch reference path"
-        warnings.warn(_error, RuntimeWarning, stacklevel=2)  # once: the fallback is ~20x slower
     return _kernel
 
 
 def kernel_error() -> str | None:
-    return _error
+    return native.library_error()
 
 
 def _ptr(a: np.ndarray):
@@ -101,7 +46,7 @@ def integrate(consts: np.ndarray, substeps: int, h: float, q: np.ndarray, qd: np
     """Advance q, qd [B, n] (C-contiguous float64, modified in place) under u [B, 2]."""
     lib = chain_kernel()
     if lib is None:
-        raise RuntimeError(_error)
+        raise RuntimeError(kernel_error())
     b, n = q.shape
     rc = lib.chain_integrate(b, n, int(substeps), float(h), _ptr(consts), _ptr(q), _ptr(qd), _ptr(u))
     if rc != 0:
@@ -113,7 +58,7 @@ def next_configuration(consts: np.ndarray, substeps: int, dt: float, q_t, q_prev
     (C-contiguous, CPU) into ``out`` [B, n]: one call, no conversions."""
     lib = chain_kernel()
     if lib is None:
-        raise RuntimeError(_error)
+        raise RuntimeError(kernel_error())
     b, n = q_t.shape
     rc = lib.chain_next(b, n, int(substeps), float(dt), _ptr(consts), q_t.data_ptr(), q_prev.data_ptr(), u.data_ptr(),
                         out.data_ptr())

@@ -27,7 +27,7 @@ from ..config import ConfigError, ExperimentConfig
 from ..data.dataset import TransitionSet, load_dataset
 from ..data.normalizer import Normalizer
 from ..evaluation import protocol
-from ..forecaster import recursive_rollout
+from ..forecaster import recursive_rollout, sample_rollout
 from ..models.heads.base import source_noise
 from ..models.transition import TransitionModel, count_parameters
 from ..physics.fit import fit_physics, rollout_rmse_mm
@@ -369,9 +369,9 @@ class Trainer:
             windows = [protocol.rollout_window(group, s, length, h) for s in starts]
             stack = lambda key: torch.as_tensor(np.stack([getattr(w, key) for w in windows]),  # noqa: E731
                                                 dtype=torch.float32)
-            q_pred = recursive_rollout(self.model, self.physics, self.dt, stack("q_hist"), stack("u_hist"),
-                                       stack("u_future"), tc.val_samples, _generator(tc.seed, 424242),
-                                       tc.val_sample_steps, self.cfg.sampling.solver, self.cfg.sampling.truncate)
+            q_pred = sample_rollout(self.model, self.physics, self.dt, stack("q_hist"), stack("u_hist"),
+                                    stack("u_future"), tc.val_samples, _generator(tc.seed, 424242),
+                                    tc.val_sample_steps, self.cfg.sampling.solver, self.cfg.sampling.truncate)
             horizons = {key: steps * self.dt for steps, key in
                         ((round(1.0 / self.dt), "es_1s_mm"), (round(2.0 / self.dt), "es_2s_mm"), (h, "es_mm"))
                         if steps <= h}

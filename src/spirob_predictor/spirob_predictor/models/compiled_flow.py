@@ -1,0 +1,228 @@
+"""The Flow forecaster's inference rollout as one compiled call (flow_rollout.c).
+
+``recursive_rollout`` in torch costs about 400 small tensor ops a transition, dispatch-bound at
+the predictor's K = 64 rows. ``CompiledFlowRollout`` packs a TransitionModel's weights once
+(transposed, padded to 8-float vectors) and runs all H transitions in C: physics step, GRU
+history code (windowed, with each sample's input projection kept from when it entered the
+window, or streamed), condition MLP, the ODE steps of the velocity field, projection. The
+source draws are made here by torch, transition by transition, with the head's own
+``source_noise``, so a generator gives the ensemble the torch path gives, to float32 rounding.
+
+Inference only (no autograd): training keeps the torch path. ``supports(model)`` says which
+models it runs (Flow heads, one GRU layer); the forecaster falls back to torch for the rest.
+"""
+from __future__ import annotations
+
+import ctypes
+import weakref
+
+import numpy as np
+import torch
+from torch import nn
+
+from .. import native
+from ..physics.reference import PhysicsReference
+from .heads.base import source_noise
+from .heads.flow import FlowHead
+from .transition import TransitionModel
+
+MAXL = 8
+_F = ctypes.POINTER(ctypes.c_float)
+
+
+class _FlowNet(ctypes.Structure):
+    """flow_rollout.c's FlowNet, field for field."""
+
+    _fields_ = [(name, ctypes.c_int) for name in ("n", "L", "gh", "cond_linears")] + [
+        ("cond_width", ctypes.c_int * (MAXL + 1))] + [
+        (name, ctypes.c_int) for name in ("hh", "blocks", "steps", "midpoint", "stream", "use_physics", "substeps")] + [
+        ("dt", ctypes.c_double), ("ln_eps", ctypes.c_double), ("phys", ctypes.POINTER(ctypes.c_double))] + [
+        (name, _F) for name in ("q_mean", "q_std", "u_mean", "u_std", "d_mean", "d_std", "lower", "upper",
+                                "gru_wqu", "gru_wd", "gru_bih", "gru_whh", "gru_bhh")] + [
+        ("cond_w", _F * (MAXL + 1)), ("cond_b", _F * (MAXL + 1)), ("c_in", _F), ("z_in_w", _F), ("z_in_b", _F)] + [
+        (name, _F * MAXL) for name in ("blk_ln_w", "blk_ln_b", "blk_w", "blk_b")] + [
+        (name, _F) for name in ("out_ln_w", "out_ln_b", "out_w", "out_b", "times")] + [
+        ("part_seconds", ctypes.POINTER(ctypes.c_double))]
+PARTS = ("physics reference", "history GRU", "condition encoder", "head ODE steps", "the rest")
+
+
+def _pad8(x: int) -> int:
+    return (x + 7) // 8 * 8
+
+
+def _vector(t: torch.Tensor, width: int | None = None) -> np.ndarray:
+    flat = t.detach().to(torch.float32).reshape(-1).numpy()
+    out = np.zeros(_pad8(flat.size) if width is None else width, np.float32)
+    out[:flat.size] = flat
+    return out
+
+
+def _linear(weight: torch.Tensor, bias: torch.Tensor | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """A Linear as [in][pad8(out)] and its padded bias."""
+    out_dim, in_dim = weight.shape
+    w = np.zeros((in_dim, _pad8(out_dim)), np.float32)
+    w[:, :out_dim] = weight.detach().to(torch.float32).T.numpy()
+    return w, None if bias is None else _vector(bias)
+
+
+def _gates(matrix: torch.Tensor, hidden: int) -> np.ndarray:
+    """A GRU weight [3h, in] (gates r, z, n) as [in][3 pad8(h)], each gate in its own padded block."""
+    gp = _pad8(hidden)
+    w = np.zeros((matrix.shape[1], 3 * gp), np.float32)
+    for g in range(3):
+        w[:, g * gp:g * gp + hidden] = matrix[g * hidden:(g + 1) * hidden].detach().to(torch.float32).T.numpy()
+    return w
+
+
+def _gate_bias(bias: torch.Tensor, hidden: int) -> np.ndarray:
+    return _gates(bias[:, None], hidden)[0]
+
+
+def supports(model: TransitionModel) -> str | None:
+    """None if the compiled rollout runs this model, else why not."""
+    head = model.head
+    if not isinstance(head, FlowHead):
+        return f"a {type(head).__name__}, not a Flow head"
+    if model.history_encoder.gru.num_layers != 1:
+        return "a GRU of more than one layer"
+    linears = [m for m in model.condition_encoder.mlp if isinstance(m, nn.Linear)]
+    if len(linears) > MAXL + 1 or len(head.blocks) > MAXL:
+        return "more layers than the compiled rollout holds"
+    if model.lower.numel() > 64:
+        return "more than 64 joints"
+    return None
+
+
+class CompiledFlowRollout:
+    """``rollout`` = ``recursive_rollout(model, physics, dt, ...)`` under inference mode, compiled.
+
+    The weights are copied when this is built: ``compiled_rollout(model)`` rebuilds it after the
+    model's parameters change."""
+
+    def __init__(self, model: TransitionModel) -> None:
+        reason = supports(model)
+        if reason is not None:
+            raise ValueError(f"the compiled rollout does not run this model: {reason}")
+        lib = native.library()
+        if lib is None:
+            raise RuntimeError(native.library_error())
+        self._fn = lib.flow_rollout
+        self._fn.restype = ctypes.c_int
+        self._fn.argtypes = [ctypes.POINTER(_FlowNet)] + [ctypes.c_int] * 3 + [ctypes.c_void_p] * 5
+        self._model = weakref.ref(model)  # for the time features; the cache below is keyed on the model
+        self._keep: list[np.ndarray] = []  # the packed arrays the struct points into
+        self._net = self._pack(model)
+        self._times_for: tuple | None = None
+
+    def _ptr(self, a: np.ndarray | None):
+        if a is None:
+            return None
+        a = np.ascontiguousarray(a, dtype=np.float32)
+        self._keep.append(a)
+        return a.ctypes.data_as(_F)
+
+    def _pack(self, model: TransitionModel) -> _FlowNet:
+        net, norm, head = _FlowNet(), model.normalizer, model.head
+        n, gru = model.lower.numel(), model.history_encoder.gru
+        gh = gru.hidden_size
+        net.n, net.L, net.gh = n, 0, gh
+        net.stream, net.use_physics = int(model.streams_history), int(model.uses_physics)
+        for name in ("q_mean", "q_std", "u_mean", "u_std"):
+            setattr(net, name, self._ptr(_vector(getattr(norm, name))))
+        net.d_mean, net.d_std = self._ptr(_vector(norm.delta_mean)), self._ptr(_vector(norm.delta_std))
+        net.lower, net.upper = self._ptr(_vector(model.lower)), self._ptr(_vector(model.upper))
+        w_ih = _gates(gru.weight_ih_l0, gh)  # rows: q (n), first difference (n), u (2)
+        net.gru_wqu = self._ptr(np.concatenate([w_ih[:n], w_ih[2 * n:]]))
+        net.gru_wd = self._ptr(w_ih[n:2 * n])
+        net.gru_bih = self._ptr(_gate_bias(gru.bias_ih_l0, gh))
+        net.gru_whh = self._ptr(_gates(gru.weight_hh_l0, gh))
+        net.gru_bhh = self._ptr(_gate_bias(gru.bias_hh_l0, gh))
+        linears = [m for m in model.condition_encoder.mlp if isinstance(m, nn.Linear)]
+        net.cond_linears = len(linears)
+        net.cond_width[0] = linears[0].in_features
+        for i, lin in enumerate(linears):
+            w, b = _linear(lin.weight, lin.bias)
+            net.cond_width[i + 1] = lin.out_features
+            net.cond_w[i], net.cond_b[i] = self._ptr(w), self._ptr(b)
+        net.hh, net.blocks = head.z_in.out_features, len(head.blocks)
+        net.c_in = self._ptr(_linear(head.c_in.weight)[0])
+        w, b = _linear(head.z_in.weight, head.z_in.bias)
+        net.z_in_w, net.z_in_b = self._ptr(w), self._ptr(b)
+        eps = {m.eps for m in head.modules() if isinstance(m, nn.LayerNorm)}
+        net.ln_eps = eps.pop() if len(eps) == 1 else 1e-5
+        for i, block in enumerate(head.blocks):
+            w, b = _linear(block.linear.weight, block.linear.bias)
+            net.blk_ln_w[i], net.blk_ln_b[i] = self._ptr(_vector(block.norm.weight)), self._ptr(_vector(block.norm.bias))
+            net.blk_w[i], net.blk_b[i] = self._ptr(w), self._ptr(b)
+        net.out_ln_w, net.out_ln_b = self._ptr(_vector(head.out_norm.weight)), self._ptr(_vector(head.out_norm.bias))
+        w, b = _linear(head.out.weight, head.out.bias)
+        net.out_w, net.out_b = self._ptr(w), self._ptr(b)
+        return net
+
+    def _set_sampler(self, steps: int, solver: str) -> None:
+        """The time features of every ODE evaluation, as FlowHead.integrate computes them."""
+        if steps < 1 or solver not in ("euler", "midpoint"):
+            raise ValueError(f"need steps >= 1 and solver euler|midpoint, got {steps}, {solver!r}")
+        if self._times_for == (steps, solver):
+            return
+        head, h = self._model().head, 1.0 / steps
+        grid = torch.arange(steps, dtype=torch.float32) * h
+        with torch.inference_mode():
+            times = head._time(grid if solver == "euler" else torch.cat([grid, grid + 0.5 * h]))
+        packed = np.zeros((times.shape[0], _pad8(times.shape[1])), np.float32)
+        packed[:, :times.shape[1]] = times.numpy()
+        self._times = packed
+        self._net.times = packed.ctypes.data_as(_F)
+        self._net.steps, self._net.midpoint = steps, int(solver == "midpoint")
+        self._times_for = (steps, solver)
+
+    def rollout(self, physics: PhysicsReference, dt: float, q_hist: torch.Tensor, u_hist: torch.Tensor,
+                u_future: torch.Tensor, n_samples: int, generator: torch.Generator | None = None, steps: int = 40,
+                solver: str = "euler", truncate: bool = False, parts: np.ndarray | None = None) -> torch.Tensor:
+        """q_hist [B, L, n], u_hist [B, L, 2], u_future [B, H, 2] -> [K, B, H, n], as recursive_rollout.
+        ``parts``: float64 [5], seconds of each of PARTS added to it (the speed bench's breakdown)."""
+        self._set_sampler(steps, solver)
+        k, (b, length, n), horizon = n_samples, q_hist.shape, u_future.shape[1]
+        rows = k * b  # row r = sample r // B of history r % B, as recursive_rollout
+        qh = q_hist.detach().to(torch.float32).repeat(k, 1, 1).contiguous()
+        uh = u_hist.detach().to(torch.float32).repeat(k, 1, 1).contiguous()
+        uf = u_future.detach().to(torch.float32).repeat(k, 1, 1).contiguous()
+        noise = torch.empty(horizon, rows, n)
+        for j in range(horizon):  # the torch path's draws, in its order
+            noise[j] = source_noise((rows, n), generator, truncate, torch.float32)
+        out = torch.empty(rows, horizon, n)
+        consts = physics._kernel_constants()
+        net = self._net
+        net.L, net.substeps, net.dt = length, int(physics.substeps), float(dt)
+        net.phys = consts.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        if parts is not None and (parts.dtype != np.float64 or parts.shape != (len(PARTS),)):
+            raise ValueError(f"parts must be float64 [{len(PARTS)}]")
+        net.part_seconds = None if parts is None else parts.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        rc = self._fn(ctypes.byref(net), rows, b, horizon, qh.data_ptr(), uh.data_ptr(), uf.data_ptr(), noise.data_ptr(),
+                      out.data_ptr())
+        if rc != 0:
+            raise RuntimeError(f"flow_rollout failed ({'unsupported sizes' if rc == -1 else 'out of memory'})")
+        return out.reshape(k, b, horizon, n)
+
+
+
+_built: "weakref.WeakKeyDictionary[TransitionModel, tuple[tuple, CompiledFlowRollout]]" = weakref.WeakKeyDictionary()
+
+
+def _version(model: TransitionModel) -> tuple:
+    """Changes whenever a parameter or buffer is replaced or modified in place (optimizer steps,
+    load_state_dict): torch counts in-place writes in ``_version``."""
+    return tuple((id(t), t._version) for t in (*model.parameters(), *model.buffers()))
+
+
+def compiled_rollout(model: TransitionModel) -> CompiledFlowRollout | None:
+    """The compiled rollout of ``model`` at its current weights (built once per version), or None
+    where ``supports`` refuses the model or the library cannot be built."""
+    if supports(model) is not None or native.library() is None:
+        return None
+    version = _version(model)
+    entry = _built.get(model)
+    if entry is None or entry[0] != version:
+        entry = (version, CompiledFlowRollout(model))
+        _built[model] = entry
+    return entry[1]

@@ -1,0 +1,352 @@
+/* The Flow forecaster's recursive rollout (forecaster.py, recursive_rollout) as one compiled call.
+ *
+ * At the predictor's sizes (K = 64 rows, widths 32-700) every torch op of a transition is
+ * dispatch-bound: about 400 of them, 2-3 ms a transition. Here one call runs all H transitions:
+ * the physics step (chain_kernel.c's chain_next, compiled into the same library), the GRU history
+ * code, the condition MLP, the ODE steps of the velocity field and the joint-limit projection,
+ * with the source draws made beforehand by torch (so the same generator gives the same
+ * ensemble as the torch path, to float32 rounding: test_predictor_compiled_flow.py).
+ *
+ * The windowed GRU (the paper's encoder: the last L samples from a zero state at every
+ * transition) keeps each sample's input projection W_ih x + b_ih from when it entered the
+ * window, twice: with its true first difference and with the zero difference it has when it is
+ * the oldest sample of a window. Only the recurrence W_hh h is re-run, L - 1 small GEMMs a
+ * transition. A streaming model (model.history_encoder "stream") runs one GRU step instead.
+ *
+ * Layout: every Linear is packed transposed, [in][pad8(out)], padded columns zero, so that a row
+ * of activations is a whole number of 8-float vectors whose padding stays zero through LayerNorm
+ * (zero weight and bias) and SiLU (silu(0) = 0). compiled_flow.py packs the weights.
+ */
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+int chain_next(int batch, int n, int substeps, double dt, const double *consts, const float *q_t,
+               const float *q_prev, const float *u, float *out);
+
+#define MAXL 8
+
+typedef struct {
+    int n, L, gh, cond_linears, cond_width[MAXL + 1], hh, blocks, steps, midpoint, stream, use_physics, substeps;
+    double dt, ln_eps;
+    const double *phys;                                            /* chain_kernel constants */
+    const float *q_mean, *q_std, *u_mean, *u_std, *d_mean, *d_std, *lower, *upper;
+    const float *gru_wqu, *gru_wd, *gru_bih, *gru_whh, *gru_bhh;   /* [n+2][3gp], [n][3gp], [3gp], [gh][3gp], [3gp] */
+    const float *cond_w[MAXL + 1], *cond_b[MAXL + 1];              /* [cond_width[i]][pad8(cond_width[i+1])] */
+    const float *c_in, *z_in_w, *z_in_b;                           /* [cond_dim][hp] (no bias), [n][hp], [hp] */
+    const float *blk_ln_w[MAXL], *blk_ln_b[MAXL], *blk_w[MAXL], *blk_b[MAXL];
+    const float *out_ln_w, *out_ln_b, *out_w, *out_b;              /* [hp], [hp], [hh][np], [np] */
+    const float *times;                                            /* [evaluations][hp] time features */
+    double *part_seconds; /* NULL, or [5]: physics, history GRU, condition, ODE, the rest (added to) */
+} FlowNet;
+
+typedef float vf __attribute__((vector_size(32)));
+typedef int vi __attribute__((vector_size(32)));
+#define VW 8
+
+static double clock_now(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+/* Adds the time since *mark to part `part` of net->part_seconds (if timing) and moves the mark. */
+static void lap(const FlowNet *net, int part, double *mark) {
+    if (!net->part_seconds) return;
+    double t = clock_now();
+    net->part_seconds[part] += t - *mark;
+    *mark = t;
+}
+enum { P_PHYSICS, P_HISTORY, P_CONDITION, P_ODE, P_REST };
+
+static inline int pad8(int x) { return (x + VW - 1) / VW * VW; }
+static inline vf ld(const float *p) { vf v; memcpy(&v, p, sizeof v); return v; }
+static inline void st(float *p, vf v) { memcpy(p, &v, sizeof v); }
+static inline vf splat(float a) { return (vf){a, a, a, a, a, a, a, a}; }
+static inline vf vsel(vi m, vf a, vf b) { return (vf)((m & (vi)a) | (~m & (vi)b)); }
+
+/* exp to about 2 ulp on [-87, 88] (Cephes expf: Cody-Waite reduction, degree-5 polynomial). */
+static inline vf vexp(vf x) {
+    const vf hi = splat(88.0f), lo = splat(-87.0f), magic = splat(12582912.0f);
+    x = vsel(x > hi, hi, x);
+    x = vsel(x < lo, lo, x);
+    vf t = x * splat(1.44269504088896341f) + magic;
+    vf k = t - magic;
+    vf r = x - k * splat(0.693359375f) - k * splat(-2.12194440e-4f);
+    vf p = splat(1.9875691500e-4f);
+    p = p * r + splat(1.3981999507e-3f);
+    p = p * r + splat(8.3334519073e-3f);
+    p = p * r + splat(4.1665795894e-2f);
+    p = p * r + splat(1.6666665459e-1f);
+    p = p * r + splat(5.0000001201e-1f);
+    vf y = p * r * r + r + splat(1.0f);
+    vi e = ((vi)t - (vi)magic + 127) << 23;
+    return y * (vf)e;
+}
+static inline vf vsigmoid(vf x) { return splat(1.0f) / (splat(1.0f) + vexp(-x)); }
+static inline vf vsilu(vf x) { return x / (splat(1.0f) + vexp(-x)); }
+static inline vf vtanh(vf x) { return splat(2.0f) / (splat(1.0f) + vexp(splat(-2.0f) * x)) - splat(1.0f); }
+
+/* y[rows][ldy] (+)= x[rows][ldx][:kd] w[kd][ldw] + bias, nv vectors of columns from y, w, bias. */
+static inline __attribute__((always_inline)) void tile(const int rows, const int nv, int kd, const float *x, int ldx,
+                                                       const float *w, int ldw, const float *bias, float *y, int ldy,
+                                                       int accumulate) {
+    vf c[4][3];
+    for (int r = 0; r < rows; r++)
+        for (int v = 0; v < nv; v++) {
+            vf init = bias ? ld(bias + VW * v) : splat(0.0f);
+            c[r][v] = accumulate ? ld(y + r * ldy + VW * v) + init : init;
+        }
+    for (int k = 0; k < kd; k++) {
+        vf b[3];
+        for (int v = 0; v < nv; v++) b[v] = ld(w + k * ldw + VW * v);
+        for (int r = 0; r < rows; r++) {
+            const float a = x[r * ldx + k];
+            for (int v = 0; v < nv; v++) c[r][v] += a * b[v];
+        }
+    }
+    for (int r = 0; r < rows; r++)
+        for (int v = 0; v < nv; v++) st(y + r * ldy + VW * v, c[r][v]);
+}
+
+/* y (+)= x w + bias for m rows, kd inputs, n (a multiple of 8) columns: column blocks outermost so
+ * that a block of w stays in L1 while every row passes it. */
+static void gemm(int m, int kd, int n, const float *x, int ldx, const float *w, const float *bias, float *y, int ldy,
+                 int accumulate) {
+    const int ldw = n;
+    int j = 0;
+    for (; j + 3 * VW <= n; j += 3 * VW) {
+        int i = 0;
+        for (; i + 4 <= m; i += 4)
+            tile(4, 3, kd, x + i * ldx, ldx, w + j, ldw, bias ? bias + j : 0, y + i * ldy + j, ldy, accumulate);
+        for (; i < m; i++)
+            tile(1, 3, kd, x + i * ldx, ldx, w + j, ldw, bias ? bias + j : 0, y + i * ldy + j, ldy, accumulate);
+    }
+    for (; j < n; j += VW) {
+        int i = 0;
+        for (; i + 4 <= m; i += 4)
+            tile(4, 1, kd, x + i * ldx, ldx, w + j, ldw, bias ? bias + j : 0, y + i * ldy + j, ldy, accumulate);
+        for (; i < m; i++)
+            tile(1, 1, kd, x + i * ldx, ldx, w + j, ldw, bias ? bias + j : 0, y + i * ldy + j, ldy, accumulate);
+    }
+}
+
+static inline float hsum(vf v) {
+    float s = 0.0f;
+    for (int l = 0; l < VW; l++) s += v[l];
+    return s;
+}
+
+/* out = silu(LayerNorm(x)) row by row over the first `width` of pad8(width) columns (the padding
+ * is zero, so it adds nothing to the sum and (pad) mean^2 to the sum of squared deviations). */
+static void norm_silu(int m, int width, const float *x, const float *g, const float *b, double eps, float *out) {
+    const int stride = pad8(width);
+    for (int i = 0; i < m; i++) {
+        const float *xr = x + i * stride;
+        float *o = out + i * stride;
+        vf acc = splat(0.0f);
+        for (int k = 0; k < stride; k += VW) acc += ld(xr + k);
+        const float mean = hsum(acc) / width;
+        vf dev = splat(0.0f);
+        for (int k = 0; k < stride; k += VW) {
+            vf d = ld(xr + k) - splat(mean);
+            dev += d * d;
+        }
+        const float var = (hsum(dev) - (stride - width) * mean * mean) / width;
+        const float inv = 1.0f / __builtin_sqrtf(var + (float)eps);
+        for (int k = 0; k < stride; k += VW) st(o + k, vsilu((ld(xr + k) - splat(mean)) * splat(inv) * ld(g + k) + ld(b + k)));
+    }
+}
+
+static void silu_inplace(int count, float *x) {
+    for (int k = 0; k < count; k += VW) st(x + k, vsilu(ld(x + k)));
+}
+
+/* One GRU step for m rows: h [m][gp] <- GRU(gi, h); gi = W_ih x + b_ih [m][3gp]; h_zero: h is 0. */
+static void gru_step(const FlowNet *net, int m, const float *gi, float *h, float *gh_buf, int h_zero) {
+    const int gp = pad8(net->gh), g3 = 3 * gp;
+    if (h_zero)
+        for (int i = 0; i < m; i++) memcpy(gh_buf + i * g3, net->gru_bhh, g3 * sizeof(float));
+    else
+        gemm(m, net->gh, g3, h, gp, net->gru_whh, net->gru_bhh, gh_buf, g3, 0);
+    for (int i = 0; i < m; i++) {
+        const float *a = gi + i * g3, *b = gh_buf + i * g3;
+        float *hr = h + i * gp;
+        for (int k = 0; k < gp; k += VW) {
+            vf r = vsigmoid(ld(a + k) + ld(b + k));
+            vf z = vsigmoid(ld(a + gp + k) + ld(b + gp + k));
+            vf nn = vtanh(ld(a + 2 * gp + k) + r * ld(b + 2 * gp + k));
+            vf hp = h_zero ? splat(0.0f) : ld(hr + k);
+            st(hr + k, (splat(1.0f) - z) * nn + z * hp);
+        }
+    }
+}
+
+/* The input projections of m new samples: gi0 with the zero first difference, giT with the true
+ * one; q, u, q_prev row-major [m][n], [m][2], [m][n] with strides; q_prev NULL: giT not needed. */
+static void project_inputs(const FlowNet *net, int m, const float *q, int ldq, const float *u, int ldu,
+                           const float *q_prev, int ldp, float *x_buf, float *const0, float *gi0, float *giT) {
+    const int n = net->n, g3 = 3 * pad8(net->gh), lx = n + 2;
+    for (int i = 0; i < m; i++) {
+        for (int k = 0; k < n; k++) x_buf[i * lx + k] = (q[i * ldq + k] - net->q_mean[k]) / net->q_std[k];
+        for (int k = 0; k < 2; k++) x_buf[i * lx + n + k] = (u[i * ldu + k] - net->u_mean[k]) / net->u_std[k];
+    }
+    gemm(m, n + 2, g3, x_buf, lx, net->gru_wqu, net->gru_bih, gi0, g3, 0);
+    if (q_prev) {
+        for (int i = 0; i < m; i++) memcpy(giT + i * g3, gi0 + i * g3, g3 * sizeof(float));
+        for (int i = 0; i < m; i++)
+            for (int k = 0; k < n; k++)
+                x_buf[i * lx + k] = (q[i * ldq + k] - q_prev[i * ldp + k] - net->d_mean[k]) / net->d_std[k];
+        gemm(m, n, g3, x_buf, lx, net->gru_wd, 0, giT, g3, 1);
+    }
+    for (int i = 0; i < m; i++)
+        for (int k = 0; k < g3; k++) gi0[i * g3 + k] += const0[k];
+}
+
+/* v [m][np] = the velocity field at z [m][np], time features t [hp], condition features cf [m][hp]. */
+static void velocity(const FlowNet *net, int m, const float *z, int ldz, const float *t, const float *cf, float *x,
+                     float *tmp, float *v) {
+    const int hp = pad8(net->hh), np = pad8(net->n);
+    gemm(m, net->n, hp, z, ldz, net->z_in_w, net->z_in_b, x, hp, 0);
+    for (int i = 0; i < m; i++)
+        for (int k = 0; k < hp; k += VW) st(x + i * hp + k, ld(x + i * hp + k) + ld(t + k) + ld(cf + i * hp + k));
+    for (int b = 0; b < net->blocks; b++) {
+        norm_silu(m, net->hh, x, net->blk_ln_w[b], net->blk_ln_b[b], net->ln_eps, tmp);
+        gemm(m, net->hh, hp, tmp, hp, net->blk_w[b], net->blk_b[b], x, hp, 1);
+    }
+    norm_silu(m, net->hh, x, net->out_ln_w, net->out_ln_b, net->ln_eps, tmp);
+    gemm(m, net->hh, np, tmp, hp, net->out_w, net->out_b, v, np, 0);
+}
+
+/* Rows r >= distinct repeat row r % distinct of a [rows][width] buffer. */
+static void replicate(float *x, int rows, int distinct, int width) {
+    for (int r = distinct; r < rows; r++) memcpy(x + (size_t)r * width, x + (size_t)(r % distinct) * width, width * sizeof(float));
+}
+
+/* rows trajectories of H transitions: q_hist [rows][L][n], u_hist [rows][L][2], u_future
+ * [rows][H][2], noise [H][rows][n] (the source draw of each transition) -> out [rows][H][n].
+ * Row r repeats the history and commands of row r % distinct (the K samples of B histories): the
+ * window's projections and the first transition's condition are computed on the distinct rows.
+ * Returns 0, -1 for sizes it does not support, -2 when out of memory. */
+int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const float *q_hist, const float *u_hist,
+                 const float *u_future, const float *noise, float *out) {
+    const int n = net->n, L = net->L, gp = pad8(net->gh), g3 = 3 * gp, hp = pad8(net->hh), np = pad8(n);
+    if (n < 1 || n > 64 || L < 2 || net->cond_linears < 1 || net->cond_linears > MAXL || net->blocks > MAXL ||
+        net->steps < 1 || rows < 1 || horizon < 1 || distinct < 1 || rows % distinct)
+        return -1;
+    int widest = hp > g3 ? hp : g3;
+    for (int i = 0; i <= net->cond_linears; i++) widest = widest > pad8(net->cond_width[i]) ? widest : pad8(net->cond_width[i]);
+    const int win = net->stream ? 1 : L;
+    size_t sizes[] = {
+        (size_t)win * rows * g3, (size_t)win * rows * g3,  /* gi0, giT rings */
+        (size_t)rows * gp, (size_t)rows * g3, (size_t)rows * (n + 2 > widest ? n + 2 : widest),
+        (size_t)rows * n, (size_t)rows * n, (size_t)rows * n, (size_t)rows * 2,  /* q_t, q_prev, q_phys, u_now */
+        (size_t)rows * widest, (size_t)rows * widest,  /* MLP ping-pong */
+        (size_t)rows * hp, (size_t)rows * hp, (size_t)rows * hp, (size_t)rows * np, (size_t)rows * np,
+        (size_t)rows * np, (size_t)g3, (size_t)rows * gp};
+    enum { GI0, GIT, HST, GHB, XB, QT, QP, QPH, UN, MA, MB, CF, XH, TMP, Z, V, ZH, C0, HS0, NBUF };
+    float *buf[NBUF];
+    size_t total = 0;
+    for (int i = 0; i < NBUF; i++) total += (sizes[i] + 15) / 16 * 16;
+    float *mem = aligned_alloc(64, total * sizeof(float));
+    if (!mem) return -2;
+    memset(mem, 0, total * sizeof(float));
+    size_t off = 0;
+    for (int i = 0; i < NBUF; i++) { buf[i] = mem + off; off += (sizes[i] + 15) / 16 * 16; }
+
+    /* The zero-difference constant of the oldest sample's projection: W_d (0 - mu_d) / sigma_d. */
+    for (int k = 0; k < n; k++) buf[XB][k] = -net->d_mean[k] / net->d_std[k];
+    gemm(1, n, g3, buf[XB], n, net->gru_wd, 0, buf[C0], g3, 0);
+
+    /* The window's projections (ring slot p = window position p), then the GRU over it. */
+    for (int p = 0; p < L; p++) {
+        float *gi0 = buf[GI0] + (size_t)(net->stream ? 0 : p) * rows * g3;
+        float *giT = buf[GIT] + (size_t)(net->stream ? 0 : p) * rows * g3;
+        project_inputs(net, distinct, q_hist + p * n, L * n, u_hist + p * 2, L * 2, p ? q_hist + (p - 1) * n : 0, L * n,
+                       buf[XB], buf[C0], gi0, giT);
+        if (net->stream) gru_step(net, distinct, p ? giT : gi0, buf[HST], buf[GHB], p == 0);
+        replicate(gi0, rows, distinct, g3);
+        if (p) replicate(giT, rows, distinct, g3);
+    }
+    if (net->stream) replicate(buf[HST], rows, distinct, gp);
+    for (int i = 0; i < rows; i++) {
+        memcpy(buf[QT] + i * n, q_hist + ((size_t)i * L + L - 1) * n, n * sizeof(float));
+        memcpy(buf[QP] + i * n, q_hist + ((size_t)i * L + L - 2) * n, n * sizeof(float));
+    }
+    int head = 0; /* ring slot of the oldest sample */
+    double mark = net->part_seconds ? clock_now() : 0.0;
+    lap(net, P_HISTORY, &mark);
+    const float h = 1.0f / net->steps;
+    for (int j = 0; j < horizon; j++) {
+        for (int i = 0; i < rows; i++) memcpy(buf[UN] + 2 * i, u_future + ((size_t)i * horizon + j) * 2, 2 * sizeof(float));
+        /* History code (the first transition's on the distinct rows: its condition is shared). */
+        const int m = j ? rows : distinct;
+        float *hist = buf[HST];
+        if (!net->stream) {
+            for (int p = 0; p < L; p++) {
+                int slot = (head + p) % L;
+                gru_step(net, m, (p ? buf[GIT] : buf[GI0]) + (size_t)slot * rows * g3, hist, buf[GHB], p == 0);
+            }
+        }
+        lap(net, P_HISTORY, &mark);
+        /* Condition c_t = MLP([history, u_t normalized, (q_phys - q_t - mu_d) / sigma_d]). */
+        const int c0 = net->cond_width[0], l0 = pad8(c0);
+        float *a = buf[MA], *b = buf[MB];
+        if (net->use_physics) chain_next(m, n, net->substeps, net->dt, net->phys, buf[QT], buf[QP], buf[UN], buf[QPH]);
+        lap(net, P_PHYSICS, &mark);
+        for (int i = 0; i < m; i++) {
+            float *row = a + i * l0;
+            memcpy(row, hist + i * gp, net->gh * sizeof(float));
+            for (int k = 0; k < 2; k++) row[net->gh + k] = (buf[UN][2 * i + k] - net->u_mean[k]) / net->u_std[k];
+            if (net->use_physics)
+                for (int k = 0; k < n; k++)
+                    row[net->gh + 2 + k] = (buf[QPH][i * n + k] - buf[QT][i * n + k] - net->d_mean[k]) / net->d_std[k];
+        }
+        int width = c0;
+        for (int l = 0; l < net->cond_linears; l++) {
+            const int next = net->cond_width[l + 1];
+            gemm(m, width, pad8(next), a, pad8(width), net->cond_w[l], net->cond_b[l], b, pad8(next), 0);
+            if (l + 1 < net->cond_linears) silu_inplace(m * pad8(next), b);
+            float *swap = a; a = b; b = swap;
+            width = next;
+        }
+        gemm(m, width, hp, a, pad8(width), net->c_in, 0, buf[CF], hp, 0);
+        replicate(buf[CF], rows, m, hp);
+        lap(net, P_CONDITION, &mark);
+        /* ODE from the source draw. */
+        float *z = buf[Z];
+        for (int i = 0; i < rows; i++) memcpy(z + i * np, noise + ((size_t)j * rows + i) * n, n * sizeof(float));
+        for (int s = 0; s < net->steps; s++) {
+            velocity(net, rows, z, np, net->times + (size_t)s * hp, buf[CF], buf[XH], buf[TMP], buf[V]);
+            if (net->midpoint) {
+                for (int i = 0; i < rows * np; i += VW) st(buf[ZH] + i, ld(z + i) + splat(0.5f * h) * ld(buf[V] + i));
+                velocity(net, rows, buf[ZH], np, net->times + (size_t)(net->steps + s) * hp, buf[CF], buf[XH], buf[TMP],
+                         buf[V]);
+            }
+            for (int i = 0; i < rows * np; i += VW) st(z + i, ld(z + i) + splat(h) * ld(buf[V] + i));
+        }
+        lap(net, P_ODE, &mark);
+        /* q_{t+1} = Pi(q_t + mu_d + sigma_d z); the window moves on. */
+        float *q_next = buf[QPH];
+        for (int i = 0; i < rows; i++)
+            for (int k = 0; k < n; k++) {
+                float q = buf[QT][i * n + k] + (net->d_mean[k] + net->d_std[k] * z[i * np + k]);
+                q = q < net->upper[k] ? q : net->upper[k];
+                q = q > net->lower[k] ? q : net->lower[k];
+                q_next[i * n + k] = q;
+                out[((size_t)i * horizon + j) * n + k] = q;
+            }
+        if (j + 1 < horizon) {
+            float *gi0 = buf[GI0] + (size_t)(net->stream ? 0 : head) * rows * g3;
+            float *giT = buf[GIT] + (size_t)(net->stream ? 0 : head) * rows * g3;
+            project_inputs(net, rows, q_next, n, buf[UN], 2, buf[QT], n, buf[XB], buf[C0], gi0, giT);
+            if (net->stream) gru_step(net, rows, giT, buf[HST], buf[GHB], 0);
+            lap(net, P_HISTORY, &mark);
+            head = (head + 1) % L;
+            float *swap = buf[QP]; buf[QP] = buf[QT]; buf[QT] = swap;
+            memcpy(buf[QT], q_next, (size_t)rows * n * sizeof(float));
+        }
+        lap(net, P_REST, &mark);
+    }
+    free(mem);
+    return 0;
+}

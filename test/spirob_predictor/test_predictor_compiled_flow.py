@@ -1,0 +1,141 @@
+"""The compiled Flow rollout (models/flow_rollout.c) against the torch rollout it replaces at
+inference: the same source draws from the same generator give the same ensemble, for every
+encoder, solver and conditioning the C code has a branch for, and the forecaster takes it by
+default and rebuilds it when the weights change."""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+import torch
+
+from spirob_description import default_robot
+from spirob_predictor.config import ExperimentConfig, SamplingConfig
+from spirob_predictor.data.normalizer import Normalizer
+from spirob_predictor.forecaster import GenerativeForecaster, recursive_rollout, sample_rollout
+from spirob_predictor.models import compiled_flow
+from spirob_predictor.models.transition import TransitionModel
+from spirob_predictor.physics.reference import PhysicsReference
+
+ROOT = Path(__file__).resolve().parents[2]
+ROBOT = default_robot()
+DT = 1 / 60
+
+
+def _model(seed: int = 0, **changes) -> TransitionModel:
+    """A small Flow model with widths that are not multiples of the kernel's 8-float vectors."""
+    cfg = dataclasses.replace(ExperimentConfig.load(ROOT / "config" / "train" / "flow_tiny.yaml").model,
+                              gru_hidden=13, cond_hidden=37, cond_dim=19, head_hidden=29, head_layers=3, **changes)
+    torch.manual_seed(seed)
+    norm = Normalizer(ROBOT.n_joints)
+    norm.delta_mean.normal_(0, 1e-4)
+    norm.delta_std.uniform_(1e-3, 4e-3)
+    norm.q_mean.normal_(0, 0.1)
+    norm.q_std.fill_(0.3)
+    norm.u_mean.fill_(3.0)
+    norm.u_std.fill_(2.0)
+    model = TransitionModel(cfg, norm, torch.as_tensor(ROBOT.lower), torch.as_tensor(ROBOT.upper)).eval()
+    with torch.no_grad():  # LayerNorm affine parameters away from their 1 / 0 initialisation
+        for module in model.head.modules():
+            if isinstance(module, torch.nn.LayerNorm):
+                module.weight.uniform_(0.5, 1.5)
+                module.bias.normal_(0, 0.2)
+    return model
+
+
+def _inputs(batch: int, length: int, horizon: int, seed: int = 1):
+    gen = torch.Generator().manual_seed(seed)
+    q = torch.cumsum(torch.randn(batch, length, ROBOT.n_joints, generator=gen) * 3e-3, 1)
+    q[:, :, :3] += 0.3  # some joints at the limit: the projection's branch
+    q = torch.minimum(torch.maximum(q, torch.as_tensor(ROBOT.lower).float()), torch.as_tensor(ROBOT.upper).float())
+    u = torch.rand(batch, length, 2, generator=gen) * 8
+    u_future = torch.rand(batch, horizon, 2, generator=gen) * 8
+    return q, u, u_future
+
+
+@pytest.mark.parametrize("encoder, use_physics, solver, steps, truncate", [
+    ("window", True, "euler", 2, False),
+    ("window", True, "midpoint", 3, True),
+    ("stream", True, "euler", 1, False),
+    ("window", False, "euler", 4, False),
+])
+def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver, steps, truncate):
+    model = _model(history_encoder=encoder, use_physics=use_physics)
+    physics = PhysicsReference(ROBOT, substeps=2)
+    q, u, u_future = _inputs(2, 6, 12)
+    assert compiled_flow.supports(model) is None
+    runner = compiled_flow.compiled_rollout(model)
+    assert runner is not None, compiled_flow.native.library_error()
+    with torch.inference_mode():
+        expected = recursive_rollout(model, physics, DT, q, u, u_future, 5, torch.Generator().manual_seed(7), steps,
+                                     solver, truncate)
+    got = runner.rollout(physics, DT, q, u, u_future, 5, torch.Generator().manual_seed(7), steps, solver, truncate)
+    assert got.shape == expected.shape == (5, 2, 12, ROBOT.n_joints)
+    assert (expected - q[None, :, -1:]).abs().max() > 1e-2  # the ensemble moved
+    assert torch.allclose(got, expected, rtol=0, atol=2e-5), (got - expected).abs().max()
+    # Another generator seed gives another ensemble (the draws are the generator's).
+    other = runner.rollout(physics, DT, q, u, u_future, 5, torch.Generator().manual_seed(8), steps, solver, truncate)
+    assert (other - got).abs().max() > 1e-3
+
+
+def test_the_forecaster_samples_compiled_and_follows_weight_changes():
+    model = _model()
+    physics = PhysicsReference(ROBOT, substeps=1)
+    fc = GenerativeForecaster(model, physics, DT, 6, ROBOT, SamplingConfig(steps=2, solver="euler"))
+    q, u, u_future = _inputs(1, 6, 8)
+
+    def sample(compiled: bool) -> torch.Tensor:
+        fc.compiled = compiled
+        return fc.rollout(q[0], u[0], u_future[0], 4, torch.Generator().manual_seed(3))
+
+    fast, torch_path = sample(True), sample(False)
+    assert torch.allclose(fast, torch_path, rtol=0, atol=2e-5)
+    runner = compiled_flow.compiled_rollout(model)
+    assert compiled_flow.compiled_rollout(model) is runner  # built once per version of the weights
+    with torch.no_grad():
+        model.head.out.bias.add_(0.5)  # an in-place change, as an optimizer step makes
+    assert compiled_flow.compiled_rollout(model) is not runner
+    moved_fast, moved_torch = sample(True), sample(False)
+    assert (moved_fast - fast).abs().max() > 1e-4
+    assert torch.allclose(moved_fast, moved_torch, rtol=0, atol=2e-5)
+    # The physics kernel switched off (the bench's reference path) means the torch path throughout.
+    physics.fast = False
+    reference = sample_rollout(model, physics, DT, q, u, u_future, 4, torch.Generator().manual_seed(3), 2)[:, 0]
+    assert torch.allclose(reference, moved_torch, rtol=0, atol=1e-5)
+
+
+def test_models_the_compiled_rollout_does_not_run_fall_back_to_torch():
+    from spirob_predictor.models.heads.cvae import CVAEHead
+    cfg = dataclasses.replace(ExperimentConfig.load(ROOT / "config" / "train" / "cvae_tiny.yaml").model)
+    model = TransitionModel(cfg, Normalizer(ROBOT.n_joints), torch.as_tensor(ROBOT.lower), torch.as_tensor(ROBOT.upper))
+    assert isinstance(model.head, CVAEHead)
+    assert "not a Flow head" in compiled_flow.supports(model)
+    assert compiled_flow.compiled_rollout(model) is None
+    two_layers = _model(gru_layers=2)
+    assert "more than one layer" in compiled_flow.supports(two_layers)
+    physics = PhysicsReference(ROBOT, substeps=1)
+    q, u, u_future = _inputs(1, 6, 3)
+    with torch.inference_mode():
+        expected = recursive_rollout(two_layers, physics, DT, q, u, u_future, 2, torch.Generator().manual_seed(0), 2)
+    got = sample_rollout(two_layers, physics, DT, q, u, u_future, 2, torch.Generator().manual_seed(0), 2)
+    assert torch.equal(got, expected)
+
+
+def test_without_a_compiler_flow_models_sample_through_torch(monkeypatch, tmp_path):
+    from spirob_predictor import native
+    from spirob_predictor.physics import fast
+    monkeypatch.setattr(fast, "_kernel", None)
+    monkeypatch.setattr(native, "_library", None)
+    monkeypatch.setattr(native, "_error", None)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))  # nothing compiled there yet
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+    model = _model()
+    with pytest.warns(RuntimeWarning, match="kernels unavailable"):
+        assert compiled_flow.compiled_rollout(model) is None
+    physics = PhysicsReference(ROBOT, substeps=1)
+    q, u, u_future = _inputs(1, 6, 3)
+    with torch.inference_mode():
+        expected = recursive_rollout(model, physics, DT, q, u, u_future, 2, torch.Generator().manual_seed(0), 2)
+    assert torch.equal(sample_rollout(model, physics, DT, q, u, u_future, 2, torch.Generator().manual_seed(0), 2),
+                       expected)
