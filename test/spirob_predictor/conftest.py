@@ -55,3 +55,16 @@ def write_dataset(root: Path, counts: dict[str, int], seed: int = 0, steps: int 
 @pytest.fixture(scope="session")
 def synthetic_dataset(tmp_path_factory) -> Path:
     return write_dataset(tmp_path_factory.mktemp("predictor_data") / "synthetic", {"train": 4, "dev": 2, "test": 2})
+
+
+@pytest.fixture
+def no_compiler(monkeypatch, tmp_path):
+    """The compiled kernels as on a machine without a C compiler: nothing built yet, CC missing;
+    the first use warns once and every caller keeps its torch path."""
+    from spirob_predictor import native
+    from spirob_predictor.physics import fast
+    monkeypatch.setattr(fast, "_kernel", None)
+    monkeypatch.setattr(native, "_library", None)
+    monkeypatch.setattr(native, "_error", None)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))

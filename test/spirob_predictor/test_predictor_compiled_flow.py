@@ -74,6 +74,10 @@ def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver,
     assert got.shape == expected.shape == (5, 2, 12, ROBOT.n_joints)
     assert (expected - q[None, :, -1:]).abs().max() > 1e-2  # the ensemble moved
     assert torch.allclose(got, expected, rtol=0, atol=2e-5), (got - expected).abs().max()
+    # Split over threads, the samples are the same (each trajectory is independent).
+    threaded = runner.rollout(physics, DT, q, u, u_future, 5, torch.Generator().manual_seed(7), steps, solver, truncate,
+                              threads=2)
+    assert torch.equal(threaded, got)
     # Another generator seed gives another ensemble (the draws are the generator's).
     other = runner.rollout(physics, DT, q, u, u_future, 5, torch.Generator().manual_seed(8), steps, solver, truncate)
     assert (other - got).abs().max() > 1e-3
@@ -122,14 +126,7 @@ def test_models_the_compiled_rollout_does_not_run_fall_back_to_torch():
     assert torch.equal(got, expected)
 
 
-def test_without_a_compiler_flow_models_sample_through_torch(monkeypatch, tmp_path):
-    from spirob_predictor import native
-    from spirob_predictor.physics import fast
-    monkeypatch.setattr(fast, "_kernel", None)
-    monkeypatch.setattr(native, "_library", None)
-    monkeypatch.setattr(native, "_error", None)
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))  # nothing compiled there yet
-    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+def test_without_a_compiler_flow_models_sample_through_torch(no_compiler):
     model = _model()
     with pytest.warns(RuntimeWarning, match="kernels unavailable"):
         assert compiled_flow.compiled_rollout(model) is None

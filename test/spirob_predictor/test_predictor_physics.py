@@ -237,14 +237,8 @@ def test_compiled_chain_kernel_equals_the_torch_reference(substeps, armature, pa
                           rtol=0, atol=1e-12)
 
 
-def test_without_a_compiler_the_reference_warns_and_keeps_the_torch_path(monkeypatch, tmp_path):
-    from spirob_predictor import native
+def test_without_a_compiler_the_reference_warns_and_keeps_the_torch_path(no_compiler):
     from spirob_predictor.physics import fast
-    monkeypatch.setattr(fast, "_kernel", None)
-    monkeypatch.setattr(native, "_library", None)
-    monkeypatch.setattr(native, "_error", None)
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))  # nothing compiled there yet
-    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
     with pytest.warns(RuntimeWarning, match="kernels unavailable"):
         assert fast.chain_kernel() is None
     physics = PhysicsReference(ROBOT)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import ctypes
 import weakref
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import torch
@@ -178,9 +179,13 @@ class CompiledFlowRollout:
 
     def rollout(self, physics: PhysicsReference, dt: float, q_hist: torch.Tensor, u_hist: torch.Tensor,
                 u_future: torch.Tensor, n_samples: int, generator: torch.Generator | None = None, steps: int = 40,
-                solver: str = "euler", truncate: bool = False, parts: np.ndarray | None = None) -> torch.Tensor:
+                solver: str = "euler", truncate: bool = False, parts: np.ndarray | None = None,
+                threads: int | None = None) -> torch.Tensor:
         """q_hist [B, L, n], u_hist [B, L, 2], u_future [B, H, 2] -> [K, B, H, n], as recursive_rollout.
-        ``parts``: float64 [5], seconds of each of PARTS added to it (the speed bench's breakdown)."""
+        ``parts``: float64 [5], seconds of each of PARTS added to it (the speed bench's breakdown;
+        one thread). ``threads`` (default: torch's intra-op thread count): the K samples are split
+        into that many blocks, each one C call on its own thread (ctypes releases the GIL); the
+        trajectories are independent, so the result does not depend on it."""
         self._set_sampler(steps, solver)
         k, (b, length, n), horizon = n_samples, q_hist.shape, u_future.shape[1]
         rows = k * b  # row r = sample r // B of history r % B, as recursive_rollout
@@ -198,11 +203,31 @@ class CompiledFlowRollout:
         if parts is not None and (parts.dtype != np.float64 or parts.shape != (len(PARTS),)):
             raise ValueError(f"parts must be float64 [{len(PARTS)}]")
         net.part_seconds = None if parts is None else parts.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        rc = self._fn(ctypes.byref(net), rows, b, horizon, qh.data_ptr(), uh.data_ptr(), uf.data_ptr(), noise.data_ptr(),
-                      out.data_ptr())
-        if rc != 0:
-            raise RuntimeError(f"flow_rollout failed ({'unsupported sizes' if rc == -1 else 'out of memory'})")
+        threads = 1 if parts is not None else max(1, min(k, torch.get_num_threads() if threads is None else threads))
+        bounds = [round(i * k / threads) * b for i in range(threads + 1)]  # sample blocks, whole histories each
+
+        def run(lo: int, hi: int) -> int:
+            block = noise[:, lo:hi].contiguous() if threads > 1 else noise
+            return self._fn(ctypes.byref(net), hi - lo, b, horizon, qh[lo].data_ptr(), uh[lo].data_ptr(),
+                            uf[lo].data_ptr(), block.data_ptr(), out[lo].data_ptr())
+
+        if threads == 1:
+            codes = [run(0, rows)]
+        else:
+            codes = list(_pool(threads).map(run, bounds[:-1], bounds[1:]))
+        for rc in codes:
+            if rc != 0:
+                raise RuntimeError(f"flow_rollout failed ({'unsupported sizes' if rc == -1 else 'out of memory'})")
         return out.reshape(k, b, horizon, n)
+
+
+_pools: dict[int, ThreadPoolExecutor] = {}
+
+
+def _pool(threads: int) -> ThreadPoolExecutor:
+    if threads not in _pools:
+        _pools[threads] = ThreadPoolExecutor(threads, thread_name_prefix="flow_rollout")
+    return _pools[threads]
 
 
 
