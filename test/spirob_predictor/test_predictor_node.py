@@ -248,3 +248,11 @@ def test_missing_or_corrupt_checkpoint_is_a_clear_error_and_exit_code_2(tmp_path
 def test_bad_parameters_are_a_clear_error(tiny_checkpoint, params, message):
     code, output = run_node("predictor_node", {"checkpoint": str(tiny_checkpoint), **params}, timeout_s=30.0)
     assert code == 2 and message in output and "Traceback" not in output
+
+
+def test_diagnostics_say_when_sampling_is_slower_than_the_period():
+    from spirob_predictor.runtime.nodes.predictor_node import slower_than_period
+    assert slower_than_period([0.5, 0.5], 0.25) is None  # too few ensembles to say
+    assert slower_than_period([0.1, 0.2, 0.2], 0.25) is None
+    message = slower_than_period([0.3, 0.4, 0.5, 0.1], 0.25)
+    assert message == "sampling takes 0.35 s, longer than the period 0.25 s: one ensemble every 0.35 s"

@@ -111,6 +111,14 @@ def resolve_checkpoint(value: str) -> str:
                           f"(shipped: {', '.join(shipped) or 'none'})")
 
 
+def slower_than_period(compute_s, period_s: float) -> str | None:
+    """What diagnostics say when sampling (median of the recent ensembles, at least 3) takes
+    longer than the period, so ensembles come slower than asked; else None."""
+    if len(compute_s) < 3 or (took := float(np.median(compute_s))) <= period_s:
+        return None
+    return f"sampling takes {took:.2f} s, longer than the period {period_s:g} s: one ensemble every {took:.2f} s"
+
+
 def to_marker_array(specs: list[MarkerSpec], stamp_s: float, frame_id: str) -> MarkerArray:
     """MarkerSpecs -> MarkerArray, led by a DELETEALL so markers of older ensembles vanish."""
     header = {"stamp": seconds_to_stamp(stamp_s), "frame_id": frame_id}
@@ -155,7 +163,7 @@ class PredictorNodeConfig:
                           when=LIVE)
     seed: int = param(0, "seed of the sampling noise (same inputs and seed -> same ensembles); reset at configure",
                       when=CONFIGURE)
-    threads: int = param(1, "torch intra-op threads for sampling (1 is fastest on a shared 2-core machine)",
+    threads: int = param(1, "sampling threads (torch intra-op; the compiled rollout splits the K samples over them)",
                          range=(1, 256), when=CONFIGURE)
     marker_times_s: list = param([1.0, 2.5, 5.0], "horizon times of the mean bodies and tip regions (s)", when=LIVE)
     marker_paths: int = param(16, "sampled tip paths drawn in RViz", range=(0, 1024), when=LIVE)
@@ -438,6 +446,8 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
             level, message = DiagnosticStatus.WARN, f"predicting; clock offset between publishers: {status.clock}"
         elif status.rejected or status.resets:
             level, message = DiagnosticStatus.WARN, f"predicting; {sum(status.rejected.values())} input(s) rejected"
+        elif (slow := slower_than_period(self.compute_s, self.config.period)) is not None:
+            level, message = DiagnosticStatus.WARN, f"predicting; {slow}"
         else:
             level, message = DiagnosticStatus.OK, "predicting"
         self.diag_pub.publish(diagnostic_array(self, "prediction", level, message, values))
