@@ -1,0 +1,85 @@
+"""predictor_node's `checkpoint` parameter takes a file or the name of a checkpoint shipped in
+the package (spirob_predictor/data/<name>.pt); '' is the friction_variation default:
+
+- a shipped name (flow_online_actuation_disturbance) configures that checkpoint, sampling
+  with its own `config["sampling"]` (diagnostics: checkpoint, sampling_steps/solver);
+- neither a file nor a shipped name: configure FAILS, and the reason (log and diagnostics)
+  names the shipped checkpoints; with autostart it is a clear message and exit code 2;
+- the resolution itself (runtime.nodes.predictor_node.resolve_checkpoint): '', names with and
+  without .pt, files, unknown values.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from ros_helpers import NodeProcess, TestNode, run_node
+
+from spirob_predictor.checkpoint import CheckpointError, read_checkpoint
+from spirob_predictor.runtime.nodes.predictor_node import (SHIPPED_CHECKPOINT, resolve_checkpoint,
+                                                           shipped_checkpoint, shipped_checkpoints)
+
+NODE = "/spirob/predictor_node"
+PARAMS = {"K": 4, "horizon_s": 0.5, "period": 0.2, "diagnostics_period_s": 0.2, "threads": 1, "autostart": False}
+ONLINE = ("flow_online_friction_variation", "flow_online_actuation_disturbance")
+
+
+def predictor_status(diagnostics: list) -> DiagnosticStatus | None:
+    for msg in reversed(diagnostics):
+        for s in msg.status:
+            if s.name.startswith("predictor_node"):
+                return s
+    return None
+
+
+def test_both_online_checkpoints_are_shipped_and_resolve_by_name(tmp_path):
+    shipped = shipped_checkpoints()
+    assert set(ONLINE) <= set(shipped), shipped
+    assert resolve_checkpoint("") == shipped_checkpoint() == shipped[SHIPPED_CHECKPOINT.removesuffix(".pt")]
+    for name in ONLINE:
+        assert resolve_checkpoint(name) == resolve_checkpoint(f"{name}.pt") == shipped[name]
+        assert Path(shipped[name]).name == f"{name}.pt"
+    own = tmp_path / "flow_online_actuation_disturbance"  # a file wins over a shipped name
+    own.write_bytes(b"x")
+    assert resolve_checkpoint(str(own)) == str(own)
+    with pytest.raises(CheckpointError) as err:
+        resolve_checkpoint("flow_online_nowhere")
+    assert "flow_online_nowhere" in str(err.value) and all(name in str(err.value) for name in ONLINE)
+
+
+def test_a_shipped_name_configures_that_checkpoint_and_an_unknown_one_fails_naming_them():
+    with TestNode("shipped_checkpoint_test") as test, \
+            NodeProcess("predictor_node", {**PARAMS, "checkpoint": "flow_online_nowhere"}) as node:
+        diagnostics = test.collect(DiagnosticArray, "/diagnostics", 100)
+        assert not test.lifecycle(NODE, "configure", node)  # FAILURE: neither a file nor a shipped name
+        assert test.lifecycle_state(NODE, node) == "unconfigured"
+        test.spin_until(lambda: (s := predictor_status(diagnostics)) is not None and "configure failed" in s.message,
+                        10.0, "the configure failure in diagnostics", node)
+        message = predictor_status(diagnostics).message
+        assert "flow_online_nowhere" in message and all(name in message for name in ONLINE), message
+        assert all(name in node.output() for name in ONLINE)  # and in the log
+
+        [ok] = test.set_parameters(NODE, {"checkpoint": "flow_online_actuation_disturbance"}, node)
+        assert ok.successful, ok.reason
+        assert test.lifecycle(NODE, "configure", node)
+        assert test.lifecycle_state(NODE, node) == "inactive"
+        path = shipped_checkpoints()["flow_online_actuation_disturbance"]
+        sampling = read_checkpoint(path)["config"]["sampling"]
+
+        def loaded() -> dict:
+            s = predictor_status(diagnostics)
+            values = {} if s is None else {kv.key: kv.value for kv in s.values}
+            return values if values.get("checkpoint") == path else {}
+
+        test.spin_until(lambda: bool(loaded()), 10.0, "the shipped actuation_disturbance checkpoint in diagnostics",
+                        node)
+        values = loaded()
+        assert int(values["sampling_steps"]) == sampling["steps"] and values["sampling_solver"] == sampling["solver"]
+        assert node.stop() == 0, node.output()
+
+
+def test_with_autostart_an_unknown_name_is_a_clear_error_and_exit_code_2():
+    code, output = run_node("predictor_node", {"checkpoint": "flow_online_nowhere"}, timeout_s=30.0)
+    assert code == 2 and "Traceback" not in output
+    assert "flow_online_nowhere" in output and all(name in output for name in ONLINE), output
