@@ -8,6 +8,13 @@ which differences are larger than that draw.
 
 Seed 0 is results/<model>_<scenario>/ (make reproduce), seeds 1 and 2 are
 results/seeds/<model>_s<seed>_<scenario>/. Writes results/seeds/summary.{md,json}.
+
+    .venv/bin/python results/seeds/seed_summary.py --heldout-online
+
+The online Flow (config/train/flow_online.yaml) over training seeds 0, 1, 2 on the held-out
+test splits (results/heldout_seeds_flow_online/run.sh): its dev score (the selection metric)
+and the held-out metrics at Euler 2 (its default) and 40; writes
+results/heldout_seeds_flow_online/{table.md,summary.json}.
 """
 from __future__ import annotations
 
@@ -25,6 +32,75 @@ METRICS = (("5s", "es_mm", "5-s ES (mm)", 2), ("5s", "es_to_floor", "5-s ES / fl
            ("5s", "s90_pct", "5-s S90 (%)", 1), ("one_step", "es_mm", "one-step ES (mm)", 3))
 
 
+#: The online Flow over training seeds on the held-out splits (results/heldout_seeds_flow_online/run.sh).
+HELDOUT_ONLINE, ONLINE_SEEDS, ONLINE_STEPS = "heldout_seeds_flow_online", (0, 1, 2), (2, 40)
+#: config/train/<name>.yaml run by that script (CONFIG=<name>): the shipped online Flow, then trials.
+ONLINE_CONFIGS = ("flow_online", "flow_online_long")
+
+
+def cell(values: np.ndarray, digits: int) -> str:
+    """mean +/- sd (per-seed values)."""
+    spread = f" +/- {values.std(ddof=1):.{digits}f}" if len(values) > 1 else ""
+    return f"{values.mean():.{digits}f}{spread} ({', '.join(f'{v:.{digits}f}' for v in values)})"
+
+
+def stats(values: np.ndarray) -> dict:
+    return {"values": values.tolist(), "mean": float(values.mean()),
+            "std": float(values.std(ddof=1)) if len(values) > 1 else None}
+
+
+def heldout_online(results: Path) -> int:
+    """results/heldout_seeds_flow_online/{table.md,summary.json} from its per-seed folders."""
+    folder = results / HELDOUT_ONLINE
+    summary: dict = {}
+    lines = ["# The online Flow over three training seeds on the held-out test splits", "",
+             "Written by `results/seeds/seed_summary.py --heldout-online` (commands: "
+             "`results/heldout_seeds_flow_online/run.sh`). `config/train/<config>.yaml` (flow_online: the "
+             "shipped online Flow; flow_online_long: its stage-2 trial with rollout windows up to 64 "
+             "transitions) trained with `--seed` 0, 1, 2 (n: those run) on `bags/<scenario>` (train/dev from "
+             "generator seed 0), each selected on dev "
+             "by the trainer (dev ES: its selection score, 5 s, 4 starts x 32 samples at Euler 2); scored on "
+             "`bags/heldout_<scenario>/test` (generator seed 7919, 32 executions) with spirob-evaluate, "
+             "K = 64, mean initial 0.5-s history, 300 transitions, evaluation seed 0, Euler 2 (the "
+             "checkpoint's default sampling, what predictor_node runs) and Euler 40. Each cell: mean +/- sd "
+             "over the seeds (n), then the per-seed values (seeds 0, 1, 2 or those run). Floor: the split's leave-one-out "
+             "floor (`floor_es_mm` of metrics.json), the same for every seed.", ""]
+    header = ("| scenario | config | Euler steps | n | dev ES (mm) | 5-s ES (mm) | floor (mm) | ES / floor | 5-s D | "
+              "5-s S90 (%) | 5-s Shape (mm) | one-step ES (mm) |")
+    lines += [header, "|---|---|---:|---:|" + "---:|" * 8]
+    for scenario, config, steps in ((sc, c, n) for sc in SCENARIOS for c in ONLINE_CONFIGS for n in ONLINE_STEPS):
+        runs = {s: folder / f"{config}_s{s}_{scenario}_euler{steps}" for s in ONLINE_SEEDS}
+        runs = {s: f for s, f in runs.items() if (f / "metrics.json").is_file()}
+        if not runs:
+            continue
+        metrics = {s: json.loads((f / "metrics.json").read_text()) for s, f in runs.items()}
+        train = {s: json.loads((folder / f"{config}_s{s}_{scenario}_train.json").read_text())
+                 for s in runs if (folder / f"{config}_s{s}_{scenario}_train.json").is_file()}
+        seeds = sorted(runs)
+        get = lambda h, k: np.array([float(metrics[s]["mean"][h].get(k) or np.nan) for s in seeds])  # noqa: E731
+        entry = {"config": f"config/train/{config}.yaml", "seeds": seeds, "steps": steps,
+                 "test_split": metrics[seeds[0]].get("test_split"),
+                 "dev_es_mm": stats(np.array([train[s]["dev_es_mm"] for s in seeds if s in train])),
+                 "training_min": [train[s].get("minutes") for s in seeds if s in train]}
+        for horizon, key in (("5s", "es_mm"), ("5s", "floor_es_mm"), ("5s", "es_to_floor"),
+                             ("5s", "spread_ratio"), ("5s", "s90_pct"), ("5s", "shape_mm"), ("one_step", "es_mm")):
+            entry[f"{horizon}.{key}"] = stats(get(horizon, key))
+        summary[f"{config}_{scenario}_euler{steps}"] = entry
+        dev = np.array(entry["dev_es_mm"]["values"])
+        floor = get("5s", "floor_es_mm")
+        lines.append(f"| {scenario} | {config} | {steps} | {len(seeds)} | {cell(dev, 2) if len(dev) else ''} | "
+                     f"{cell(get('5s', 'es_mm'), 2)} | {floor.mean():.2f} | {cell(get('5s', 'es_to_floor'), 2)} | "
+                     f"{cell(get('5s', 'spread_ratio'), 2)} | {cell(get('5s', 's90_pct'), 1)} | "
+                     f"{cell(get('5s', 'shape_mm'), 2)} | {cell(get('one_step', 'es_mm'), 3)} |")
+    if not summary:
+        print(f"seed_summary: no results under {folder}", file=sys.stderr)
+        return 2
+    (folder / "summary.json").write_text(json.dumps(summary, indent=2))
+    (folder / "table.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
 def seed_folders(results: Path, model: str, scenario: str) -> dict[int, Path]:
     folders = {0: results / f"{model}_{scenario}"}
     folders.update({s: results / "seeds" / f"{model}_s{s}_{scenario}" for s in (1, 2)})
@@ -34,7 +110,11 @@ def seed_folders(results: Path, model: str, scenario: str) -> dict[int, Path]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--results", type=Path, default=Path("results"))
+    parser.add_argument("--heldout-online", action="store_true",
+                        help="the online Flow's seeds on the held-out splits (results/heldout_seeds_flow_online/)")
     args = parser.parse_args(argv)
+    if args.heldout_online:
+        return heldout_online(args.results)
     summary: dict = {}
     lines = ["# Flow, its ablations and the CVAE over three training seeds", "",
              "Written by `results/seeds/seed_summary.py` (commands: `results/seeds/run_seeds.sh`). Each cell: "
