@@ -157,3 +157,31 @@ def test_stamps_include_the_wait_before_the_first_tick():
     fixed = SimNodeConfig(start_time_s=5000.0).pacer(dt, created_wall_s=100.0)  # explicit stamps: as given
     fixed.due(100.8)
     assert not fixed.stamps_follow_wall and fixed.stamp(5000.0, 0.1) == 5000.1
+
+
+@pytest.mark.parametrize("slowdown", [0.5, 2.5, 8.0])
+def test_a_starved_sim_publishes_stamps_near_the_wall_clock(slowdown):
+    """Each step takes `slowdown` x its interval of wall time (above 1: a starved process, 13 ms a
+    step seen under load against 1.7 ms idle). The steps are asked for one at a time, so what is
+    published is never stamped more than the catch-up limit and one step behind its wall time
+    (asked for per tick, a 30-step tick of 8x steps ends 4.5 s behind)."""
+    dt = 1 / 60
+    pacer = SimNodeConfig().pacer(dt)
+    wall, sim_t, lags = [1000.0], [0.0], []
+
+    def step():
+        wall[0] += slowdown * dt
+        sim_t[0] += dt
+        lags.append(wall[0] - pacer.stamp(1000.0, sim_t[0]))
+
+    pacer.due(wall[0])
+    while wall[0] < 1030.0:
+        assert pacer.run_tick(lambda: wall[0], step) <= pacer.max_steps_per_tick
+        wall[0] += 1e-3  # the executor's turn-around between ticks
+    assert pacer.steps * dt == pytest.approx(sim_t[0])
+    assert max(lags[-200:]) <= 0.5 + slowdown * dt + 2e-3
+    if slowdown > 1:
+        assert pacer.dropped > 0  # skipped, not lagging
+        assert pacer.skipped_s + sim_t[0] == pytest.approx(wall[0] - 1000.0, abs=0.5 + slowdown * dt)
+    else:
+        assert pacer.dropped == 0 and max(lags) <= slowdown * dt + 2e-3  # keeps real time, no lag

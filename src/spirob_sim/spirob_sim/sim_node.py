@@ -156,20 +156,22 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ stepping
     def on_tick(self) -> None:
-        for _ in range(self.pacer.due(time.monotonic())):
-            t_s = self.sim.time
-            started = time.perf_counter()
-            try:
-                state = self.sim.step(self.hold.at(t_s).tensions_n)
-            except FloatingPointError as err:
-                self.counts["diverged"] += 1
-                self.last_rejection = f"{err}; restarted from the initial configuration"
-                self.get_logger().error(self.last_rejection)
-                state = self.restart()
-                self.start_time_s += t_s + self.sim.dt  # stamps keep increasing across the restart
-            self.step_ms.append((time.perf_counter() - started) * 1e3)
-            self.counts["steps"] += 1
-            self.publish_state(state)
+        self.pacer.run_tick(time.monotonic, self.step_once)
+
+    def step_once(self) -> None:
+        t_s = self.sim.time
+        started = time.perf_counter()
+        try:
+            state = self.sim.step(self.hold.at(t_s).tensions_n)
+        except FloatingPointError as err:
+            self.counts["diverged"] += 1
+            self.last_rejection = f"{err}; restarted from the initial configuration"
+            self.get_logger().error(self.last_rejection)
+            state = self.restart()
+            self.start_time_s += t_s + self.sim.dt  # stamps keep increasing across the restart
+        self.step_ms.append((time.perf_counter() - started) * 1e3)
+        self.counts["steps"] += 1
+        self.publish_state(state)
 
     def publish_state(self, state: SimState) -> None:
         stamp = self.pacer.stamp(self.start_time_s, state.t_s)  # + skipped time: never behind the wall clock

@@ -14,13 +14,17 @@ simulator steps are due so that simulated time follows the wall clock.
   keep following the wall clock like every other publisher's, instead of falling further
   behind with each stall (the stall this prevents: sim stamps 1.2-1.5 s behind the wall clock,
   commands on it). The skip shows as a jump in the stamps (a gap the predictor resets on) and
-  in the diagnostics. Where the simulated time is itself the time base (``/clock``,
+  in the diagnostics. The node asks for its steps one at a time (``run_tick``), so the skip is
+  decided against the wall clock of each step: where every step takes longer than its interval
+  (a starved process) the steps of one long tick would otherwise be stamped ever further behind
+  the wall by the time they are published (0.9-4.3 s seen under load). Where the simulated time is itself the time base (``/clock``,
   ``stamps_follow_wall`` False), stamps are the time reached and diagnostics say how far it is
   behind. With r = 0 every tick runs ``max_steps_per_tick`` steps (as fast as possible).
 """
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -167,25 +171,40 @@ class StepPacer:
                  else "/clock and stamps are the time reached, behind real time")
         return f"behind real time: {new * self.dt_s:.3f} s of simulation skipped since the last report ({after})"
 
-    def due(self, wall_s: float) -> int:
-        """Steps to run now (and count as run). The first call starts the clock and runs none."""
+    def run_tick(self, clock: Callable[[], float], step: Callable[[], None]) -> int:
+        """One tick: ``step()`` while a step is due at ``clock()`` (each asked for alone, so a
+        slow step makes the next one skip rather than lag), at most ``max_steps_per_tick``;
+        returns the steps run."""
+        for ran in range(self.max_steps_per_tick):
+            if not self.due(clock(), limit=1):
+                return ran
+            step()
+        return self.max_steps_per_tick
+
+    def due(self, wall_s: float, limit: int | None = None) -> int:
+        """Steps to run now, at most ``limit`` (default the catch-up limit), counted as run; a
+        backlog beyond the catch-up limit is skipped first. The first call starts the clock and
+        runs none."""
+        limit = self.max_steps_per_tick if limit is None else min(int(limit), self.max_steps_per_tick)
         if self.real_time_factor == 0:
-            self.steps += self.max_steps_per_tick
-            return self.max_steps_per_tick
+            self.steps += limit
+            return limit
         if self._origin_wall_s is None:  # (also a pacer that took over another's counts)
             self._origin_wall_s, self._origin_steps, self._reported_dropped = float(wall_s), self.steps, self.dropped
             if self._created_wall_s is not None:
                 self.startup_s = max(float(wall_s) - self._created_wall_s, 0.0) * self.real_time_factor
             return 0
-        target = self._origin_steps + math.floor(
-            (wall_s - self._origin_wall_s) * self.real_time_factor / self.dt_s + 1e-9)
+        elapsed = (wall_s - self._origin_wall_s) * self.real_time_factor / self.dt_s + 1e-9  # in steps
+        target = self._origin_steps + math.floor(elapsed)
         n = max(target - self.steps, 0)
         if n > self.max_steps_per_tick:
             self.dropped += n - self.max_steps_per_tick
             n = self.max_steps_per_tick
-            # Re-anchor: from now on simulated time follows the wall clock from this point.
-            self._origin_wall_s = float(wall_s)
+            # Re-anchor: from now on simulated time follows the wall clock from the last whole step
+            # (keeping the fraction: re-anchored at every step, dropping it would lose time).
+            self._origin_wall_s = float(wall_s) - (elapsed - math.floor(elapsed)) * self.dt_s / self.real_time_factor
             self._origin_steps = self.steps + n
+        n = min(n, limit)
         self.steps += n
         return n
 
