@@ -152,7 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--profile", default="curl_chirp", help="command profile (one the checkpoint was trained on)")
     parser.add_argument("--K", type=int, default=64, help="samples per ensemble")
     parser.add_argument("--horizon", type=float, default=5.0, help="prediction horizon (s)")
-    parser.add_argument("--period", type=float, default=1.0, help="a new ensemble every this many s")
+    parser.add_argument("--period", type=float, default=0.25, help="a new ensemble every this many s")
     parser.add_argument("--seed", type=int, default=3, help="seed of the simulated robot's hidden friction")
     parser.add_argument("--domain-id", type=int, default=77, help="ROS_DOMAIN_ID of the demo's nodes")
     return parser

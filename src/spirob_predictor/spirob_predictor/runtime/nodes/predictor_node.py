@@ -159,8 +159,8 @@ class PredictorNodeConfig:
                                   range=(0.0, 0.5), when=CONFIGURE)
     steps: int = param(0, "ODE steps per transition; 0 = the checkpoint's sampling config", range=(0, 1000), when=LIVE)
     solver: str = param("", "ODE solver; '' = the checkpoint's", choices=("", *SOLVERS), when=LIVE)
-    period: float = param(1.0, "a new ensemble every this many seconds (steady clock)", range=(0.01, 3600.0),
-                          when=LIVE)
+    period: float = param(0.25, "a new ensemble every this many seconds (steady clock); where sampling takes "
+                          "longer, one as soon as the last is out (diagnostics say so)", range=(0.01, 3600.0), when=LIVE)
     seed: int = param(0, "seed of the sampling noise (same inputs and seed -> same ensembles); reset at configure",
                       when=CONFIGURE)
     threads: int = param(1, "sampling threads (torch intra-op; the compiled rollout splits the K samples over them)",
