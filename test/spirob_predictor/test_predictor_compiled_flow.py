@@ -54,13 +54,14 @@ def _inputs(batch: int, length: int, horizon: int, seed: int = 1):
     return q, u, u_future
 
 
-@pytest.mark.parametrize("encoder, use_physics, solver, steps, truncate", [
-    ("window", True, "euler", 2, False),
-    ("window", True, "midpoint", 3, True),
-    ("stream", True, "euler", 1, False),
-    ("window", False, "euler", 4, False),
+@pytest.mark.parametrize("encoder, use_physics, solver, steps, truncate, samples", [
+    ("window", True, "euler", 2, False, 5),
+    ("window", True, "euler", 2, False, 8),  # 2 x 8 rows x 23 joints: the source drawn in one call
+    ("window", True, "midpoint", 3, True, 5),
+    ("stream", True, "euler", 1, False, 5),
+    ("window", False, "euler", 4, False, 5),
 ])
-def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver, steps, truncate):
+def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver, steps, truncate, samples):
     model = _model(history_encoder=encoder, use_physics=use_physics)
     physics = PhysicsReference(ROBOT, substeps=2)
     q, u, u_future = _inputs(2, 6, 12)
@@ -68,18 +69,20 @@ def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver,
     runner = compiled_flow.compiled_rollout(model)
     assert runner is not None, compiled_flow.native.library_error()
     with torch.inference_mode():
-        expected = recursive_rollout(model, physics, DT, q, u, u_future, 5, torch.Generator().manual_seed(7), steps,
-                                     solver, truncate)
-    got = runner.rollout(physics, DT, q, u, u_future, 5, torch.Generator().manual_seed(7), steps, solver, truncate)
-    assert got.shape == expected.shape == (5, 2, 12, ROBOT.n_joints)
+        expected = recursive_rollout(model, physics, DT, q, u, u_future, samples, torch.Generator().manual_seed(7),
+                                     steps, solver, truncate)
+    got = runner.rollout(physics, DT, q, u, u_future, samples, torch.Generator().manual_seed(7), steps, solver,
+                         truncate)
+    assert got.shape == expected.shape == (samples, 2, 12, ROBOT.n_joints)
     assert (expected - q[None, :, -1:]).abs().max() > 1e-2  # the ensemble moved
     assert torch.allclose(got, expected, rtol=0, atol=2e-5), (got - expected).abs().max()
     # Split over threads, the samples are the same (each trajectory is independent).
-    threaded = runner.rollout(physics, DT, q, u, u_future, 5, torch.Generator().manual_seed(7), steps, solver, truncate,
-                              threads=2)
+    threaded = runner.rollout(physics, DT, q, u, u_future, samples, torch.Generator().manual_seed(7), steps, solver,
+                              truncate, threads=2)
     assert torch.equal(threaded, got)
     # Another generator seed gives another ensemble (the draws are the generator's).
-    other = runner.rollout(physics, DT, q, u, u_future, 5, torch.Generator().manual_seed(8), steps, solver, truncate)
+    other = runner.rollout(physics, DT, q, u, u_future, samples, torch.Generator().manual_seed(8), steps, solver,
+                           truncate)
     assert (other - got).abs().max() > 1e-3
 
 

@@ -192,9 +192,14 @@ class CompiledFlowRollout:
         qh = q_hist.detach().to(torch.float32).repeat(k, 1, 1).contiguous()
         uh = u_hist.detach().to(torch.float32).repeat(k, 1, 1).contiguous()
         uf = u_future.detach().to(torch.float32).repeat(k, 1, 1).contiguous()
-        noise = torch.empty(horizon, rows, n)
-        for j in range(horizon):  # the torch path's draws, in its order
-            noise[j] = source_noise((rows, n), generator, truncate, torch.float32)
+        if not truncate and rows * n % 16 == 0:
+            # One call: torch's CPU normal fills 16 values at a time, so for whole blocks of 16
+            # this is the same stream as one draw per transition (tested), without 300 calls.
+            noise = torch.randn(horizon, rows, n, generator=generator)
+        else:
+            noise = torch.empty(horizon, rows, n)
+            for j in range(horizon):  # the torch path's draws, in its order
+                noise[j] = source_noise((rows, n), generator, truncate, torch.float32)
         out = torch.empty(rows, horizon, n)
         consts = physics._kernel_constants()
         net = self._net
