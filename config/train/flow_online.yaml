@@ -1,9 +1,9 @@
 # The online Flow predictor: the paper's method (0.5-s history through a GRU, the fitted
 # physics reference as condition, conditional rectified flow, the same two training stages)
-# at a size whose 64 x 300 ensemble (5 s at 60 Hz) takes about 0.7 s on one thread of this
-# 2-core machine with the compiled physics kernel (README, "Sampling speed"), so that
-# predictor_node publishes a fresh ensemble every second (bench/bench_predictor_speed.py
-# --checkpoints <this checkpoint>). Only what differs from flow.yaml is here.
+# at a size whose 64 x 300 ensemble (5 s at 60 Hz) takes 0.45-0.57 s on one thread of this
+# 2-core machine through the compiled rollout (README, "Sampling speed";
+# bench/bench_predictor_speed.py --checkpoints <this checkpoint>). Only what differs from
+# flow.yaml is here.
 base: flow.yaml
 name: flow_online
 physics:
