@@ -139,3 +139,16 @@ def test_without_a_compiler_flow_models_sample_through_torch(no_compiler):
         expected = recursive_rollout(model, physics, DT, q, u, u_future, 2, torch.Generator().manual_seed(0), 2)
     assert torch.equal(sample_rollout(model, physics, DT, q, u, u_future, 2, torch.Generator().manual_seed(0), 2),
                        expected)
+
+
+def test_the_cache_follows_replaced_parameters_and_lets_models_go():
+    import gc
+    import weakref
+    model = _model()
+    runner = compiled_flow.compiled_rollout(model)
+    model.head.out.bias = torch.nn.Parameter(model.head.out.bias.detach() + 0.5)  # replaced, not modified
+    assert compiled_flow.compiled_rollout(model) is not runner
+    gone = weakref.ref(model)
+    del model, runner
+    gc.collect()
+    assert gone() is None  # the cache does not keep a model alive

@@ -236,23 +236,28 @@ def _pool(threads: int) -> ThreadPoolExecutor:
 
 
 
-_built: "weakref.WeakKeyDictionary[TransitionModel, tuple[tuple, CompiledFlowRollout]]" = weakref.WeakKeyDictionary()
+_built: "weakref.WeakKeyDictionary[TransitionModel, tuple[list[nn.Module], tuple, CompiledFlowRollout]]" = \
+    weakref.WeakKeyDictionary()
 
 
-def _version(model: TransitionModel) -> tuple:
-    """Changes whenever a parameter or buffer is replaced or modified in place (optimizer steps,
-    load_state_dict): torch counts in-place writes in ``_version``."""
-    return tuple((id(t), t._version) for t in (*model.parameters(), *model.buffers()))
+def _version(model: TransitionModel, submodules: list[nn.Module]) -> tuple:
+    """Changes whenever a parameter or buffer of the model is replaced (identity) or modified in
+    place (optimizer steps, load_state_dict: torch counts in-place writes in ``_version``). Read
+    from each module's own tables: 5x cheaper than ``model.parameters()`` per call. The cache
+    holds the submodules, never the model (its key, held weakly)."""
+    return tuple((id(t), t._version) for module in (model, *submodules)
+                 for table in (module._parameters, module._buffers) for t in table.values() if t is not None)
 
 
 def compiled_rollout(model: TransitionModel) -> CompiledFlowRollout | None:
     """The compiled rollout of ``model`` at its current weights (built once per version), or None
     where ``supports`` refuses the model or the library cannot be built."""
+    entry = _built.get(model)
+    if entry is not None and entry[1] == _version(model, entry[0]):
+        return entry[2]
     if supports(model) is not None or native.library() is None:
         return None
-    version = _version(model)
-    entry = _built.get(model)
-    if entry is None or entry[0] != version:
-        entry = (version, CompiledFlowRollout(model))
-        _built[model] = entry
-    return entry[1]
+    submodules = [m for m in model.modules() if m is not model]
+    entry = (submodules, _version(model, submodules), CompiledFlowRollout(model))
+    _built[model] = entry
+    return entry[2]
