@@ -128,6 +128,11 @@ def time_setting(fc: GenerativeForecaster, horizon: int, repeats: int, solver: s
     return timed(next_step, 5) * 1e3, timed(ensemble, repeats, warm_up=lambda: ensemble(5))
 
 
+def gru_part(fc: GenerativeForecaster) -> str:
+    """The history encoder's row label: what one transition runs of it."""
+    return f"history GRU ({'one streamed step' if fc.model.streams_history else f'window, L = {fc.history_length}'})"
+
+
 def transition_parts(fc: GenerativeForecaster, solver: str, steps: int, path: str) -> list[tuple[str, float]]:
     """Milliseconds of one transition for K = 64 rows by part (torch paths: each part alone, best
     of 20; compiled: the kernel's own clock over a 64 x 300 rollout, per transition)."""
@@ -139,8 +144,7 @@ def transition_parts(fc: GenerativeForecaster, solver: str, steps: int, path: st
         seconds = np.zeros(len(COMPILED_PARTS))
         runner.rollout(fc.physics, fc.dt, q_hist[None], u_hist[None], u_future[None], 64, None, steps, solver,
                        parts=seconds)
-        names = {"history GRU": f"history GRU ({'one streamed step' if fc.model.streams_history else f'window, L = {fc.history_length}'})",
-                 "head ODE steps": f"head, {solver} {steps}"}
+        names = {"history GRU": gru_part(fc), "head ODE steps": f"head, {solver} {steps}"}
         return [(names.get(name, name), 1e3 * sec / 300) for name, sec in zip(COMPILED_PARTS, seconds)
                 if fc.model.uses_physics or "physics" not in name]
     q_hist, u_hist, u_future = bench_inputs(fc, 1)
@@ -153,10 +157,9 @@ def transition_parts(fc: GenerativeForecaster, solver: str, steps: int, path: st
         history = state[-1]
         c = model.condition_encoder(history, qh[:, -1], u_now, q_phys, norm)
         if model.streams_history:
-            gru = ("history GRU (one streamed step)",
-                   lambda: model.history_encoder.step(state, qh[:, -1], qh[:, -2], u_now, norm))
+            gru = (gru_part(fc), lambda: model.history_encoder.step(state, qh[:, -1], qh[:, -2], u_now, norm))
         else:
-            gru = (f"history GRU (window, L = {fc.history_length})", lambda: model.history_encoder(qh, uh, norm))
+            gru = (gru_part(fc), lambda: model.history_encoder(qh, uh, norm))
         parts = [(f"physics reference ({'torch' if path == 'reference' else 'kernel'})",
                   lambda: fc.physics.next_configuration(qh[:, -1], qh[:, -2], u_now, fc.dt)), gru,
                  ("condition encoder", lambda: model.condition_encoder(history, qh[:, -1], u_now, q_phys, norm)),

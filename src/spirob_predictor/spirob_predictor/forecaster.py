@@ -121,7 +121,8 @@ def sample_rollout(model: TransitionModel, physics: PhysicsReference, dt: float,
 
     With ``compiled`` (and the physics kernel on, ``physics.fast``), a model the compiled rollout
     runs (models/compiled_flow.py: Flow heads) takes it: the same draws from ``generator``, the
-    same ensemble to float32 rounding, 3-8x faster. Anything else runs the torch path."""
+    same ensemble to float32 rounding (the node's default 64 x 300: 1.13 -> 0.45 s on one thread,
+    README "Sampling speed"). Anything else runs the torch path."""
     runner = compiled_rollout(model) if compiled and physics.fast else None
     if runner is not None:
         return runner.rollout(physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate)

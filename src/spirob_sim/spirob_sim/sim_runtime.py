@@ -17,9 +17,9 @@ simulator steps are due so that simulated time follows the wall clock.
   in the diagnostics. The node asks for its steps one at a time (``run_tick``), so the skip is
   decided against the wall clock of each step: where every step takes longer than its interval
   (a starved process) the steps of one long tick would otherwise be stamped ever further behind
-  the wall by the time they are published (0.9-4.3 s seen under load). Where the simulated time is itself the time base (``/clock``,
-  ``stamps_follow_wall`` False), stamps are the time reached and diagnostics say how far it is
-  behind. With r = 0 every tick runs ``max_steps_per_tick`` steps (as fast as possible).
+  the wall by the time they are published (0.9-4.3 s seen under load). Where the simulated
+  time is itself the time base (``/clock``, ``stamps_follow_wall`` False), stamps are the time
+  reached and diagnostics say how far it is behind. With r = 0 every tick runs ``max_steps_per_tick`` steps (as fast as possible).
 """
 from __future__ import annotations
 

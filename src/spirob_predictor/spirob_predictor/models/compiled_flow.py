@@ -51,9 +51,9 @@ def _pad8(x: int) -> int:
     return (x + 7) // 8 * 8
 
 
-def _vector(t: torch.Tensor, width: int | None = None) -> np.ndarray:
+def _vector(t: torch.Tensor) -> np.ndarray:
     flat = t.detach().to(torch.float32).reshape(-1).numpy()
-    out = np.zeros(_pad8(flat.size) if width is None else width, np.float32)
+    out = np.zeros(_pad8(flat.size), np.float32)
     out[:flat.size] = flat
     return out
 
@@ -186,6 +186,8 @@ class CompiledFlowRollout:
         one thread). ``threads`` (default: torch's intra-op thread count): the K samples are split
         into that many blocks, each one C call on its own thread (ctypes releases the GIL); the
         trajectories are independent, so the result does not depend on it."""
+        if parts is not None and (parts.dtype != np.float64 or parts.shape != (len(PARTS),)):
+            raise ValueError(f"parts must be float64 [{len(PARTS)}]")
         self._set_sampler(steps, solver)
         k, (b, length, n), horizon = n_samples, q_hist.shape, u_future.shape[1]
         rows = k * b  # row r = sample r // B of history r % B, as recursive_rollout
@@ -205,8 +207,6 @@ class CompiledFlowRollout:
         net = self._net
         net.L, net.substeps, net.dt = length, int(physics.substeps), float(dt)
         net.phys = consts.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        if parts is not None and (parts.dtype != np.float64 or parts.shape != (len(PARTS),)):
-            raise ValueError(f"parts must be float64 [{len(PARTS)}]")
         net.part_seconds = None if parts is None else parts.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         threads = 1 if parts is not None else max(1, min(k, torch.get_num_threads() if threads is None else threads))
         bounds = [round(i * k / threads) * b for i in range(threads + 1)]  # sample blocks, whole histories each
@@ -233,7 +233,6 @@ def _pool(threads: int) -> ThreadPoolExecutor:
     if threads not in _pools:
         _pools[threads] = ThreadPoolExecutor(threads, thread_name_prefix="flow_rollout")
     return _pools[threads]
-
 
 
 _built: "weakref.WeakKeyDictionary[TransitionModel, tuple[list[nn.Module], tuple, CompiledFlowRollout]]" = \

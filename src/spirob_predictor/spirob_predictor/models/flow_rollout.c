@@ -242,8 +242,8 @@ int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const 
         (size_t)rows * n, (size_t)rows * n, (size_t)rows * n, (size_t)rows * 2,  /* q_t, q_prev, q_phys, u_now */
         (size_t)rows * widest, (size_t)rows * widest,  /* MLP ping-pong */
         (size_t)rows * hp, (size_t)rows * hp, (size_t)rows * hp, (size_t)rows * np, (size_t)rows * np,
-        (size_t)rows * np, (size_t)g3, (size_t)rows * gp};
-    enum { GI0, GIT, HST, GHB, XB, QT, QP, QPH, UN, MA, MB, CF, XH, TMP, Z, V, ZH, C0, HS0, NBUF };
+        (size_t)rows * np, (size_t)g3};
+    enum { GI0, GIT, HST, GHB, XB, QT, QP, QPH, UN, MA, MB, CF, XH, TMP, Z, V, ZH, C0, NBUF };
     float *buf[NBUF];
     size_t total = 0;
     for (int i = 0; i < NBUF; i++) total += (sizes[i] + 15) / 16 * 16;
