@@ -40,7 +40,7 @@ class _FlowNet(ctypes.Structure):
         ("dt", ctypes.c_double), ("ln_eps", ctypes.c_double), ("phys", ctypes.POINTER(ctypes.c_double))] + [
         (name, _F) for name in ("q_mean", "q_std", "u_mean", "u_std", "d_mean", "d_std", "lower", "upper",
                                 "gru_wqu", "gru_wd", "gru_bih", "gru_whh", "gru_bhh")] + [
-        ("cond_w", _F * (MAXL + 1)), ("cond_b", _F * (MAXL + 1)), ("c_in", _F), ("z_in_w", _F), ("z_in_b", _F)] + [
+        ("cond_w", _F * (MAXL + 1)), ("cond_b", _F * (MAXL + 1)), ("c_in", _F), ("c_in_b", _F), ("z_in_w", _F), ("z_in_b", _F)] + [
         (name, _F * MAXL) for name in ("blk_ln_w", "blk_ln_b", "blk_w", "blk_b")] + [
         (name, _F) for name in ("out_ln_w", "out_ln_b", "out_w", "out_b", "times")] + [
         ("part_seconds", ctypes.POINTER(ctypes.c_double))]
@@ -138,15 +138,22 @@ class CompiledFlowRollout:
         net.gru_bih = self._ptr(_gate_bias(gru.bias_ih_l0, gh))
         net.gru_whh = self._ptr(_gates(gru.weight_hh_l0, gh))
         net.gru_bhh = self._ptr(_gate_bias(gru.bias_hh_l0, gh))
-        linears = [m for m in model.condition_encoder.mlp if isinstance(m, nn.Linear)]
-        net.cond_linears = len(linears)
-        net.cond_width[0] = linears[0].in_features
-        for i, lin in enumerate(linears):
+        *hidden, output = [m for m in model.condition_encoder.mlp if isinstance(m, nn.Linear)]
+        net.cond_linears = len(hidden)
+        net.cond_width[0] = (hidden[0] if hidden else output).in_features
+        for i, lin in enumerate(hidden):
             w, b = _linear(lin.weight, lin.bias)
             net.cond_width[i + 1] = lin.out_features
             net.cond_w[i], net.cond_b[i] = self._ptr(w), self._ptr(b)
         net.hh, net.blocks = head.z_in.out_features, len(head.blocks)
-        net.c_in = self._ptr(_linear(head.c_in.weight)[0])
+        # The MLP's output layer and the head's c_in are both linear, with nothing between them:
+        # one product (in float64) saves a [cond_hidden x cond_dim] matmul a transition.
+        c_in = head.c_in.weight.detach().double()
+        bias = c_in @ output.bias.detach().double()
+        if head.c_in.bias is not None:
+            bias = bias + head.c_in.bias.detach().double()
+        w, b = _linear(c_in @ output.weight.detach().double(), bias)
+        net.c_in, net.c_in_b = self._ptr(w), self._ptr(b)
         w, b = _linear(head.z_in.weight, head.z_in.bias)
         net.z_in_w, net.z_in_b = self._ptr(w), self._ptr(b)
         eps = {m.eps for m in head.modules() if isinstance(m, nn.LayerNorm)}

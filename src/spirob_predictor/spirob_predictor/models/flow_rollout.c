@@ -32,8 +32,10 @@ typedef struct {
     const double *phys;                                            /* chain_kernel constants */
     const float *q_mean, *q_std, *u_mean, *u_std, *d_mean, *d_std, *lower, *upper;
     const float *gru_wqu, *gru_wd, *gru_bih, *gru_whh, *gru_bhh;   /* [n+2][3gp], [n][3gp], [3gp], [gh][3gp], [3gp] */
-    const float *cond_w[MAXL + 1], *cond_b[MAXL + 1];              /* [cond_width[i]][pad8(cond_width[i+1])] */
-    const float *c_in, *z_in_w, *z_in_b;                           /* [cond_dim][hp] (no bias), [n][hp], [hp] */
+    /* The condition MLP's hidden layers (each followed by SiLU), [cond_width[i]][pad8(cond_width[i+1])];
+     * its output layer is folded into the head's c_in (both linear): c_in [cond_width[cond_linears]][hp]. */
+    const float *cond_w[MAXL + 1], *cond_b[MAXL + 1];
+    const float *c_in, *c_in_b, *z_in_w, *z_in_b;                  /* [..][hp], [hp], [n][hp], [hp] */
     const float *blk_ln_w[MAXL], *blk_ln_b[MAXL], *blk_w[MAXL], *blk_b[MAXL];
     const float *out_ln_w, *out_ln_b, *out_w, *out_b;              /* [hp], [hp], [hh][np], [np] */
     const float *times;                                            /* [evaluations][hp] time features */
@@ -230,7 +232,7 @@ static void replicate(float *x, int rows, int distinct, int width) {
 int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const float *q_hist, const float *u_hist,
                  const float *u_future, const float *noise, float *out) {
     const int n = net->n, L = net->L, gp = pad8(net->gh), g3 = 3 * gp, hp = pad8(net->hh), np = pad8(n);
-    if (n < 1 || n > 64 || L < 2 || net->cond_linears < 1 || net->cond_linears > MAXL || net->blocks > MAXL ||
+    if (n < 1 || n > 64 || L < 2 || net->cond_linears < 0 || net->cond_linears > MAXL || net->blocks > MAXL ||
         net->steps < 1 || rows < 1 || horizon < 1 || distinct < 1 || rows % distinct)
         return -1;
     int widest = hp > g3 ? hp : g3;
@@ -305,11 +307,11 @@ int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const 
         for (int l = 0; l < net->cond_linears; l++) {
             const int next = net->cond_width[l + 1];
             gemm(m, width, pad8(next), a, pad8(width), net->cond_w[l], net->cond_b[l], b, pad8(next), 0);
-            if (l + 1 < net->cond_linears) silu_inplace(m * pad8(next), b);
+            silu_inplace(m * pad8(next), b);
             float *swap = a; a = b; b = swap;
             width = next;
         }
-        gemm(m, width, hp, a, pad8(width), net->c_in, 0, buf[CF], hp, 0);
+        gemm(m, width, hp, a, pad8(width), net->c_in, net->c_in_b, buf[CF], hp, 0);
         replicate(buf[CF], rows, m, hp);
         lap(net, P_CONDITION, &mark);
         /* ODE from the source draw. */

@@ -33,11 +33,12 @@ import re
 import threading
 from collections import Counter, deque
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import torch
 
-from spirob_description import NominalMechanics, forward_kinematics
+from spirob_description import NominalMechanics, RobotDescription, forward_kinematics
 
 #: Stamps closer than this count as equal (float rounding of t + k dt; stamps have ns resolution).
 STAMP_EPS_S = 1e-9
@@ -399,8 +400,18 @@ class Prediction:
     stamp_s: float
     times: np.ndarray  # [H] s after stamp
     angles: np.ndarray  # [K, H, n] rad, float32
-    positions: np.ndarray  # [K, H, n, 2] m, float32
     query: Query
+    robot: RobotDescription
+
+    @cached_property
+    def positions(self) -> np.ndarray:
+        """[K, H, n, 2] m, float32. Computed on first use: forward kinematics of a whole 64 x 300
+        ensemble costs tens of ms, and the markers need only a few samples and steps of it."""
+        return self.kinematics(slice(None), slice(None)).astype(np.float32)
+
+    def kinematics(self, samples, steps) -> np.ndarray:
+        """Link centres [k, h, n, 2] (m, float64) of the chosen samples at the chosen steps."""
+        return forward_kinematics(self.angles[samples][:, steps].astype(np.float64), self.robot)
 
 
 class PredictionError(RuntimeError):
@@ -580,8 +591,7 @@ class OnlinePredictor:
             raise PredictionError(f"forecaster returned {angles.shape}, expected {expected}")
         if not np.isfinite(angles).all():
             raise PredictionError(f"forecaster returned {int((~np.isfinite(angles)).sum())} non-finite angle(s)")
-        positions = forward_kinematics(angles.astype(np.float64), self.robot).astype(np.float32)
-        return Prediction(query.stamp_s, self.times.copy(), angles, positions, query)
+        return Prediction(query.stamp_s, self.times.copy(), angles, query, self.robot)
 
     def status(self, now_s: float | None = None) -> OnlineStatus:
         """What diagnostics show; with `now_s` (the monotonic clock of received_s), a stream of
@@ -656,16 +666,18 @@ def marker_specs(prediction: Prediction, at_s=(1.0, 2.5, 5.0), n_paths: int = 16
     body at the steps nearest `at_s` (ns mean_body; times past the horizon mean its end) and
     the tip's 90 % Gaussian ellipse there (ns tip_spread). Ids are fixed per namespace so each
     ensemble replaces the last."""
-    positions = prediction.positions.astype(np.float64)
-    k, h = positions.shape[:2]
+    k = prediction.angles.shape[0]
     specs = []
-    for i, sample in enumerate(np.linspace(0, k - 1, min(n_paths, k)).round().astype(int)):
-        specs.append(MarkerSpec("tip_paths", i, "line_strip", (0.2, 0.5, 1.0, 0.35), points=positions[sample, :, -1]))
+    samples = np.linspace(0, k - 1, min(n_paths, k)).round().astype(int)
+    tips = prediction.kinematics(samples, slice(None))[:, :, -1]
+    for i, path in enumerate(tips):
+        specs.append(MarkerSpec("tip_paths", i, "line_strip", (0.2, 0.5, 1.0, 0.35), points=path))
     steps = sorted({int(np.argmin(np.abs(prediction.times - min(t, prediction.times[-1])))) for t in at_s})
-    for i, step in enumerate(steps):
+    bodies = prediction.kinematics(slice(None), steps)  # [K, len(steps), n, 2]
+    for i in range(len(steps)):
         colour = _time_colour(i / max(len(steps) - 1, 1), 0.9)
-        specs.append(MarkerSpec("mean_body", i, "line_strip", colour, points=positions[:, step].mean(0), width=0.003))
-        tip = positions[:, step, -1]
+        specs.append(MarkerSpec("mean_body", i, "line_strip", colour, points=bodies[:, i].mean(0), width=0.003))
+        tip = bodies[:, i, -1]
         cov = np.cov(tip, rowvar=False) + np.eye(2) * 1e-8
         eigenvalues, eigenvectors = np.linalg.eigh(cov)
         axes = 2.0 * np.sqrt(CHI2_90 * np.maximum(eigenvalues, 0.0))
