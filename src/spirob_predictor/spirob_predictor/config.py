@@ -6,6 +6,7 @@ every value must have its field's type (`batch_size: "256"` or `use_physics: "no
 """
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field, fields, is_dataclass
 from pathlib import Path
 from types import UnionType
@@ -177,6 +178,9 @@ class TrainConfig:
             distill_teacher_steps Euler steps land (mean squared z distance, weight
             distill_weight, added to L_FM) for distill_epochs epochs after stage 1 and in every
             stage-2 epoch. 0: off (the paper).
+        ema_epochs: time constant, in epochs, of an exponential moving average of the weights
+            (training.averaging), restarted at each stage; the average is what is validated,
+            selected and saved. 0: the last-iterate weights (the paper).
         val_starts, val_horizon, val_samples, val_sample_steps: the dev-split validation, which
             selects the best checkpoint: the test protocol on the dev split, i.e. per dev
             command group, val_samples rollouts of val_horizon transitions from the repeats'
@@ -214,6 +218,7 @@ class TrainConfig:
     geo_grad_ratio: float = 1.0
     lambda_per_window: bool = True
     calibration_batches: int = 4
+    ema_epochs: float = 0.0
     val_starts: int = 2
     val_horizon: int = 300
     val_samples: int = 16
@@ -231,6 +236,8 @@ class TrainConfig:
                f"train epochs must be >= 0, got stage1 {self.stage1_epochs}, rollout {self.rollout_epochs}")
         _check(self.rollout_samples >= 2, f"train.rollout_samples (K) must be >= 2, got {self.rollout_samples}")
         _check(self.val_samples >= 2, f"train.val_samples must be >= 2, got {self.val_samples}")
+        _check(self.ema_epochs >= 0 and math.isfinite(self.ema_epochs),
+               f"train.ema_epochs must be finite and >= 0, got {self.ema_epochs}")
         _check(all(int(h) >= 1 for h in self.rollout_windows),
                f"train.rollout_windows must be positive, got {self.rollout_windows}")
         _check(self.lr > 0 and self.weight_decay >= 0 and self.grad_clip > 0,

@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import math
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -32,6 +33,7 @@ from ..models.heads.base import source_noise
 from ..models.transition import TransitionModel, count_parameters
 from ..physics.fit import fit_physics, rollout_rmse_mm
 from ..physics.reference import PhysicsParams, PhysicsReference, physics_identity
+from .averaging import WeightAverage, decay_for
 from .distributed import DistContext
 from .losses import GeometricLoss
 
@@ -103,6 +105,7 @@ class Trainer:
         self.epoch, self.best_val, self.lambda_geo, self.history = 0, math.inf, tc.lambda_geo, []
         self.lambda_horizon = 0  # the window lambda_geo was last calibrated for
         self.teacher: TransitionModel | None = None  # few-step distillation's frozen stage-1 model
+        self.average = WeightAverage(self.model) if tc.ema_epochs > 0 else None
         if tc.distill_weight > 0 and cfg.model.type != "flow":
             raise ConfigError(f"train.distill_weight > 0 distils a Flow sampler; model.type is {cfg.model.type!r}")
         if self.resume_state is not None:
@@ -177,6 +180,8 @@ class Trainer:
         if state.get("teacher") is not None:
             self.teacher = copy.deepcopy(self.model).eval().requires_grad_(False)
             self.teacher.load_state_dict(state["teacher"])
+        if self.average is not None:
+            self.average.load_state_dict(state["average"])
         self.log(f"resumed after epoch {self.epoch} (best dev ES {self.best_val:.3f} mm)")
 
     def _save_state(self) -> None:
@@ -185,13 +190,33 @@ class Trainer:
                  "lambda_geo": self.lambda_geo, "lambda_horizon": self.lambda_horizon, "history": self.history,
                  "physics_params": self.physics.params.to_dict(), "fit": self.fit_report,
                  "physics_identity": physics_identity(self.mechanics),
-                 "teacher": None if self.teacher is None else self.teacher.state_dict()}
+                 "teacher": None if self.teacher is None else self.teacher.state_dict(),
+                 "average": None if self.average is None else self.average.state_dict()}
         tmp = self.state_path.with_name(self.state_path.name + ".tmp")
         torch.save(state, tmp)
         tmp.replace(self.state_path)
 
+    def _weights(self) -> dict | None:
+        """The weights that are validated and saved: the running average if there is one."""
+        if self.model is None:
+            return None
+        return self.model.state_dict() if self.average is None else self.average.state_dict()
+
+    @contextmanager
+    def _evaluated(self):
+        """The model holds the weights that are validated and saved (see _weights) inside."""
+        if self.average is None:
+            yield
+            return
+        trained = {name: value.clone() for name, value in self.model.state_dict().items()}
+        self.model.load_state_dict(self.average.average)
+        try:
+            yield
+        finally:
+            self.model.load_state_dict(trained)
+
     def _save_checkpoint(self, extra: dict) -> None:
-        save_checkpoint(self.out, config=self.cfg, state_dict=None if self.model is None else self.model.state_dict(),
+        save_checkpoint(self.out, config=self.cfg, state_dict=self._weights(),
                         dt=self.dt, history_length=self.history_length, physics_params=self.physics.params,
                         mechanics=self.mechanics, robot=self.robot, fit=self.fit_report, train=extra)
 
@@ -313,6 +338,9 @@ class Trainer:
             if len(starts) == 0:
                 raise ConfigError(f"rollout window {phase.horizon} is longer than every training execution allows")
             steps = self.cfg.train.debug_steps if self.debug else tc.rollout_steps_per_epoch
+        if self.average is not None and (epoch == 0 or self.phases[epoch - 1].kind != phase.kind):
+            self.average.restart(self.model)
+        decay = decay_for(tc.ema_epochs, steps)
         sums: dict[str, float] = {}
         bar = tqdm(range(steps), desc=f"epoch {epoch + 1}/{len(self.phases)} {phase.kind} H={phase.horizon}",
                    disable=not (self.progress and self.dist.is_main), leave=False)
@@ -340,6 +368,8 @@ class Trainer:
                     loss = loss + tc.distill_weight * distill
                     parts["distill"] = float(distill.detach())
             parts["grad_norm"] = self._optimizer_step(loss, lr)
+            if self.average is not None:
+                self.average.update(self.model, decay)
             for key, value in parts.items():
                 sums[key] = sums.get(key, 0.0) + value
             if step % tc.log_every == 0:
@@ -424,7 +454,8 @@ class Trainer:
             e0 = time.time()
             stats = self._run_epoch(self.epoch)
             self.model.eval()
-            dev = self.validate() if self.dist.is_main and self._validates(self.epoch) else {}
+            with self._evaluated():
+                dev = self.validate() if self.dist.is_main and self._validates(self.epoch) else {}
             val = dev.get("es_mm", math.nan)
             self.model.train()
             self.epoch += 1

@@ -1,0 +1,79 @@
+"""The weight average (train.ema_epochs): its update, and that the trainer validates and saves
+the average, keeps training the last iterate, and resumes it exactly."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+from torch import nn
+
+from spirob_predictor.checkpoint import read_checkpoint
+from spirob_predictor.config import ConfigError, ExperimentConfig
+from spirob_predictor.training.averaging import WeightAverage, decay_for
+from spirob_predictor.training.trainer import Trainer, state_path_for
+
+TINY = Path(__file__).resolve().parents[2] / "config" / "train" / "flow_tiny.yaml"
+
+
+def test_average_update_restart_and_decay():
+    model = nn.Sequential(nn.Linear(3, 2), nn.BatchNorm1d(2))
+    average = WeightAverage(model)
+    start = {k: v.clone() for k, v in model.state_dict().items()}
+    with torch.no_grad():
+        model[0].weight.add_(1.0)
+    model[1].num_batches_tracked += 5  # an integer buffer: copied, not averaged
+    average.update(model, 0.75)
+    torch.testing.assert_close(average.average["0.weight"], 0.75 * start["0.weight"] + 0.25 * model[0].weight)
+    torch.testing.assert_close(average.average["0.bias"], start["0.bias"])
+    assert int(average.average["1.num_batches_tracked"]) == 5
+    average.restart(model)
+    assert all(torch.equal(average.average[k], v) for k, v in model.state_dict().items())
+    assert decay_for(0, 100) == 0.0 and decay_for(2, 50) == pytest.approx(0.99)
+    with pytest.raises(KeyError, match="mismatched"):
+        average.load_state_dict({"0.weight": start["0.weight"]})
+
+
+def test_ema_epochs_is_checked():
+    cfg = ExperimentConfig.load(TINY).to_dict()
+    cfg["train"]["ema_epochs"] = -1
+    with pytest.raises(ConfigError, match="ema_epochs"):
+        ExperimentConfig.from_dict(cfg)
+
+
+def _config(ema_epochs: float) -> ExperimentConfig:
+    cfg = ExperimentConfig.load(TINY)
+    cfg.train.ema_epochs = ema_epochs
+    cfg.train.val_every = 1
+    return cfg
+
+
+def test_trainer_validates_and_saves_the_average_and_trains_the_last_iterate(synthetic_dataset, tmp_path):
+    trainer = Trainer(_config(5.0), synthetic_dataset, tmp_path / "ema.pt", progress=False, log=lambda m: None)
+    trainer.run(max_epochs=1)
+    saved = read_checkpoint(tmp_path / "ema.pt")["state_dict"]
+    average, last = trainer.average.average, trainer.model.state_dict()
+    assert all(torch.equal(saved[k], average[k]) for k in saved)  # the checkpoint is the average
+    differs = [k for k in saved if saved[k].is_floating_point() and not torch.equal(saved[k], last[k])]
+    assert differs, "the average equals the last iterate: nothing was averaged"
+    # validation scored the average, not the last iterate, and gave the last iterate back
+    state = torch.load(state_path_for(tmp_path / "ema.pt"), weights_only=True)
+    assert all(torch.equal(state["model"][k], last[k]) for k in last)
+    trainer.model.eval()
+    of_last = trainer.validate()["es_mm"]
+    trainer.model.load_state_dict(average)
+    assert trainer.validate()["es_mm"] == pytest.approx(trainer.history[-1]["dev_es_mm"], rel=1e-6)
+    assert of_last != pytest.approx(trainer.history[-1]["dev_es_mm"], rel=1e-6)
+
+
+def test_resume_continues_the_average_exactly(synthetic_dataset, tmp_path):
+    cfg = _config(1.0)
+    full = Trainer(cfg, synthetic_dataset, tmp_path / "full.pt", progress=False, log=lambda m: None)
+    full.run()
+    Trainer(cfg, synthetic_dataset, tmp_path / "part.pt", progress=False, log=lambda m: None).run(max_epochs=3)
+    resumed = Trainer(cfg, synthetic_dataset, tmp_path / "part.pt", resume=True, progress=False, log=lambda m: None)
+    resumed.run()
+    a = torch.load(state_path_for(tmp_path / "full.pt"), weights_only=True)["average"]
+    b = torch.load(state_path_for(tmp_path / "part.pt"), weights_only=True)["average"]
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    assert full.best_val == resumed.best_val
