@@ -303,3 +303,21 @@ def test_stamp_conversion(seconds, sec, nanosec):
     stamp = c.seconds_to_stamp(seconds)
     assert (stamp.sec, stamp.nanosec) == (sec, nanosec)
     assert c.stamp_to_seconds(stamp) == pytest.approx(seconds, abs=1e-9)
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda p: setattr(p, "effort", [1.0]), "point 1 effort has 1 value"),
+    (lambda p: setattr(p, "effort", [1.0, math.nan]), "point 1 effort.*non-finite"),
+    (lambda p: setattr(p, "effort", []), "point 1 effort has 0 value"),
+])
+def test_command_plan_decode_names_the_bad_point(edit, match):
+    msg = c.encode_command_plan(0.0, [0.1, 0.2, 0.3], np.ones((3, 2)))
+    edit(msg.points[1])
+    with pytest.raises(c.CodecError, match=match):
+        c.decode_command_plan(msg)
+
+
+def test_command_plan_decode_reorders_names():
+    msg = c.encode_command_plan(0.0, [0.1, 0.2], [[1.0, 2.0], [3.0, 4.0]])
+    msg.joint_names = list(reversed(msg.joint_names))
+    np.testing.assert_array_equal(c.decode_command_plan(msg).tensions, [[2.0, 1.0], [4.0, 3.0]])
