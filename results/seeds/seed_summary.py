@@ -35,7 +35,7 @@ METRICS = (("5s", "es_mm", "5-s ES (mm)", 2), ("5s", "es_to_floor", "5-s ES / fl
 #: The online Flow over training seeds on the held-out splits (results/heldout_seeds_flow_online/run.sh).
 HELDOUT_ONLINE, ONLINE_SEEDS, ONLINE_STEPS = "heldout_seeds_flow_online", (0, 1, 2), (2, 40)
 #: config/train/<name>.yaml run by that script (CONFIG=<name>): the shipped online Flow, then trials.
-ONLINE_CONFIGS = ("flow_online", "flow_online_long")
+ONLINE_CONFIGS = ("flow_online", "flow_online_long", "flow_online_ema", "flow_online_lite")
 
 
 def cell(values: np.ndarray, digits: int) -> str:
@@ -57,7 +57,8 @@ def heldout_online(results: Path) -> int:
              "Written by `results/seeds/seed_summary.py --heldout-online` (commands: "
              "`results/heldout_seeds_flow_online/run.sh`). `config/train/<config>.yaml` (flow_online: the "
              "shipped online Flow; flow_online_long: its stage-2 trial with rollout windows up to 64 "
-             "transitions) trained with `--seed` 0, 1, 2 (n: those run) on `bags/<scenario>` (train/dev from "
+             "transitions; flow_online_ema: its weights averaged over about two epochs; flow_online_lite: "
+             "the same averaging on a cheaper model) trained with `--seed` 0, 1, 2 (n: those run) on `bags/<scenario>` (train/dev from "
              "generator seed 0), each selected on dev "
              "by the trainer (dev ES: its selection score, 5 s, 4 starts x 32 samples at Euler 2); scored on "
              "`bags/heldout_<scenario>/test` (generator seed 7919, 32 executions) with spirob-evaluate, "
