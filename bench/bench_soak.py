@@ -1,7 +1,7 @@
 """Soak and fault runs of the online chain, each bounded in time.
 
     .venv/bin/python bench/bench_soak.py [a b c d e] [--minutes 10] [--seconds 30] [--domain 131] [--hogs 1]
-        [--period S] [--threads N]
+        [--period S] [--threads N] [--checkpoint C]
 
 Real nodes over DDS (subprocesses of the installed executables, one ROS domain on loopback),
 an observer node here that times what arrives (wall clock), and a CPU hog beside them
@@ -47,6 +47,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--hogs", type=int, default=1, help="busy CPU-hog processes beside the nodes")
     parser.add_argument("--period", type=float, default=0.0, help="predictor period (s); 0 = its default")
     parser.add_argument("--threads", type=int, default=0, help="predictor sampling threads; 0 = its default")
+    parser.add_argument("--checkpoint", default="", help="predictor checkpoint (a shipped name or a path); '' = its default")
     parser.add_argument("--out", default="", help="folder for the recorder's bag (default: a temporary one, deleted)")
     parser.add_argument("--json", default="", help="also write the tables here as {scenario: {figure: value}}")
     parser.add_argument("--flood-child", type=float, default=0.0, help=argparse.SUPPRESS)
@@ -159,7 +160,8 @@ def stop_all(processes) -> dict[str, int | None]:
 
 def predictor_params() -> dict:
     given = {"period": ARGS.period, "threads": ARGS.threads}
-    return {name: value for name, value in given.items() if value > 0}
+    params = {name: value for name, value in given.items() if value > 0}
+    return {**params, "checkpoint": ARGS.checkpoint} if ARGS.checkpoint else params
 
 
 def start_chain(with_recorder: bool = False, bag: Path | None = None) -> dict:
