@@ -25,6 +25,7 @@ setup(
     entry_points={
         'console_scripts': [
             'spirob-train = spirob_predictor.training.cli:main',
+            'spirob-ensemble = spirob_predictor.training.ensemble:main',
             'spirob-evaluate = spirob_predictor.evaluation.cli:main',
             'spirob-tables = spirob_predictor.evaluation.tables:main',
             'recorder_node = spirob_predictor.runtime.nodes.recorder_node:main',

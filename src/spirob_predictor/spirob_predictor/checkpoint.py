@@ -4,9 +4,15 @@ Keys: format, model_type, config (ExperimentConfig dict), state_dict (weights an
 normalizer's buffers; None for the physics-only model), dt, history_length, physics_params,
 mechanics, robot (RobotDescription dict), fit (the physics fit report), train (run info).
 Only plain Python values and tensors, so loading uses ``torch.load(weights_only=True)``.
+
+An ensemble checkpoint (model_type "ensemble", ``save_ensemble``) holds the same keys, taken
+from its first member (config, hence config["sampling"], physics, robot), no state_dict, and
+``members``: the complete payloads of its member checkpoints (each sampled with its own
+weights and its own fitted physics reference).
 """
 from __future__ import annotations
 
+import hashlib
 import os
 import pickle
 from pathlib import Path
@@ -18,7 +24,7 @@ from spirob_description import NominalMechanics, RobotDescription
 
 from .config import ExperimentConfig
 from .data.normalizer import Normalizer
-from .forecaster import GenerativeForecaster, PhysicsForecaster
+from .forecaster import EnsembleForecaster, GenerativeForecaster, PhysicsForecaster
 from .models.transition import TransitionModel
 from .physics.reference import PhysicsParams, PhysicsReference
 
@@ -61,7 +67,51 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
     missing = [k for k in _KEYS if k not in data]
     if missing:
         raise CheckpointError(f"checkpoint {path}: lacks {missing}")
+    if data["model_type"] == "ensemble":
+        members = data.get("members")
+        if not isinstance(members, list) or len(members) < 2:
+            raise CheckpointError(f"checkpoint {path}: an ensemble needs a list of at least 2 members")
+        for i, member in enumerate(members):
+            lacking = [k for k in _KEYS if not isinstance(member, dict) or k not in member]
+            if lacking or member.get("model_type") == "ensemble":
+                raise CheckpointError(f"checkpoint {path}: ensemble member {i} is not a model checkpoint"
+                                      + (f" (lacks {lacking})" if lacking else ""))
     return data
+
+
+def _without_seed(config: dict) -> dict:
+    return {**config, "name": None, "train": {**config["train"], "seed": None}}
+
+
+def save_ensemble(path: str | Path, members: list[str | Path]) -> Path:
+    """One checkpoint holding ``members`` (checkpoint files of one config and one dataset,
+    trained from different seeds) as an EnsembleForecaster; refuses anything else."""
+    if len(members) < 2:
+        raise CheckpointError(f"an ensemble needs at least 2 member checkpoints, got {len(members)}")
+    payloads = [read_checkpoint(m) for m in members]
+    first = payloads[0]
+    for m, data in zip(members[1:], payloads[1:]):
+        if data["model_type"] in ("ensemble", "physics") or data["model_type"] != first["model_type"]:
+            raise CheckpointError(f"{m}: a {data['model_type']} checkpoint cannot join a {first['model_type']} ensemble")
+        if _without_seed(data["config"]) != _without_seed(first["config"]):
+            raise CheckpointError(f"{m}: another config than {members[0]} (members differ only in train.seed)")
+        for key in ("dt", "history_length", "robot", "mechanics"):  # physics_params: each member keeps its own fit
+            if data[key] != first[key]:
+                raise CheckpointError(f"{m}: another {key} than {members[0]} (members come from one dataset)")
+    if first["model_type"] in ("ensemble", "physics"):
+        raise CheckpointError(f"{members[0]}: a {first['model_type']} checkpoint cannot be an ensemble member")
+    sources = [{"checkpoint": str(m), "sha256": hashlib.sha256(Path(m).read_bytes()).hexdigest()[:16],
+                "seed": data["config"]["train"]["seed"],
+                **{k: data["train"].get(k) for k in ("epoch", "dev_es_mm", "minutes")}}
+               for m, data in zip(members, payloads)]
+    payload = {**{k: first[k] for k in _KEYS}, "model_type": "ensemble", "state_dict": None,
+               "train": {"members": sources}, "members": payloads}
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(payload, tmp)
+    os.replace(tmp, path)
+    return path
 
 
 def _as_robot(robot: RobotDescription | str | Path) -> RobotDescription:
@@ -89,9 +139,20 @@ def check_robot(checkpoint_robot: RobotDescription, data_robot: RobotDescription
 
 def load_forecaster(path: str | Path, robot: RobotDescription | str | Path | None = None):
     """The Forecaster stored in ``path`` ("flow" | "cvae" | "diffusion" -> GenerativeForecaster,
-    "physics" -> PhysicsForecaster). With ``robot`` (a description, a robot.yaml, or a dataset
-    or split folder), refuse a checkpoint trained for a different robot."""
+    "physics" -> PhysicsForecaster, "ensemble" -> EnsembleForecaster). With ``robot`` (a
+    description, a robot.yaml, or a dataset or split folder), refuse a checkpoint trained for a
+    different robot."""
     data = read_checkpoint(path)
+    if data["model_type"] == "ensemble":
+        members = [_forecaster(member, f"{path} member {i}", robot) for i, member in enumerate(data["members"])]
+        try:
+            return EnsembleForecaster(members)
+        except ValueError as err:
+            raise CheckpointError(f"checkpoint {path}: {err}") from None
+    return _forecaster(data, str(path), robot)
+
+
+def _forecaster(data: dict, path: str, robot: RobotDescription | str | Path | None):
     try:
         config = ExperimentConfig.from_dict(data["config"], f"checkpoint {path} config")
         ckpt_robot = RobotDescription.from_dict(data["robot"])

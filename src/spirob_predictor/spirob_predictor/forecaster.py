@@ -206,3 +206,62 @@ class PhysicsForecaster:
             out.append(q_next[0])
             q_prev, q_t = q_t, q_next
         return torch.stack(out)[None].expand(n_samples, -1, -1).clone()
+
+
+class EnsembleForecaster:
+    """Models of one config trained from different seeds, as one Forecaster: an equal-weight
+    mixture. The K samples are split over the members as evenly as possible (member i draws
+    ``split(K)[i]`` of them, in member order, from the one generator), so an ensemble costs
+    what one model costs at the same K, plus a little for the smaller batches.
+
+    Why: the held-out 5-s ES of single online Flow models varies from seed to seed by more
+    than anything else measured (15-31 mm on friction_variation), and the dev split does not
+    tell the good seeds from the bad; the mixture of three scores near the best of them
+    (data/README.md, "Seed ensembles").
+    """
+
+    model_type = "ensemble"
+
+    def __init__(self, members: list[GenerativeForecaster]) -> None:
+        if len(members) < 2:
+            raise ValueError(f"an ensemble needs at least 2 members, got {len(members)}")
+        first = members[0]
+        for i, m in enumerate(members[1:], 1):
+            if not isinstance(m, GenerativeForecaster):
+                raise ValueError(f"ensemble member {i} is a {type(m).__name__}, not a trained model")
+            if (m.dt, m.history_length) != (first.dt, first.history_length) or not m.robot.matches(first.robot):
+                raise ValueError(f"ensemble member {i} differs from member 0 in dt, history length or robot")
+        self.members = list(members)
+        self.dt, self.history_length, self.robot = first.dt, first.history_length, first.robot
+        self.physics = first.physics  # member 0's fitted reference: what spirob-evaluate --physics scores
+
+    # the sampling settings of the members (the node and the benches read and set them here)
+    steps = property(lambda self: self.members[0].steps, lambda self, v: self._set("steps", v))
+    solver = property(lambda self: self.members[0].solver, lambda self, v: self._set("solver", v))
+    truncate = property(lambda self: self.members[0].truncate, lambda self, v: self._set("truncate", v))
+    compiled = property(lambda self: self.members[0].compiled, lambda self, v: self._set("compiled", v))
+
+    def _set(self, name: str, value) -> None:
+        for m in self.members:
+            setattr(m, name, value)
+
+    def n_parameters(self) -> int:
+        return sum(p.numel() for m in self.members for p in m.model.parameters())
+
+    def split(self, n_samples: int) -> list[int]:
+        """Samples per member: as even as possible, the first members one more."""
+        m = len(self.members)
+        return [n_samples // m + (i < n_samples % m) for i in range(m)]
+
+    def _mix(self, call: str, n_samples: int, *args, **kwargs) -> torch.Tensor:
+        parts = [getattr(member, call)(*args[:3], k, *args[3:], **kwargs)
+                 for member, k in zip(self.members, self.split(n_samples)) if k > 0]
+        return torch.cat(parts)
+
+    def one_step(self, q_hist, u_hist, u_now, n_samples, generator=None, steps=None, solver=None, truncate=None):
+        return self._mix("one_step", n_samples, q_hist, u_hist, u_now, generator, steps=steps, solver=solver,
+                         truncate=truncate)
+
+    def rollout(self, q_hist, u_hist, u_future, n_samples, generator=None, steps=None, solver=None, truncate=None):
+        return self._mix("rollout", n_samples, q_hist, u_hist, u_future, generator, steps=steps, solver=solver,
+                         truncate=truncate)

@@ -1,0 +1,32 @@
+"""spirob-ensemble --out <ensemble.pt> <member.pt> <member.pt> [...]
+
+Bundles checkpoints of one config and one dataset, trained with different ``--seed``s, into one
+checkpoint that samples as an equal-weight mixture (forecaster.EnsembleForecaster: the K samples
+split evenly over the members). Exit codes: 0 written, 2 members that do not form an ensemble
+(another config or dataset, a missing or unreadable file), with a message saying which.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..checkpoint import CheckpointError, save_ensemble
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="spirob-ensemble", description=__doc__.splitlines()[0])
+    parser.add_argument("members", nargs="+", type=Path, help="member checkpoints (at least 2)")
+    parser.add_argument("--out", required=True, type=Path, help="ensemble checkpoint to write")
+    args = parser.parse_args(argv)
+    try:
+        save_ensemble(args.out, args.members)
+    except CheckpointError as err:
+        print(f"spirob-ensemble: error: {err}", file=sys.stderr)
+        return 2
+    print(f"spirob-ensemble: {len(args.members)} members -> {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,95 @@
+"""Seed ensembles: spirob-ensemble bundles checkpoints of one config into one checkpoint that
+load_forecaster samples as an equal-weight mixture (K split over the members, in order)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+from spirob_predictor.checkpoint import CheckpointError, load_forecaster, read_checkpoint, save_ensemble
+from spirob_predictor.evaluation.cli import run as evaluate_main
+from spirob_predictor.forecaster import EnsembleForecaster
+from spirob_predictor.runtime.online import OnlineConfig, OnlinePredictor
+from spirob_predictor.training.cli import main as train_main
+from spirob_predictor.training.ensemble import main as ensemble_main
+
+TINY = Path(__file__).resolve().parents[2] / "config" / "train" / "flow_tiny.yaml"
+
+
+@pytest.fixture(scope="module")
+def members(synthetic_dataset, tmp_path_factory) -> list[Path]:
+    out = tmp_path_factory.mktemp("members")
+    paths = [out / f"tiny_s{seed}.pt" for seed in (0, 1, 2)]
+    for seed, path in zip((0, 1, 2), paths):
+        assert train_main(["--config", str(TINY), "--data", str(synthetic_dataset), "--out", str(path), "--debug",
+                           "--seed", str(seed), "--no-progress"]) == 0
+    return paths
+
+
+def _history(fc, horizon: int = 7):
+    gen = torch.Generator().manual_seed(5)
+    q = 0.05 * torch.randn(fc.history_length, 23, generator=gen)
+    return q, torch.full((fc.history_length, 2), 3.0), torch.full((horizon, 2), 4.0)
+
+
+def test_the_ensemble_is_its_members_mixed_in_order(members, tmp_path):
+    path = save_ensemble(tmp_path / "ens.pt", members)
+    fc = load_forecaster(path)
+    assert isinstance(fc, EnsembleForecaster) and len(fc.members) == 3 and fc.split(8) == [3, 3, 2]
+    data = read_checkpoint(path)
+    assert data["config"]["sampling"] == read_checkpoint(members[0])["config"]["sampling"]
+    assert [m["seed"] for m in data["train"]["members"]] == [0, 1, 2]
+    q, u, uf = _history(fc)
+    out = fc.rollout(q, u, uf, 8, torch.Generator().manual_seed(3))
+    assert out.shape == (8, 7, 23) and torch.isfinite(out).all()
+    gen = torch.Generator().manual_seed(3)  # the same draws, member by member
+    alone = [load_forecaster(m).rollout(q, u, uf, k, gen) for m, k in zip(members, (3, 3, 2))]
+    torch.testing.assert_close(out, torch.cat(alone), rtol=0, atol=1e-6)
+    assert (alone[0].mean(0) - alone[1].mean(0)).abs().max() > 0  # the members are different models
+    one = fc.one_step(q[None], u[None], uf[:1], 5, torch.Generator().manual_seed(0))
+    assert one.shape == (5, 1, 23)
+    fc.steps = 3  # the sampling settings reach every member
+    assert all(m.steps == 3 for m in fc.members) and fc.steps == 3
+
+
+def test_the_online_core_samples_an_ensemble(members, tmp_path):
+    fc = load_forecaster(save_ensemble(tmp_path / "ens.pt", members[:2]))
+    core = OnlinePredictor(fc, OnlineConfig(horizon_s=0.1, n_samples=5))
+    assert core.sampling == {"steps": fc.steps, "solver": fc.solver}
+
+
+def test_evaluate_scores_an_ensemble(members, synthetic_dataset, tmp_path):
+    path = save_ensemble(tmp_path / "ens.pt", members)
+    rc = evaluate_main(["--checkpoint", str(path), "--data", str(synthetic_dataset / "test"), "--out",
+                        str(tmp_path / "eval"), "--samples", "4", "--queries", "2", "--horizon", "0.5",
+                        "--no-figures", "--no-progress"])
+    metrics = json.loads((tmp_path / "eval" / "metrics.json").read_text())
+    assert rc == 0 and metrics["model"] == "ensemble"
+    assert metrics["timing"]["n_params"] == sum(sum(p.numel() for p in load_forecaster(m).model.parameters())
+                                                for m in members)
+
+
+def test_members_that_do_not_form_an_ensemble_are_refused(members, synthetic_dataset, tmp_path, capsys):
+    with pytest.raises(CheckpointError, match="at least 2"):
+        save_ensemble(tmp_path / "one.pt", members[:1])
+    other = tmp_path / "wide.pt"
+    assert train_main(["--config", str(TINY), "--data", str(synthetic_dataset), "--out", str(other), "--debug",
+                       "--no-progress"]) == 0
+    data = torch.load(other, weights_only=True)
+    data["config"]["model"]["head_hidden"] = 48
+    torch.save(data, other)
+    with pytest.raises(CheckpointError, match="another config"):
+        save_ensemble(tmp_path / "bad.pt", [members[0], other])
+    nested = save_ensemble(tmp_path / "ens.pt", members[:2])
+    with pytest.raises(CheckpointError, match="cannot"):
+        save_ensemble(tmp_path / "bad.pt", [nested, members[2]])
+    assert ensemble_main(["--out", str(tmp_path / "bad.pt"), str(members[0]), str(tmp_path / "missing.pt")]) == 2
+    assert "not found" in capsys.readouterr().err and not (tmp_path / "bad.pt").exists()
+    # a damaged ensemble file is refused by name
+    data = torch.load(nested, weights_only=True)
+    data["members"] = data["members"][:1]
+    torch.save(data, tmp_path / "damaged.pt")
+    with pytest.raises(CheckpointError, match="at least 2 members"):
+        load_forecaster(tmp_path / "damaged.pt")
