@@ -33,7 +33,9 @@ METRICS = (("5s", "es_mm", "5-s ES (mm)", 2), ("5s", "es_to_floor", "5-s ES / fl
 
 
 #: The online Flow over training seeds on the held-out splits (results/heldout_seeds_flow_online/run.sh).
-HELDOUT_ONLINE, ONLINE_SEEDS, ONLINE_STEPS = "heldout_seeds_flow_online", (0, 1, 2), (2, 40)
+HELDOUT_ONLINE, ONLINE_SEEDS, ONLINE_STEPS = "heldout_seeds_flow_online", tuple(range(9)), (2, 40)
+#: configs whose seeds ensembles.sh bundles in threes ({0,1,2}, {3,4,5}, {6,7,8}), scored at Euler 2.
+ENSEMBLE_CONFIGS, ENSEMBLES = ("flow_online_ema",), (0, 1, 2)
 #: config/train/<name>.yaml run by that script (CONFIG=<name>): the shipped online Flow, then trials.
 ONLINE_CONFIGS = ("flow_online", "flow_online_long", "flow_online_ema", "flow_online_lite")
 
@@ -65,19 +67,33 @@ def heldout_online(results: Path) -> int:
              "K = 64, mean initial 0.5-s history, 300 transitions, evaluation seed 0, Euler 2 (the "
              "checkpoint's default sampling, what predictor_node runs) and Euler 40. Each cell: mean +/- sd "
              "over the seeds (n), then the per-seed values (seeds 0, 1, 2 or those run). Floor: the split's leave-one-out "
-             "floor (`floor_es_mm` of metrics.json), the same for every seed.", ""]
+             "floor (`floor_es_mm` of metrics.json), the same for every seed. Rows `<config> x3`: seed "
+             "ensembles (`results/heldout_seeds_flow_online/ensembles.sh`: seeds {0,1,2}, {3,4,5}, {6,7,8} "
+             "bundled by spirob-ensemble, K = 64 split 22/21/21), n = ensembles; their dev ES is "
+             "spirob-evaluate's 5-s ES on the dev split (the test protocol, 1 start per command).", ""]
     header = ("| scenario | config | Euler steps | n | dev ES (mm) | 5-s ES (mm) | floor (mm) | ES / floor | 5-s D | "
               "5-s S90 (%) | 5-s Shape (mm) | one-step ES (mm) |")
     lines += [header, "|---|---|---:|---:|" + "---:|" * 8]
-    for scenario, config, steps in ((sc, c, n) for sc in SCENARIOS for c in ONLINE_CONFIGS for n in ONLINE_STEPS):
-        runs = {s: folder / f"{config}_s{s}_{scenario}_euler{steps}" for s in ONLINE_SEEDS}
+    rows = [(sc, c, n, False) for sc in SCENARIOS for c in ONLINE_CONFIGS for n in ONLINE_STEPS]
+    rows += [(sc, c, 2, True) for sc in SCENARIOS for c in ENSEMBLE_CONFIGS]
+    for scenario, config, steps, ensemble in sorted(rows, key=lambda r: SCENARIOS.index(r[0])):
+        if ensemble:
+            runs = {e: folder / f"{config}_ens{e}_{scenario}_euler{steps}" for e in ENSEMBLES}
+        else:
+            runs = {s: folder / f"{config}_s{s}_{scenario}_euler{steps}" for s in ONLINE_SEEDS}
         runs = {s: f for s, f in runs.items() if (f / "metrics.json").is_file()}
         if not runs:
             continue
         metrics = {s: json.loads((f / "metrics.json").read_text()) for s, f in runs.items()}
-        train = {s: json.loads((folder / f"{config}_s{s}_{scenario}_train.json").read_text())
-                 for s in runs if (folder / f"{config}_s{s}_{scenario}_train.json").is_file()}
+        if ensemble:
+            dev_files = {e: folder / f"{config}_ens{e}_{scenario}_dev_euler{steps}" / "metrics.json" for e in runs}
+            train = {e: {"dev_es_mm": json.loads(f.read_text())["mean"]["5s"]["es_mm"]}
+                     for e, f in dev_files.items() if f.is_file()}
+        else:
+            train = {s: json.loads((folder / f"{config}_s{s}_{scenario}_train.json").read_text())
+                     for s in runs if (folder / f"{config}_s{s}_{scenario}_train.json").is_file()}
         seeds = sorted(runs)
+        label = f"{config} x3" if ensemble else config
         get = lambda h, k: np.array([float(metrics[s]["mean"][h].get(k) or np.nan) for s in seeds])  # noqa: E731
         entry = {"config": f"config/train/{config}.yaml", "seeds": seeds, "steps": steps,
                  "test_split": metrics[seeds[0]].get("test_split"),
@@ -86,10 +102,10 @@ def heldout_online(results: Path) -> int:
         for horizon, key in (("5s", "es_mm"), ("5s", "floor_es_mm"), ("5s", "es_to_floor"),
                              ("5s", "spread_ratio"), ("5s", "s90_pct"), ("5s", "shape_mm"), ("one_step", "es_mm")):
             entry[f"{horizon}.{key}"] = stats(get(horizon, key))
-        summary[f"{config}_{scenario}_euler{steps}"] = entry
+        summary[f"{label.replace(' x3', '_ens')}_{scenario}_euler{steps}"] = entry
         dev = np.array(entry["dev_es_mm"]["values"])
         floor = get("5s", "floor_es_mm")
-        lines.append(f"| {scenario} | {config} | {steps} | {len(seeds)} | {cell(dev, 2) if len(dev) else ''} | "
+        lines.append(f"| {scenario} | {label} | {steps} | {len(seeds)} | {cell(dev, 2) if len(dev) else ''} | "
                      f"{cell(get('5s', 'es_mm'), 2)} | {floor.mean():.2f} | {cell(get('5s', 'es_to_floor'), 2)} | "
                      f"{cell(get('5s', 'spread_ratio'), 2)} | {cell(get('5s', 's90_pct'), 1)} | "
                      f"{cell(get('5s', 'shape_mm'), 2)} | {cell(get('one_step', 'es_mm'), 3)} |")

@@ -11,6 +11,7 @@ import torch
 from spirob_predictor.checkpoint import CheckpointError, load_forecaster, read_checkpoint, save_ensemble
 from spirob_predictor.evaluation.cli import run as evaluate_main
 from spirob_predictor.forecaster import EnsembleForecaster
+from spirob_predictor.models.compiled_flow import run_jobs
 from spirob_predictor.runtime.online import OnlineConfig, OnlinePredictor
 from spirob_predictor.training.cli import main as train_main
 from spirob_predictor.training.ensemble import main as ensemble_main
@@ -93,3 +94,20 @@ def test_members_that_do_not_form_an_ensemble_are_refused(members, synthetic_dat
     torch.save(data, tmp_path / "damaged.pt")
     with pytest.raises(CheckpointError, match="at least 2 members"):
         load_forecaster(tmp_path / "damaged.pt")
+
+
+@pytest.mark.parametrize("threads", [2, 3, 5])
+def test_thread_shares_across_members_give_the_same_ensemble(members, tmp_path, threads):
+    fc = load_forecaster(save_ensemble(tmp_path / "ens.pt", members))
+    assert all(m.runs_compiled for m in fc.members)
+    q, u, uf = _history(fc)
+
+    def sample(n_threads: int) -> torch.Tensor:
+        gen = torch.Generator().manual_seed(11)
+        jobs = [m.rollout_job(q, u, uf, k, gen) for m, k in zip(fc.members, fc.split(10))]
+        run_jobs(jobs, n_threads)  # shares cut across the members' sample blocks
+        return torch.cat([job.result()[:, 0] for job in jobs])
+
+    one = sample(1)
+    torch.testing.assert_close(one, sample(threads), rtol=0, atol=1e-6)  # row tiles of 4 or 1: rounding only
+    torch.testing.assert_close(one, fc.rollout(q, u, uf, 10, torch.Generator().manual_seed(11)), rtol=0, atol=0)

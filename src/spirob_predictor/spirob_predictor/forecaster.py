@@ -16,7 +16,7 @@ import torch
 from spirob_description import RobotDescription
 
 from .config import SamplingConfig
-from .models.compiled_flow import compiled_rollout
+from .models.compiled_flow import RolloutJob, compiled_rollout, run_jobs
 from .models.transition import TransitionModel
 from .physics.reference import PhysicsReference
 
@@ -34,6 +34,13 @@ class Forecaster(Protocol):
     def rollout(self, q_hist: torch.Tensor, u_hist: torch.Tensor, u_future: torch.Tensor, n_samples: int,
                 generator: torch.Generator | None = None) -> torch.Tensor:
         """[n_samples, H, n] = q_{t+1..t+H} from one history q_hist [L, n], u_hist [L, 2]."""
+
+
+def _check_rollout(q_hist: torch.Tensor, u_hist: torch.Tensor, u_future: torch.Tensor, history_length: int,
+                   n: int) -> None:
+    _check_history(q_hist[None], u_hist[None], history_length, n)
+    if u_future.ndim != 2 or u_future.shape[1] != 2 or u_future.shape[0] < 1:
+        raise ValueError(f"u_future must be [H >= 1, 2], got {tuple(u_future.shape)}")
 
 
 def _check_history(q_hist: torch.Tensor, u_hist: torch.Tensor, history_length: int, n: int) -> None:
@@ -169,11 +176,23 @@ class GenerativeForecaster:
         return self._sample(q_hist, u_hist, u_now[:, None], n_samples, generator, steps, solver, truncate)[:, :, 0]
 
     def rollout(self, q_hist, u_hist, u_future, n_samples, generator=None, steps=None, solver=None, truncate=None):
-        _check_history(q_hist[None], u_hist[None], self.history_length, self.robot.n_joints)
-        if u_future.ndim != 2 or u_future.shape[1] != 2 or u_future.shape[0] < 1:
-            raise ValueError(f"u_future must be [H >= 1, 2], got {tuple(u_future.shape)}")
+        _check_rollout(q_hist, u_hist, u_future, self.history_length, self.robot.n_joints)
         return self._sample(q_hist[None], u_hist[None], u_future[None], n_samples, generator, steps, solver,
                             truncate)[:, 0]
+
+    @property
+    def runs_compiled(self) -> bool:
+        """Whether rollouts take the compiled path (see sample_rollout)."""
+        return self.compiled and self.physics.fast and compiled_rollout(self.model) is not None
+
+    def rollout_job(self, q_hist, u_hist, u_future, n_samples, generator=None, steps=None, solver=None,
+                    truncate=None) -> RolloutJob:
+        """``rollout`` prepared on the compiled path (its source drawn from ``generator``), not yet
+        run: for ``run_jobs`` (a seed ensemble's members share the threads). Needs runs_compiled."""
+        _check_rollout(q_hist, u_hist, u_future, self.history_length, self.robot.n_joints)
+        steps, solver, truncate = self._sampling(steps, solver, truncate)
+        return compiled_rollout(self.model).prepare(self.physics, self.dt, q_hist[None], u_hist[None],
+                                                    u_future[None], n_samples, generator, steps, solver, truncate)
 
 
 class PhysicsForecaster:
@@ -263,5 +282,10 @@ class EnsembleForecaster:
                          truncate=truncate)
 
     def rollout(self, q_hist, u_hist, u_future, n_samples, generator=None, steps=None, solver=None, truncate=None):
+        if all(m.runs_compiled for m in self.members):  # the members' samples share the threads equally
+            jobs = [m.rollout_job(q_hist, u_hist, u_future, k, generator, steps, solver, truncate)
+                    for m, k in zip(self.members, self.split(n_samples)) if k > 0]
+            run_jobs(jobs)
+            return torch.cat([job.result()[:, 0] for job in jobs])
         return self._mix("rollout", n_samples, q_hist, u_hist, u_future, generator, steps=steps, solver=solver,
                          truncate=truncate)

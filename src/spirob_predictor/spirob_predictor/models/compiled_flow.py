@@ -193,14 +193,20 @@ class CompiledFlowRollout:
         one thread). ``threads`` (default: torch's intra-op thread count): the K samples are split
         into that many blocks, each one C call on its own thread (ctypes releases the GIL); the
         trajectories are independent, so the result does not depend on it."""
+        job = self.prepare(physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate,
+                           parts)
+        run_jobs([job], 1 if parts is not None else threads)
+        return job.result()
+
+    def prepare(self, physics: PhysicsReference, dt: float, q_hist: torch.Tensor, u_hist: torch.Tensor,
+                u_future: torch.Tensor, n_samples: int, generator: torch.Generator | None = None, steps: int = 40,
+                solver: str = "euler", truncate: bool = False, parts: np.ndarray | None = None) -> "RolloutJob":
+        """The rollout's inputs and source draws, ready to run in blocks of samples (``run_jobs``)."""
         if parts is not None and (parts.dtype != np.float64 or parts.shape != (len(PARTS),)):
             raise ValueError(f"parts must be float64 [{len(PARTS)}]")
         self._set_sampler(steps, solver)
         k, (b, length, n), horizon = n_samples, q_hist.shape, u_future.shape[1]
         rows = k * b  # row r = sample r // B of history r % B, as recursive_rollout
-        qh = q_hist.detach().to(torch.float32).repeat(k, 1, 1).contiguous()
-        uh = u_hist.detach().to(torch.float32).repeat(k, 1, 1).contiguous()
-        uf = u_future.detach().to(torch.float32).repeat(k, 1, 1).contiguous()
         if not truncate and rows * n % 16 == 0:
             # One call: torch's CPU normal fills 16 values at a time, so for whole blocks of 16
             # this is the same stream as one draw per transition (tested), without 300 calls.
@@ -209,28 +215,65 @@ class CompiledFlowRollout:
             noise = torch.empty(horizon, rows, n)
             for j in range(horizon):  # the torch path's draws, in its order
                 noise[j] = source_noise((rows, n), generator, truncate, torch.float32)
-        out = torch.empty(rows, horizon, n)
+        net = _FlowNet.from_buffer_copy(self._net)  # its own copy: jobs of one model may run at once
         consts = physics._kernel_constants()
-        net = self._net
         net.L, net.substeps, net.dt = length, int(physics.substeps), float(dt)
         net.phys = consts.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         net.part_seconds = None if parts is None else parts.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        threads = 1 if parts is not None else max(1, min(k, torch.get_num_threads() if threads is None else threads))
-        bounds = [round(i * k / threads) * b for i in range(threads + 1)]  # sample blocks, whole histories each
+        return RolloutJob(self._fn, net, (self, consts, self._times), k, b, horizon, noise,
+                          q_hist.detach().to(torch.float32).repeat(k, 1, 1).contiguous(),
+                          u_hist.detach().to(torch.float32).repeat(k, 1, 1).contiguous(),
+                          u_future.detach().to(torch.float32).repeat(k, 1, 1).contiguous())
 
-        def run(lo: int, hi: int) -> int:
-            block = noise[:, lo:hi].contiguous() if threads > 1 else noise
-            return self._fn(ctypes.byref(net), hi - lo, b, horizon, qh[lo].data_ptr(), uh[lo].data_ptr(),
-                            uf[lo].data_ptr(), block.data_ptr(), out[lo].data_ptr())
 
-        if threads == 1:
-            codes = [run(0, rows)]
-        else:
-            codes = list(_pool(threads).map(run, bounds[:-1], bounds[1:]))
-        for rc in codes:
-            if rc != 0:
-                raise RuntimeError(f"flow_rollout failed ({'unsupported sizes' if rc == -1 else 'out of memory'})")
-        return out.reshape(k, b, horizon, n)
+class RolloutJob:
+    """One prepared compiled rollout: ``run(lo, hi)`` computes samples lo..hi-1 (whole histories
+    each), in any order and on any thread; ``result()`` is the [K, B, H, n] ensemble."""
+
+    def __init__(self, fn, net: _FlowNet, keep: tuple, k: int, b: int, horizon: int, noise: torch.Tensor,
+                 qh: torch.Tensor, uh: torch.Tensor, uf: torch.Tensor) -> None:
+        self._fn, self._net, self._keep = fn, net, keep
+        self.k, self.b, self.horizon, self.noise, self.qh, self.uh, self.uf = k, b, horizon, noise, qh, uh, uf
+        self.out = torch.empty(k * b, horizon, qh.shape[-1])
+
+    def run(self, lo: int, hi: int) -> None:
+        r0, r1 = lo * self.b, hi * self.b
+        block = self.noise if (lo, hi) == (0, self.k) else self.noise[:, r0:r1].contiguous()
+        rc = self._fn(ctypes.byref(self._net), r1 - r0, self.b, self.horizon, self.qh[r0].data_ptr(),
+                      self.uh[r0].data_ptr(), self.uf[r0].data_ptr(), block.data_ptr(), self.out[r0].data_ptr())
+        if rc != 0:
+            raise RuntimeError(f"flow_rollout failed ({'unsupported sizes' if rc == -1 else 'out of memory'})")
+
+    def result(self) -> torch.Tensor:
+        return self.out.reshape(self.k, self.b, self.horizon, -1)
+
+
+def run_jobs(jobs: list[RolloutJob], threads: int | None = None) -> None:
+    """Runs the jobs' samples on ``threads`` threads (default: torch's count) in equal shares:
+    the samples of all jobs, laid end to end, are cut into that many contiguous ranges, so a
+    seed ensemble of three members on two threads costs two calls a thread, not a member's
+    samples split in halves or a third member waiting."""
+    total = sum(job.k for job in jobs)
+    threads = max(1, min(total, torch.get_num_threads() if threads is None else threads))
+    cuts = [round(i * total / threads) for i in range(threads + 1)]
+    shares: list[list[tuple[RolloutJob, int, int]]] = []
+    for lo, hi in zip(cuts[:-1], cuts[1:]):
+        share, start = [], 0
+        for job in jobs:
+            a, b = max(lo, start), min(hi, start + job.k)
+            if a < b:
+                share.append((job, a - start, b - start))
+            start += job.k
+        shares.append(share)
+
+    def work(share) -> None:
+        for job, a, b in share:
+            job.run(a, b)
+
+    if threads == 1:
+        work(shares[0])
+    else:
+        list(_pool(threads).map(work, shares))
 
 
 _pools: dict[int, ThreadPoolExecutor] = {}
