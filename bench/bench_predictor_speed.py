@@ -86,13 +86,15 @@ def yardstick() -> str:
 def path_of(fc: GenerativeForecaster, path: str, bf16: bool = False):
     """Run ``fc`` on one of PATHS, optionally under bf16 autocast (the torch path's matmuls in
     bf16, everything else fp32)."""
-    fc.physics.fast = path != "reference"
-    fc.compiled = path == "compiled"
+    models = getattr(fc, "members", [fc])  # a seed ensemble: every member
+    for m in models:
+        m.physics.fast, m.compiled = path != "reference", path == "compiled"
     try:
         with torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext():
             yield
     finally:
-        fc.physics.fast, fc.compiled = True, True
+        for m in models:
+            m.physics.fast, m.compiled = True, True
 
 
 def timed(fn, repeats: int, warm_up=None) -> float:
@@ -231,8 +233,11 @@ def bench_checkpoint(path: Path, args, horizon: int) -> None:
     fc = load_forecaster(path)
     default = (fc.solver, fc.steps)
     settings = list(dict.fromkeys([default] + (args.settings or SETTINGS)))
-    enc = getattr(fc.model.cfg, "history_encoder", "window")
-    print(f"\n## {path.name}: {count_parameters(fc.model):,} parameters, L = {fc.history_length}, "
+    members = getattr(fc, "members", [fc])  # a seed ensemble: parts are timed on its first member
+    enc = getattr(members[0].model.cfg, "history_encoder", "window")
+    size = (f"a seed ensemble of {len(members)} x {count_parameters(members[0].model):,} parameters"
+            if len(members) > 1 else f"{count_parameters(fc.model):,} parameters")
+    print(f"\n## {path.name}: {size}, L = {fc.history_length}, "
           f"{fc.physics.substeps} physics substep(s), history encoder {enc}, default {default[0]} {default[1]}",
           flush=True)
     es = es_hook_for(fc, args.es_data) if args.es_data else None
@@ -262,9 +267,10 @@ def bench_checkpoint(path: Path, args, horizon: int) -> None:
         print(f"| {threads} | {mark}{solver}{mark} | {mark}{steps}{mark} | {p} | {ms:.2f} | {sec:.3f} | "
               f"{'' if score is None else f'{score:.2f}'} |")
     for p in args.paths:
-        parts = transition_parts(fc, *default, p)
+        parts = transition_parts(members[0], *default, p)
         total = sum(ms for _, ms in parts)
-        print(f"\nOne transition, K = 64, {args.threads[0]} thread(s), {p} path, {default[0]} {default[1]}, by part (ms):")
+        whose = " (its first member alone)" if len(members) > 1 else ""
+        print(f"\nOne transition{whose}, K = 64, {args.threads[0]} thread(s), {p} path, {default[0]} {default[1]}, by part (ms):")
         print("| part | ms | x 300 (s) |\n|---|---:|---:|")
         for name, ms in parts:
             print(f"| {name} | {ms:.3f} | {ms * 0.3:.3f} |")
