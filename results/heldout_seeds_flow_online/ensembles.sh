@@ -7,16 +7,17 @@
 # on bags/<scenario>/dev (the selection of the shipped ensemble: dev only). Then the table
 # (results/seeds/seed_summary.py --heldout-online).
 #
-#   CONFIG=flow_online_ema results/heldout_seeds_flow_online/ensembles.sh [scenario ...]
+#   CONFIG=flow_online_ema ENSEMBLES="0 1" results/heldout_seeds_flow_online/ensembles.sh [scenario ...]
 #
-# Needs run.sh's checkpoints (CONFIG=... SEEDS="0 1 2 3 4 5 6 7 8" run.sh). Existing files are kept.
+# Ensemble e has seeds 3e, 3e+1, 3e+2 (default ENSEMBLES="0 1 2"); it needs run.sh's checkpoints of
+# those seeds (CONFIG=... SEEDS="0 1 2 3 4 5" run.sh for ENSEMBLES="0 1"). Existing files are kept.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
 scenarios=("${@:-friction_variation actuation_disturbance}")
 config=${CONFIG:-flow_online_ema}
 for sc in ${scenarios[@]}; do
-  for e in 0 1 2; do
+  for e in ${ENSEMBLES:-0 1 2}; do
     members=()
     for s in $((3 * e)) $((3 * e + 1)) $((3 * e + 2)); do
       members+=(bags/checkpoints/heldout_seeds/${config}_s${s}_${sc}.pt)
