@@ -29,7 +29,7 @@ venv: $(STAMP)
 # simulated body shapes of both scenarios (repeats overlaid).
 demo: $(STAMP)
 	$(PY) -m spirob_sim.demo_shapes --out demo_out/shapes --repeats 6
-	$(PY) -m spirob_predictor.apps.demo --out demo_out/online
+	$(PY) -m spirob_predictor.apps.demo --out demo_out/online --replace
 
 test: $(STAMP)
 	$(PY) -m pytest -n 2 test

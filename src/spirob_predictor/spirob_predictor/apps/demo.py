@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -142,6 +143,19 @@ def score(out: Path, robot=None) -> list[InstantScore]:
     return scores
 
 
+def clear_bag(bag: Path, replace: bool) -> str | None:
+    """Make room for the demo's bag: None when ``bag`` is free (an earlier demo's bag removed if
+    ``replace``), else why not. Only a folder of bag files is ever removed."""
+    if not bag.exists():
+        return None
+    if not replace:
+        return f"{bag} exists: remove it, choose another --out, or pass --replace"
+    if not bag.is_dir() or not all(f.is_file() and f.suffix in (".mcap", ".db3", ".yaml") for f in bag.iterdir()):
+        return f"{bag} holds more than a bag's files: not replacing it"
+    shutil.rmtree(bag)
+    return None
+
+
 def build_parser() -> argparse.ArgumentParser:
     from ..runtime.nodes.predictor_node import shipped_checkpoint
 
@@ -155,6 +169,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--period", type=float, default=0.25, help="a new ensemble every this many s")
     parser.add_argument("--seed", type=int, default=3, help="seed of the simulated robot's hidden friction")
     parser.add_argument("--domain-id", type=int, default=77, help="ROS_DOMAIN_ID of the demo's nodes")
+    parser.add_argument("--replace", action="store_true",
+                        help="replace an earlier demo's bag in --out (make demo reruns this way)")
     return parser
 
 
@@ -171,8 +187,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CheckpointError as err:
         print(f"demo: {err}", file=sys.stderr)
         return 2
-    if (args.out / "bag").exists():
-        parser.error(f"{args.out / 'bag'} exists: remove it or choose another --out")
+    refusal = clear_bag(args.out / "bag", args.replace)
+    if refusal:
+        parser.error(refusal)
+    for old in args.out.glob("fan_*.png"):  # an earlier run's figures: its instants are not this run's
+        old.unlink()
     args.out.mkdir(parents=True, exist_ok=True)
     os.environ.update(node_env(args.domain_id))  # the demo's own watcher node, too
     start = time.monotonic()
