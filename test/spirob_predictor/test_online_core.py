@@ -74,6 +74,19 @@ def test_same_rate_input_passes_through_unchanged():
     np.testing.assert_allclose(np.array(core.history.times), stamps[-L:], atol=1e-12)
 
 
+def test_a_gap_after_the_first_sample_is_no_input_rate():
+    """A camera's first frame, a pause, then frames at the checkpoint's rate whose phase moved
+    (a sim that skipped part of a step): one long interval is no rate to resample at, so the
+    newest history point is still an observation (the e2e camera test's case)."""
+    core = predictor()
+    stamps = np.concatenate([[5.0], 5.0 + 18 * DT + DT / 3 + np.arange(L + 2) * DT])
+    for stamp in stamps:
+        assert feed(core, [stamp]) == [None]
+        assert core.history.times[-1] == pytest.approx(stamp, abs=1e-12)  # the newest point is the sample
+    assert not core.history.resampling() and core.history.ready
+    np.testing.assert_allclose(np.array(core.history.times)[-L:], stamps[-L:], atol=1e-12)
+
+
 @pytest.mark.parametrize("jump", [DT / 3, -DT / 3, 2 * DT + DT / 3])
 def test_same_rate_input_whose_phase_jumps_keeps_its_newest_sample_on_a_uniform_grid(jump):
     """A source that skips part of a step (a sim catching up under load): the grid moves onto

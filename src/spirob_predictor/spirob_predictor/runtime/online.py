@@ -182,8 +182,11 @@ class ResampledHistory:
         return float(np.median(self.intervals)) if self.intervals else None
 
     def resampling(self) -> bool:
+        """Whether the measured input rate differs from the checkpoint's. As for max_gap_s, three
+        intervals are needed first: one gap at the start (a camera's first frames) is no rate."""
         interval = self.input_interval_s()
-        return interval is not None and abs(interval - self.dt) > self.config.rate_tolerance * self.dt
+        return (len(self.intervals) >= 3 and interval is not None
+                and abs(interval - self.dt) > self.config.rate_tolerance * self.dt)
 
     def note(self) -> str:
         interval = self.input_interval_s()
