@@ -234,9 +234,9 @@ class EnsembleForecaster:
     what one model costs at the same K, plus a little for the smaller batches.
 
     Why: the held-out 5-s ES of single online Flow models varies from seed to seed by more
-    than anything else measured (15-31 mm on friction_variation), and the dev split does not
-    tell the good seeds from the bad; the mixture of three scores near the best of them
-    (data/README.md, "Seed ensembles").
+    than anything else measured (15-46 mm on friction_variation over nine seeds), and the dev
+    split does not tell the good seeds from the bad; mixtures of three score near the good ones
+    and vary less (data/README.md, "the online checkpoints").
     """
 
     model_type = "ensemble"
@@ -245,7 +245,7 @@ class EnsembleForecaster:
         if len(members) < 2:
             raise ValueError(f"an ensemble needs at least 2 members, got {len(members)}")
         first = members[0]
-        for i, m in enumerate(members[1:], 1):
+        for i, m in enumerate(members):
             if not isinstance(m, GenerativeForecaster):
                 raise ValueError(f"ensemble member {i} is a {type(m).__name__}, not a trained model")
             if (m.dt, m.history_length) != (first.dt, first.history_length) or not m.robot.matches(first.robot):
