@@ -11,6 +11,7 @@
 #   results/heldout_seeds_flow_online/run.sh [scenario ...]   (default: both simulated scenarios)
 #   CONFIG=flow_online_long SEEDS="0 1" results/heldout_seeds_flow_online/run.sh friction_variation
 #       (a trial config, config/train/<CONFIG>.yaml, and its seeds: <CONFIG>_s<seed>_<scenario>_...)
+#   STEPS=2 ...   (score at these Euler step counts only; default "2 40")
 #
 # Existing checkpoints and metrics are kept (delete them to redo a run).
 set -euo pipefail
@@ -35,7 +36,7 @@ rec = {"checkpoint": sys.argv[1], "sha256": hashlib.sha256(open(sys.argv[1], "rb
        "seed": int(sys.argv[2]), **{k: t.get(k) for k in keep}}
 open(sys.argv[3], "w").write(json.dumps(rec, indent=2) + "\n")' "$ckpt" "$seed" "$record"
     fi
-    for steps in 2 40; do
+    for steps in ${STEPS:-2 40}; do
       out=results/heldout_seeds_flow_online/${name}_euler${steps}
       if [[ ! -f $out/metrics.json ]]; then
         .venv/bin/spirob-evaluate --checkpoint "$ckpt" --data bags/heldout_$sc/test --out "$out" \

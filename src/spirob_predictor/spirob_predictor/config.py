@@ -161,6 +161,14 @@ class TrainConfig:
             start of the current block of this many transitions, while every predicted
             position keeps its gradient to all earlier sampled increments through
             q_{t+1} = q_t + Delta_t. None: full backpropagation (the paper).
+        rollout_burn_in: per rollout window, the most transitions each stage-2 rollout first
+            samples without gradient (at every step a number drawn uniformly from 0 to it, the
+            inference sampler, K rollouts from the recorded history): the window then starts
+            from each rollout's own configuration and history there and is scored against the
+            record after as many transitions. So rollouts reach the full 5 s (284 + 16 = 300
+            at 60 Hz) at the cost of inference, and the model learns from the states its own
+            rollouts reach, with backpropagation truncated to the window. [] (default): 0 for
+            every window, the recorded history's window only.
         geo_weights: w_r for body, ee, terminal, motion (eq. 16).
         lambda_geo: fixed weight of L_geo; None: calibrated from training-set gradient norms
             so that lambda_geo |grad L_geo| = geo_grad_ratio |grad L_FM|.
@@ -208,6 +216,7 @@ class TrainConfig:
     rollout_samples: int = 4
     rollout_sample_steps: int = 4
     rollout_grad_block: int | None = None
+    rollout_burn_in: list[int] = field(default_factory=list)
     stream_history_steps: int = 300
     distill_epochs: int = 0
     distill_weight: float = 0.0
@@ -249,6 +258,10 @@ class TrainConfig:
         self.geo_weights = {r: float(self.geo_weights.get(r, 0.0)) for r in DISTANCES}
         _check(all(w >= 0 for w in self.geo_weights.values()), f"train.geo_weights must be >= 0, got {self.geo_weights}")
         _check(self.lambda_geo is None or self.lambda_geo >= 0, f"train.lambda_geo must be >= 0 or null, got {self.lambda_geo}")
+        _check(not self.rollout_burn_in or (len(self.rollout_burn_in) == len(self.rollout_windows)
+                                            and all(int(b) >= 0 for b in self.rollout_burn_in)),
+               f"train.rollout_burn_in must be [] or one count >= 0 per rollout window "
+               f"{self.rollout_windows}, got {self.rollout_burn_in}")
         _check(self.rollout_grad_block is None or int(self.rollout_grad_block) >= 1,
                f"train.rollout_grad_block must be >= 1 or null (full backpropagation), got {self.rollout_grad_block}")
         _check(int(self.distill_epochs) >= 0 and self.distill_weight >= 0 and int(self.distill_teacher_steps) >= 1,

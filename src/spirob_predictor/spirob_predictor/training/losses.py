@@ -65,8 +65,11 @@ class GeometricLoss:
         self.weights = {r: float(weights.get(r, 0.0)) for r in DISTANCES}
         self.pos_scale, self.vel_scale, self.dt = float(pos_scale), float(vel_scale), float(dt)
 
-    def __call__(self, pred: torch.Tensor, obs: torch.Tensor, start: torch.Tensor) -> tuple[torch.Tensor, dict]:
-        """pred [K, B, H, n, 2], obs [B, H, n, 2], start [B, n, 2] (observed P_t) -> (scalar, parts)."""
+    def __call__(self, pred: torch.Tensor, obs: torch.Tensor, start: torch.Tensor,
+                 pred_start: torch.Tensor | None = None) -> tuple[torch.Tensor, dict]:
+        """pred [K, B, H, n, 2], obs [B, H, n, 2], start [B, n, 2] (observed P_t) -> (scalar, parts).
+        ``pred_start`` [K, B, n, 2]: where each rollout itself was at t, when that is not the
+        observed P_t (a burned-in rollout, train.rollout_burn_in); its motion starts there."""
         parts: dict[str, torch.Tensor] = {}
         scaled_pred, scaled_obs = pred / self.pos_scale, obs / self.pos_scale
         for name, dist in (("body", body_distance), ("ee", ee_distance), ("terminal", terminal_distance)):
@@ -76,7 +79,7 @@ class GeometricLoss:
             def velocity(p, p0):
                 return torch.diff(torch.cat([p0.expand(*p.shape[:-3], 1, *p.shape[-2:]), p], -3), dim=-3) / (
                     self.dt * self.vel_scale)
-            v_pred = velocity(pred, start[None, :, None])
+            v_pred = velocity(pred, (start[None] if pred_start is None else pred_start)[:, :, None])
             v_obs = velocity(obs, start[:, None])
             parts["motion"] = fair_energy_score(v_pred, v_obs, body_distance).mean()
         total = sum(self.weights[name] * value for name, value in parts.items())

@@ -40,8 +40,9 @@ from .losses import GeometricLoss
 
 @dataclass
 class Phase:
-    kind: str  # "one_step" | "rollout"
+    kind: str  # "one_step" | "distill" | "rollout"
     horizon: int = 1
+    burn_in: int = 0  # rollout: the most transitions sampled without gradient before the window
 
 
 def _seed(*parts: int) -> int:
@@ -114,11 +115,13 @@ class Trainer:
     # --- setup -----------------------------------------------------------------------
     def _phases(self) -> list[Phase]:
         tc = self.cfg.train
+        burn_in = [int(b) for b in tc.rollout_burn_in] or [0] * len(tc.rollout_windows)
+        rollout = [Phase("rollout", int(h), b) for h, b in zip(tc.rollout_windows, burn_in)]
         if self.debug:
             return [Phase("one_step")] * min(1, tc.stage1_epochs) + [Phase("distill")] * min(1, tc.distill_epochs) + [
-                Phase("rollout", tc.rollout_windows[0])] * min(1, tc.rollout_epochs)
+                rollout[0]] * min(1, tc.rollout_epochs)
         return [Phase("one_step")] * tc.stage1_epochs + [Phase("distill")] * tc.distill_epochs + [
-            Phase("rollout", int(h)) for h in tc.rollout_windows for _ in range(tc.rollout_epochs)]
+            phase for phase in rollout for _ in range(tc.rollout_epochs)]
 
     def _fit_physics(self) -> dict:
         if self.resume_state is not None:
@@ -279,14 +282,33 @@ class Trainer:
                for m in (models or (self.model,))]
         return out if models else out[0]
 
-    def _geo_loss(self, rows: torch.Tensor, horizon: int, noise: torch.Generator):
+    def _geo_loss(self, rows: torch.Tensor, horizon: int, noise: torch.Generator, burn_in: int = 0):
+        """L_geo of K rollouts of ``horizon`` transitions from rows t; with ``burn_in`` b, they
+        first sample b transitions without gradient (train.rollout_burn_in) and the window is
+        scored against q_{t+b+1..t+b+H} from each rollout's own state at t + b."""
         tc, sc = self.cfg.train, self.cfg.sampling
-        q_hist, u_hist, u_future, q_future = self.train_set.window(rows, horizon)
-        q_pred = recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, tc.rollout_samples,
-                                   noise, tc.rollout_sample_steps, sc.solver, sc.truncate,
-                                   grad_block=tc.rollout_grad_block)
+        k, b = tc.rollout_samples, len(rows)
+        q_hist, u_hist, u_future, q_future = self.train_set.window(rows, burn_in + horizon)
+        q_start = q_start_pred = q_hist[:, -1]
+        if burn_in:
+            lead = sample_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future[:, :burn_in], k, noise,
+                                  tc.rollout_sample_steps, sc.solver, sc.truncate)  # [K, B, b, n]
+            length = self.history_length
+            # row k * B + i: rollout k of history i (recursive_rollout's order), one sample each
+            q_hist = torch.cat([q_hist.expand(k, -1, -1, -1), lead], 2)[:, :, -length:].flatten(0, 1)
+            u_hist = torch.cat([u_hist, u_future[:, :burn_in]], 1)[:, -length:].repeat(k, 1, 1)
+            q_start, q_start_pred = q_future[:, burn_in - 1], lead[:, :, -1]
+            u_future, q_future = u_future[:, burn_in:], q_future[:, burn_in:]
+            q_pred = recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future.repeat(k, 1, 1), 1,
+                                       noise, tc.rollout_sample_steps, sc.solver, sc.truncate,
+                                       grad_block=tc.rollout_grad_block).reshape(k, b, horizon, -1)
+        else:
+            q_pred = recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, k,
+                                       noise, tc.rollout_sample_steps, sc.solver, sc.truncate,
+                                       grad_block=tc.rollout_grad_block)
         fk = lambda q: forward_kinematics(q, self.robot)  # noqa: E731
-        return self.geo_loss(fk(q_pred), fk(q_future), fk(q_hist[:, -1]))
+        pred_start = None if q_start_pred is q_start else fk(q_start_pred)
+        return self.geo_loss(fk(q_pred), fk(q_future), fk(q_start), pred_start)
 
     def _optimizer_step(self, loss: torch.Tensor, lr: float) -> float:
         self.optimizer.zero_grad(set_to_none=True)
@@ -334,9 +356,11 @@ class Trainer:
             if self.lambda_geo is None or recalibrate:
                 self.lambda_geo = self._calibrate_lambda(phase.horizon)
                 self.lambda_horizon = phase.horizon
-            starts = self.train_set.window_starts(phase.horizon)
-            if len(starts) == 0:
-                raise ConfigError(f"rollout window {phase.horizon} is longer than every training execution allows")
+            reach = phase.horizon + phase.burn_in
+            if len(self.train_set.window_starts(reach)) == 0:
+                raise ConfigError(f"rollout window {phase.horizon} after a burn-in of {phase.burn_in} is longer "
+                                  f"than every training execution allows")
+            starts_for = {}  # burn-in -> the rows with a full history and burn-in + window recorded after them
             steps = self.cfg.train.debug_steps if self.debug else tc.rollout_steps_per_epoch
         if self.average is not None and (epoch == 0 or self.phases[epoch - 1].kind != phase.kind):
             self.average.restart(self.model)
@@ -359,8 +383,12 @@ class Trainer:
             else:
                 rows = samples[torch.randint(len(samples), (tc.batch_size,), generator=data)]
                 fm = self._fm_loss(self.dist.shard(rows), noise)
+                burn_in = int(torch.randint(phase.burn_in + 1, (), generator=data)) if phase.burn_in else 0
+                if burn_in not in starts_for:
+                    starts_for[burn_in] = self.train_set.window_starts(phase.horizon + burn_in)
+                starts = starts_for[burn_in]
                 starts_rows = starts[torch.randint(len(starts), (tc.rollout_batch,), generator=data)]
-                geo, geo_parts = self._geo_loss(self.dist.shard(starts_rows), phase.horizon, noise)
+                geo, geo_parts = self._geo_loss(self.dist.shard(starts_rows), phase.horizon, noise, burn_in)
                 loss = fm + self.lambda_geo * geo
                 parts = {"fm": float(fm.detach()), "geo": float(geo.detach()), **geo_parts}
                 if tc.distill_weight > 0:
