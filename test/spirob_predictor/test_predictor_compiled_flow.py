@@ -80,6 +80,14 @@ def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver,
     threaded = runner.rollout(physics, DT, q, u, u_future, samples, torch.Generator().manual_seed(7), steps, solver,
                               truncate, threads=2)
     assert torch.equal(threaded, got)
+    # A next step (H = 1): the window only on the distinct histories, nothing spread but the condition.
+    with torch.inference_mode():
+        first = recursive_rollout(model, physics, DT, q, u, u_future[:, :1], samples, torch.Generator().manual_seed(9),
+                                  steps, solver, truncate)
+    for threads in (1, 2):
+        next_step = runner.rollout(physics, DT, q, u, u_future[:, :1], samples, torch.Generator().manual_seed(9), steps,
+                                   solver, truncate, threads=threads)
+        assert torch.allclose(next_step, first, rtol=0, atol=2e-5), (next_step - first).abs().max()
     # Another generator seed gives another ensemble (the draws are the generator's).
     other = runner.rollout(physics, DT, q, u, u_future, samples, torch.Generator().manual_seed(8), steps, solver,
                            truncate)

@@ -104,10 +104,25 @@ def test_thread_shares_across_members_give_the_same_ensemble(members, tmp_path, 
 
     def sample(n_threads: int) -> torch.Tensor:
         gen = torch.Generator().manual_seed(11)
-        jobs = [m.rollout_job(q, u, uf, k, gen) for m, k in zip(fc.members, fc.split(10))]
+        jobs = [m.job(q[None], u[None], uf[None], k, gen) for m, k in zip(fc.members, fc.split(10))]
         run_jobs(jobs, n_threads)  # shares cut across the members' sample blocks
         return torch.cat([job.result()[:, 0] for job in jobs])
 
     one = sample(1)
     torch.testing.assert_close(one, sample(threads), rtol=0, atol=1e-6)  # row tiles of 4 or 1: rounding only
     torch.testing.assert_close(one, fc.rollout(q, u, uf, 10, torch.Generator().manual_seed(11)), rtol=0, atol=0)
+
+
+def test_next_step_and_members_off_the_compiled_path_keep_the_draws(members, tmp_path):
+    fc = load_forecaster(save_ensemble(tmp_path / "ens.pt", members))
+    q, u, uf = _history(fc)
+    first = fc.rollout(q, u, uf[:1], 10, torch.Generator().manual_seed(3))
+    step = fc.one_step(q[None], u[None], uf[None, 0], 10, torch.Generator().manual_seed(3))
+    assert step.shape == (10, 1, fc.robot.n_joints) and torch.equal(step[:, 0], first[:, 0])
+    compiled = fc.rollout(q, u, uf, 10, torch.Generator().manual_seed(11))
+    fc.members[1].compiled = False  # member 1 on the torch path: the draws stay in member order
+    mixed = fc.rollout(q, u, uf, 10, torch.Generator().manual_seed(11))
+    shares = fc.split(10)
+    torch.testing.assert_close(mixed, compiled, rtol=0, atol=2e-5)  # compiled vs torch: rounding only
+    assert not torch.equal(mixed[shares[0]:shares[0] + shares[1]], compiled[shares[0]:shares[0] + shares[1]])
+    assert torch.equal(mixed[:shares[0]], compiled[:shares[0]])

@@ -139,7 +139,23 @@ def sample_rollout(model: TransitionModel, physics: PhysicsReference, dt: float,
     return out.clone()
 
 
-class GenerativeForecaster:
+class _SampledForecaster:
+    """``one_step`` and ``rollout`` of a learned forecaster: the inputs checked once, then
+    ``self._sample(q_hist [B, L, n], u_hist [B, L, 2], u_future [B, H, 2], K, ...)`` -> [K, B, H, n]."""
+
+    def one_step(self, q_hist, u_hist, u_now, n_samples, generator=None, steps=None, solver=None, truncate=None):
+        _check_history(q_hist, u_hist, self.history_length, self.robot.n_joints)
+        if u_now.shape != (q_hist.shape[0], 2):
+            raise ValueError(f"u_now must be [B, 2], got {tuple(u_now.shape)}")
+        return self._sample(q_hist, u_hist, u_now[:, None], n_samples, generator, steps, solver, truncate)[:, :, 0]
+
+    def rollout(self, q_hist, u_hist, u_future, n_samples, generator=None, steps=None, solver=None, truncate=None):
+        _check_rollout(q_hist, u_hist, u_future, self.history_length, self.robot.n_joints)
+        return self._sample(q_hist[None], u_hist[None], u_future[None], n_samples, generator, steps, solver,
+                            truncate)[:, 0]
+
+
+class GenerativeForecaster(_SampledForecaster):
     """A trained transition model (Flow, CVAE or diffusion) as a Forecaster.
 
     ``steps``, ``solver`` and ``truncate`` default to the checkpoint's sampling config and
@@ -169,30 +185,23 @@ class GenerativeForecaster:
         return sample_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, n_samples, generator, steps,
                               solver, truncate, self.compiled)
 
-    def one_step(self, q_hist, u_hist, u_now, n_samples, generator=None, steps=None, solver=None, truncate=None):
-        _check_history(q_hist, u_hist, self.history_length, self.robot.n_joints)
-        if u_now.shape != (q_hist.shape[0], 2):
-            raise ValueError(f"u_now must be [B, 2], got {tuple(u_now.shape)}")
-        return self._sample(q_hist, u_hist, u_now[:, None], n_samples, generator, steps, solver, truncate)[:, :, 0]
-
-    def rollout(self, q_hist, u_hist, u_future, n_samples, generator=None, steps=None, solver=None, truncate=None):
-        _check_rollout(q_hist, u_hist, u_future, self.history_length, self.robot.n_joints)
-        return self._sample(q_hist[None], u_hist[None], u_future[None], n_samples, generator, steps, solver,
-                            truncate)[:, 0]
-
     @property
     def runs_compiled(self) -> bool:
         """Whether rollouts take the compiled path (see sample_rollout)."""
         return self.compiled and self.physics.fast and compiled_rollout(self.model) is not None
 
-    def rollout_job(self, q_hist, u_hist, u_future, n_samples, generator=None, steps=None, solver=None,
-                    truncate=None) -> RolloutJob:
-        """``rollout`` prepared on the compiled path (its source drawn from ``generator``), not yet
-        run: for ``run_jobs`` (a seed ensemble's members share the threads). Needs runs_compiled."""
-        _check_rollout(q_hist, u_hist, u_future, self.history_length, self.robot.n_joints)
+    def job(self, q_hist, u_hist, u_future, n_samples, generator=None, steps=None, solver=None,
+            truncate=None) -> RolloutJob | None:
+        """The batched rollout (q_hist [B, L, n], u_hist [B, L, 2], u_future [B, H, 2], inputs
+        checked by the caller) prepared on the compiled path, its source drawn from
+        ``generator``, not yet run: for ``run_jobs`` (a seed ensemble's members share the
+        threads). None, with nothing drawn, where rollouts do not run compiled."""
+        runner = compiled_rollout(self.model) if self.compiled and self.physics.fast else None
+        if runner is None:
+            return None
         steps, solver, truncate = self._sampling(steps, solver, truncate)
-        return compiled_rollout(self.model).prepare(self.physics, self.dt, q_hist[None], u_hist[None],
-                                                    u_future[None], n_samples, generator, steps, solver, truncate)
+        return runner.prepare(self.physics, self.dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver,
+                              truncate)
 
 
 class PhysicsForecaster:
@@ -227,7 +236,7 @@ class PhysicsForecaster:
         return torch.stack(out)[None].expand(n_samples, -1, -1).clone()
 
 
-class EnsembleForecaster:
+class EnsembleForecaster(_SampledForecaster):
     """Models of one config trained from different seeds, as one Forecaster: an equal-weight
     mixture. The K samples are split over the members as evenly as possible (member i draws
     ``split(K)[i]`` of them, in member order, from the one generator), so an ensemble costs
@@ -272,20 +281,19 @@ class EnsembleForecaster:
         m = len(self.members)
         return [n_samples // m + (i < n_samples % m) for i in range(m)]
 
-    def _mix(self, call: str, n_samples: int, *args, **kwargs) -> torch.Tensor:
-        parts = [getattr(member, call)(*args[:3], k, *args[3:], **kwargs)
-                 for member, k in zip(self.members, self.split(n_samples)) if k > 0]
-        return torch.cat(parts)
-
-    def one_step(self, q_hist, u_hist, u_now, n_samples, generator=None, steps=None, solver=None, truncate=None):
-        return self._mix("one_step", n_samples, q_hist, u_hist, u_now, generator, steps=steps, solver=solver,
-                         truncate=truncate)
-
-    def rollout(self, q_hist, u_hist, u_future, n_samples, generator=None, steps=None, solver=None, truncate=None):
-        if all(m.runs_compiled for m in self.members):  # the members' samples share the threads equally
-            jobs = [m.rollout_job(q_hist, u_hist, u_future, k, generator, steps, solver, truncate)
-                    for m, k in zip(self.members, self.split(n_samples)) if k > 0]
-            run_jobs(jobs)
-            return torch.cat([job.result()[:, 0] for job in jobs])
-        return self._mix("rollout", n_samples, q_hist, u_hist, u_future, generator, steps=steps, solver=solver,
-                         truncate=truncate)
+    def _sample(self, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate) -> torch.Tensor:
+        """[K, B, H, n] from checked inputs: the members' shares, drawn in member order. Compiled
+        members run in one ``run_jobs`` call, so their samples share the threads equally (and a
+        next step costs one C call per member, the inputs checked once)."""
+        parts, jobs = [], []
+        for m, k in zip(self.members, self.split(n_samples)):
+            if k == 0:
+                continue
+            job = m.job(q_hist, u_hist, u_future, k, generator, steps, solver, truncate)
+            if job is None:
+                parts.append(m._sample(q_hist, u_hist, u_future, k, generator, steps, solver, truncate))
+            else:
+                jobs.append(job)
+                parts.append(job)
+        run_jobs(jobs)
+        return torch.cat([p.result() if isinstance(p, RolloutJob) else p for p in parts])

@@ -220,15 +220,14 @@ class CompiledFlowRollout:
         net.L, net.substeps, net.dt = length, int(physics.substeps), float(dt)
         net.phys = consts.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         net.part_seconds = None if parts is None else parts.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        return RolloutJob(self._fn, net, (self, consts, self._times), k, b, horizon, noise,
-                          q_hist.detach().to(torch.float32).repeat(k, 1, 1).contiguous(),
-                          u_hist.detach().to(torch.float32).repeat(k, 1, 1).contiguous(),
-                          u_future.detach().to(torch.float32).repeat(k, 1, 1).contiguous())
+        inputs = [x.detach().to(torch.float32).contiguous() for x in (q_hist, u_hist, u_future)]
+        return RolloutJob(self._fn, net, (self, consts, self._times), k, b, horizon, noise, *inputs)
 
 
 class RolloutJob:
     """One prepared compiled rollout: ``run(lo, hi)`` computes samples lo..hi-1 (whole histories
-    each), in any order and on any thread; ``result()`` is the [K, B, H, n] ensemble."""
+    each), in any order and on any thread; ``result()`` is the [K, B, H, n] ensemble. The inputs
+    are the B histories once (row r of a call starts from history r % B)."""
 
     def __init__(self, fn, net: _FlowNet, keep: tuple, k: int, b: int, horizon: int, noise: torch.Tensor,
                  qh: torch.Tensor, uh: torch.Tensor, uf: torch.Tensor) -> None:
@@ -239,8 +238,8 @@ class RolloutJob:
     def run(self, lo: int, hi: int) -> None:
         r0, r1 = lo * self.b, hi * self.b
         block = self.noise if (lo, hi) == (0, self.k) else self.noise[:, r0:r1].contiguous()
-        rc = self._fn(ctypes.byref(self._net), r1 - r0, self.b, self.horizon, self.qh[r0].data_ptr(),
-                      self.uh[r0].data_ptr(), self.uf[r0].data_ptr(), block.data_ptr(), self.out[r0].data_ptr())
+        rc = self._fn(ctypes.byref(self._net), r1 - r0, self.b, self.horizon, self.qh.data_ptr(), self.uh.data_ptr(),
+                      self.uf.data_ptr(), block.data_ptr(), self.out[r0].data_ptr())
         if rc != 0:
             raise RuntimeError(f"flow_rollout failed ({'unsupported sizes' if rc == -1 else 'out of memory'})")
 

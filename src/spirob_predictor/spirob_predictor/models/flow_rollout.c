@@ -224,11 +224,12 @@ static void replicate(float *x, int rows, int distinct, int width) {
     for (int r = distinct; r < rows; r++) memcpy(x + (size_t)r * width, x + (size_t)(r % distinct) * width, width * sizeof(float));
 }
 
-/* rows trajectories of H transitions: q_hist [rows][L][n], u_hist [rows][L][2], u_future
- * [rows][H][2], noise [H][rows][n] (the source draw of each transition) -> out [rows][H][n].
- * Row r repeats the history and commands of row r % distinct (the K samples of B histories): the
- * window's projections and the first transition's condition are computed on the distinct rows.
- * Returns 0, -1 for sizes it does not support, -2 when out of memory. */
+/* rows trajectories of H transitions from distinct histories: q_hist [distinct][L][n], u_hist
+ * [distinct][L][2], u_future [distinct][H][2], noise [H][rows][n] (the source draw of each
+ * transition) -> out [rows][H][n]. Row r starts from history r % distinct (the K samples of B
+ * histories): the window's projections and the first transition's condition are computed on the
+ * distinct rows only, and for H = 1 (a next step) nothing is spread to the other rows but the
+ * condition. Returns 0, -1 for sizes it does not support, -2 when out of memory. */
 int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const float *q_hist, const float *u_hist,
                  const float *u_future, const float *noise, float *out) {
     const int n = net->n, L = net->L, gp = pad8(net->gh), g3 = 3 * gp, hp = pad8(net->hh), np = pad8(n);
@@ -238,8 +239,9 @@ int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const 
     int widest = hp > g3 ? hp : g3;
     for (int i = 0; i <= net->cond_linears; i++) widest = widest > pad8(net->cond_width[i]) ? widest : pad8(net->cond_width[i]);
     const int win = net->stream ? 1 : L;
+    const int ring = horizon > 1 ? rows : distinct;  /* rows of the window rings (only the first transition reads them at H = 1) */
     size_t sizes[] = {
-        (size_t)win * rows * g3, (size_t)win * rows * g3,  /* gi0, giT rings */
+        (size_t)win * ring * g3, (size_t)win * ring * g3,  /* gi0, giT rings */
         (size_t)rows * gp, (size_t)rows * g3, (size_t)rows * (n + 2 > widest ? n + 2 : widest),
         (size_t)rows * n, (size_t)rows * n, (size_t)rows * n, (size_t)rows * 2,  /* q_t, q_prev, q_phys, u_now */
         (size_t)rows * widest, (size_t)rows * widest,  /* MLP ping-pong */
@@ -261,32 +263,34 @@ int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const 
 
     /* The window's projections (ring slot p = window position p), then the GRU over it. */
     for (int p = 0; p < L; p++) {
-        float *gi0 = buf[GI0] + (size_t)(net->stream ? 0 : p) * rows * g3;
-        float *giT = buf[GIT] + (size_t)(net->stream ? 0 : p) * rows * g3;
+        float *gi0 = buf[GI0] + (size_t)(net->stream ? 0 : p) * ring * g3;
+        float *giT = buf[GIT] + (size_t)(net->stream ? 0 : p) * ring * g3;
         project_inputs(net, distinct, q_hist + p * n, L * n, u_hist + p * 2, L * 2, p ? q_hist + (p - 1) * n : 0, L * n,
                        buf[XB], buf[C0], gi0, giT);
         if (net->stream) gru_step(net, distinct, p ? giT : gi0, buf[HST], buf[GHB], p == 0);
-        replicate(gi0, rows, distinct, g3);
-        if (p) replicate(giT, rows, distinct, g3);
+        replicate(gi0, ring, distinct, g3);
+        if (p) replicate(giT, ring, distinct, g3);
     }
-    if (net->stream) replicate(buf[HST], rows, distinct, gp);
+    if (net->stream && horizon > 1) replicate(buf[HST], rows, distinct, gp);
     for (int i = 0; i < rows; i++) {
-        memcpy(buf[QT] + i * n, q_hist + ((size_t)i * L + L - 1) * n, n * sizeof(float));
-        memcpy(buf[QP] + i * n, q_hist + ((size_t)i * L + L - 2) * n, n * sizeof(float));
+        const float *qi = q_hist + (size_t)(i % distinct) * L * n;
+        memcpy(buf[QT] + i * n, qi + (size_t)(L - 1) * n, n * sizeof(float));
+        memcpy(buf[QP] + i * n, qi + (size_t)(L - 2) * n, n * sizeof(float));
     }
     int head = 0; /* ring slot of the oldest sample */
     double mark = net->part_seconds ? clock_now() : 0.0;
     lap(net, P_HISTORY, &mark);
     const float h = 1.0f / net->steps;
     for (int j = 0; j < horizon; j++) {
-        for (int i = 0; i < rows; i++) memcpy(buf[UN] + 2 * i, u_future + ((size_t)i * horizon + j) * 2, 2 * sizeof(float));
+        for (int i = 0; i < rows; i++)
+            memcpy(buf[UN] + 2 * i, u_future + ((size_t)(i % distinct) * horizon + j) * 2, 2 * sizeof(float));
         /* History code (the first transition's on the distinct rows: its condition is shared). */
         const int m = j ? rows : distinct;
         float *hist = buf[HST];
         if (!net->stream) {
             for (int p = 0; p < L; p++) {
                 int slot = (head + p) % L;
-                gru_step(net, m, (p ? buf[GIT] : buf[GI0]) + (size_t)slot * rows * g3, hist, buf[GHB], p == 0);
+                gru_step(net, m, (p ? buf[GIT] : buf[GI0]) + (size_t)slot * ring * g3, hist, buf[GHB], p == 0);
             }
         }
         lap(net, P_HISTORY, &mark);
@@ -338,8 +342,8 @@ int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const 
                 out[((size_t)i * horizon + j) * n + k] = q;
             }
         if (j + 1 < horizon) {
-            float *gi0 = buf[GI0] + (size_t)(net->stream ? 0 : head) * rows * g3;
-            float *giT = buf[GIT] + (size_t)(net->stream ? 0 : head) * rows * g3;
+            float *gi0 = buf[GI0] + (size_t)(net->stream ? 0 : head) * ring * g3;
+            float *giT = buf[GIT] + (size_t)(net->stream ? 0 : head) * ring * g3;
             project_inputs(net, rows, q_next, n, buf[UN], 2, buf[QT], n, buf[XB], buf[C0], gi0, giT);
             if (net->stream) gru_step(net, rows, giT, buf[HST], buf[GHB], 0);
             lap(net, P_HISTORY, &mark);
