@@ -315,13 +315,19 @@ def scenario_b(obs: Observer) -> str:
             h.kill()
         codes = stop_all(nodes)
     delay = first_ens - first_js
-    logged = [line.split("]: ", 1)[-1] for line in out.splitlines()
+    new = [(a, st) for a, st in obs.joint_states if first_js <= a <= first_js + 3.0]
+    arrivals, stamps = np.array([a for a, _ in new]), np.array([st for _, st in new])
+    logged = [f"{log_time(line) - first_js:+.2f} s {line.split(']: ', 1)[-1]}" for line in out.splitlines()
               if ("state:" in line or "history reset" in line) and log_time(line) > killed]
     rows = [("sim down for", "2 s (SIGKILL), then restarted"),
             ("first new joint state -> first ensemble on it (s)", f"{delay:.2f}"),
             ("bound: 1 s + one history length (s)", f"{1 + history_s:.2f} ({'met' if delay <= 1 + history_s else 'MISSED'})"),
             ("predictor resets before / after", f"{resets_before} / {d.get('resets', '-')} (last: {d.get('last_reset', '-')})"),
-            ("predictor's state-change log lines after the kill", " / ".join(logged) or "-"),
+            ("predictor's state-change log lines after the kill (time from the first new joint state)",
+             " / ".join(logged) or "-"),
+            ("the new sim's first 3 s at the observer: samples, largest arrival / stamp interval (s)",
+             f"{len(new)}, {np.diff(arrivals).max(initial=0):.3f} / {np.diff(stamps).max(initial=0):.3f}"),
+            ("predictor rejected", str({k: v for k, v in d.items() if k.startswith("rejected_")})),
             ("resumed", str(resumed)), ("exit codes (SIGINT)", str(codes))]
     return table("b: sim_node killed and restarted", rows)
 
