@@ -11,7 +11,9 @@ an observer node here that times what arrives (wall clock), and a CPU hog beside
   joint state it was conditioned on) p50/p99, joint-state stamp lag behind the wall clock,
   predictor RSS growth over the second half, recorder received vs written vs what sim_node sent.
 - b: sim_node killed (SIGKILL) and restarted mid-run: time from its first new joint state to
-  the first ensemble conditioned on the new run, against 1 s + one history length.
+  the first ensemble conditioned on the new run, against 1 s + one history length; the
+  predictor's state-change lines timed from the observer's first new joint state (each
+  subscriber matches the new publisher at its own moment), the new stream's regularity.
 - c: predictor_node killed and restarted: sim_node and command_player carry on (their streams
   keep their rate while it is down), and the new predictor publishes.
 - d: joint states fed here at 2x and 0.5x the checkpoint's rate with +/-30 % timing jitter
@@ -323,8 +325,7 @@ def scenario_b(obs: Observer) -> str:
             ("first new joint state -> first ensemble on it (s)", f"{delay:.2f}"),
             ("bound: 1 s + one history length (s)", f"{1 + history_s:.2f} ({'met' if delay <= 1 + history_s else 'MISSED'})"),
             ("predictor resets before / after", f"{resets_before} / {d.get('resets', '-')} (last: {d.get('last_reset', '-')})"),
-            ("predictor's state-change log lines after the kill (time from the first new joint state)",
-             " / ".join(logged) or "-"),
+            ("predictor's state-change log lines after the kill", " / ".join(logged) or "-"),
             ("the new sim's first 3 s at the observer: samples, largest arrival / stamp interval (s)",
              f"{len(new)}, {np.diff(arrivals).max(initial=0):.3f} / {np.diff(stamps).max(initial=0):.3f}"),
             ("predictor rejected", str({k: v for k, v in d.items() if k.startswith("rejected_")})),
