@@ -185,10 +185,14 @@ class GenerativeForecaster(_SampledForecaster):
         return sample_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, n_samples, generator, steps,
                               solver, truncate, self.compiled)
 
+    def _runner(self):
+        """The compiled rollout this forecaster samples with, or None (see sample_rollout)."""
+        return compiled_rollout(self.model) if self.compiled and self.physics.fast else None
+
     @property
     def runs_compiled(self) -> bool:
         """Whether rollouts take the compiled path (see sample_rollout)."""
-        return self.compiled and self.physics.fast and compiled_rollout(self.model) is not None
+        return self._runner() is not None
 
     def job(self, q_hist, u_hist, u_future, n_samples, generator=None, steps=None, solver=None,
             truncate=None) -> RolloutJob | None:
@@ -196,7 +200,7 @@ class GenerativeForecaster(_SampledForecaster):
         checked by the caller) prepared on the compiled path, its source drawn from
         ``generator``, not yet run: for ``run_jobs`` (a seed ensemble's members share the
         threads). None, with nothing drawn, where rollouts do not run compiled."""
-        runner = compiled_rollout(self.model) if self.compiled and self.physics.fast else None
+        runner = self._runner()
         if runner is None:
             return None
         steps, solver, truncate = self._sampling(steps, solver, truncate)

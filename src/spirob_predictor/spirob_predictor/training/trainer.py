@@ -289,7 +289,7 @@ class Trainer:
         tc, sc = self.cfg.train, self.cfg.sampling
         k, b = tc.rollout_samples, len(rows)
         q_hist, u_hist, u_future, q_future = self.train_set.window(rows, burn_in + horizon)
-        q_start = q_start_pred = q_hist[:, -1]
+        q_start, pred_start, samples = q_hist[:, -1], None, k
         if burn_in:
             lead = sample_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future[:, :burn_in], k, noise,
                                   tc.rollout_sample_steps, sc.solver, sc.truncate)  # [K, B, b, n]
@@ -297,18 +297,13 @@ class Trainer:
             # row k * B + i: rollout k of history i (recursive_rollout's order), one sample each
             q_hist = torch.cat([q_hist.expand(k, -1, -1, -1), lead], 2)[:, :, -length:].flatten(0, 1)
             u_hist = torch.cat([u_hist, u_future[:, :burn_in]], 1)[:, -length:].repeat(k, 1, 1)
-            q_start, q_start_pred = q_future[:, burn_in - 1], lead[:, :, -1]
-            u_future, q_future = u_future[:, burn_in:], q_future[:, burn_in:]
-            q_pred = recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future.repeat(k, 1, 1), 1,
-                                       noise, tc.rollout_sample_steps, sc.solver, sc.truncate,
-                                       grad_block=tc.rollout_grad_block).reshape(k, b, horizon, -1)
-        else:
-            q_pred = recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, k,
-                                       noise, tc.rollout_sample_steps, sc.solver, sc.truncate,
-                                       grad_block=tc.rollout_grad_block)
+            q_start, pred_start, samples = q_future[:, burn_in - 1], lead[:, :, -1], 1
+            u_future, q_future = u_future[:, burn_in:].repeat(k, 1, 1), q_future[:, burn_in:]
+        q_pred = recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, samples, noise,
+                                   tc.rollout_sample_steps, sc.solver, sc.truncate,
+                                   grad_block=tc.rollout_grad_block).reshape(k, b, horizon, -1)
         fk = lambda q: forward_kinematics(q, self.robot)  # noqa: E731
-        pred_start = None if q_start_pred is q_start else fk(q_start_pred)
-        return self.geo_loss(fk(q_pred), fk(q_future), fk(q_start), pred_start)
+        return self.geo_loss(fk(q_pred), fk(q_future), fk(q_start), None if pred_start is None else fk(pred_start))
 
     def _optimizer_step(self, loss: torch.Tensor, lr: float) -> float:
         self.optimizer.zero_grad(set_to_none=True)
