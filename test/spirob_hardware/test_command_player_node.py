@@ -109,6 +109,35 @@ def test_command_player_follows_sim_time():
     np.testing.assert_allclose(tensions, profile(np.clip(stamps - start, 0, None)), atol=1e-4)
 
 
+def test_command_player_waits_for_its_subscribers_before_starting():
+    """wait_for_subscribers: nothing is published and no clock starts until that many
+    subscriptions matched; then the profile plays from its first value (a recorder started just
+    before the player records the whole profile)."""
+    profile = get_profile("hw_test_2")
+    with TestNode() as test:
+        commands = test.collect(JointState, "tendon_command", command_qos(1000))
+        diagnostics = test.collect(DiagnosticArray, "/diagnostics", 10)
+        with NodeProcess("command_player", {"profile": "hw_test_2", "rate_hz": 50.0,
+                                            "wait_for_subscribers": 2}) as node:
+            def waiting() -> bool:
+                return any("waiting for 2 subscriber(s) on tendon_command (1 matched)" in s.message
+                           for a in diagnostics for s in a.status)
+            test.spin_until(waiting, 15.0, "diagnostics saying the player waits for a second subscriber", node)
+            test.spin_for(0.5)
+            assert commands == [] and start_stamp(diagnostics) is None
+            second = test.collect(JointState, "tendon_command", command_qos(1000))
+            test.spin_until(lambda: len(second) >= 20 and start_stamp(diagnostics) is not None, 15.0,
+                            "commands once a second subscriber matched", node)
+            assert node.stop() == 0, node.output()
+    decoded = [decode_tendon_command(m) for m in commands]
+    stamps = np.array([s for s, _ in decoded])
+    tensions = np.stack([u for _, u in decoded])
+    start = start_stamp(diagnostics)
+    assert stamps[0] >= start - 1e-6  # the first command published is the profile's start
+    np.testing.assert_allclose(tensions, profile(np.clip(stamps - start, 0, None)), atol=1e-4)
+    np.testing.assert_allclose(tensions[0], profile(np.zeros(1))[0], atol=1e-4)
+
+
 def test_command_player_refuses_bad_parameters_with_exit_code_2():
     code, output = run_node("command_player", {"rate_hz": "fast"})  # a string where a number is declared
     assert code == 2 and "rate_hz: expected a number, got 'fast'" in output

@@ -3,6 +3,7 @@ others cleanly (SIGINT, reverse order) so no process outlives the group."""
 from __future__ import annotations
 
 import os
+import time
 
 import pytest
 
@@ -33,3 +34,43 @@ def test_unknown_node_and_domain_are_refused(tmp_path):
     with pytest.raises(ValueError, match="unknown node 'talker'"):
         group.start("talker", {})
     assert group.stop() == {}
+
+
+SIGTERM_SCRIPT = """
+import sys, time
+from pathlib import Path
+from spirob_predictor.apps.bringup import NodeGroup, interrupt_on_sigterm, node_env
+interrupt_on_sigterm()
+group = NodeGroup(Path(sys.argv[1]), node_env(int(sys.argv[2])))
+try:
+    node = group.start("command_player", {"profile": "curl"})
+    print(node.pid, flush=True)
+    time.sleep(120)
+except KeyboardInterrupt as err:
+    print(f"stopping: {err}", flush=True)
+finally:
+    print(f"codes {group.stop()}", flush=True)
+"""
+
+
+def test_sigterm_stops_the_group_instead_of_orphaning_its_nodes(tmp_path):
+    """`kill <lab_session>` used to leave its sim_node publishing into the next session's domain."""
+    import signal
+    import subprocess
+    import sys
+
+    script = subprocess.Popen([sys.executable, "-c", SIGTERM_SCRIPT, str(tmp_path), os.environ["ROS_DOMAIN_ID"]],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        child = int(script.stdout.readline())
+        time.sleep(1.0)
+        os.kill(child, 0)  # the node is running
+        script.send_signal(signal.SIGTERM)
+        out, _ = script.communicate(timeout=30)
+    finally:
+        if script.poll() is None:
+            script.kill()
+    assert script.returncode == 0
+    assert "stopping: signal SIGTERM" in out and "codes {'command_player': 0}" in out, out
+    with pytest.raises(ProcessLookupError):
+        os.kill(child, 0)  # gone, not orphaned

@@ -8,3 +8,4 @@
     horizon_s: 5.0         # how far ahead the plan reaches
     loop: false            # restart at the end instead of holding the last value
     start_delay_s: 1.0     # hold the first value this long (lets subscribers connect)
+    wait_for_subscribers: 0 # start (clock, hold, profile) once this many subscriptions matched tendon_command

@@ -3,7 +3,9 @@
 Publishes at `rate_hz` the command for now (stamp = now, the time it applies from) and the
 plan for the coming `horizon_s` on `tendon_command_plan`, from a named profile of
 spirob_description or a CSV file (see command_source.py). With `use_sim_time` it follows
-/clock. Diagnostics say what is played, its start time and the profile time. Parameters:
+/clock. With `wait_for_subscribers` it starts (clock, hold and profile) only once that many
+subscriptions have matched its command publisher, so a recorder started just before it records
+the profile from its first value. Diagnostics say what is played, its start time and the profile time. Parameters:
 CommandPlayerConfig, all read once at start (read-only; `ros2 param describe`).
 """
 from __future__ import annotations
@@ -43,6 +45,8 @@ class CommandPlayerConfig:
     start_delay_s: float = param(0.0, "hold the first value this long before profile time 0 (s)",
                                  range=(0.0, 3600.0))
     plan_rate_hz: float = param(10.0, "plan publish rate (Hz), rounded to every n-th command", range=(0.01, 1000.0))
+    wait_for_subscribers: int = param(0, "publish nothing and start no clock until tendon_command has this many "
+                                      "matched subscriptions (e.g. 2: the robot and a recorder)", range=(0, 1000))
 
     def __post_init__(self) -> None:
         if not 0 < self.plan_rate_hz <= self.rate_hz:
@@ -62,6 +66,7 @@ class CommandPlayer(Node):
         config = cfg.schedule_config()
         self.schedule = CommandSchedule.from_params("" if cfg.csv else cfg.profile, cfg.csv, config)
         self.plan_every = max(1, round(config.rate_hz / cfg.plan_rate_hz))
+        self.wait_for_subscribers = cfg.wait_for_subscribers
         self.start_ns: int | None = None
         self.ticks = 0
         self.command_pub = self.create_publisher(JointState, topics.TENDON_COMMAND, command_qos())
@@ -78,6 +83,8 @@ class CommandPlayer(Node):
         if now_ns == 0:  # use_sim_time and no /clock yet
             return
         if self.start_ns is None:
+            if self.command_pub.get_subscription_count() < self.wait_for_subscribers:
+                return  # a recording that starts before its recorder matched would miss the profile's start
             self.start_ns = now_ns
         elapsed = (now_ns - self.start_ns) / NS_PER_S
         stamp = now_ns / NS_PER_S
@@ -91,8 +98,11 @@ class CommandPlayer(Node):
 
     def on_diagnostics(self) -> None:
         if self.start_ns is None:
-            level, message = DiagnosticStatus.WARN, "waiting for the clock"
-            values = {}
+            matched = self.command_pub.get_subscription_count()
+            level = DiagnosticStatus.WARN
+            message = (f"waiting for {self.wait_for_subscribers} subscriber(s) on tendon_command ({matched} matched)"
+                       if matched < self.wait_for_subscribers else "waiting for the clock")
+            values = {"subscribers_matched": str(matched)}
         else:
             elapsed = (self.get_clock().now().nanoseconds - self.start_ns) / NS_PER_S
             finished = self.schedule.finished(elapsed)

@@ -7,7 +7,8 @@ imports them. The tests start nodes through the same `node_command`. Every node 
 parameter file, the namespace /spirob, a log file, and an environment on loopback with its
 own ROS_DOMAIN_ID. `NodeGroup.stop()` ends them in reverse start order with SIGINT (so a
 recorder started first closes its bag last), killing only a node that hangs; use it in a
-`finally`. `Watcher` is the caller's own rclpy node: robot time from joint_states and the
+`finally`, and call `interrupt_on_sigterm()` first so that a SIGTERM runs it too. `Watcher` is
+the caller's own rclpy node: robot time from joint_states and the
 latest diagnostics of each node.
 """
 from __future__ import annotations
@@ -116,6 +117,17 @@ class NodeGroup:
         self.procs.clear()
         self._params.cleanup()
         return codes
+
+
+def interrupt_on_sigterm() -> None:
+    """From now on SIGTERM (`kill`, `timeout`, a job scheduler) raises KeyboardInterrupt like
+    Ctrl-C, so the `finally` that stops a NodeGroup runs: Python's default would end this process
+    at once and leave its nodes running (a stale sim_node kept publishing into the domain of the
+    next session)."""
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
+
+    signal.signal(signal.SIGTERM, interrupt)
 
 
 def bad_exit_codes(codes: dict[str, int]) -> dict[str, int]:

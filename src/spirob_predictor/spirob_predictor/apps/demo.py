@@ -27,7 +27,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .bringup import BringupError, NodeGroup, Watcher, bad_exit_codes, node_env
+from .bringup import BringupError, NodeGroup, Watcher, bad_exit_codes, interrupt_on_sigterm, node_env
 
 RECORDED = ["joint_states", "tendon_command", "tendon_command_plan", "prediction/ensemble"]
 ENSEMBLE_TOPIC = "/spirob/prediction/ensemble"
@@ -194,6 +194,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         old.unlink()
     args.out.mkdir(parents=True, exist_ok=True)
     os.environ.update(node_env(args.domain_id))  # the demo's own watcher node, too
+    interrupt_on_sigterm()
     start = time.monotonic()
     try:
         diagnostics = run_nodes(args, args.out)

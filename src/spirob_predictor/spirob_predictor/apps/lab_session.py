@@ -37,7 +37,7 @@ from typing import Sequence
 import numpy as np
 import yaml
 
-from .bringup import BringupError, NodeGroup, Watcher, bad_exit_codes, node_env
+from .bringup import BringupError, NodeGroup, Watcher, bad_exit_codes, interrupt_on_sigterm, node_env
 
 SPLITS = ("train", "dev", "test")
 TRAIN_PROFILES = ("hw_train_1", "hw_train_2", "hw_train_3")
@@ -215,8 +215,11 @@ def run_execution(planned: PlannedExecution, folder: Path, logs: Path, cfg: Sess
         watcher.spin_until(lambda: "recorder_node" in watcher.subscribers("/spirob/joint_states"),
                            group, startup, "recorder_node's joint_states subscription", poll_s=0.2)
         # On the simulated clock: command stamps on the robot's (and camera's) time base.
+        # It starts its clock once sim_node's and recorder_node's subscriptions have matched its
+        # publisher (the graph above can list the recorder before DDS has matched it: under load
+        # recordings began up to 0.7 s into the profile).
         group.start("command_player", {"profile": planned.profile, "loop": False, "use_sim_time": True,
-                                       "start_delay_s": HOLD_S})
+                                       "start_delay_s": HOLD_S, "wait_for_subscribers": 2})
         watcher.spin_until(lambda: "recorder_node" in watcher.subscribers("/spirob/tendon_command"),
                            group, startup, "recorder_node's tendon_command subscription", poll_s=0.2)
 
@@ -328,6 +331,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(str(err))
     if cfg.out.exists() and (not cfg.out.is_dir() or any(cfg.out.iterdir())):
         parser.error(f"output folder {cfg.out} exists and is not empty; choose a new one")
+    interrupt_on_sigterm()
     start = time.monotonic()
     try:
         folders = record_session(cfg)
