@@ -54,3 +54,30 @@ def test_dev_selection_scores_what_spirob_evaluate_scores(tmp_path):
     metrics = protocol.rollout_metrics(roll, robot, trainer.dt, [40 * trainer.dt], 0.5)[window]
     assert dev["es_mm"] == pytest.approx(metrics.es_mm, abs=1e-6)
     assert dev["spread_ratio"] == pytest.approx(metrics.spread_ratio, abs=1e-6)
+
+
+def test_dev_repeats_of_a_recorded_session_are_grouped_as_spirob_evaluate_groups_them(tmp_path):
+    """Recorded repeats (lab_session) start at different offsets into their profile: with
+    data.align_commands_n the trainer aligns and groups them like spirob-evaluate --align-commands,
+    so dev selection scores the repeats' spread instead of each repeat alone."""
+    root = tmp_path / "data"
+    root.mkdir()
+    default_robot().save_yaml(root / "robot.yaml")
+    rng = np.random.default_rng(7)
+    for name in ("train/a", "train/b"):
+        write_execution_bag(root / name, *synthetic_execution(rng, steps=90))
+    t, q, u = synthetic_execution(rng, steps=120)
+    u[:20] = u[20]  # the settle tension held, then the profile
+    for r, offset in enumerate((0, 4, 9)):
+        n = len(t) - offset
+        write_execution_bag(root / f"dev/cmd_r{r}", t[:n], q[offset:] + rng.normal(0, 5e-4, (n, q.shape[1])),
+                            u[offset:])
+    cfg = ExperimentConfig.load(TINY)
+    assert len(Trainer(cfg, root, tmp_path / "a.pt", progress=False, log=lambda m: None).dev_groups) == 3
+    cfg.data.align_commands_n = 0.05
+    trainer = Trainer(cfg, root, tmp_path / "b.pt", progress=False, log=lambda m: None)
+    evaluated = protocol.group_by_command(protocol.load_executions(root / "dev", default_robot(), progress=False),
+                                          align_onset_n=0.05)
+    assert [(g.label, len(g.executions)) for g in trainer.dev_groups] == [("cmd", 3)]
+    np.testing.assert_allclose(trainer.dev_groups[0].q, evaluated[0].q, atol=1e-6)
+    assert trainer.dev_groups[0].q.shape[1] == 120 - 9  # cut to the shortest aligned repeat

@@ -97,6 +97,8 @@ def test_variant_configs_override_only_what_differs():
     ("train:\n  rollout_windows: [4, '8']\n", r"rollout_windows\[1\]"),
     ("train:\n  geo_weights: {body: '1'}\n", "geo_weights.body"),
     ("train:\n  lr: true\n", "lr"),
+    ("data:\n  align_commands_n: 0\n", "align_commands_n"),
+    ("data:\n  align_commands_n: .nan\n", "align_commands_n"),
 ])
 def test_config_values_must_have_their_field_type(tmp_path, yaml_text, field):
     bad = tmp_path / "bad.yaml"

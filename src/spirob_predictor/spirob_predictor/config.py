@@ -40,17 +40,24 @@ class DataConfig:
         history_s: history length in seconds (the paper: 0.5 s -> 30 samples at 60 Hz).
         history_steps: explicit history length L (overrides history_s; "short history" = 2).
         rate_tolerance: largest allowed |stamp interval - dt| / dt inside a bag.
+        align_commands_n: recorded sessions (lab_session): dev repeats are grouped by command
+            after aligning their command onsets, equal within this many newtons, as
+            spirob-evaluate --align-commands groups the test split; None: exact equality
+            (simulated datasets).
     """
 
     history_s: float = 0.5
     history_steps: int | None = None
     rate_tolerance: float = 0.05
+    align_commands_n: float | None = None
 
     def __post_init__(self) -> None:
         _check(self.history_s > 0, f"data.history_s must be > 0, got {self.history_s}")
         _check(self.history_steps is None or int(self.history_steps) >= 2,
                f"data.history_steps must be >= 2 (the physics reference needs two configurations), got {self.history_steps}")
         _check(0 < self.rate_tolerance < 0.5, f"data.rate_tolerance must be in (0, 0.5), got {self.rate_tolerance}")
+        _check(self.align_commands_n is None or (math.isfinite(self.align_commands_n) and self.align_commands_n > 0),
+               f"data.align_commands_n must be a positive tension tolerance (N) or null, got {self.align_commands_n}")
 
     def history_length(self, dt: float) -> int:
         if self.history_steps is not None:

@@ -272,8 +272,8 @@ def run(argv: Sequence[str] | None = None,
         try:
             executions = load_executions(data, forecaster.robot, progress=not args.no_progress,
                                          markers=args.observations == "markers")
-            tol = args.align_commands  # None: simulated data, exact equality, no onset alignment
-            groups = group_by_command(executions, atol=1e-9 if tol is None else tol, align_onset_n=tol)
+            # None: simulated data, exact equality, no onset alignment
+            groups = group_by_command(executions, align_onset_n=args.align_commands)
             torch.manual_seed(args.seed)
             results, mean = evaluate_forecaster(forecaster, groups, config, progress=not args.no_progress)
         except (ValueError, FileNotFoundError) as exc:

@@ -205,16 +205,19 @@ def _crop(e: Execution, length: int) -> Execution:
     return e if len(e.t) == length else e.sliced(slice(0, length))
 
 
-def group_by_command(executions: Sequence[Execution], atol: float = 1e-9,
+def group_by_command(executions: Sequence[Execution], atol: float | None = None,
                      align_onset_n: float | None = None) -> list[CommandGroup]:
     """Repeats with the same nominal command.
 
-    By default (simulated datasets) repeats have equal length and |u - u'| <= atol everywhere.
-    With ``align_onset_n`` (recorded sessions), executions are first aligned on their command
-    onset (see ``align_on_command_onset``), commands are compared over their common length
-    with tolerance ``atol`` (N), and each group is cut to its shortest member.
+    By default (simulated datasets) repeats have equal length and |u - u'| <= atol (1e-9)
+    everywhere. With ``align_onset_n`` (recorded sessions), executions are first aligned on their
+    command onset (see ``align_on_command_onset``), commands are compared over their common
+    length with tolerance ``atol`` (N; default ``align_onset_n``), and each group is cut to its
+    shortest member.
     """
     aligned = align_onset_n is not None
+    if atol is None:
+        atol = align_onset_n if aligned else 1e-9
     if aligned:
         executions = align_on_command_onset(executions, align_onset_n)
     groups: list[list[Execution]] = []

@@ -80,8 +80,9 @@ class Trainer:
         self.history_length = cfg.data.history_length(self.dt)
         self.train_set = TransitionSet(dataset.splits["train"], self.history_length, "train")
         self.dev_set = TransitionSet(dataset.splits["dev"], self.history_length, "dev")
-        self.dev_groups = protocol.group_by_command(
-            [protocol.Execution(e.name, e.t, e.q, e.u) for e in dataset.splits["dev"]])
+        self.dev_groups = protocol.group_by_command(  # the test protocol's grouping (spirob-evaluate)
+            [protocol.Execution(e.name, e.t, e.q, e.u) for e in dataset.splits["dev"]],
+            align_onset_n=cfg.data.align_commands_n)
         self.mechanics = NominalMechanics.load(cfg.physics.mechanics)
         self.physics = PhysicsReference(self.robot, self.mechanics, substeps=cfg.physics.substeps,
                                         armature_kgm2=cfg.physics.armature_kgm2)
