@@ -124,6 +124,8 @@ def test_result_names_parse_into_variant_and_scenario():
                                                                                 "friction_variation")
     assert tables.parse_result_name("physics_actuation_disturbance") == ("physics", "actuation_disturbance")
     assert tables.parse_result_name("flow_physical") == ("flow", "physical")
+    assert tables.parse_result_name("camera_cvae") == ("cvae", "physical")
+    assert tables.parse_result_name("camera_small_physics") is None  # not a table entry
     assert tables.parse_result_name("mystery_friction_variation") is None
 
 

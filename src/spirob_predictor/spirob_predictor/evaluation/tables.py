@@ -41,6 +41,8 @@ SCENARIOS: dict[str, str] = {
 VARIANTS: dict[str, str] = LABELS
 #: Folder prefix of results on a held-out test split.
 HELDOUT_PREFIX = "heldout_"
+#: Folder prefix of results of the physical protocol (lab_session data through camera_node).
+CAMERA_PREFIX = "camera_"
 MODELS = names("model")
 ABLATIONS = (*names("ablation"), "flow")
 #: Rows of the held-out table, in order.
@@ -86,8 +88,12 @@ PAPER_PHYSICAL = {  # Table VI, per test input 1, 2: marker RMSE, ES, D, M90, S9
 
 def parse_result_name(name: str) -> tuple[str, str] | None:
     """'flow_no_physics_friction_variation' -> ('flow_no_physics', 'friction_variation');
-    a ``heldout_`` prefix is ignored here (``collect_results`` selects on it)."""
+    'camera_flow' -> ('flow', 'physical') (Table VI: the physical protocol through the camera
+    pipeline); a ``heldout_`` prefix is ignored here (``collect_results`` selects on it)."""
     name = name.removeprefix(HELDOUT_PREFIX)
+    if name.startswith(CAMERA_PREFIX):
+        variant = name.removeprefix(CAMERA_PREFIX)
+        return (variant, "physical") if variant in VARIANTS else None
     for scenario in SCENARIOS:
         if name.endswith("_" + scenario):
             variant = name[: -len(scenario) - 1]

@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# Table VI through the camera pipeline (issue 13, point 5): the paper's physical protocol on the
+# simulated robot seen through rendered frames.
+#
+# Data (lab_session: sim_node renders 640x480 frames at 20 Hz, camera_node tracks the 18 markers
+# and reconstructs the joint angles, recorder_node writes the bags; friction_variation's hidden
+# friction draws per execution):
+#   bags/camera_20hz:       80 train + 20 dev executions, hw_train_1..3 round robin, session seed 20
+#   bags/camera_20hz_test:  54 test executions, 27 repeats each of hw_test_1 and hw_test_2 (profiles
+#                           never trained on), session seed 21 (no training or selection use)
+# Models: config/train/camera_{flow,cvae,diffusion}.yaml (the paper-size configs at 20 Hz), seed
+# 0 by default; scored on valid marker observations (the paper: 64 trajectories per test input
+# from the repeats' mean 0.5-s history, 100 transitions, RMSE per repeat, (0.556 mm)^2
+# covariance regularisation; Flow's source truncated to [-1, 1], the baselines' untruncated),
+# repeats grouped after aligning their command onsets (--align-commands 2.0: the player's phase
+# moves the recorded commands of two repeats by up to 1.75 N). The fitted physics reference of
+# the Flow checkpoint is scored beside them. Outputs: results/camera_<model>[_s<seed>]/ (seed 0
+# without suffix: Table VI in results/README-tables.md), checkpoints under bags/checkpoints/camera/.
+#
+#   results/camera_run.sh                 (everything missing; existing data, checkpoints and
+#                                          metrics are kept: delete them to redo a step)
+#   SEEDS="1 2" MODELS="flow cvae" results/camera_run.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST MUJOCO_GL=egl
+train=bags/camera_20hz
+test=bags/camera_20hz_test
+session() {  # out, executions expected, then lab_session's --train --dev --test --seed --domain-id
+  local out=$1 expected=$2
+  if [[ ! -d $out ]]; then
+    ROS_DOMAIN_ID=$7 .venv/bin/python -m spirob_predictor.apps.lab_session --out "$out" --train "$3" --dev "$4" \
+        --test "$5" --seed "$6" --domain-id "$7" --real-time-factor 2
+  fi
+  local found
+  found=$(find "$out" -name execution.yaml | wc -l)
+  [[ $found == "$expected" ]] || { echo "$out holds $found of $expected executions: delete it to record it again" >&2; exit 2; }
+}
+session $train 100 80 20 0 20 172
+session $test 54 0 0 54 21 173
+mkdir -p bags/checkpoints/camera
+for seed in ${SEEDS:-0}; do
+  suffix=$([[ $seed == 0 ]] || echo "_s$seed")
+  for model in ${MODELS:-flow cvae diffusion}; do
+    ckpt=bags/checkpoints/camera/camera_${model}${suffix}.pt
+    [[ -f $ckpt ]] || .venv/bin/spirob-train --config config/train/camera_${model}.yaml --data $train \
+        --out "$ckpt" --seed "$seed" --threads 1 --no-progress
+    out=results/camera_${model}${suffix}
+    truncate=$([[ $model == flow ]] && echo --truncate || true)
+    [[ -f $out/metrics.json ]] || .venv/bin/spirob-evaluate --checkpoint "$ckpt" --data $test/test --out "$out" \
+        --observations markers --cov-reg-mm 0.556 --rmse-per-repeat --align-commands 2.0 \
+        --samples 64 --steps 40 --solver euler $truncate --seed 0 --threads 1 --no-progress
+    rm -f "$out"/ensembles_*.npz
+  done
+  ckpt=bags/checkpoints/camera/camera_flow${suffix}.pt
+  out=results/camera_physics${suffix}
+  [[ ! -f $ckpt || -f $out/metrics.json ]] || .venv/bin/spirob-evaluate --checkpoint "$ckpt" --physics \
+      --data $test/test --out "$out" --observations markers --cov-reg-mm 0.556 --rmse-per-repeat \
+      --align-commands 2.0 --samples 64 --seed 0 --threads 1 --no-progress
+done
+.venv/bin/spirob-tables --results results --out results/README-tables.md
