@@ -5,6 +5,7 @@
 # seed 0) into results/seeds/<model>_s<seed>_<scenario>/, then summarises all three seeds.
 #
 #   results/seeds/run_seeds.sh [scenario ...]     (default: both simulated scenarios)
+#   MODELS=flow_reach SEEDS="0 1 2" results/seeds/run_seeds.sh   (a trial config, seed 0 included)
 #
 # One scenario per process runs side by side on the 2-core machine (--threads 1 each).
 set -euo pipefail
@@ -12,8 +13,8 @@ cd "$(dirname "$0")/../.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
 scenarios=("${@:-friction_variation actuation_disturbance}")
 for sc in ${scenarios[@]}; do
-  for seed in 1 2; do
-    for model in flow flow_no_physics flow_short_history cvae; do
+  for seed in ${SEEDS:-1 2}; do
+    for model in ${MODELS:-flow flow_no_physics flow_short_history cvae}; do
       name=${model}_s${seed}_${sc}
       ckpt=bags/checkpoints/seeds/${name}.pt
       out=results/seeds/${name}

@@ -7,7 +7,8 @@ which differences are larger than that draw.
     .venv/bin/python results/seeds/seed_summary.py [--results results]
 
 Seed 0 is results/<model>_<scenario>/ (make reproduce), seeds 1 and 2 are
-results/seeds/<model>_s<seed>_<scenario>/. Writes results/seeds/summary.{md,json}.
+results/seeds/<model>_s<seed>_<scenario>/; a trial config (TRIALS: flow_reach) has all three
+there. Writes results/seeds/summary.{md,json}.
 
     .venv/bin/python results/seeds/seed_summary.py --heldout-online
 
@@ -25,7 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-MODELS = ("flow", "flow_no_physics", "flow_short_history", "cvae")
+MODELS = ("flow", "flow_no_physics", "flow_short_history", "cvae", "flow_reach")
+#: Trial configs that make reproduce does not run: every seed, 0 included, under results/seeds/.
+TRIALS = ("flow_reach",)
 SCENARIOS = ("friction_variation", "actuation_disturbance")
 METRICS = (("5s", "es_mm", "5-s ES (mm)", 2), ("5s", "es_to_floor", "5-s ES / floor", 2),
            ("5s", "shape_mm", "5-s Shape (mm)", 2), ("5s", "spread_ratio", "5-s D", 2),
@@ -122,8 +125,8 @@ def heldout_online(results: Path) -> int:
 
 
 def seed_folders(results: Path, model: str, scenario: str) -> dict[int, Path]:
-    folders = {0: results / f"{model}_{scenario}"}
-    folders.update({s: results / "seeds" / f"{model}_s{s}_{scenario}" for s in (1, 2)})
+    folders = {} if model in TRIALS else {0: results / f"{model}_{scenario}"}
+    folders.update({s: results / "seeds" / f"{model}_s{s}_{scenario}" for s in ((0, 1, 2) if model in TRIALS else (1, 2))})
     return {s: f for s, f in folders.items() if (f / "metrics.json").is_file()}
 
 
