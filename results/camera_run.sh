@@ -12,8 +12,8 @@
 # 0 by default; scored on valid marker observations (the paper: 64 trajectories per test input
 # from the repeats' mean 0.5-s history, 100 transitions, RMSE per repeat, (0.556 mm)^2
 # covariance regularisation; Flow's source truncated to [-1, 1], the baselines' untruncated),
-# repeats grouped after aligning their command onsets (--align-commands 2.0: the player's phase
-# moves the recorded commands of two repeats by up to 1.75 N). The fitted physics reference of
+# repeats grouped after aligning their command onsets (--align-commands 1.0: the player's phase
+# against the camera frames moves onset-aligned commands of two repeats by up to 0.26 N). The fitted physics reference of
 # the Flow checkpoint is scored beside them. Outputs: results/camera_<model>[_s<seed>]/ (seed 0
 # without suffix: Table VI in results/README-tables.md), checkpoints under bags/checkpoints/camera/.
 #
@@ -47,14 +47,15 @@ for seed in ${SEEDS:-0}; do
     out=results/camera_${model}${suffix}
     truncate=$([[ $model == flow ]] && echo --truncate || true)
     [[ -f $out/metrics.json ]] || .venv/bin/spirob-evaluate --checkpoint "$ckpt" --data $test/test --out "$out" \
-        --observations markers --cov-reg-mm 0.556 --rmse-per-repeat --align-commands 2.0 \
+        --observations markers --cov-reg-mm 0.556 --rmse-per-repeat --align-commands 1.0 \
         --samples 64 --steps 40 --solver euler $truncate --seed 0 --threads 1 --no-progress
     rm -f "$out"/ensembles_*.npz
   done
+  [[ " ${MODELS:-flow} " == *" flow "* ]] || continue  # the physics reference is the Flow checkpoint's fit
   ckpt=bags/checkpoints/camera/camera_flow${suffix}.pt
   out=results/camera_physics${suffix}
   [[ ! -f $ckpt || -f $out/metrics.json ]] || .venv/bin/spirob-evaluate --checkpoint "$ckpt" --physics \
       --data $test/test --out "$out" --observations markers --cov-reg-mm 0.556 --rmse-per-repeat \
-      --align-commands 2.0 --samples 64 --seed 0 --threads 1 --no-progress
+      --align-commands 1.0 --samples 64 --seed 0 --threads 1 --no-progress
 done
 .venv/bin/spirob-tables --results results --out results/README-tables.md

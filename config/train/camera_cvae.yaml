@@ -3,7 +3,7 @@
 base: cvae.yaml
 name: camera_cvae
 data:
-  align_commands_n: 2.0
+  align_commands_n: 1.0
 physics:
   substeps: 12
 train:

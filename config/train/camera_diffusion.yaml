@@ -3,7 +3,7 @@
 base: diffusion.yaml
 name: camera_diffusion
 data:
-  align_commands_n: 2.0
+  align_commands_n: 1.0
 physics:
   substeps: 12
 train:

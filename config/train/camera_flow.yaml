@@ -5,8 +5,9 @@
 base: flow.yaml
 name: camera_flow
 data:
-  align_commands_n: 2.0     # dev repeats grouped as spirob-evaluate --align-commands 2.0 groups the
-                            # test split (the player's phase moves recorded commands by up to 1.75 N)
+  align_commands_n: 1.0     # dev repeats grouped as spirob-evaluate --align-commands 1.0 groups the
+                            # test split (onset-aligned repeats' commands differ by up to 0.26 N: the
+                            # player's phase against the camera's frames)
 physics:
   substeps: 12              # 50 ms / 12: the 60-Hz configs' integration step (16.7 ms / 4)
 sampling:

@@ -175,3 +175,14 @@ def test_every_model_is_scored_from_the_common_history_whatever_its_own_length(g
         assert ev.one_step.query_index[0] == expected
     with pytest.raises(ValueError, match="common_history_s"):
         P.ProtocolConfig(common_history_s=float("nan"))
+
+
+def test_groups_are_labelled_by_their_profile_name():
+    """lab_session's '<index>_<profile>' names, where the profile name itself ends in a number
+    (hw_test_1, hw_test_2), label their groups by profile instead of colliding as 'hw_test'."""
+    u1, u2 = np.ones((40, 2)), np.full((40, 2), 3.0)
+    ex = [P.Execution(name, np.arange(40) * DT, np.zeros((40, 23)), u)
+          for name, u in (("000_hw_test_1", u1), ("001_hw_test_1", u1), ("002_hw_test_2", u2), ("003_hw_test_2", u2))]
+    assert [g.label for g in P.group_by_command(ex)] == ["hw_test_1", "hw_test_2"]
+    reps = [P.Execution(f"curl_r{r}", np.arange(40) * DT, np.zeros((40, 23)), u1) for r in range(2)]
+    assert [g.label for g in P.group_by_command(reps)] == ["curl"]  # repeat numbers still stripped

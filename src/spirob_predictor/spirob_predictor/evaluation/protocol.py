@@ -160,15 +160,23 @@ def marker_observations(bag_markers, t: np.ndarray, robot: RobotDescription, nam
     return np.where(valid[..., None], bag_markers.xy[nearest], 0.0), valid
 
 
+def _without_index(name: str) -> str:
+    """'004_hw_test_1' -> 'hw_test_1': spirob-dataset's and lab_session's leading execution index."""
+    return re.sub(r"^[0-9]+[_\-.]+", "", name)
+
+
 def _repeat_stem(name: str) -> str:
     """'curl_chirp_r03' or '004_curl_chirp' -> 'curl_chirp': a name without its repeat/index number."""
-    name = re.sub(r"^[0-9]+[_\-.]+", "", name)
-    return re.sub(r"[_\-.]*(?:r|rep|repeat|run)?[_\-]?[0-9]+$", "", name, flags=re.IGNORECASE)
+    return re.sub(r"[_\-.]*(?:r|rep|repeat|run)?[_\-]?[0-9]+$", "", _without_index(name), flags=re.IGNORECASE)
 
 
 def _group_label(names: Sequence[str], index: int) -> str:
-    """The execution names' shared stem (repeat numbers stripped), else command_<i>."""
-    stems = {_repeat_stem(n) for n in names}
+    """The execution names' shared profile name after their leading index ('004_hw_test_1',
+    '031_hw_test_1' -> 'hw_test_1'), else their shared stem (repeat numbers stripped), else
+    command_<i>."""
+    stems = {_without_index(n) for n in names}
+    if len(stems) > 1 or any(_without_index(n) == n for n in names):
+        stems = {_repeat_stem(n) for n in names}
     stem = stems.pop() if len(stems) == 1 else os.path.commonprefix(list(names)).rstrip("_-.0123456789")
     stem = re.sub(r"[^A-Za-z0-9_\-]+", "_", stem).strip("_-")
     return stem or f"command_{index + 1}"
