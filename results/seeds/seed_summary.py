@@ -16,6 +16,10 @@ The online Flow (config/train/flow_online.yaml) over training seeds 0, 1, 2 on t
 test splits (results/heldout_seeds_flow_online/run.sh): its dev score (the selection metric)
 and the held-out metrics at Euler 2 (its default) and 40; writes
 results/heldout_seeds_flow_online/{table.md,summary.json}.
+
+    .venv/bin/python results/seeds/seed_summary.py --camera
+
+Table VI (results/camera_run.sh) per test input over training seeds: results/camera_seeds.{md,json}.
 """
 from __future__ import annotations
 
@@ -124,6 +128,58 @@ def heldout_online(results: Path) -> int:
     return 0
 
 
+#: Table VI's models (results/camera_run.sh): results/camera_<model>/ is seed 0, camera_<model>_s<seed>/ the others.
+CAMERA_MODELS, CAMERA_SEEDS = ("flow", "cvae", "diffusion", "physics"), (0, 1, 2)
+CAMERA_METRICS = (("shape_mm", 2), ("es_mm", 2), ("es_to_floor", 2), ("spread_ratio", 3), ("m90_pct", 1),
+                  ("s90_pct", 1))
+
+
+def camera(results: Path) -> int:
+    """results/camera_seeds.{md,json}: Table VI per test input over the training seeds found."""
+    summary: dict = {}
+    lines = ["# Table VI through the camera pipeline over training seeds", "",
+             "Written by `results/seeds/seed_summary.py --camera` (commands: `results/camera_run.sh`). "
+             "Physical protocol on `bags/camera_20hz_test/test` (54 lab_session executions, 27 per held-out "
+             "profile, through rendered frames and camera_node), scored on valid markers: K = 64, mean initial "
+             "0.5-s history, 100 transitions (5 s at 20 Hz), RMSE per repeat, (0.556 mm)^2 covariance "
+             "regularisation, 40 solver steps, Flow's source truncated to [-1, 1]. Each cell: mean +/- sd over "
+             "the training seeds (n), then the per-seed values (seeds 0, 1, 2); the physics reference is each "
+             "Flow checkpoint's fit. Floor: each test repeat scored against the other repeats of its input "
+             "(the same for every seed).", "",
+             "| input | model | n | RMSE (mm) | ES (mm) | ES / floor | D | M90 (%) | S90 (%) | floor (mm) |",
+             "|---|---|---:|" + "---:|" * 7]
+    for model in CAMERA_MODELS:
+        runs = {s: results / (f"camera_{model}" + (f"_s{s}" if s else "")) / "metrics.json" for s in CAMERA_SEEDS}
+        metrics = {s: json.loads(f.read_text()) for s, f in runs.items() if f.is_file()}
+        if not metrics:
+            continue
+        seeds = sorted(metrics)
+        # Test inputs 1, 2 in label order, as spirob-tables' Table VI (labels: profile names, or
+        # command_<i> from evaluations before groups were named by profile).
+        commands = {s: sorted(metrics[s]["commands"]) for s in seeds}
+        if len({len(c) for c in commands.values()}) != 1:
+            raise SystemExit(f"seed_summary: camera_{model}: seeds have different inputs {commands}")
+        for number in range(len(commands[seeds[0]])):
+            label = f"{number + 1} ({max(c[number] for c in commands.values())})"
+            per = [metrics[s]["commands"][commands[s][number]]["metrics"]["5s"] for s in seeds]
+            entry = {"seeds": seeds}
+            cells = []
+            for key, digits in CAMERA_METRICS:
+                values = np.array([float(m.get(key) if m.get(key) is not None else np.nan) for m in per])
+                entry[key] = stats(values)
+                cells.append(cell(values, digits))
+            summary[f"{model}_input{number + 1}"] = entry
+            lines.append(f"| {label} | {model} | {len(seeds)} | " + " | ".join(cells) +
+                         f" | {per[0].get('floor_es_mm', float('nan')):.2f} |")
+    if not summary:
+        print(f"seed_summary: no results/camera_<model>/ under {results}", file=sys.stderr)
+        return 2
+    (results / "camera_seeds.json").write_text(json.dumps(summary, indent=2))
+    (results / "camera_seeds.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
 def seed_folders(results: Path, model: str, scenario: str) -> dict[int, Path]:
     folders = {} if model in TRIALS else {0: results / f"{model}_{scenario}"}
     folders.update({s: results / "seeds" / f"{model}_s{s}_{scenario}" for s in ((0, 1, 2) if model in TRIALS else (1, 2))})
@@ -135,7 +191,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--results", type=Path, default=Path("results"))
     parser.add_argument("--heldout-online", action="store_true",
                         help="the online Flow's seeds on the held-out splits (results/heldout_seeds_flow_online/)")
+    parser.add_argument("--camera", action="store_true",
+                        help="Table VI's models over seeds (results/camera_<model>[_s<seed>]/)")
     args = parser.parse_args(argv)
+    if args.camera:
+        return camera(args.results)
     if args.heldout_online:
         return heldout_online(args.results)
     summary: dict = {}
