@@ -20,6 +20,7 @@
 #   results/camera_run.sh                 (everything missing; existing data, checkpoints and
 #                                          metrics are kept: delete them to redo a step)
 #   SEEDS="1 2" MODELS="flow cvae" results/camera_run.sh
+#   MODELS=flow_reach results/camera_run.sh   (a trial config, config/train/camera_flow_reach.yaml)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST MUJOCO_GL=egl
@@ -45,7 +46,7 @@ for seed in ${SEEDS:-0}; do
     [[ -f $ckpt ]] || .venv/bin/spirob-train --config config/train/camera_${model}.yaml --data $train \
         --out "$ckpt" --seed "$seed" --threads 1 --no-progress
     out=results/camera_${model}${suffix}
-    truncate=$([[ $model == flow ]] && echo --truncate || true)
+    truncate=$([[ $model == flow* ]] && echo --truncate || true)  # Flow models: the paper's truncated source
     [[ -f $out/metrics.json ]] || .venv/bin/spirob-evaluate --checkpoint "$ckpt" --data $test/test --out "$out" \
         --observations markers --cov-reg-mm 0.556 --rmse-per-repeat --align-commands 1.0 \
         --samples 64 --steps 40 --solver euler $truncate --seed 0 --threads 1 --no-progress
