@@ -59,6 +59,17 @@ def stats(values: np.ndarray) -> dict:
             "std": float(values.std(ddof=1)) if len(values) > 1 else None}
 
 
+def write_summary(summary: dict, lines: list[str], json_path: Path, md_path: Path, empty: str) -> int:
+    """Write and print a table (exit 0), or say why there is none (exit 2)."""
+    if not summary:
+        print(f"seed_summary: {empty}", file=sys.stderr)
+        return 2
+    json_path.write_text(json.dumps(summary, indent=2))
+    md_path.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
 def heldout_online(results: Path) -> int:
     """results/heldout_seeds_flow_online/{table.md,summary.json} from its per-seed folders."""
     folder = results / HELDOUT_ONLINE
@@ -119,13 +130,7 @@ def heldout_online(results: Path) -> int:
                      f"{cell(get('5s', 'es_mm'), 2)} | {floor.mean():.2f} | {cell(get('5s', 'es_to_floor'), 2)} | "
                      f"{cell(get('5s', 'spread_ratio'), 2)} | {cell(get('5s', 's90_pct'), 1)} | "
                      f"{cell(get('5s', 'shape_mm'), 2)} | {cell(get('one_step', 'es_mm'), 3)} |")
-    if not summary:
-        print(f"seed_summary: no results under {folder}", file=sys.stderr)
-        return 2
-    (folder / "summary.json").write_text(json.dumps(summary, indent=2))
-    (folder / "table.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
-    return 0
+    return write_summary(summary, lines, folder / "summary.json", folder / "table.md", f"no results under {folder}")
 
 
 #: Table VI's models (results/camera_run.sh): results/camera_<model>/ is seed 0, camera_<model>_s<seed>/ the others.
@@ -171,13 +176,8 @@ def camera(results: Path) -> int:
             summary[f"{model}_input{number + 1}"] = entry
             lines.append(f"| {label} | {model} | {len(seeds)} | " + " | ".join(cells) +
                          f" | {per[0].get('floor_es_mm', float('nan')):.2f} |")
-    if not summary:
-        print(f"seed_summary: no results/camera_<model>/ under {results}", file=sys.stderr)
-        return 2
-    (results / "camera_seeds.json").write_text(json.dumps(summary, indent=2))
-    (results / "camera_seeds.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
-    return 0
+    return write_summary(summary, lines, results / "camera_seeds.json", results / "camera_seeds.md",
+                         f"no results/camera_<model>/ under {results}")
 
 
 def seed_folders(results: Path, model: str, scenario: str) -> dict[int, Path]:
@@ -223,15 +223,9 @@ def main(argv: list[str] | None = None) -> int:
                 cells.append(f"{values.mean():.{digits}f}{spread} ({', '.join(f'{v:.{digits}f}' for v in values)})")
             summary[f"{model}_{scenario}"] = entry
             lines.append(f"| {scenario} | {model} | {len(per_seed)} | " + " | ".join(cells) + " |")
-    if not summary:
-        print(f"seed_summary: no results under {args.results}", file=sys.stderr)
-        return 2
     out = args.results / "seeds"
     out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    (out / "summary.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
-    return 0
+    return write_summary(summary, lines, out / "summary.json", out / "summary.md", f"no results under {args.results}")
 
 
 if __name__ == "__main__":
