@@ -41,6 +41,7 @@ session $test 54 0 0 54 21 173
 mkdir -p bags/checkpoints/camera
 for seed in ${SEEDS:-0}; do
   suffix=$([[ $seed == 0 ]] || echo "_s$seed")
+  figures=$([[ $seed == 0 ]] || echo --no-figures)  # Table VI's seed 0 keeps its figures
   for model in ${MODELS:-flow cvae diffusion}; do
     ckpt=bags/checkpoints/camera/camera_${model}${suffix}.pt
     [[ -f $ckpt ]] || .venv/bin/spirob-train --config config/train/camera_${model}.yaml --data $train \
@@ -49,7 +50,7 @@ for seed in ${SEEDS:-0}; do
     truncate=$([[ $model == flow* ]] && echo --truncate || true)  # Flow models: the paper's truncated source
     [[ -f $out/metrics.json ]] || .venv/bin/spirob-evaluate --checkpoint "$ckpt" --data $test/test --out "$out" \
         --observations markers --cov-reg-mm 0.556 --rmse-per-repeat --align-commands 1.0 \
-        --samples 64 --steps 40 --solver euler $truncate --seed 0 --threads 1 --no-progress
+        --samples 64 --steps 40 --solver euler $truncate --seed 0 --threads 1 $figures --no-progress
     rm -f "$out"/ensembles_*.npz
   done
   [[ " ${MODELS:-flow} " == *" flow "* ]] || continue  # the physics reference is the Flow checkpoint's fit
@@ -57,6 +58,7 @@ for seed in ${SEEDS:-0}; do
   out=results/camera_physics${suffix}
   [[ ! -f $ckpt || -f $out/metrics.json ]] || .venv/bin/spirob-evaluate --checkpoint "$ckpt" --physics \
       --data $test/test --out "$out" --observations markers --cov-reg-mm 0.556 --rmse-per-repeat \
-      --align-commands 1.0 --samples 64 --seed 0 --threads 1 --no-progress
+      --align-commands 1.0 --samples 64 --seed 0 --threads 1 $figures --no-progress
+  rm -f "$out"/ensembles_*.npz
 done
 .venv/bin/spirob-tables --results results --out results/README-tables.md
