@@ -24,6 +24,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST MUJOCO_GL=egl
+# A checkpoint counts as trained once spirob-train has finished it (train.minutes recorded): a run
+# that was stopped leaves its best-so-far checkpoint, which must not be scored as a result.
+trained() {
+  [[ -f $1 ]] && .venv/bin/python -c 'import sys; from spirob_predictor.checkpoint import read_checkpoint
+sys.exit(0 if "minutes" in read_checkpoint(sys.argv[1])["train"] else 1)' "$1"
+}
 train=bags/camera_20hz
 test=bags/camera_20hz_test
 session() {  # out, executions expected, then lab_session's --train --dev --test --seed --domain-id
@@ -44,7 +50,7 @@ for seed in ${SEEDS:-0}; do
   figures=$([[ $seed == 0 ]] || echo --no-figures)  # Table VI's seed 0 keeps its figures
   for model in ${MODELS:-flow cvae diffusion}; do
     ckpt=bags/checkpoints/camera/camera_${model}${suffix}.pt
-    [[ -f $ckpt ]] || .venv/bin/spirob-train --config config/train/camera_${model}.yaml --data $train \
+    trained "$ckpt" || .venv/bin/spirob-train --config config/train/camera_${model}.yaml --data $train \
         --out "$ckpt" --seed "$seed" --threads 1 --no-progress
     out=results/camera_${model}${suffix}
     truncate=$([[ $model == flow* ]] && echo --truncate || true)  # Flow models: the paper's truncated source
