@@ -15,7 +15,9 @@
 # repeats grouped after aligning their command onsets (--align-commands 1.0: the player's phase
 # against the camera frames moves onset-aligned commands of two repeats by up to 0.26 N). The fitted physics reference of
 # the Flow checkpoint is scored beside them. Outputs: results/camera_<model>[_s<seed>]/ (seed 0
-# without suffix: Table VI in results/README-tables.md), checkpoints under bags/checkpoints/camera/.
+# without suffix: Table VI in results/README-tables.md), checkpoints under bags/checkpoints/camera/;
+# each Flow model is also scored with an untruncated source into results/camera_<model>_untruncated*/
+# (not the paper's protocol: the truncation delays the predicted onset, results/README.md).
 #
 #   results/camera_run.sh                 (everything missing; existing data, checkpoints and
 #                                          metrics are kept: delete them to redo a step)
@@ -57,6 +59,14 @@ for seed in ${SEEDS:-0}; do
     [[ -f $out/metrics.json ]] || .venv/bin/spirob-evaluate --checkpoint "$ckpt" --data $test/test --out "$out" \
         --observations markers --cov-reg-mm 0.556 --rmse-per-repeat --align-commands 1.0 \
         --samples 64 --steps 40 --solver euler $truncate --seed 0 --threads 1 $figures --no-progress
+    rm -f "$out"/ensembles_*.npz
+    # Flow models once more with an untruncated source (not the paper's protocol): the
+    # truncation to [-1, 1] clips the rare large increments a curl's onset is made of.
+    [[ $model == flow* ]] || continue
+    out=results/camera_${model}_untruncated${suffix}
+    [[ -f $out/metrics.json ]] || .venv/bin/spirob-evaluate --checkpoint "$ckpt" --data $test/test --out "$out" \
+        --observations markers --cov-reg-mm 0.556 --rmse-per-repeat --align-commands 1.0 \
+        --samples 64 --steps 40 --solver euler --seed 0 --threads 1 $figures --no-progress
     rm -f "$out"/ensembles_*.npz
   done
   [[ " ${MODELS:-flow} " == *" flow "* ]] || continue  # the physics reference is the Flow checkpoint's fit
