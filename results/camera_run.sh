@@ -22,7 +22,8 @@
 #   results/camera_run.sh                 (everything missing; existing data, checkpoints and
 #                                          metrics are kept: delete them to redo a step)
 #   SEEDS="1 2" MODELS="flow cvae" results/camera_run.sh
-#   MODELS=flow_reach results/camera_run.sh   (a trial config, config/train/camera_flow_reach.yaml)
+#   MODELS=flow_reach results/camera_run.sh   (a trial config, config/train/camera_flow_reach.yaml;
+#                                            likewise flow_gaussian)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST MUJOCO_GL=egl

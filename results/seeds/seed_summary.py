@@ -135,7 +135,8 @@ def heldout_online(results: Path) -> int:
 
 #: Table VI's models (results/camera_run.sh): results/camera_<model>/ is seed 0, camera_<model>_s<seed>/ the others.
 CAMERA_MODELS, CAMERA_SEEDS = ("flow", "cvae", "diffusion", "physics", "flow_reach", "flow_untruncated",
-                               "flow_reach_untruncated"), (0, 1, 2)
+                               "flow_reach_untruncated", "flow_gaussian",
+                               "flow_gaussian_untruncated"), (0, 1, 2)
 CAMERA_METRICS = (("shape_mm", 2), ("es_mm", 2), ("es_to_floor", 2), ("spread_ratio", 3), ("m90_pct", 1),
                   ("s90_pct", 1))
 
