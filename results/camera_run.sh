@@ -27,12 +27,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST MUJOCO_GL=egl
-# A checkpoint counts as trained once spirob-train has finished it (train.minutes recorded): a run
-# that was stopped leaves its best-so-far checkpoint, which must not be scored as a result.
-trained() {
-  [[ -f $1 ]] && .venv/bin/python -c 'import sys; from spirob_predictor.checkpoint import read_checkpoint
-sys.exit(0 if "minutes" in read_checkpoint(sys.argv[1])["train"] else 1)' "$1"
-}
+source results/trained.sh
 train=bags/camera_20hz
 test=bags/camera_20hz_test
 session() {  # out, executions expected, then lab_session's --train --dev --test --seed --domain-id
@@ -47,6 +42,15 @@ session() {  # out, executions expected, then lab_session's --train --dev --test
 }
 session $train 100 80 20 0 20 172
 session $test 54 0 0 54 21 173
+# evaluate OUT CKPT [options]: the physical protocol on the test split, unless OUT has its metrics.
+evaluate() {
+  local out=$1 ckpt=$2
+  shift 2
+  [[ -f $out/metrics.json ]] || .venv/bin/spirob-evaluate --checkpoint "$ckpt" --data $test/test --out "$out" \
+      --observations markers --cov-reg-mm 0.556 --rmse-per-repeat --align-commands 1.0 \
+      --samples 64 --steps 40 --solver euler --seed 0 --threads 1 $figures --no-progress "$@"
+  rm -f "$out"/ensembles_*.npz
+}
 mkdir -p bags/checkpoints/camera
 for seed in ${SEEDS:-0}; do
   suffix=$([[ $seed == 0 ]] || echo "_s$seed")
@@ -55,27 +59,17 @@ for seed in ${SEEDS:-0}; do
     ckpt=bags/checkpoints/camera/camera_${model}${suffix}.pt
     trained "$ckpt" || .venv/bin/spirob-train --config config/train/camera_${model}.yaml --data $train \
         --out "$ckpt" --seed "$seed" --threads 1 --no-progress
-    out=results/camera_${model}${suffix}
-    truncate=$([[ $model == flow* ]] && echo --truncate || true)  # Flow models: the paper's truncated source
-    [[ -f $out/metrics.json ]] || .venv/bin/spirob-evaluate --checkpoint "$ckpt" --data $test/test --out "$out" \
-        --observations markers --cov-reg-mm 0.556 --rmse-per-repeat --align-commands 1.0 \
-        --samples 64 --steps 40 --solver euler $truncate --seed 0 --threads 1 $figures --no-progress
-    rm -f "$out"/ensembles_*.npz
-    # Flow models once more with an untruncated source (not the paper's protocol): the
-    # truncation to [-1, 1] clips the rare large increments a curl's onset is made of.
-    [[ $model == flow* ]] || continue
-    out=results/camera_${model}_untruncated${suffix}
-    [[ -f $out/metrics.json ]] || .venv/bin/spirob-evaluate --checkpoint "$ckpt" --data $test/test --out "$out" \
-        --observations markers --cov-reg-mm 0.556 --rmse-per-repeat --align-commands 1.0 \
-        --samples 64 --steps 40 --solver euler --seed 0 --threads 1 $figures --no-progress
-    rm -f "$out"/ensembles_*.npz
+    # Flow models: the paper's truncated source; then once more untruncated (not the paper's
+    # protocol): the truncation to [-1, 1] clips the rare large increments a curl's onset is made of.
+    if [[ $model == flow* ]]; then
+      evaluate results/camera_${model}${suffix} "$ckpt" --truncate
+      evaluate results/camera_${model}_untruncated${suffix} "$ckpt"
+    else
+      evaluate results/camera_${model}${suffix} "$ckpt"
+    fi
   done
   [[ " ${MODELS:-flow} " == *" flow "* ]] || continue  # the physics reference is the Flow checkpoint's fit
   ckpt=bags/checkpoints/camera/camera_flow${suffix}.pt
-  out=results/camera_physics${suffix}
-  [[ ! -f $ckpt || -f $out/metrics.json ]] || .venv/bin/spirob-evaluate --checkpoint "$ckpt" --physics \
-      --data $test/test --out "$out" --observations markers --cov-reg-mm 0.556 --rmse-per-repeat \
-      --align-commands 1.0 --samples 64 --seed 0 --threads 1 $figures --no-progress
-  rm -f "$out"/ensembles_*.npz
+  [[ ! -f $ckpt ]] || evaluate results/camera_physics${suffix} "$ckpt" --physics
 done
 .venv/bin/spirob-tables --results results --out results/README-tables.md

@@ -17,6 +17,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
+source results/trained.sh
 scenarios=("${@:-friction_variation actuation_disturbance}")
 config=${CONFIG:-flow_online}
 for sc in ${scenarios[@]}; do
@@ -24,7 +25,7 @@ for sc in ${scenarios[@]}; do
   for seed in ${SEEDS:-0 1 2}; do
     name=${config}_s${seed}_${sc}
     ckpt=bags/checkpoints/heldout_seeds/${name}.pt
-    if [[ ! -f $ckpt ]]; then
+    if ! trained "$ckpt"; then
       .venv/bin/spirob-train --config config/train/${config}.yaml --data bags/$sc --out "$ckpt" \
           --seed "$seed" --threads 1 --no-progress
     fi

@@ -11,12 +11,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
-# A checkpoint counts as trained once spirob-train has finished it (train.minutes recorded): a run
-# that was stopped leaves its best-so-far checkpoint, which must not be scored as a result.
-trained() {
-  [[ -f $1 ]] && .venv/bin/python -c 'import sys; from spirob_predictor.checkpoint import read_checkpoint
-sys.exit(0 if "minutes" in read_checkpoint(sys.argv[1])["train"] else 1)' "$1"
-}
+source results/trained.sh
 scenarios=("${@:-friction_variation actuation_disturbance}")
 for sc in ${scenarios[@]}; do
   for seed in ${SEEDS:-1 2}; do
