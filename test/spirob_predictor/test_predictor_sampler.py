@@ -167,6 +167,45 @@ def test_distilled_one_step_sampler_matches_the_forty_step_energy_score():
     assert distilled < 1.06 * es40, (distilled, es40)
 
 
+def test_flow_trained_from_the_truncated_source_keeps_the_targets_spread():
+    """Sampled from a source truncated to [-1, 1], a flow trained from N(0, I) reaches only the
+    central part of a wide target (about half its spread); trained from the truncated source
+    (train.fm_source: sampling) it carries that source onto the whole target."""
+    from spirob_predictor.models.heads.flow import FlowHead
+
+    cond = torch.zeros(256, 4)
+    target_std = 2.0
+
+    def trained(truncate: bool) -> FlowHead:
+        torch.manual_seed(0)
+        gen = torch.Generator().manual_seed(1)
+        head = FlowHead(2, 4, hidden=48, layers=3, time_embed_dim=16)
+        opt = torch.optim.Adam(head.parameters(), 3e-3)
+        for _ in range(200):
+            loss = head.loss(target_std * torch.randn(256, 2, generator=gen), cond, gen, truncate)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        return head
+
+    heads = {truncate: trained(truncate) for truncate in (False, True)}
+    gen = torch.Generator().manual_seed(2)
+    with torch.no_grad():
+        stds = {truncate: float(head.sample(cond, gen, 20, truncate=True).std()) for truncate, head in heads.items()}
+    assert stds[False] < 0.7 * target_std, stds
+    assert abs(stds[True] - target_std) < 0.15 * target_std, stds
+
+
+def test_fm_source_is_refused_for_heads_without_a_flow_source(synthetic_dataset, tmp_path):
+    from spirob_predictor.config import ConfigError
+    from spirob_predictor.training.trainer import Trainer
+    cfg = ExperimentConfig.load(TINY)
+    cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, type="cvae"),
+                              train=dataclasses.replace(cfg.train, fm_source="sampling"))
+    with pytest.raises(ConfigError, match="fm_source"):
+        Trainer(cfg, synthetic_dataset, tmp_path / "c.pt", debug=True, progress=False, log=lambda _m: None)
+
+
 def test_trainer_distils_after_stage_one_and_resumes_with_its_teacher(synthetic_dataset, tmp_path):
     """A distill phase follows stage 1; the teacher is the stage-1 model, frozen, and a resumed
     run gets the same teacher back from the state file."""

@@ -15,6 +15,7 @@ from typing import Any, Union, get_args, get_origin, get_type_hints
 import yaml
 
 SOLVERS = ("euler", "midpoint")
+FM_SOURCES = ("gaussian", "sampling")
 DISTANCES = ("body", "ee", "terminal", "motion")
 
 
@@ -158,6 +159,12 @@ class TrainConfig:
         min_lr_scale: stage 1 decays the rate by a cosine from lr to lr * min_lr_scale.
         rollout_lr_scale: stage 2 runs at lr * rollout_lr_scale.
         stage1_epochs: epochs of one-step flow matching (eq. 10).
+        fm_source: the source z0 of stage 1's flow-matching pairs (Flow only). "gaussian":
+            N(0, I), eq. 10 as written. "sampling": drawn as the shipped sampler draws it, i.e.
+            truncated to [-1, 1] by rejection when sampling.truncate: the learned flow then
+            carries that source onto the whole increment distribution, where one trained from
+            N(0, I) and sampled truncated reaches only its central part (the rare large
+            increments, such as a curl's onset, come from the source's tails).
         rollout_windows: stage 2's progressively extended rollout windows H (transitions).
         rollout_epochs: stage 2 epochs per window.
         rollout_steps_per_epoch: optimiser steps per stage-2 epoch.
@@ -216,6 +223,7 @@ class TrainConfig:
     min_lr_scale: float = 0.1
     rollout_lr_scale: float = 0.3
     stage1_epochs: int = 20
+    fm_source: str = "gaussian"
     rollout_windows: list[int] = field(default_factory=lambda: [2, 4, 8])
     rollout_epochs: int = 1
     rollout_steps_per_epoch: int = 60
@@ -250,6 +258,7 @@ class TrainConfig:
             _check(int(getattr(self, name)) >= 1, f"train.{name} must be >= 1, got {getattr(self, name)}")
         _check(self.stage1_epochs >= 0 and self.rollout_epochs >= 0,
                f"train epochs must be >= 0, got stage1 {self.stage1_epochs}, rollout {self.rollout_epochs}")
+        _check(self.fm_source in FM_SOURCES, f"train.fm_source must be one of {FM_SOURCES}, got {self.fm_source!r}")
         _check(self.rollout_samples >= 2, f"train.rollout_samples (K) must be >= 2, got {self.rollout_samples}")
         _check(self.val_samples >= 2, f"train.val_samples must be >= 2, got {self.val_samples}")
         _check(self.ema_epochs >= 0 and math.isfinite(self.ema_epochs),

@@ -110,6 +110,9 @@ class Trainer:
         self.average = WeightAverage(self.model) if tc.ema_epochs > 0 else None
         if tc.distill_weight > 0 and cfg.model.type != "flow":
             raise ConfigError(f"train.distill_weight > 0 distils a Flow sampler; model.type is {cfg.model.type!r}")
+        if tc.fm_source != "gaussian" and cfg.model.type != "flow":
+            raise ConfigError(f"train.fm_source {tc.fm_source!r} sets a Flow head's source; model.type is "
+                              f"{cfg.model.type!r}")
         if self.resume_state is not None:
             self._restore(self.resume_state)
 
@@ -239,7 +242,8 @@ class Trainer:
             rows, history = self._streamed_rows(rows, noise)
         q_hist, u_hist, u_now, q_next = self.train_set.one_step(rows)
         q_phys = None if self.q_phys_train is None else self.q_phys_train[rows]
-        return self.model.loss(q_hist, u_hist, u_now, q_phys, q_next, noise, history)
+        truncate = self.cfg.train.fm_source == "sampling" and self.cfg.sampling.truncate
+        return self.model.loss(q_hist, u_hist, u_now, q_phys, q_next, noise, history, truncate)
 
     def _distill_loss(self, rows: torch.Tensor, noise: torch.Generator) -> torch.Tensor:
         """Few-step distillation (train.distill_*): the shipped sampler (sampling.steps,

@@ -60,9 +60,11 @@ class FlowHead(GenerativeHead):
         """v_theta(z [B, D], tau [B], c [B, C]) -> [B, D]."""
         return self._velocity(z, self._time(tau), self.c_in(c))
 
-    def loss(self, z1: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        """Eq. 10: (1/D) E || v(z_tau, tau | c) - (z1 - z0) ||^2, independent z0 and tau per row."""
-        z0 = torch.randn(z1.shape, generator=generator, dtype=z1.dtype)
+    def loss(self, z1: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None,
+             truncate: bool = False) -> torch.Tensor:
+        """Eq. 10: (1/D) E || v(z_tau, tau | c) - (z1 - z0) ||^2, independent z0 and tau per row;
+        z0 ~ N(0, I), or with ``truncate`` the source ``sample(truncate=True)`` draws from."""
+        z0 = source_noise(z1.shape, generator, truncate, z1.dtype)
         tau = torch.rand(z1.shape[0], generator=generator, dtype=z1.dtype)
         z_tau = (1 - tau[:, None]) * z0 + tau[:, None] * z1
         return (self.velocity(z_tau, tau, c) - (z1 - z0)).pow(2).mean()
