@@ -19,7 +19,7 @@ from spirob_predictor.physics.reference import PhysicsParams
 HEAD_TYPES = ("flow", "cvae", "diffusion")
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "config" / "train"
 D, C = 3, 4
-TINY = SimpleNamespace(cond_dim=C, head_hidden=32, head_layers=2, time_embed_dim=8)
+TINY = SimpleNamespace(cond_dim=C, head_hidden=32, head_layers=2, time_embed_dim=8, diffusion_prediction="epsilon")
 
 
 def _toy_batch(n: int, generator: torch.Generator, weights: torch.Tensor):
@@ -163,6 +163,34 @@ def test_diffusion_schedules():
     head.loss(torch.tensor([[0.0, -1.0, 2.0], [1.0, 1.0, 2.0]]), torch.zeros(2, C))
     low, high = head.clip_range()
     assert torch.allclose(low, torch.tensor([-0.1, -1.2, 2.0])) and torch.allclose(high, torch.tensor([1.1, 1.2, 2.0]))
+
+
+def test_diffusion_v_prediction_recovers_a_narrow_conditional_distribution():
+    """Two conditions with means 3 apart and std 0.1 (narrow, as the camera data's one-step
+    increments are against their normalised range): after the same 400 steps, v-prediction's
+    40-step DDIM samples have the right mean and spread, and a spread closer to the truth than
+    epsilon prediction's (whose x0 estimate divides the network's error by sqrt(alpha_bar))."""
+    conds, means = torch.eye(2, C), torch.tensor([[2.0, -1.0, 0.5], [-1.0, 0.0, 3.0]])
+    worst = {}
+    for prediction in ("epsilon", "v"):
+        torch.manual_seed(0)
+        gen = torch.Generator().manual_seed(1)
+        head = HEADS["diffusion"](SimpleNamespace(**{**vars(TINY), "head_hidden": 48, "head_layers": 3,
+                                                     "time_embed_dim": 16, "diffusion_prediction": prediction}), D)
+        assert head.prediction == prediction
+        optimizer = torch.optim.Adam(head.parameters(), lr=3e-3)
+        for _ in range(400):
+            idx = torch.randint(2, (256,), generator=gen)
+            loss = head.loss(means[idx] + 0.1 * torch.randn(256, D, generator=gen), conds[idx], gen)
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+        with torch.no_grad():
+            z = head.eval().sample(conds[0].expand(512, C), gen, 40)
+        worst[prediction] = float((z.std(0) - 0.1).abs().max())
+        if prediction == "v":
+            assert float((z.mean(0) - means[0]).abs().max()) < 0.1
+    assert worst["v"] < 0.03 and worst["v"] < worst["epsilon"], worst
 
 
 def test_paper_size_baselines_match_the_flow_parameter_count():

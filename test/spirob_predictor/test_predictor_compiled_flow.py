@@ -127,14 +127,20 @@ def test_models_the_compiled_rollout_does_not_run_fall_back_to_torch():
     assert isinstance(model.head, CVAEHead)
     assert "not a Flow head" in compiled_flow.supports(model)
     assert compiled_flow.compiled_rollout(model) is None
+    # The diffusion head subclasses FlowHead (its network) with its own DDIM sampler: run as a
+    # Flow, its noise predictions were integrated as velocities (camera_diffusion, 2026-12-17).
+    diffusion = _model(type="diffusion")
+    assert "DiffusionHead, not a Flow head" in compiled_flow.supports(diffusion)
+    assert compiled_flow.compiled_rollout(diffusion) is None
     two_layers = _model(gru_layers=2)
     assert "more than one layer" in compiled_flow.supports(two_layers)
     physics = PhysicsReference(ROBOT, substeps=1)
     q, u, u_future = _inputs(1, 6, 3)
-    with torch.inference_mode():
-        expected = recursive_rollout(two_layers, physics, DT, q, u, u_future, 2, torch.Generator().manual_seed(0), 2)
-    got = sample_rollout(two_layers, physics, DT, q, u, u_future, 2, torch.Generator().manual_seed(0), 2)
-    assert torch.equal(got, expected)
+    for model in (two_layers, diffusion):
+        with torch.inference_mode():
+            expected = recursive_rollout(model, physics, DT, q, u, u_future, 2, torch.Generator().manual_seed(0), 2)
+        got = sample_rollout(model, physics, DT, q, u, u_future, 2, torch.Generator().manual_seed(0), 2)
+        assert torch.equal(got, expected)
 
 
 def test_without_a_compiler_flow_models_sample_through_torch(no_compiler):

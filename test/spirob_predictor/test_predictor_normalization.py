@@ -100,6 +100,7 @@ def test_variant_configs_override_only_what_differs():
     ("data:\n  align_commands_n: 0\n", "align_commands_n"),
     ("data:\n  align_commands_n: .nan\n", "align_commands_n"),
     ("train:\n  fm_source: truncated\n", "fm_source"),
+    ("model:\n  diffusion_prediction: x0\n", "diffusion_prediction"),
 ])
 def test_config_values_must_have_their_field_type(tmp_path, yaml_text, field):
     bad = tmp_path / "bad.yaml"

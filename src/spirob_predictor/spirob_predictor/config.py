@@ -109,6 +109,8 @@ class ModelConfig:
         cond_dim, cond_hidden, cond_layers: condition encoder E_c output width, hidden width and
             number of hidden layers (computed once per transition, so cheap to make wide).
         head_hidden, head_layers, time_embed_dim: the velocity field v_theta.
+        diffusion_prediction: what the diffusion baseline's network predicts, "epsilon" (the
+            paper's DDPM baseline) or "v" (Salimans & Ho 2022; models/heads/diffusion.py).
     """
 
     type: str = "flow"
@@ -122,8 +124,11 @@ class ModelConfig:
     head_hidden: int = 384
     head_layers: int = 4
     time_embed_dim: int = 64
+    diffusion_prediction: str = "epsilon"
 
     def __post_init__(self) -> None:
+        _check(self.diffusion_prediction in ("epsilon", "v"),
+               f"model.diffusion_prediction must be 'epsilon' or 'v', got {self.diffusion_prediction!r}")
         _check(self.type in model_types(), f"model.type must be one of {model_types()}, got {self.type!r}")
         for name in ("gru_hidden", "gru_layers", "cond_dim", "cond_hidden", "cond_layers", "head_hidden", "head_layers",
                      "time_embed_dim"):

@@ -82,7 +82,7 @@ def _gate_bias(bias: torch.Tensor, hidden: int) -> np.ndarray:
 def supports(model: TransitionModel) -> str | None:
     """None if the compiled rollout runs this model, else why not."""
     head = model.head
-    if not isinstance(head, FlowHead):
+    if type(head) is not FlowHead:  # not isinstance: the diffusion head is a FlowHead with its own sampler
         return f"a {type(head).__name__}, not a Flow head"
     if model.history_encoder.gru.num_layers != 1:
         return "a GRU of more than one layer"

@@ -7,8 +7,12 @@ the two models have identical parameter counts and only the objective and sample
 - Schedule: cosine (Nichol & Dhariwal 2021), alpha_bar(t) = f(t) / f(0),
   f(t) = cos^2(((t / T) + s) / (1 + s) * pi / 2), s = 0.008, betas clipped at 0.999;
   T = ``timesteps`` (100) training steps, t = 1..T.
-- Training (DDPM, epsilon prediction): z_t = sqrt(ab_t) z + sqrt(1 - ab_t) eps with t uniform
-  in 1..T, loss (1 / D) E || eps_theta(z_t, t | c) - eps ||^2.
+- Training (DDPM): z_t = sqrt(ab_t) z + sqrt(1 - ab_t) eps with t uniform in 1..T; the network
+  predicts ``prediction`` = "epsilon" (the paper's baseline, Ho et al.), loss
+  (1 / D) E || eps_theta(z_t, t | c) - eps ||^2, or "v" (Salimans & Ho 2022),
+  v = sqrt(ab_t) eps - sqrt(1 - ab_t) z, loss (1 / D) E || v_theta - v ||^2. Both give x0 and
+  eps at every t; v's x0 = sqrt(ab_t) z_t - sqrt(1 - ab_t) v_theta does not divide by
+  sqrt(ab_t), so the network's error is not amplified near t = T (see the clipping below).
 - Sampling: deterministic DDIM (eta = 0) on ``steps`` (40) evenly spaced timesteps from T to 0,
   from a Gaussian (optionally truncated to [-1, 1]) source. Every step is differentiable, so
   Energy-Score rollout training passes through the sampler. ``solver`` does not apply.
@@ -39,16 +43,27 @@ def cosine_alpha_bar(timesteps: int, s: float = 0.008, max_beta: float = 0.999) 
     return torch.cat([torch.ones(1, dtype=torch.float64), torch.cumprod(1 - betas, 0)])
 
 
+PREDICTIONS = ("epsilon", "v")
+
+
 class DiffusionHead(FlowHead):
-    """Args: as FlowHead (the network), plus ``timesteps`` T, ``clip_x0`` and ``clip_margin``
-    (see the module doc)."""
+    """Args: as FlowHead (the network), plus ``timesteps`` T, ``clip_x0``, ``clip_margin`` and
+    ``prediction`` (see the module doc)."""
+
+    @classmethod
+    def from_config(cls, cfg, dim: int) -> "DiffusionHead":
+        """FlowHead's sizes, and model.diffusion_prediction."""
+        return cls(dim, cfg.cond_dim, cfg.head_hidden, cfg.head_layers, cfg.time_embed_dim,
+                   prediction=cfg.diffusion_prediction)
 
     def __init__(self, dim: int, cond_dim: int, hidden: int = 512, layers: int = 4, time_embed_dim: int = 64,
-                 timesteps: int = 100, clip_x0: float = 10.0, clip_margin: float = 0.1) -> None:
+                 timesteps: int = 100, clip_x0: float = 10.0, clip_margin: float = 0.1,
+                 prediction: str = "epsilon") -> None:
         super().__init__(dim, cond_dim, hidden, layers, time_embed_dim)
-        if timesteps < 2 or clip_x0 <= 0 or clip_margin < 0:
-            raise ValueError(f"diffusion needs timesteps >= 2, clip_x0 > 0, clip_margin >= 0; got {timesteps}, "
-                             f"{clip_x0}, {clip_margin}")
+        if timesteps < 2 or clip_x0 <= 0 or clip_margin < 0 or prediction not in PREDICTIONS:
+            raise ValueError(f"diffusion needs timesteps >= 2, clip_x0 > 0, clip_margin >= 0, prediction in "
+                             f"{PREDICTIONS}; got {timesteps}, {clip_x0}, {clip_margin}, {prediction!r}")
+        self.prediction = prediction
         self.timesteps = int(timesteps)
         self.clip_x0, self.clip_margin = float(clip_x0), float(clip_margin)
         # Not a buffer: a pure function of T, so checkpoints stay independent of it.
@@ -63,13 +78,21 @@ class DiffusionHead(FlowHead):
         pad = self.clip_margin * (self.target_max - self.target_min)
         return self.target_min - pad, self.target_max + pad
 
-    def eps(self, z_t: torch.Tensor, t: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
-        """eps_theta(z_t [B, D], integer t [B] in 1..T, c [B, C]) -> [B, D]."""
+    def predict(self, z_t: torch.Tensor, t: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+        """The network's eps_theta or v_theta (``prediction``) at z_t [B, D], integer t [B] in 1..T,
+        c [B, C] -> [B, D]."""
         return self.velocity(z_t, t.to(z_t.dtype) / self.timesteps, c)
 
+    def _x0(self, z_t: torch.Tensor, out: torch.Tensor, ab: torch.Tensor) -> torch.Tensor:
+        """The clean-sample estimate from the network's output at alpha_bar ``ab``."""
+        if self.prediction == "v":
+            return ab.sqrt() * z_t - (1 - ab).sqrt() * out
+        return (z_t - (1 - ab).sqrt() * out) / ab.sqrt()
+
     def loss(self, z1: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        """DDPM epsilon-prediction loss (1 / D) E || eps_theta(z_t, t | c) - eps ||^2; in training
-        mode it also widens the running target range used to clip x0."""
+        """DDPM loss (1 / D) E || out_theta(z_t, t | c) - target ||^2, target eps or v
+        (``prediction``); in training mode it also widens the running target range used to
+        clip x0."""
         if self.training and torch.is_grad_enabled():
             with torch.no_grad():
                 self.target_min.copy_(torch.minimum(self.target_min, z1.min(0).values))
@@ -78,7 +101,8 @@ class DiffusionHead(FlowHead):
         eps = torch.randn(z1.shape, generator=generator, dtype=z1.dtype)
         ab = self._alpha_bar.to(z1.dtype)[t][:, None]
         z_t = ab.sqrt() * z1 + (1 - ab).sqrt() * eps
-        return (self.eps(z_t, t, c) - eps).pow(2).mean()
+        target = eps if self.prediction == "epsilon" else ab.sqrt() * eps - (1 - ab).sqrt() * z1
+        return (self.predict(z_t, t, c) - target).pow(2).mean()
 
     def schedule(self, steps: int) -> list[int]:
         """The DDIM timesteps T = t_0 > t_1 > ... > t_steps = 0, evenly spaced."""
@@ -96,8 +120,7 @@ class DiffusionHead(FlowHead):
         c_features = self.c_in(c)
         times = self._time(torch.tensor(grid[:-1], dtype=c.dtype) / self.timesteps)
         for i, (t, t_next) in enumerate(zip(grid[:-1], grid[1:])):
-            eps = self._velocity(z, times[i], c_features)
-            x0 = ((z - (1 - ab[t]).sqrt() * eps) / ab[t].sqrt()).clamp(low, high)
+            x0 = self._x0(z, self._velocity(z, times[i], c_features), ab[t]).clamp(low, high)
             eps = (z - ab[t].sqrt() * x0) / (1 - ab[t]).sqrt()  # consistent with the clipped x0
             z = ab[t_next].sqrt() * x0 + (1 - ab[t_next]).sqrt() * eps
         return z
