@@ -32,7 +32,7 @@ import numpy as np
 
 MODELS = ("flow", "flow_no_physics", "flow_short_history", "cvae", "flow_reach")
 #: Trial configs that make reproduce does not run: every seed, 0 included, under results/seeds/.
-TRIALS = ("flow_reach",)
+TRIALS = ("flow_reach", "diffusion_v")
 SCENARIOS = ("friction_variation", "actuation_disturbance")
 METRICS = (("5s", "es_mm", "5-s ES (mm)", 2), ("5s", "es_to_floor", "5-s ES / floor", 2),
            ("5s", "shape_mm", "5-s Shape (mm)", 2), ("5s", "spread_ratio", "5-s D", 2),
@@ -134,9 +134,9 @@ def heldout_online(results: Path) -> int:
 
 
 #: Table VI's models (results/camera_run.sh): results/camera_<model>/ is seed 0, camera_<model>_s<seed>/ the others.
-CAMERA_MODELS, CAMERA_SEEDS = ("flow", "cvae", "diffusion", "physics", "flow_reach", "flow_untruncated",
-                               "flow_reach_untruncated", "flow_gaussian",
-                               "flow_gaussian_untruncated"), (0, 1, 2)
+CAMERA_MODELS, CAMERA_SEEDS = ("flow", "cvae", "diffusion", "physics", "flow_fm_truncated", "diffusion_v",
+                               "flow_reach", "flow_untruncated", "flow_reach_untruncated", "flow_gaussian",
+                               "flow_gaussian_untruncated", "flow_fm_truncated_untruncated"), (0, 1, 2)
 CAMERA_METRICS = (("shape_mm", 2), ("es_mm", 2), ("es_to_floor", 2), ("spread_ratio", 3), ("m90_pct", 1),
                   ("s90_pct", 1))
 
