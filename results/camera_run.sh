@@ -23,7 +23,7 @@
 #                                          metrics are kept: delete them to redo a step)
 #   SEEDS="1 2" MODELS="flow cvae" results/camera_run.sh
 #   MODELS=flow_reach results/camera_run.sh   (a trial config, config/train/camera_flow_reach.yaml;
-#                                            likewise flow_gaussian)
+#                                            likewise flow_gaussian, flow_fm_truncated, diffusion_v)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST MUJOCO_GL=egl
