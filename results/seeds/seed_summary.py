@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-MODELS = ("flow", "flow_no_physics", "flow_short_history", "cvae", "flow_reach")
+MODELS = ("flow", "flow_no_physics", "flow_short_history", "cvae", "diffusion", "flow_reach", "diffusion_v")
 #: Trial configs that make reproduce does not run: every seed, 0 included, under results/seeds/.
 TRIALS = ("flow_reach", "diffusion_v")
 SCENARIOS = ("friction_variation", "actuation_disturbance")
