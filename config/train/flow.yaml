@@ -36,8 +36,8 @@ train:
   min_lr_scale: 0.1
   rollout_lr_scale: 0.1     # stage 2 continues at stage 1's final rate (0.3 jumped it 3x and hurt)
   stage1_epochs: 20         # CPU: fewer epochs than a GPU run would use
-  rollout_windows: [4, 8]   # CPU: windows of 4 and 8 transitions (0.13 s); the shared 2-core machine
-                            # could not afford a 16-transition epoch (as long as 18 stage-1 epochs)
+  rollout_windows: [4, 8]   # CPU: windows of 4 and 8 transitions (0.13 s). A third of 16 now fits the
+                            # 10-min budget (flow_windows16.yaml) but made dev worse on both scenarios
   rollout_epochs: 1
   rollout_steps_per_epoch: 40
   rollout_batch: 32
