@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# The paper-size diffusion (v-prediction, seeds 0-2) and the paper-size Flow's seed-0 model on the
+# held-out splits (generator seed 7919, never used for training or selection), issue 13's
+# "diffusion within 1.3x of Flow" on held-out data. Checkpoints from results/seeds/run_seeds.sh
+# (MODELS=diffusion_v SEEDS="0 1 2"; flow_windows16 seed 0, which selected flow.yaml's seed-0
+# model). Flow's seeds 1-2 are not on disk, so Flow here is one seed.
+#
+#   results/heldout_paper_size/run.sh [scenario ...]   (one scenario per process, side by side)
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
+for sc in ${@:-friction_variation actuation_disturbance}; do
+  for name in flow_windows16_s0 diffusion_v_s0 diffusion_v_s1 diffusion_v_s2; do
+    out=results/heldout_paper_size/${name}_${sc}
+    if [[ ! -f $out/metrics.json ]]; then
+      .venv/bin/spirob-evaluate --checkpoint bags/checkpoints/seeds/${name}_${sc}.pt \
+          --data bags/heldout_${sc}/test --out "$out" --samples 64 --steps 40 --solver euler --seed 0 \
+          --threads 1 --no-figures --no-progress
+      rm -f "$out"/ensembles_*.npz
+    fi
+  done
+done
