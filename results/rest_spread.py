@@ -14,6 +14,7 @@ import torch
 
 from spirob_predictor.checkpoint import load_forecaster
 from spirob_predictor.data.dataset import TransitionSet, load_dataset
+from spirob_predictor.training.losses import fair_energy_score
 
 REST_RAD = 2e-3  # a transition is "at rest" when no joint moves more than this
 
@@ -41,8 +42,7 @@ def main() -> None:
             draws = f.one_step(qh, uh, un, args.draws, gen, steps=40)  # [K, B, n]
             z = f.model.normalizer.delta_to_z(draws - qh[:, -1])
             z1 = f.model.normalizer.delta_to_z(qn - qh[:, -1])
-            pairs = torch.cdist(z.transpose(0, 1), z.transpose(0, 1))  # [B, K, K]
-            es = ((z - z1).norm(dim=-1).mean(0) - 0.5 * pairs.sum((1, 2)) / (args.draws * (args.draws - 1))).mean()
+            es = fair_energy_score(z, z1, lambda a, b: (a - b).norm(dim=-1)).mean()  # Euclidean in z
             print(f"{path} | {kind} | {float(z1.std()):.3f} | {float(z.std(0).mean()):.3f} | {float(es):.3f}")
 
 

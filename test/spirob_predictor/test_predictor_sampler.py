@@ -204,6 +204,11 @@ def test_fm_source_is_refused_for_heads_without_a_flow_source(synthetic_dataset,
                               train=dataclasses.replace(cfg.train, fm_source="sampling"))
     with pytest.raises(ConfigError, match="fm_source"):
         Trainer(cfg, synthetic_dataset, tmp_path / "c.pt", debug=True, progress=False, log=lambda _m: None)
+    from spirob_predictor.models.heads import HEADS
+    for kind in ("cvae", "diffusion"):  # the heads themselves refuse it too
+        head = HEADS[kind](cfg.model, 23)
+        with pytest.raises(ValueError, match="no source"):
+            head.loss(torch.zeros(4, 23), torch.zeros(4, cfg.model.cond_dim), None, True)
 
 
 def test_trainer_distils_after_stage_one_and_resumes_with_its_teacher(synthetic_dataset, tmp_path):

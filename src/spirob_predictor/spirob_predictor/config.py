@@ -16,6 +16,7 @@ import yaml
 
 SOLVERS = ("euler", "midpoint")
 FM_SOURCES = ("gaussian", "sampling")
+DIFFUSION_PREDICTIONS = ("epsilon", "v")
 DISTANCES = ("body", "ee", "terminal", "motion")
 
 
@@ -127,8 +128,8 @@ class ModelConfig:
     diffusion_prediction: str = "epsilon"
 
     def __post_init__(self) -> None:
-        _check(self.diffusion_prediction in ("epsilon", "v"),
-               f"model.diffusion_prediction must be 'epsilon' or 'v', got {self.diffusion_prediction!r}")
+        _check(self.diffusion_prediction in DIFFUSION_PREDICTIONS,
+               f"model.diffusion_prediction must be one of {DIFFUSION_PREDICTIONS}, got {self.diffusion_prediction!r}")
         _check(self.type in model_types(), f"model.type must be one of {model_types()}, got {self.type!r}")
         for name in ("gru_hidden", "gru_layers", "cond_dim", "cond_hidden", "cond_layers", "head_hidden", "head_layers",
                      "time_embed_dim"):

@@ -56,8 +56,7 @@ class TransitionModel(nn.Module):
         """The head's one-step loss on z1 = (q_{t+1} - q_t - mu) / sigma (eqs. 9-10);
         ``truncate``: a Flow head's source drawn within [-1, 1] (train.fm_source)."""
         z1 = self.normalizer.delta_to_z(q_next - q_hist[:, -1])
-        c = self.condition(q_hist, u_hist, u_now, q_phys, history)
-        return self.head.loss(z1, c, generator, truncate) if truncate else self.head.loss(z1, c, generator)
+        return self.head.loss(z1, self.condition(q_hist, u_hist, u_now, q_phys, history), generator, truncate)
 
     def project(self, q: torch.Tensor) -> torch.Tensor:
         """Pi of eq. 12: clip every joint to its limits."""

@@ -34,8 +34,16 @@ class GenerativeHead(nn.Module, ABC):
         self.cond_dim = cond_dim
 
     @abstractmethod
-    def loss(self, z1: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        """Scalar training loss for targets z1 [B, D] under conditions c [B, C]."""
+    def loss(self, z1: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None,
+             truncate: bool = False) -> torch.Tensor:
+        """Scalar training loss for targets z1 [B, D] under conditions c [B, C]; ``truncate``: the
+        training source drawn within [-1, 1] as ``sample(truncate=True)`` draws it (train.fm_source),
+        for heads that carry a source onto the data (Flow); the others refuse it."""
+
+    def _no_truncated_source(self, truncate: bool) -> None:
+        if truncate:
+            raise ValueError(f"a {type(self).__name__} trains on no source that could be truncated "
+                             "(train.fm_source: sampling is for Flow heads)")
 
     @abstractmethod
     def sample(self, c: torch.Tensor, generator: torch.Generator | None = None, steps: int = 40,

@@ -104,8 +104,10 @@ class CVAEHead(GenerativeHead):
         kl = 0.5 * (lv_p - lv_q + (torch.exp(lv_q) + (mu_q - mu_p).pow(2)) * torch.exp(-lv_p) - 1.0)
         return nll, kl
 
-    def loss(self, z1: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+    def loss(self, z1: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None,
+             truncate: bool = False) -> torch.Tensor:
         """Negative annealed ELBO with free bits, per target dimension; counts training steps."""
+        self._no_truncated_source(truncate)
         nll, kl = self.terms(z1, c, generator)
         kl_penalised = torch.clamp(kl.mean(0), min=self.free_bits).sum()
         beta = self.beta()

@@ -31,6 +31,7 @@ import math
 
 import torch
 
+from ...config import DIFFUSION_PREDICTIONS
 from .base import source_noise
 from .flow import FlowHead
 
@@ -41,9 +42,6 @@ def cosine_alpha_bar(timesteps: int, s: float = 0.008, max_beta: float = 0.999) 
     f = torch.cos((t + s) / (1 + s) * math.pi / 2) ** 2
     betas = torch.clamp(1 - f[1:] / f[:-1], max=max_beta)
     return torch.cat([torch.ones(1, dtype=torch.float64), torch.cumprod(1 - betas, 0)])
-
-
-PREDICTIONS = ("epsilon", "v")
 
 
 class DiffusionHead(FlowHead):
@@ -60,9 +58,9 @@ class DiffusionHead(FlowHead):
                  timesteps: int = 100, clip_x0: float = 10.0, clip_margin: float = 0.1,
                  prediction: str = "epsilon") -> None:
         super().__init__(dim, cond_dim, hidden, layers, time_embed_dim)
-        if timesteps < 2 or clip_x0 <= 0 or clip_margin < 0 or prediction not in PREDICTIONS:
+        if timesteps < 2 or clip_x0 <= 0 or clip_margin < 0 or prediction not in DIFFUSION_PREDICTIONS:
             raise ValueError(f"diffusion needs timesteps >= 2, clip_x0 > 0, clip_margin >= 0, prediction in "
-                             f"{PREDICTIONS}; got {timesteps}, {clip_x0}, {clip_margin}, {prediction!r}")
+                             f"{DIFFUSION_PREDICTIONS}; got {timesteps}, {clip_x0}, {clip_margin}, {prediction!r}")
         self.prediction = prediction
         self.timesteps = int(timesteps)
         self.clip_x0, self.clip_margin = float(clip_x0), float(clip_margin)
@@ -89,10 +87,12 @@ class DiffusionHead(FlowHead):
             return ab.sqrt() * z_t - (1 - ab).sqrt() * out
         return (z_t - (1 - ab).sqrt() * out) / ab.sqrt()
 
-    def loss(self, z1: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+    def loss(self, z1: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None,
+             truncate: bool = False) -> torch.Tensor:
         """DDPM loss (1 / D) E || out_theta(z_t, t | c) - target ||^2, target eps or v
         (``prediction``); in training mode it also widens the running target range used to
-        clip x0."""
+        clip x0. Its noise eps is the forward process's, not a source (``truncate`` refused)."""
+        self._no_truncated_source(truncate)
         if self.training and torch.is_grad_enabled():
             with torch.no_grad():
                 self.target_min.copy_(torch.minimum(self.target_min, z1.min(0).values))
