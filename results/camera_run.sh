@@ -46,10 +46,9 @@ session $test 54 0 0 54 21 173
 evaluate() {
   local out=$1 ckpt=$2
   shift 2
-  [[ -f $out/metrics.json ]] || .venv/bin/spirob-evaluate --checkpoint "$ckpt" --data $test/test --out "$out" \
-      --observations markers --cov-reg-mm 0.556 --rmse-per-repeat --align-commands 1.0 \
-      --samples 64 --steps 40 --solver euler --seed 0 --threads 1 $figures --no-progress "$@"
-  rm -f "$out"/ensembles_*.npz
+  score "$out" --checkpoint "$ckpt" --data $test/test --observations markers --cov-reg-mm 0.556 \
+      --rmse-per-repeat --align-commands 1.0 --samples 64 --steps 40 --solver euler --seed 0 --threads 1 \
+      $figures --no-progress "$@"
 }
 mkdir -p bags/checkpoints/camera
 for seed in ${SEEDS:-0}; do

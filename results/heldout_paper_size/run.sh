@@ -6,17 +6,16 @@
 # model). Flow's seeds 1-2 are not on disk, so Flow here is one seed.
 #
 #   results/heldout_paper_size/run.sh [scenario ...]   (one scenario per process, side by side)
+#   NAMES="flow_ema_s0 flow_ema_s1 flow_ema_s2" results/heldout_paper_size/run.sh   (other checkpoints
+#       of bags/checkpoints/seeds/, named <config>_s<seed>)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
+source results/trained.sh
 for sc in ${@:-friction_variation actuation_disturbance}; do
-  for name in flow_windows16_s0 diffusion_v_s0 diffusion_v_s1 diffusion_v_s2; do
-    out=results/heldout_paper_size/${name}_${sc}
-    if [[ ! -f $out/metrics.json ]]; then
-      .venv/bin/spirob-evaluate --checkpoint bags/checkpoints/seeds/${name}_${sc}.pt \
-          --data bags/heldout_${sc}/test --out "$out" --samples 64 --steps 40 --solver euler --seed 0 \
-          --threads 1 --no-figures --no-progress
-      rm -f "$out"/ensembles_*.npz
-    fi
+  for name in ${NAMES:-flow_windows16_s0 diffusion_v_s0 diffusion_v_s1 diffusion_v_s2}; do
+    score results/heldout_paper_size/${name}_${sc} --checkpoint bags/checkpoints/seeds/${name}_${sc}.pt \
+        --data bags/heldout_${sc}/test --samples 64 --steps 40 --solver euler --seed 0 --threads 1 \
+        --no-figures --no-progress
   done
 done

@@ -38,12 +38,9 @@ rec = {"checkpoint": sys.argv[1], "sha256": hashlib.sha256(open(sys.argv[1], "rb
 open(sys.argv[3], "w").write(json.dumps(rec, indent=2) + "\n")' "$ckpt" "$seed" "$record"
     fi
     for steps in ${STEPS:-2 40}; do
-      out=results/heldout_seeds_flow_online/${name}_euler${steps}
-      if [[ ! -f $out/metrics.json ]]; then
-        .venv/bin/spirob-evaluate --checkpoint "$ckpt" --data bags/heldout_$sc/test --out "$out" \
-            --samples 64 --steps "$steps" --solver euler --seed 0 --threads 1 --no-figures --no-progress
-        rm -f "$out"/ensembles_*.npz
-      fi
+      score results/heldout_seeds_flow_online/${name}_euler${steps} --checkpoint "$ckpt" \
+          --data bags/heldout_$sc/test --samples 64 --steps "$steps" --solver euler --seed 0 --threads 1 \
+          --no-figures --no-progress
     done
   done
 done

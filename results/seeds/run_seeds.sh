@@ -23,11 +23,7 @@ for sc in ${scenarios[@]}; do
         .venv/bin/spirob-train --config config/train/${model}.yaml --data bags/$sc --out "$ckpt" \
             --seed "$seed" --threads 1 --no-progress
       fi
-      if [[ ! -f $out/metrics.json ]]; then
-        .venv/bin/spirob-evaluate --checkpoint "$ckpt" --data bags/$sc/test --out "$out" \
-            --samples 64 --steps 40 --no-figures --no-progress
-        rm -f "$out"/ensembles_*.npz
-      fi
+      score "$out" --checkpoint "$ckpt" --data bags/$sc/test --samples 64 --steps 40 --no-figures --no-progress
     done
   done
 done
