@@ -9,3 +9,5 @@ base: flow.yaml
 name: flow_select_euler40
 train:
   val_sample_steps: 40
+# Result (actuation_disturbance, seeds 0-2: 24.53 / 43.41 / 61.21 mm): seeds 0 and 1 keep
+# flow.yaml's epochs, so flow.yaml's seed spread is not its 10-step selection (results/README.md).
