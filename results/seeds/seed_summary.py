@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-MODELS = ("flow", "flow_no_physics", "flow_short_history", "cvae", "diffusion", "flow_reach", "flow_windows16", "flow_ema", "flow_select_euler40",
-          "diffusion_v")
+MODELS = ("flow", "flow_no_physics", "flow_short_history", "cvae", "diffusion", "flow_reach", "flow_windows16",
+          "flow_ema", "flow_select_euler40", "diffusion_v")
 #: Trial configs that make reproduce does not run: every seed, 0 included, under results/seeds/.
 TRIALS = ("flow_reach", "flow_windows16", "diffusion_v", "flow_ema", "flow_select_euler40")
 SCENARIOS = ("friction_variation", "actuation_disturbance")
