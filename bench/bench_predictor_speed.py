@@ -6,8 +6,9 @@ its dense Cholesky), ``torch`` (torch with the compiled O(n) physics kernel; a c
 ``compiled`` (the whole rollout in one compiled call, models/compiled_flow.py: the same draws,
 the same ensemble to float32 rounding). With ``--es-data``, the 5-s Energy Score of each setting
 through the evaluation protocol (on the compiled path, and on the other paths at the
-checkpoint's default setting to show they agree). Then the cost of one transition by part on
-each path, and the yardstick: one-thread 64x512x512 matmul GFLOP/s in fp32 and bf16, measured at
+checkpoint's default setting to show they agree). The compiled ensemble's matmul work (GFLOP,
+counted from the model's layers) and the rate it ran at, to set beside the yardstick. Then the
+cost of one transition by part on each path, and the yardstick: one-thread 64x512x512 matmul GFLOP/s in fp32 and bf16, measured at
 the start and the end of the run, with the CPU model and the load average (machines differ and
 this one is shared; goals scale with the fp32 figure against 159 GFLOP/s). The paper (Apple M4
 Max): 21.6 ms next step, 4.94 s for 64 x 300.
@@ -135,6 +136,24 @@ def gru_part(fc: GenerativeForecaster) -> str:
     return f"history GRU ({'one streamed step' if fc.model.streams_history else f'window, L = {fc.history_length}'})"
 
 
+def compiled_work(fc: GenerativeForecaster, solver: str, steps: int) -> dict[str, int]:
+    """Multiply-adds per sample and transition of the compiled rollout, by part: the windowed GRU's
+    L recurrent steps (a streamed one: one) and the entering sample's input projection, the
+    condition MLP with its output layer folded into the head's c_in, and the velocity field at
+    every ODE evaluation (time features are precomputed per evaluation)."""
+    members = getattr(fc, "members", [fc])
+    work = {"history GRU": 0, "condition encoder": 0, "head": 0}
+    for m in members:
+        gru, head = m.model.history_encoder.gru, m.model.head
+        recurrent = 1 if m.model.streams_history else m.history_length
+        work["history GRU"] += recurrent * gru.weight_hh_l0.numel() + gru.weight_ih_l0.numel()
+        *hidden, output = [x for x in m.model.condition_encoder.mlp if isinstance(x, torch.nn.Linear)]
+        work["condition encoder"] += sum(x.weight.numel() for x in hidden) + output.in_features * head.c_in.out_features
+        per_evaluation = head.z_in.weight.numel() + sum(b.linear.weight.numel() for b in head.blocks) + head.out.weight.numel()
+        work["head"] += steps * (2 if solver == "midpoint" else 1) * per_evaluation
+    return {part: mac // len(members) for part, mac in work.items()}  # members share the K samples
+
+
 def transition_parts(fc: GenerativeForecaster, solver: str, steps: int, path: str) -> list[tuple[str, float]]:
     """Milliseconds of one transition for K = 64 rows by part (torch paths: each part alone, best
     of 20; compiled: the kernel's own clock over a 64 x 300 rollout, per transition)."""
@@ -259,12 +278,19 @@ def bench_checkpoint(path: Path, args, horizon: int) -> None:
                       f"64 x {horizon}: {sec:7.3f} s" + ("" if score is None else f", 5-s ES {score:.3f} mm"),
                       flush=True)
     torch.set_num_threads(args.threads[0])
+    gflop = {s: 2 * 64 * horizon * sum(compiled_work(fc, *s).values()) / 1e9 for s in settings}
+    work = compiled_work(fc, *default)
+    print(f"\nMatmul work of the compiled 64 x {horizon} ensemble at {default[0]} {default[1]}: "
+          f"{gflop[default]:.3g} GFLOP (" + ", ".join(f"{part} {2 * 64 * horizon * mac / 1e9:.3g}"
+                                                  for part, mac in work.items()) +
+          f"); in the paper's 4.94 s that is {gflop[default] / 4.94:.3g} GFLOP/s")
     print(f"\n| threads | solver | steps | path | next step, 64 states (ms) | 64 x {horizon} ensemble (s) | "
-          "5-s ES (mm) |")
-    print("|---:|---|---:|---|---:|---:|---:|")
+          "GFLOP/s, compiled | 5-s ES (mm) |")
+    print("|---:|---|---:|---|---:|---:|---:|---:|")
     for threads, solver, steps, p, ms, sec, score in rows:
         mark = "**" if (solver, steps) == default else ""
-        print(f"| {threads} | {mark}{solver}{mark} | {mark}{steps}{mark} | {p} | {ms:.2f} | {sec:.3f} | "
+        rate = f"{gflop[(solver, steps)] / sec:.0f}" if p == "compiled" else ""
+        print(f"| {threads} | {mark}{solver}{mark} | {mark}{steps}{mark} | {p} | {ms:.2f} | {sec:.3f} | {rate} | "
               f"{'' if score is None else f'{score:.2f}'} |")
     for p in args.paths:
         parts = transition_parts(members[0], *default, p)
