@@ -4,8 +4,9 @@
 its dense Cholesky), ``torch`` (torch with the compiled O(n) physics kernel; a checkpoint with
 ``model.history_encoder: stream`` also advances its GRU by one step per transition) and
 ``compiled`` (the whole rollout in one compiled call, models/compiled_flow.py: the same draws,
-the same ensemble to float32 rounding). With ``--es-data``, the 5-s Energy Score of each setting
-through the evaluation protocol (on the compiled path, and on the other paths at the
+the same ensemble to float32 rounding). With ``--es-data`` (one test split for every checkpoint,
+or one per checkpoint in their order), the 5-s Energy Score of each setting through the
+evaluation protocol (on the compiled path, and on the other paths at the
 checkpoint's default setting to show they agree). The compiled ensemble's matmul work (GFLOP,
 counted from the model's layers) and the rate it ran at, to set beside the yardstick. Then the
 cost of one transition by part on each path, and the yardstick: one-thread 64x512x512 matmul GFLOP/s in fp32 and bf16, measured at
@@ -13,7 +14,7 @@ the start and the end of the run, with the CPU model and the load average (machi
 this one is shared; goals scale with the fp32 figure against 159 GFLOP/s). The paper (Apple M4
 Max): 21.6 ms next step, 4.94 s for 64 x 300.
 
-    .venv/bin/python bench/bench_predictor_speed.py [--checkpoints C ...] [--es-data bags/<dataset>/test]
+    .venv/bin/python bench/bench_predictor_speed.py [--checkpoints C ...] [--es-data bags/<dataset>/test ...]
         [--settings euler:40 euler:2 ...] [--paths reference torch compiled] [--threads 1 2] [--bf16]
         [--data bags/<dataset> --config C.yaml] [--quick]
 
@@ -45,6 +46,9 @@ from spirob_predictor.models.compiled_flow import PARTS as COMPILED_PARTS, compi
 from spirob_predictor.models.transition import count_parameters  # noqa: E402
 from spirob_predictor.physics import fast  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from yardstick import cpu, matmul_gflops  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "src" / "spirob_predictor" / "spirob_predictor" / "data"
 SHIPPED = (DATA / "flow_online_friction_variation.pt", DATA / "flow_friction_variation.pt")
@@ -53,28 +57,7 @@ PATHS = ("reference", "torch", "compiled")
 
 
 def machine() -> str:
-    model = platform.processor()
-    try:
-        model = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                     if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    return f"{model}, {os.cpu_count()} CPUs, {platform.machine()}"
-
-
-def matmul_gflops(dtype: torch.dtype, repeats: int = 200) -> float:
-    """One-thread 64x512x512 matmul (the issue's yardstick), best of 5 rounds."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    a, b = torch.randn(64, 512, dtype=dtype), torch.randn(512, 512, dtype=dtype)
-    best = float("inf")
-    for _ in range(5):
-        t0 = time.perf_counter()
-        for _ in range(repeats):
-            a @ b
-        best = min(best, (time.perf_counter() - t0) / repeats)
-    torch.set_num_threads(threads)
-    return 2 * 64 * 512 * 512 / best / 1e9
+    return f"{cpu()}, {os.cpu_count()} CPUs, {platform.machine()}"
 
 
 def yardstick() -> str:
@@ -246,7 +229,7 @@ def parse_setting(text: str) -> tuple[str, int]:
     return solver, int(steps)
 
 
-def bench_checkpoint(path: Path, args, horizon: int) -> None:
+def bench_checkpoint(path: Path, args, horizon: int, es_data: Path | None) -> None:
     from spirob_predictor.checkpoint import load_forecaster
 
     fc = load_forecaster(path)
@@ -259,7 +242,7 @@ def bench_checkpoint(path: Path, args, horizon: int) -> None:
     print(f"\n## {path.name}: {size}, L = {fc.history_length}, "
           f"{fc.physics.substeps} physics substep(s), history encoder {enc}, default {default[0]} {default[1]}",
           flush=True)
-    es = es_hook_for(fc, args.es_data) if args.es_data else None
+    es = es_hook_for(fc, es_data) if es_data else None
     rows = []
     for threads in args.threads:
         torch.set_num_threads(threads)
@@ -306,7 +289,8 @@ def bench_checkpoint(path: Path, args, horizon: int) -> None:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoints", "--checkpoint", type=Path, nargs="+", default=list(SHIPPED))
-    parser.add_argument("--es-data", type=Path, help="test split for the 5-s ES column")
+    parser.add_argument("--es-data", type=Path, nargs="+",
+                        help="test split for the 5-s ES column: one for all checkpoints, or one per checkpoint")
     parser.add_argument("--settings", type=parse_setting, nargs="+", help="solver:steps (default: 11 settings)")
     parser.add_argument("--paths", nargs="+", choices=PATHS, default=list(PATHS),
                         help="reference: torch throughout; torch: with the physics kernel; compiled: one compiled "
@@ -324,7 +308,9 @@ def main(argv=None) -> int:
         args.paths = ["reference"]
     if any(t < 1 for t in args.threads):
         parser.error(f"--threads must be >= 1, got {args.threads}")
-    for path in [*args.checkpoints, args.data, args.es_data]:
+    if args.es_data and len(args.es_data) not in (1, len(args.checkpoints)):
+        parser.error(f"--es-data takes one split or one per checkpoint ({len(args.checkpoints)}), got {len(args.es_data)}")
+    for path in [*args.checkpoints, args.data, *(args.es_data or [])]:
         if path is not None and not path.exists():
             parser.error(f"{path} does not exist")
     torch.set_num_threads(args.threads[0])
@@ -332,8 +318,9 @@ def main(argv=None) -> int:
     print(f"Flow predictor speed: {machine()}; torch {torch.__version__}; kernels {kernel}", flush=True)
     print(f"Yardstick at the start: {yardstick()}", flush=True)
     horizon = 30 if args.quick else 300
-    for path in args.checkpoints:
-        bench_checkpoint(path, args, horizon)
+    splits = args.es_data * len(args.checkpoints) if args.es_data and len(args.es_data) == 1 else args.es_data
+    for i, path in enumerate(args.checkpoints):
+        bench_checkpoint(path, args, horizon, splits[i] if splits else None)
     if args.data:
         cfg = ExperimentConfig.load(args.config)
         print(f"\nTraining {args.config.name} on {args.data}:\n| quantity | s |\n|---|---:|")
