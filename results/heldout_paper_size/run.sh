@@ -4,7 +4,8 @@
 # "diffusion within 1.3x of Flow" on held-out data. Checkpoints from results/seeds/run_seeds.sh
 # (MODELS=diffusion_v SEEDS="0 1 2"; flow_windows16 seed 0, which selected flow.yaml's seed-0
 # model). Flow's seeds 1-2 are not on disk, so flow.yaml here is one seed; flow_ema.yaml's seeds 0-2
-# (the weight-average trial) are scored with NAMES below.
+# (the weight-average trial) and diffusion_v_ema.yaml's (diffusion on its schedule) are scored
+# with NAMES below.
 #
 #   results/heldout_paper_size/run.sh [scenario ...]   (one scenario per process, side by side)
 #   NAMES="flow_ema_s0 flow_ema_s1 flow_ema_s2" results/heldout_paper_size/run.sh   (other checkpoints
