@@ -25,8 +25,9 @@ DT = 1 / 60
 
 def _model(seed: int = 0, **changes) -> TransitionModel:
     """A small Flow model with widths that are not multiples of the kernel's 8-float vectors."""
+    widths = {"gru_hidden": 13, "cond_hidden": 37, "cond_dim": 19, "head_hidden": 29, "head_layers": 3}
     cfg = dataclasses.replace(ExperimentConfig.load(ROOT / "config" / "train" / "flow_tiny.yaml").model,
-                              gru_hidden=13, cond_hidden=37, cond_dim=19, head_hidden=29, head_layers=3, **changes)
+                              **{**widths, **changes})
     torch.manual_seed(seed)
     norm = Normalizer(ROBOT.n_joints)
     norm.delta_mean.normal_(0, 1e-4)
@@ -54,6 +55,12 @@ def _inputs(batch: int, length: int, horizon: int, seed: int = 1):
     return q, u, u_future
 
 
+#: Layers of 48 columns and more (GRU 3 x 24, condition 56, head 64): on an AVX-512 host the
+#: kernel's 16-float tile takes the first 48 columns and the 8-float tiles the rest.
+WIDE = {"gru_hidden": 21, "cond_hidden": 53, "head_hidden": 61}
+
+
+@pytest.mark.parametrize("widths", [{}, WIDE], ids=["narrow", "wide"])
 @pytest.mark.parametrize("encoder, use_physics, solver, steps, truncate, samples", [
     ("window", True, "euler", 2, False, 5),
     ("window", True, "euler", 2, False, 8),  # 2 x 8 rows x 23 joints: the source drawn in one call
@@ -61,8 +68,8 @@ def _inputs(batch: int, length: int, horizon: int, seed: int = 1):
     ("stream", True, "euler", 1, False, 5),
     ("window", False, "euler", 4, False, 5),
 ])
-def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver, steps, truncate, samples):
-    model = _model(history_encoder=encoder, use_physics=use_physics)
+def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver, steps, truncate, samples, widths):
+    model = _model(history_encoder=encoder, use_physics=use_physics, **widths)
     physics = PhysicsReference(ROBOT, substeps=2)
     q, u, u_future = _inputs(2, 6, 12)
     assert compiled_flow.supports(model) is None
