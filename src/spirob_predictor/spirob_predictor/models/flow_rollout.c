@@ -88,27 +88,31 @@ static inline vf vsigmoid(vf x) { return splat(1.0f) / (splat(1.0f) + vexp(-x));
 static inline vf vsilu(vf x) { return x / (splat(1.0f) + vexp(-x)); }
 static inline vf vtanh(vf x) { return splat(2.0f) / (splat(1.0f) + vexp(splat(-2.0f) * x)) - splat(1.0f); }
 
-/* y[rows][ldy] (+)= x[rows][ldx][:kd] w[kd][ldw] + bias, nv vectors of columns from y, w, bias. */
-static inline __attribute__((always_inline)) void tile(const int rows, const int nv, int kd, const float *x, int ldx,
-                                                       const float *w, int ldw, const float *bias, float *y, int ldy,
-                                                       int accumulate) {
-    vf c[4][3];
-    for (int r = 0; r < rows; r++)
-        for (int v = 0; v < nv; v++) {
-            vf init = bias ? ld(bias + VW * v) : splat(0.0f);
-            c[r][v] = accumulate ? ld(y + r * ldy + VW * v) + init : init;
-        }
-    for (int k = 0; k < kd; k++) {
-        vf b[3];
-        for (int v = 0; v < nv; v++) b[v] = ld(w + k * ldw + VW * v);
-        for (int r = 0; r < rows; r++) {
-            const float a = x[r * ldx + k];
-            for (int v = 0; v < nv; v++) c[r][v] += a * b[v];
-        }
+/* y[rows][ldy] (+)= x[rows][ldx][:kd] w[kd][ldw] + bias, nv (<= 3) vectors of columns from y, w, bias:
+ * one definition for each vector type V of W floats (loaded and stored with LD / ST). */
+#define DEFINE_TILE(NAME, V, W, LD, ST)                                                                          \
+    static inline __attribute__((always_inline)) void NAME(const int rows, const int nv, int kd, const float *x, \
+                                                           int ldx, const float *w, int ldw, const float *bias,  \
+                                                           float *y, int ldy, int accumulate) {                  \
+        V c[4][3];                                                                                               \
+        for (int r = 0; r < rows; r++)                                                                           \
+            for (int v = 0; v < nv; v++) {                                                                       \
+                V init = bias ? LD(bias + (W) * v) : (V){0};                                                     \
+                c[r][v] = accumulate ? LD(y + r * ldy + (W) * v) + init : init;                                  \
+            }                                                                                                    \
+        for (int k = 0; k < kd; k++) {                                                                           \
+            V b[3];                                                                                              \
+            for (int v = 0; v < nv; v++) b[v] = LD(w + k * ldw + (W) * v);                                       \
+            for (int r = 0; r < rows; r++) {                                                                     \
+                const float a = x[r * ldx + k];                                                                  \
+                for (int v = 0; v < nv; v++) c[r][v] += a * b[v];                                                \
+            }                                                                                                    \
+        }                                                                                                        \
+        for (int r = 0; r < rows; r++)                                                                           \
+            for (int v = 0; v < nv; v++) ST(y + r * ldy + (W) * v, c[r][v]);                                     \
     }
-    for (int r = 0; r < rows; r++)
-        for (int v = 0; v < nv; v++) st(y + r * ldy + VW * v, c[r][v]);
-}
+
+DEFINE_TILE(tile, vf, VW, ld, st)
 
 #ifdef __AVX512F__
 /* The same tile in 16-float (512-bit) vectors: on AVX-512 hosts it runs the paper-size head about
@@ -118,28 +122,18 @@ static inline __attribute__((always_inline)) void tile(const int rows, const int
 typedef float vf16 __attribute__((vector_size(64)));
 static inline vf16 ld16(const float *p) { vf16 v; memcpy(&v, p, sizeof v); return v; }
 static inline void st16(float *p, vf16 v) { memcpy(p, &v, sizeof v); }
-
-static inline __attribute__((always_inline)) void tile16(const int rows, int kd, const float *x, int ldx,
-                                                         const float *w, int ldw, const float *bias, float *y,
-                                                         int ldy, int accumulate) {
-    vf16 c[4][3];
-    for (int r = 0; r < rows; r++)
-        for (int v = 0; v < 3; v++) {
-            vf16 init = bias ? ld16(bias + 16 * v) : (vf16){0};
-            c[r][v] = accumulate ? ld16(y + r * ldy + 16 * v) + init : init;
-        }
-    for (int k = 0; k < kd; k++) {
-        vf16 b[3];
-        for (int v = 0; v < 3; v++) b[v] = ld16(w + k * ldw + 16 * v);
-        for (int r = 0; r < rows; r++) {
-            const float a = x[r * ldx + k];
-            for (int v = 0; v < 3; v++) c[r][v] += a * b[v];
-        }
-    }
-    for (int r = 0; r < rows; r++)
-        for (int v = 0; v < 3; v++) st16(y + r * ldy + 16 * v, c[r][v]);
-}
+DEFINE_TILE(tile16, vf16, 16, ld16, st16)
 #endif
+
+/* gemm's column blocks of COLS = NV vectors, rows four at a time, then one at a time. */
+#define COLUMN_BLOCKS(TILE, NV, COLS)                                                                              \
+    for (; j + (COLS) <= n; j += (COLS)) {                                                                         \
+        int i = 0;                                                                                                 \
+        for (; i + 4 <= m; i += 4)                                                                                 \
+            TILE(4, NV, kd, x + i * ldx, ldx, w + j, ldw, bias ? bias + j : 0, y + i * ldy + j, ldy, accumulate); \
+        for (; i < m; i++)                                                                                         \
+            TILE(1, NV, kd, x + i * ldx, ldx, w + j, ldw, bias ? bias + j : 0, y + i * ldy + j, ldy, accumulate); \
+    }
 
 /* y (+)= x w + bias for m rows, kd inputs, n (a multiple of 8) columns: column blocks outermost so
  * that a block of w stays in L1 while every row passes it. */
@@ -148,28 +142,10 @@ static void gemm(int m, int kd, int n, const float *x, int ldx, const float *w, 
     const int ldw = n;
     int j = 0;
 #ifdef __AVX512F__
-    for (; j + 48 <= n; j += 48) {
-        int i = 0;
-        for (; i + 4 <= m; i += 4)
-            tile16(4, kd, x + i * ldx, ldx, w + j, ldw, bias ? bias + j : 0, y + i * ldy + j, ldy, accumulate);
-        for (; i < m; i++)
-            tile16(1, kd, x + i * ldx, ldx, w + j, ldw, bias ? bias + j : 0, y + i * ldy + j, ldy, accumulate);
-    }
+    COLUMN_BLOCKS(tile16, 3, 48)
 #endif
-    for (; j + 3 * VW <= n; j += 3 * VW) {
-        int i = 0;
-        for (; i + 4 <= m; i += 4)
-            tile(4, 3, kd, x + i * ldx, ldx, w + j, ldw, bias ? bias + j : 0, y + i * ldy + j, ldy, accumulate);
-        for (; i < m; i++)
-            tile(1, 3, kd, x + i * ldx, ldx, w + j, ldw, bias ? bias + j : 0, y + i * ldy + j, ldy, accumulate);
-    }
-    for (; j < n; j += VW) {
-        int i = 0;
-        for (; i + 4 <= m; i += 4)
-            tile(4, 1, kd, x + i * ldx, ldx, w + j, ldw, bias ? bias + j : 0, y + i * ldy + j, ldy, accumulate);
-        for (; i < m; i++)
-            tile(1, 1, kd, x + i * ldx, ldx, w + j, ldw, bias ? bias + j : 0, y + i * ldy + j, ldy, accumulate);
-    }
+    COLUMN_BLOCKS(tile, 3, 3 * VW)
+    COLUMN_BLOCKS(tile, 1, VW)
 }
 
 static inline float hsum(vf v) {
