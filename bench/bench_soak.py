@@ -310,6 +310,10 @@ def scenario_b(obs: Observer) -> str:
                                  "an ensemble conditioned on the restarted sim")
         first_ens = next((a for a, s in obs.ensembles if s >= first_stamp), float("nan"))
         obs.spin(2.0)
+        # The predictor's diagnostics come on its own timer: under load the last one can predate
+        # the reset its ensembles already show, so wait (10 s at most) for one that reports it.
+        obs.spin_until(lambda: obs.diagnostics.get("predictor_node", {}).get("resets", "0") != resets_before, 10.0,
+                       "the predictor's diagnostics to report the reset")
         d = obs.diagnostics.get("predictor_node", {})
         out = nodes["predictor_node"].output()
     finally:
