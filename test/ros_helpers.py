@@ -77,6 +77,10 @@ class NodeProcess:
         self._err.flush()
         return self.err_path.read_text()
 
+    def stderr_tail(self) -> str:
+        """The node's stderr (its log lines) for a failure message, when kept apart from output()."""
+        return f"\nnode stderr:\n{self.errors()[-4000:]}" if self._err is not None else ""
+
     def running(self) -> bool:
         return self.proc.poll() is None
 
@@ -150,11 +154,11 @@ class TestNode:
         end = time.monotonic() + timeout_s
         while not predicate():
             if time.monotonic() > end:
-                tail = f"\nnode output:\n{process.output()}" if process is not None else ""
+                tail = f"\nnode output:\n{process.output()}{process.stderr_tail()}" if process is not None else ""
                 raise AssertionError(f"timed out after {timeout_s} s waiting for {what}{tail}")
             if process is not None and not process.running():
                 raise AssertionError(f"node exited ({process.proc.returncode}) while waiting for {what}:\n"
-                                     f"{process.output()}")
+                                     f"{process.output()}{process.stderr_tail()}")
             self.executor.spin_once(timeout_sec=0.05)
 
     def topic_type(self, topic: str) -> str | None:

@@ -11,6 +11,7 @@ import re
 import shlex
 from pathlib import Path
 
+from diagnostic_msgs.msg import DiagnosticArray
 from launch_shim import describe
 from ros_helpers import NodeProcess, TestNode
 from sensor_msgs.msg import JointState
@@ -18,6 +19,7 @@ from std_msgs.msg import Float32MultiArray
 
 from spirob_msgs_py.codecs import decode_ensemble
 from spirob_msgs_py.qos import ensemble_qos, sensor_qos
+from spirob_predictor.runtime.recording import BagPlayback
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -46,7 +48,7 @@ def test_readme_has_the_expected_blocks():
     assert all(a[1] == "launch" for a in launch) and all(a[1] == "run" for a in live + replay)
     assert {a[3] for a in live} == {"sim_node", "command_player", "predictor_node", "ensemble_monitor",
                                     "recorder_node"}
-    assert [a[3] for a in replay] == ["player_node", "predictor_node"]
+    assert [a[3] for a in replay] == ["predictor_node", "player_node"]
     assert [a[1] for a in hardware] == ["run", "lifecycle", "lifecycle", "run"]
 
 
@@ -83,14 +85,28 @@ def test_readme_run_lines_connect_record_and_replay(tmp_path):
         test.spin_for(1.0)  # take what the live chain still had in flight before counting
         count = len(ensembles)
         joints = test.collect(JointState, "/joint_states", sensor_qos())
+        diagnostics = test.collect(DiagnosticArray, "/diagnostics", 100)
+        recorded = BagPlayback(cwd / "bags/session_1", ["/joint_states"]).topics[0].count
         procs = [start(argv, cwd) for argv in replay]
         try:
-            test.spin_until(lambda: len(ensembles) > count and joints, 120.0, "ensembles from the replayed recording",
-                            procs[1])
+            try:
+                test.spin_until(lambda: len(ensembles) > count and joints, 120.0,
+                                "ensembles from the replayed recording", procs[0])
+            except AssertionError as err:
+                raise AssertionError(f"{err}\nplayer_node:\n{procs[1].output()}{procs[1].stderr_tail()}") from None
             assert joints, "the player replays /joint_states"
             publishers = {i.node_name for i in test.node.get_publishers_info_by_topic("/prediction/ensemble")}
             assert publishers == {"predictor_node"}, publishers  # the recorded ensembles are not replayed
-            codes = [procs[1].stop(30.0), procs[0].wait(60.0)]  # the player ends by itself at the bag's end
+            codes = [procs[1].wait(60.0)]  # the player ends by itself at the bag's end
+
+            def accepted() -> int:  # the predictor's count of joint states taken into its history
+                values = [{kv.key: kv.value for kv in s.values} for m in diagnostics for s in m.status
+                          if s.name.startswith("predictor_node")]
+                return max((int(v["accepted_joint_states"]) for v in values if "accepted_joint_states" in v), default=0)
+            # the player waited for the predictor: every recorded joint state reaches its history
+            test.spin_until(lambda: accepted() >= recorded, 15.0,
+                            f"the predictor to accept all {recorded} recorded joint states", procs[0])
+            codes.append(procs[0].stop(30.0))
         finally:
             for p in procs:
                 p.close()
