@@ -100,18 +100,41 @@ class Observer:
         self.joint_states: deque[tuple[float, float]] = deque(maxlen=200_000)  # (arrival wall s, stamp s)
         self.diagnostics: dict[str, dict[str, str]] = {}
         self.messages: dict[str, str] = {}
+        self.since = 0.0  # wall time the scenario started: what is stamped earlier is not its own
+        self.stale = 0
         self._ensemble_sub = None
         self.node.create_subscription(JointState, topics.JOINT_STATES, self.on_joint_state, sensor_qos())
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.on_diagnostics, 50)
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 50)
+
+    def start_scenario(self) -> None:
+        """Forget the last scenario. Its nodes' last messages can still wait in this node's
+        queues (nothing spins while they stop) and would count as the next chain's: an ensemble
+        of the stopped predictor let a scenario start before its own predictor had loaded. Every
+        stamp here is wall time, so anything stamped before now is dropped as it arrives."""
+        self.since = time.time()
+        self.spin(0.5)
+        self.ensembles.clear()
+        self.joint_states.clear()
+        self.diagnostics.clear()
+        self.messages.clear()
+
+    def fresh(self, stamp_s: float) -> bool:
+        if stamp_s < self.since:
+            self.stale += 1
+            return False
+        return True
 
     def on_joint_state(self, msg) -> None:
-        self.joint_states.append((time.time(), codecs.stamp_to_seconds(msg.header.stamp)))
+        if self.fresh(stamp := codecs.stamp_to_seconds(msg.header.stamp)):
+            self.joint_states.append((time.time(), stamp))
 
     def on_ensemble(self, msg) -> None:
-        self.ensembles.append((time.time(), codecs.ensemble_stamp_s(msg)))
+        if self.fresh(stamp := codecs.ensemble_stamp_s(msg)):
+            self.ensembles.append((time.time(), stamp))
 
     def on_diagnostics(self, msg) -> None:
+        if not self.fresh(codecs.stamp_to_seconds(msg.header.stamp)):
+            return
         for status in msg.status:
             node = status.name.split(":")[0].strip().lstrip("/").split("/")[-1]
             self.diagnostics[node] = {kv.key: kv.value for kv in status.values}
@@ -440,7 +463,7 @@ def scenario_e(obs: Observer) -> str:
         flood = subprocess.Popen([sys.executable, __file__, "--domain", str(ARGS.domain),
                                   "--flood-child", str(ARGS.seconds)], stdout=subprocess.PIPE, text=True)
         progress(obs, ARGS.seconds, "flood e", lambda t: rss.append(rss_mb(pid)))
-        sent = flood.communicate(timeout=60)[0].strip()
+        sent = flood.communicate(timeout=90 + ARGS.seconds)[0].strip()
         ended = time.time()
         resumed = obs.spin_until(lambda: any(a > ended for a, _ in obs.ensembles), 30.0,
                                  "an ensemble after the flood", nodes["predictor_node"])
@@ -490,6 +513,16 @@ def flood_child(seconds: float) -> None:
     plan = [JointTrajectory(joint_names=["tendon_1", "tendon_2"]),
             JointTrajectory(joint_names=["x", "y"]),
             codecs.encode_command_plan(now, [0.1, 0.2], [[1.0, 200.0], [1.0, 1.0]])]
+    # Discovery takes a while on a loaded host: flood only once the predictor is matched on every
+    # topic, or the garbage goes nowhere and the scenario measures nothing.
+    waited = time.monotonic()
+    while not all("predictor_node" in {i.node_name for i in node.get_subscriptions_info_by_topic(pub.topic_name)}
+                  and pub.get_subscription_count() > 0 for pub in pubs.values()):
+        if time.monotonic() - waited > 60.0:
+            print("the predictor never subscribed to every flooded topic within 60 s")
+            test.close()
+            return
+        test.spin_for(0.05)
     start, k = time.monotonic(), 0
     while time.monotonic() - start < seconds:
         due = start + k * 1e-3
@@ -514,9 +547,7 @@ def main() -> int:
     obs = Observer()
     try:
         for name in ARGS.scenarios:
-            obs.ensembles.clear()
-            obs.joint_states.clear()
-            obs.diagnostics.clear()
+            obs.start_scenario()
             globals()[f"scenario_{name}"](obs)
     finally:
         obs.close()

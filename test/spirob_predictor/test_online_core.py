@@ -369,6 +369,36 @@ def test_state_changes_are_logged_once_and_throttled():
     assert core.events(9.9) == [] and core.events(20.0) == []
 
 
+def test_ensembles_made_between_two_samples_of_the_state_are_logged():
+    """A loaded host: the inputs resume, the predictor samples, and they stall again before the
+    next diagnostics update; the log still says the predictor resumed, and how often."""
+    core = predictor(log_interval_s=0.0)
+    feed(core, 10.0 + np.arange(2) * DT)
+    assert core.events(10.0) == ["state: not predicting: filling 2/4"]
+    feed(core, 10.0 + np.arange(2, 8) * DT)
+    core.add_command(9.0, np.array([1.0, 1.0]))
+    core.predict(core.query())
+    core.predict(core.query())
+    stalled = core.history.received[-1] + 3.0
+    assert core.events(stalled) == ["state: predicting (2 ensemble(s) since the last line)",
+                                    "state: not predicting: no joint states for 3.0 s"]
+    core.predict(core.query())  # the same stall on both samples of the state: still logged
+    assert core.events(stalled + 1.0) == ["state: predicting (1 ensemble(s) since the last line)",
+                                          "state: not predicting: no joint states for 4.0 s"]
+    assert core.events(stalled + 2.0) == []
+
+
+def test_ensembles_while_the_log_says_predicting_need_no_line():
+    core = predictor(log_interval_s=0.0)
+    feed(core, 10.0 + np.arange(8) * DT)
+    core.add_command(9.0, np.array([1.0, 1.0]))
+    now = core.history.received[-1]
+    assert core.events(now) == ["state: predicting"]
+    core.predict(core.query())
+    assert core.events(now + 0.01) == []
+    assert core.events(now + 3.0) == ["state: not predicting: no joint states for 3.0 s"]
+
+
 def test_late_bursts_of_a_busy_node_are_not_read_as_a_clock_offset():
     """While the node samples (0.7 s), messages wait; joint states (deep queue) then arrive all
     at once with lags from 0.7 s down to 0, commands (shallow queue) only the newest few: the

@@ -442,33 +442,49 @@ class OnlineStatus:
     bridged: int = 0  # short pauses in the joint states interpolated over
 
 
+PREDICTING = "predicting"  #: the state text while the inputs allow sampling
+
+
 class StateLog:
     """State changes as log lines, once each, at most one line per `interval_s`.
 
     A change that comes within the interval is held back and goes out with the first update
     after it, so the current state is always logged in the end and a flapping state cannot
     flood the log. A state is its text with the numbers taken out, so a changing count
-    ("filling 3/30") or age is one state."""
+    ("filling 3/30") or age is one state. Updates only sample the state, so ensembles made
+    since the last line while the log says "not predicting" (a loaded host whose inputs stall
+    again before the next update) get their own "predicting" line: the log never hides that
+    the predictor resumed."""
 
     def __init__(self, interval_s: float) -> None:
         self.interval_s = interval_s
         self.logged: tuple[str, bool] | None = None  # (state key, offset applied) last logged
         self.last_time = -math.inf
         self.resets = 0
+        self.predictions = 0
 
     @staticmethod
     def key(state: str) -> str:
         return re.sub(r"[-+]?\d[\d.]*", "#", state)
 
-    def update(self, now_s: float, state: str, resets: int, last_reset: str, offset: bool, clock: str) -> list[str]:
-        """Lines for what changed since the last line: new resets, the state, the clock offset."""
+    def update(self, now_s: float, state: str, resets: int, last_reset: str, offset: bool, clock: str,
+               predictions: int = 0) -> list[str]:
+        """Lines for what changed since the last line: new resets, the state, the clock offset;
+        `predictions` counts the ensembles made so far."""
         current, new_resets = (self.key(state), offset), resets - self.resets
-        if (current == self.logged and not new_resets) or now_s - self.last_time < self.interval_s:
+        unlogged = predictions - self.predictions if (self.logged or ("",))[0] != PREDICTING else 0
+        if current[0] == PREDICTING:
+            unlogged = 0  # the state line below says it
+        if (current == self.logged and not new_resets and not unlogged) or now_s - self.last_time < self.interval_s:
             return []  # nothing new, or held back until the interval has passed
         lines = []
         if new_resets:
             lines.append(f"history reset ({new_resets} since the last line; the last: {last_reset})")
             self.resets = resets
+        if unlogged:
+            lines.append(f"state: {PREDICTING} ({unlogged} ensemble(s) since the last line)")
+            self.logged = (PREDICTING, self.logged[1] if self.logged else False)
+        self.predictions = predictions
         if current != self.logged:
             before = self.logged or ("", False)
             parts = [state] if current[0] != before[0] else []
@@ -516,6 +532,7 @@ class OnlinePredictor:
         self.offset_s = 0.0  # applied: command time = joint-state time + offset_s
         self.offset_applied = False
         self.log = StateLog(config.log_interval_s)
+        self.predictions = 0  # ensembles made (predict() calls that returned)
 
     # ------------------------------------------------------------------ intake
     def reject(self, reason: str) -> None:
@@ -594,6 +611,8 @@ class OnlinePredictor:
             raise PredictionError(f"forecaster returned {angles.shape}, expected {expected}")
         if not np.isfinite(angles).all():
             raise PredictionError(f"forecaster returned {int((~np.isfinite(angles)).sum())} non-finite angle(s)")
+        with self.lock:
+            self.predictions += 1
         return Prediction(query.stamp_s, self.times.copy(), angles, query, self.robot)
 
     def status(self, now_s: float | None = None) -> OnlineStatus:
@@ -634,9 +653,11 @@ class OnlinePredictor:
         """The state changes since the last call, as log lines (throttled; see StateLog);
         `now_s` on the monotonic clock of received_s."""
         status = self.status(now_s)
-        state = f"not predicting: {status.waiting_for}" if status.waiting_for else "predicting"
+        state = f"not predicting: {status.waiting_for}" if status.waiting_for else PREDICTING
+        with self.lock:
+            predictions = self.predictions
         return self.log.update(now_s, state, sum(status.resets.values()), status.last_reset,
-                               status.offset_s != 0.0, status.clock)
+                               status.offset_s != 0.0, status.clock, predictions)
 
 
 # ---------------------------------------------------------------------- RViz markers

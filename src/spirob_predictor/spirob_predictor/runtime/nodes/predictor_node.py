@@ -416,7 +416,7 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
             return
         status = core.status(time.monotonic())
         for line in core.events(time.monotonic()):  # each state change once, throttled
-            self.get_logger().info(line) if line == "state: predicting" else self.get_logger().warning(line)
+            self.get_logger().info(line) if line.startswith("state: predicting") else self.get_logger().warning(line)
         values = {"clock": status.clock, "clock_offset_s": f"{status.offset_s:.3f}",
                   "history_length_s": f"{core.history.length * core.dt:.3f}", "tension_max_n": f"{core.tension_max_n:g}",
                   "lifecycle_state": state, "ensembles_published": self.published, "publish_rate_hz": f"{self.publish_rate_hz():.3f}",
