@@ -61,6 +61,27 @@ def test_player_loops_until_interrupted(tmp_path):
     np.testing.assert_allclose(stamps[first[0]:first[0] + len(t)], t, atol=1e-9)
 
 
+def test_player_names_the_topics_it_waits_for(tmp_path):
+    bag, t, _, _ = execution(tmp_path, steps=30)
+    with TestNode() as test:
+        joints = test.collect(JointState, "/spirob/joint_states", sensor_qos(1000))
+        with NodeProcess("player_node", {"bag": str(bag), "wait_for_subscribers": 1, "start_delay_s": 0.0,
+                                         "rate": 5.0}) as player:
+            def waiting_for() -> str:
+                lines = [line for line in player.output().splitlines() if "subscriber(s) on " in line]
+                return lines[-1].rsplit("subscriber(s) on ", 1)[1] if lines else ""
+
+            test.spin_until(lambda: waiting_for() == "/spirob/tendon_command", 15.0,
+                            "the player to name the one topic without a subscriber", player)
+            test.spin_for(0.5)
+            assert not joints and player.running()  # nothing replayed while one topic has no subscriber
+            test.collect(JointState, "/spirob/tendon_command", command_qos(1000))
+            test.spin_until(lambda: not player.running(), 15.0, "the player to start and finish once subscribed")
+            assert player.wait() == 0 and "has its subscriber(s): starting" in player.output(), player.output()
+            test.spin_for(0.2)
+    assert len(joints) == len(t)
+
+
 def test_player_refuses_missing_and_truncated_bags(tmp_path):
     code, output = run_node("player_node", {"bag": str(tmp_path / "nope")})
     assert code == 2 and "not a rosbag2 folder" in output

@@ -104,12 +104,19 @@ class PlayerNode(Node):
     def play(self, executor) -> None:
         """Publish every message at its time (spinning in between); once, or forever with `loop`."""
         if self.wait_for_subscribers:
-            self.get_logger().info(f"waiting for {self.wait_for_subscribers} subscriber(s) on every topic")
+            # Name the topics still short of subscribers each time that set changes, so a topic
+            # nobody subscribes to (a wrong name, a topic the consumer does not read) shows.
             publishers = [*self.publishers_by_topic.values(), *([self.clock_pub] if self.clock_pub else [])]
-            while any(pub.get_subscription_count() < self.wait_for_subscribers for pub in publishers):
+            logged = None
+            while pending := [p.topic_name for p in publishers if p.get_subscription_count() < self.wait_for_subscribers]:
+                if pending != logged:
+                    self.get_logger().info(f"waiting for {self.wait_for_subscribers} subscriber(s) on {', '.join(pending)}")
+                    logged = pending
                 if self.stop_requested():
                     return
                 executor.spin_once(timeout_sec=0.05)
+            if logged:
+                self.get_logger().info("every replayed topic has its subscriber(s): starting")
         start = time.monotonic() + self.start_delay_s
         while True:
             for topic, stamp_ns, data in self.playback.messages():
