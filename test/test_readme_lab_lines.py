@@ -13,9 +13,11 @@ from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
 from launch_shim import describe
+from rclpy.qos import qos_profile_sensor_data
 from ros_helpers import NodeProcess, TestNode
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray
+from visualization_msgs.msg import MarkerArray
 
 from spirob_msgs_py.codecs import decode_ensemble
 from spirob_msgs_py.qos import ensemble_qos, sensor_qos
@@ -67,9 +69,12 @@ def test_readme_run_lines_connect_record_and_replay(tmp_path):
     cwd = workspace(tmp_path)
     with TestNode("lab_user", namespace="/") as test:
         ensembles = test.collect(Float32MultiArray, "/prediction/ensemble", ensemble_qos())
+        watched = test.collect(MarkerArray, "/prediction/markers", qos_profile_sensor_data)  # as `ros2 topic hz`
         procs = [start(argv, cwd) for argv in live]
         try:
             test.spin_until(lambda: len(ensembles) >= 2, 120.0, "ensembles from the README's ros2 run lines", procs[2])
+            test.spin_until(lambda: len(watched) >= 2, 10.0, "markers at the QoS of `ros2 topic hz` (the README's "
+                            "way to watch the rate)", procs[2])
             assert all(p.running() for p in procs), [p.output() for p in procs if not p.running()]
             shape = decode_ensemble(ensembles[-1]).angles.shape
             assert shape == (64, 300, 23), shape
