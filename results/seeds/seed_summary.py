@@ -44,10 +44,11 @@ METRICS = (("5s", "es_mm", "5-s ES (mm)", 2), ("5s", "es_to_floor", "5-s ES / fl
 #: The online Flow over training seeds on the held-out splits (results/heldout_seeds_flow_online/run.sh).
 HELDOUT_ONLINE, ONLINE_SEEDS, ONLINE_STEPS = "heldout_seeds_flow_online", tuple(range(9)), (2, 40)
 #: configs whose seeds ensembles.sh bundles in threes ({0,1,2}, {3,4,5}, {6,7,8}), scored at Euler 2.
-ENSEMBLE_CONFIGS, ENSEMBLES = ("flow_online_ema", "flow_online_reach", "flow_online_reach_long"), (0, 1, 2)
+ENSEMBLE_CONFIGS, ENSEMBLES = ("flow_online_ema", "flow_online_reach", "flow_online_reach_long",
+                              "flow_online_reach_w32"), (0, 1, 2)
 #: config/train/<name>.yaml run by that script (CONFIG=<name>): the shipped online Flow, then trials.
 ONLINE_CONFIGS = ("flow_online", "flow_online_long", "flow_online_ema", "flow_online_lite", "flow_online_reach",
-                  "flow_online_reach_long")
+                  "flow_online_reach_long", "flow_online_reach_w32")
 
 
 def cell(values: np.ndarray, digits: int) -> str:
@@ -83,7 +84,8 @@ def heldout_online(results: Path) -> int:
              "transitions; flow_online_ema: its weights averaged over about two epochs; flow_online_lite: "
              "the same averaging on a cheaper model; flow_online_reach: flow_online_ema with stage-2 rollouts "
              "that first sample up to 120 or 284 transitions without gradient, reaching 5 s; flow_online_reach_long: "
-             "the same with four more epochs at the 5-s reach) trained with `--seed` 0, 1, 2 (n: those run) on `bags/<scenario>` (train/dev from "
+             "the same with four more epochs at the 5-s reach; flow_online_reach_w32: its last two epochs at "
+             "32-transition windows instead of 16) trained with `--seed` 0, 1, 2 (n: those run) on `bags/<scenario>` (train/dev from "
              "generator seed 0), each selected on dev "
              "by the trainer (dev ES: its selection score, 5 s, 4 starts x 32 samples at Euler 2); scored on "
              "`bags/heldout_<scenario>/test` (generator seed 7919, 32 executions) with spirob-evaluate, "
