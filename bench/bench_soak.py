@@ -101,7 +101,6 @@ class Observer:
         self.diagnostics: dict[str, dict[str, str]] = {}
         self.messages: dict[str, str] = {}
         self.since = 0.0  # wall time the scenario started: what is stamped earlier is not its own
-        self.stale = 0
         self._ensemble_sub = None
         self.node.create_subscription(JointState, topics.JOINT_STATES, self.on_joint_state, sensor_qos())
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.on_diagnostics, 50)
@@ -119,10 +118,7 @@ class Observer:
         self.messages.clear()
 
     def fresh(self, stamp_s: float) -> bool:
-        if stamp_s < self.since:
-            self.stale += 1
-            return False
-        return True
+        return stamp_s >= self.since
 
     def on_joint_state(self, msg) -> None:
         if self.fresh(stamp := codecs.stamp_to_seconds(msg.header.stamp)):

@@ -125,6 +125,11 @@ def run_node(executable: str, params: dict[str, Any] | None = None, timeout_s: f
         return code, node.output()
 
 
+def diagnostic_values(messages: list, node: str) -> list[dict[str, str]]:
+    """The key-value pairs of each status named after `node` in collected DiagnosticArrays, oldest first."""
+    return [{kv.key: kv.value for kv in s.values} for m in messages for s in m.status if s.name.startswith(node)]
+
+
 class TestNode:
     """The test's own rclpy node in a private context, spun on demand.
 

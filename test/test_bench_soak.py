@@ -29,8 +29,9 @@ def test_short_soak_restart_and_flood(tmp_path):
     assert soak["exit codes (SIGINT)"] == str({"sim_node": 0, "command_player": 0, "predictor_node": 0,
                                                   "recorder_node": 0})
     assert "ensemble 0" not in soak["recorder: messages in bag by topic"]
-    assert restart["resumed"] == "True" and restart["exit codes (SIGINT)"] == clean, json.dumps(restart, indent=1)
-    assert "gap" in restart["predictor resets before / after"], json.dumps(restart, indent=1)
+    shown = json.dumps(restart, indent=1)
+    assert restart["resumed"] == "True" and restart["exit codes (SIGINT)"] == clean, shown
+    assert "gap" in restart["predictor resets before / after"], shown
     logged = restart["predictor's state-change log lines after the kill"]  # each change logged once
     assert "history reset" in logged and "state: predicting" in logged.rsplit("history reset", 1)[1], logged
     assert flood["all nodes alive"] == "True" and flood["resumed"] == "True" and flood["exit codes (SIGINT)"] == clean

@@ -18,7 +18,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray
 
-from ros_helpers import NodeProcess, TestNode
+from ros_helpers import NodeProcess, TestNode, diagnostic_values
 from spirob_msgs_py.bags import read_bag_arrays
 from spirob_msgs_py.codecs import decode_ensemble, stamp_to_seconds
 from spirob_msgs_py.qos import ensemble_qos, sensor_qos
@@ -92,7 +92,5 @@ def test_reconstructed_joint_states_feed_the_predictor(checkpoint_20hz):
     for e in map(decode_ensemble, ensembles):
         assert np.abs(camera_stamps - e.stamp_s).min() < 1e-6, "ensemble not stamped with a reconstructed state"
         assert e.positions.shape == (4, 20, 23, 2) and np.isfinite(e.positions).all()
-    status = [{kv.key: kv.value for kv in s.values} for m in diagnostics for s in m.status
-              if s.name.startswith("predictor_node")]
-    last = [s for s in status if "ensembles_published" in s][-1]
+    last = [s for s in diagnostic_values(diagnostics, "predictor_node") if "ensembles_published" in s][-1]
     assert int(last["accepted_joint_states"]) >= 6 and "checkpoint's rate (20.0 Hz)" in last["resampling"]

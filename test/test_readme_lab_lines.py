@@ -14,7 +14,7 @@ from pathlib import Path
 from diagnostic_msgs.msg import DiagnosticArray
 from launch_shim import describe
 from rclpy.qos import qos_profile_sensor_data
-from ros_helpers import NodeProcess, TestNode
+from ros_helpers import NodeProcess, TestNode, diagnostic_values
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray
 from visualization_msgs.msg import MarkerArray
@@ -105,9 +105,8 @@ def test_readme_run_lines_connect_record_and_replay(tmp_path):
             codes = [procs[1].wait(60.0)]  # the player ends by itself at the bag's end
 
             def accepted() -> int:  # the predictor's count of joint states taken into its history
-                values = [{kv.key: kv.value for kv in s.values} for m in diagnostics for s in m.status
-                          if s.name.startswith("predictor_node")]
-                return max((int(v["accepted_joint_states"]) for v in values if "accepted_joint_states" in v), default=0)
+                return max((int(v["accepted_joint_states"]) for v in diagnostic_values(diagnostics, "predictor_node")
+                            if "accepted_joint_states" in v), default=0)
             # the player waited for the predictor: every recorded joint state reaches its history
             test.spin_until(lambda: accepted() >= recorded, 15.0,
                             f"the predictor to accept all {recorded} recorded joint states", procs[0])

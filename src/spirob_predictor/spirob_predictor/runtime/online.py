@@ -472,9 +472,9 @@ class StateLog:
         """Lines for what changed since the last line: new resets, the state, the clock offset;
         `predictions` counts the ensembles made so far."""
         current, new_resets = (self.key(state), offset), resets - self.resets
-        unlogged = predictions - self.predictions if (self.logged or ("",))[0] != PREDICTING else 0
-        if current[0] == PREDICTING:
-            unlogged = 0  # the state line below says it
+        # Ensembles while neither the last line nor the state line to come says "predicting".
+        said = PREDICTING in (self.logged[0] if self.logged else "", current[0])
+        unlogged = 0 if said else predictions - self.predictions
         if (current == self.logged and not new_resets and not unlogged) or now_s - self.last_time < self.interval_s:
             return []  # nothing new, or held back until the interval has passed
         lines = []
