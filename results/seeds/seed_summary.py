@@ -46,6 +46,9 @@ HELDOUT_ONLINE, ONLINE_SEEDS, ONLINE_STEPS = "heldout_seeds_flow_online", tuple(
 #: configs whose seeds ensembles.sh bundles in threes ({0,1,2}, {3,4,5}, {6,7,8}), scored at Euler 2.
 ENSEMBLE_CONFIGS, ENSEMBLES = ("flow_online_ema", "flow_online_reach", "flow_online_reach_long",
                               "flow_online_reach_w32"), (0, 1, 2)
+#: Other bundles of ensembles.sh, (config, name tag, table label): SIZE=6 (<config>_x6_ens<e>) and
+#: SIZE=6 BEST=3 (the three of six seeds with the lowest dev ES: <config>_best3of6_ens<e>).
+OTHER_ENSEMBLES = (("flow_online_reach_w32", "_x6", "x6"), ("flow_online_reach_w32", "_best3of6", "best 3 of 6"))
 #: config/train/<name>.yaml run by that script (CONFIG=<name>): the shipped online Flow, then trials.
 ONLINE_CONFIGS = ("flow_online", "flow_online_long", "flow_online_ema", "flow_online_lite", "flow_online_reach",
                   "flow_online_reach_long", "flow_online_reach_w32")
@@ -94,16 +97,22 @@ def heldout_online(results: Path) -> int:
              "over the seeds (n), then the per-seed values (seeds 0, 1, 2 or those run). Floor: the split's leave-one-out "
              "floor (`floor_es_mm` of metrics.json), the same for every seed. Rows `<config> x3`: seed "
              "ensembles (`results/heldout_seeds_flow_online/ensembles.sh`: seeds {0,1,2}, {3,4,5}, {6,7,8} "
-             "bundled by spirob-ensemble, K = 64 split 22/21/21), n = ensembles; their dev ES is "
+             "bundled by spirob-ensemble, K = 64 split 22/21/21; `x6`: seeds 0-5, K split "
+             "11/11/11/11/10/10; `best 3 of 6`: the three of seeds 0-5 with the lowest dev ES, the trainer's "
+             "selection score), n = ensembles; their dev ES is "
              "spirob-evaluate's 5-s ES on the dev split (the test protocol, 1 start per command).", ""]
     header = ("| scenario | config | Euler steps | n | dev ES (mm) | 5-s ES (mm) | floor (mm) | ES / floor | 5-s D | "
               "5-s S90 (%) | 5-s Shape (mm) | one-step ES (mm) |")
     lines += [header, "|---|---|---:|---:|" + "---:|" * 8]
-    rows = [(sc, c, n, False) for sc in SCENARIOS for c in ONLINE_CONFIGS for n in ONLINE_STEPS]
-    rows += [(sc, c, 2, True) for sc in SCENARIOS for c in ENSEMBLE_CONFIGS]
-    for scenario, config, steps, ensemble in sorted(rows, key=lambda r: SCENARIOS.index(r[0])):
+    # (scenario, config, steps, ensembles.sh's name tag or None for single seeds, label)
+    rows = [(sc, c, n, None, c) for sc in SCENARIOS for c in ONLINE_CONFIGS for n in ONLINE_STEPS]
+    rows += [(sc, c, 2, "", f"{c} x3") for sc in SCENARIOS for c in ENSEMBLE_CONFIGS]
+    rows += [(sc, c, 2, tag, f"{c} {label}") for sc in SCENARIOS for c, tag, label in OTHER_ENSEMBLES]
+    for scenario, config, steps, tag, label in sorted(rows, key=lambda r: SCENARIOS.index(r[0])):
+        ensemble = tag is not None
+        name = config + (tag or "")
         if ensemble:
-            runs = {e: folder / f"{config}_ens{e}_{scenario}_euler{steps}" for e in ENSEMBLES}
+            runs = {e: folder / f"{name}_ens{e}_{scenario}_euler{steps}" for e in ENSEMBLES}
         else:
             runs = {s: folder / f"{config}_s{s}_{scenario}_euler{steps}" for s in ONLINE_SEEDS}
         runs = {s: f for s, f in runs.items() if (f / "metrics.json").is_file()}
@@ -111,14 +120,13 @@ def heldout_online(results: Path) -> int:
             continue
         metrics = {s: json.loads((f / "metrics.json").read_text()) for s, f in runs.items()}
         if ensemble:
-            dev_files = {e: folder / f"{config}_ens{e}_{scenario}_dev_euler{steps}" / "metrics.json" for e in runs}
+            dev_files = {e: folder / f"{name}_ens{e}_{scenario}_dev_euler{steps}" / "metrics.json" for e in runs}
             train = {e: {"dev_es_mm": json.loads(f.read_text())["mean"]["5s"]["es_mm"]}
                      for e, f in dev_files.items() if f.is_file()}
         else:
             train = {s: json.loads((folder / f"{config}_s{s}_{scenario}_train.json").read_text())
                      for s in runs if (folder / f"{config}_s{s}_{scenario}_train.json").is_file()}
         seeds = sorted(runs)
-        label = f"{config} x3" if ensemble else config
         get = lambda h, k: np.array([float(metrics[s]["mean"][h].get(k) or np.nan) for s in seeds])  # noqa: E731
         entry = {"config": f"config/train/{config}.yaml", "seeds": seeds, "steps": steps,
                  "test_split": metrics[seeds[0]].get("test_split"),
@@ -127,7 +135,7 @@ def heldout_online(results: Path) -> int:
         for horizon, key in (("5s", "es_mm"), ("5s", "floor_es_mm"), ("5s", "es_to_floor"),
                              ("5s", "spread_ratio"), ("5s", "s90_pct"), ("5s", "shape_mm"), ("one_step", "es_mm")):
             entry[f"{horizon}.{key}"] = stats(get(horizon, key))
-        summary[f"{label.replace(' x3', '_ens')}_{scenario}_euler{steps}"] = entry
+        summary[f"{name}_ens_{scenario}_euler{steps}" if ensemble else f"{config}_{scenario}_euler{steps}"] = entry
         dev = np.array(entry["dev_es_mm"]["values"])
         floor = get("5s", "floor_es_mm")
         lines.append(f"| {scenario} | {label} | {steps} | {len(seeds)} | {cell(dev, 2) if len(dev) else ''} | "
