@@ -12,6 +12,8 @@
 #   CONFIG=flow_online_long SEEDS="0 1" results/heldout_seeds_flow_online/run.sh friction_variation
 #       (a trial config, config/train/<CONFIG>.yaml, and its seeds: <CONFIG>_s<seed>_<scenario>_...)
 #   STEPS=2 ...   (score at these Euler step counts only; default "2 40")
+#   DATA=bags/friction_variation_train256 CONFIG=flow_online_reach_w32_more_data ... friction_variation
+#       (train on another dataset folder of that scenario; the scoring splits stay the same)
 #
 # Existing checkpoints and metrics are kept (delete them to redo a run).
 set -euo pipefail
@@ -26,7 +28,7 @@ for sc in ${scenarios[@]}; do
     name=${config}_s${seed}_${sc}
     ckpt=bags/checkpoints/heldout_seeds/${name}.pt
     if ! trained "$ckpt"; then
-      .venv/bin/spirob-train --config config/train/${config}.yaml --data bags/$sc --out "$ckpt" \
+      .venv/bin/spirob-train --config config/train/${config}.yaml --data "${DATA:-bags/$sc}" --out "$ckpt" \
           --seed "$seed" --threads 1 --no-progress
     fi
     record=results/heldout_seeds_flow_online/${name}_train.json   # the dev selection, kept beside the results
