@@ -81,6 +81,9 @@ def path_of(fc: GenerativeForecaster, path: str, bf16: bool = False):
             m.physics.fast, m.compiled = True, True
 
 
+NEXT_STEP_REPEATS = 100
+
+
 def timed(fn, repeats: int, warm_up=None) -> float:
     (warm_up or fn)()
     best = float("inf")
@@ -111,7 +114,9 @@ def time_setting(fc: GenerativeForecaster, horizon: int, repeats: int, solver: s
         out = fc.rollout(q_hist, u_hist, u_future[:h], 64, steps=steps, solver=solver)
         forward_kinematics(out, fc.robot)
 
-    return timed(next_step, 5) * 1e3, timed(ensemble, repeats, warm_up=lambda: ensemble(5))
+    # A next step takes about 1 ms: the best of 5 (until 2026-12-20) was mostly this host's noise
+    # (0.6-0.9 ms for the same call); the best of 100 costs 0.1 s.
+    return timed(next_step, NEXT_STEP_REPEATS) * 1e3, timed(ensemble, repeats, warm_up=lambda: ensemble(5))
 
 
 def gru_part(fc: GenerativeForecaster) -> str:
