@@ -89,7 +89,7 @@ def heldout_online(results: Path) -> int:
              "that first sample up to 120 or 284 transitions without gradient, reaching 5 s; flow_online_reach_long: "
              "the same with four more epochs at the 5-s reach; flow_online_reach_w32: its last two epochs at "
              "32-transition windows instead of 16; flow_online_reach_w32_more_data: that on 256 training executions, "
-             "friction only, `bags/friction_variation_train256`, stage 1 at the same steps) trained with `--seed` 0, 1, 2 (n: those run) on `bags/<scenario>` (train/dev from "
+             "friction only, `bags/friction_variation_train256`, stage 1 at the same steps; its single rows' dev ES is on that folder's dev) trained with `--seed` 0, 1, 2 (n: those run) on `bags/<scenario>` (train/dev from "
              "generator seed 0), each selected on dev "
              "by the trainer (dev ES: its selection score, 5 s, 4 starts x 32 samples at Euler 2); scored on "
              "`bags/heldout_<scenario>/test` (generator seed 7919, 32 executions) with spirob-evaluate, "
