@@ -153,6 +153,21 @@ class TestNode:
         while time.monotonic() < end:
             self.executor.spin_once(timeout_sec=min(0.05, max(end - time.monotonic(), 0.0)))
 
+    def spin_until_quiet(self, messages: list, quiet_s: float = 0.5, timeout_s: float = 10.0, what: str = "messages",
+                         process: NodeProcess | None = None) -> None:
+        """Spin until ``messages`` (a list a subscription appends to) has not grown for ``quiet_s``:
+        what was published before, and is still in transit or in the executor's queue on a loaded
+        host, has arrived. AssertionError naming `what` if it keeps growing for ``timeout_s``."""
+        count, since = len(messages), time.monotonic()
+
+        def quiet() -> bool:
+            nonlocal count, since
+            if len(messages) != count:
+                count, since = len(messages), time.monotonic()
+            return time.monotonic() - since >= quiet_s
+
+        self.spin_until(quiet, timeout_s, f"no more {what} for {quiet_s} s", process)
+
     def spin_until(self, predicate: Callable[[], bool], timeout_s: float = 10.0, what: str = "condition",
                    process: NodeProcess | None = None) -> None:
         """Spin until predicate(); AssertionError naming `what` (and the node's output) on timeout."""

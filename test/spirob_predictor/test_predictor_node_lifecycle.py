@@ -84,8 +84,8 @@ def test_lifecycle_transitions_through_change_state(tmp_path):
         test.spin_until(lambda: len(feed.ensembles) >= 1, 30.0, "an ensemble once active", node)
         assert decode_ensemble(feed.ensembles[-1]).angles.shape == (4, 30, 23)
 
-        assert test.lifecycle(NODE, "deactivate", node)
-        test.spin_for(0.3)
+        assert test.lifecycle(NODE, "deactivate", node)  # joins the sampling thread before it answers
+        test.spin_until_quiet(feed.ensembles, 0.5, 10.0, "ensembles published before deactivating", node)
         count = len(feed.ensembles)
         feed.steps(5)
         test.spin_for(0.8)
