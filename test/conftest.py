@@ -32,3 +32,21 @@ def pytest_collection_modifyitems(config, items):
         if ros_modules[path]:
             item.add_marker(pytest.mark.ros)
             item.add_marker(pytest.mark.flaky(reruns=1, reruns_delay=2))
+
+
+# The first attempts of tests that pytest-rerunfailures ran again: `-rR` names them, but their
+# failure would be lost; it is printed in the summary, so that a flaky test says why it failed.
+_rerun_reports: list = []
+
+
+def pytest_runtest_logreport(report):
+    if report.outcome == "rerun":
+        _rerun_reports.append(report)
+
+
+def pytest_terminal_summary(terminalreporter):
+    if _rerun_reports:
+        terminalreporter.section("first attempts of the rerun tests")
+        for report in _rerun_reports:
+            terminalreporter.write_line(f"{report.nodeid} ({report.when}):")
+            terminalreporter.write_line(report.longreprtext[-4000:])
