@@ -105,8 +105,10 @@ def test_activate_arms_watchdog_enables_and_follows_commands(running):
     new = [r for r in rec.snapshot() if r.new_command]
     assert len(new) == 1 and new[0].publish
     assert new[0].applied_n == pytest.approx((12.0, 25.0), abs=LSB_N / 2)
-    last = rec.snapshot()[-1]
-    assert last.tension_n == pytest.approx((12.0, 25.0), abs=1.0)
+    # The latest cycle with feedback (a cycle whose reply missed its slot on a loaded host reads NaN,
+    # as CycleReport documents) measures the command.
+    answered = [r for r in rec.snapshot() if all(math.isfinite(t) for t in r.tension_n)]
+    assert answered and answered[-1].tension_n == pytest.approx((12.0, 25.0), abs=1.0)
     diag = {d.name: d for d in driver.diagnostics()}
     assert float(diag["j60_driver"].values["loop_rate_hz"]) > 0
     assert diag["j60_motor_1"].values["temperature_source"] == "MOTOR"

@@ -158,8 +158,11 @@ def test_sim_node_stale_command_holds_then_decays_to_the_pretension_and_says_so(
                 return sent.size > 0 and np.any(efforts[sent[0]:, 0] == PRETENSION)
 
             test.spin_until(released, TIMEOUT_S, "the command, then the pretension on tendon_state", node)
-            test.spin_until(lambda: any(v.get("command_state") == "pretension" for _, _, v in statuses(diagnostics)),
-                            TIMEOUT_S, "a diagnostic at the pretension", node)
+            def idle_after_the_command() -> bool:  # the start is at the pretension too: wait for the one after
+                states = [v.get("command_state") for _, _, v in statuses(diagnostics)]
+                return "commanded" in states and "pretension" in states[states.index("commanded"):]
+
+            test.spin_until(idle_after_the_command, TIMEOUT_S, "a diagnostic at the pretension after the command", node)
             assert node.stop() == 0, node.output()
     stamps, efforts = tendon_efforts(tendons)
     first = np.flatnonzero(efforts[:, 0] == tension)[0]
