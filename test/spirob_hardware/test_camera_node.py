@@ -104,8 +104,10 @@ def test_camera_node_turns_image_messages_into_joint_states_and_markers():
     values = diagnostic_values(diagnostics)
     rejected = [s.message for _, s in values if "rejected" in s.message]
     assert any("640x480" in m for m in rejected) and any("yuv422" in m for m in rejected)
-    [colour] = [m for m in rejected if "320x240 rgb8" in m]  # said in the image's own encoding
-    assert colour.endswith("image is 320x240 rgb8; the calibration expects 640x480") and "mono8" not in colour
+    # Said in the image's own encoding, in one diagnostics period or more while it lasts.
+    colour = [m for m in rejected if "320x240 rgb8" in m]
+    assert colour and all(m.endswith("image is 320x240 rgb8; the calibration expects 640x480") and "mono8" not in m
+                          for m in colour)
     assert any("needs" in m for m in rejected)  # the truncated buffer
     last, status = values[-1]
     assert int(last["published"]) == n_frames and int(last["bad_images"]) == 4 and int(last["skipped"]) == 1
