@@ -19,9 +19,11 @@ Max): 21.6 ms next step, 4.94 s for 64 x 300.
         [--data bags/<dataset> --config C.yaml] [--quick]
 
 Without --checkpoints the two shipped checkpoints are timed. --data adds training seconds per
-epoch of --config (stage 1 extrapolated from timed steps; stage 2 per window). --bf16 adds the
-torch path under bf16 autocast at the default setting and at 40 Euler steps (kept as a default
-only if its 5-s ES moves by less than 1 %).
+epoch of --config (stage 1 extrapolated from timed steps; stage 2 per window). The compiled path
+runs in float32 ("compiled") whatever the checkpoint's sampling.bf16; --bf16 adds it with its
+hidden-layer matmuls in bf16 ("compiled bf16", SamplingConfig.bf16, at every setting, with its
+cost by part) and the torch path under bf16 autocast at the default setting and at 40 Euler steps
+(issue 10: kept as a default only if its 5-s ES moves by less than 1 %).
 """
 from __future__ import annotations
 
@@ -68,17 +70,19 @@ def yardstick() -> str:
 
 @contextlib.contextmanager
 def path_of(fc: GenerativeForecaster, path: str, bf16: bool = False):
-    """Run ``fc`` on one of PATHS, optionally under bf16 autocast (the torch path's matmuls in
-    bf16, everything else fp32)."""
+    """Run ``fc`` on one of PATHS, optionally in bf16: the compiled path's hidden-layer matmuls
+    (``GenerativeForecaster.bf16``), the torch paths' matmuls under autocast (everything else
+    fp32)."""
     models = getattr(fc, "members", [fc])  # a seed ensemble: every member
+    saved = [m.bf16 for m in models]
     for m in models:
-        m.physics.fast, m.compiled = path != "reference", path == "compiled"
+        m.physics.fast, m.compiled, m.bf16 = path != "reference", path == "compiled", bf16 and path == "compiled"
     try:
-        with torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext():
+        with torch.autocast("cpu", dtype=torch.bfloat16) if bf16 and path != "compiled" else contextlib.nullcontext():
             yield
     finally:
-        for m in models:
-            m.physics.fast, m.compiled = True, True
+        for m, b in zip(models, saved):
+            m.physics.fast, m.compiled, m.bf16 = True, True, b
 
 
 NEXT_STEP_REPEATS = 100
@@ -142,9 +146,11 @@ def compiled_work(fc: GenerativeForecaster, solver: str, steps: int) -> dict[str
     return {part: mac // len(members) for part, mac in work.items()}  # members share the K samples
 
 
-def transition_parts(fc: GenerativeForecaster, solver: str, steps: int, path: str) -> list[tuple[str, float]]:
+def transition_parts(fc: GenerativeForecaster, solver: str, steps: int, path: str,
+                     bf16: bool = False) -> list[tuple[str, float]]:
     """Milliseconds of one transition for K = 64 rows by part (torch paths: each part alone, best
-    of 20; compiled: the kernel's own clock over a 64 x 300 rollout, per transition)."""
+    of 20; compiled: the kernel's own clock over a 64 x 300 rollout, per transition, its
+    hidden-layer matmuls in bf16 with ``bf16``)."""
     if path == "compiled":
         runner = compiled_rollout(fc.model)
         if runner is None:
@@ -152,7 +158,7 @@ def transition_parts(fc: GenerativeForecaster, solver: str, steps: int, path: st
         q_hist, u_hist, u_future = bench_inputs(fc, 300)
         seconds = np.zeros(len(COMPILED_PARTS))
         runner.rollout(fc.physics, fc.dt, q_hist[None], u_hist[None], u_future[None], 64, None, steps, solver,
-                       parts=seconds)
+                       parts=seconds, bf16=bf16)
         names = {"history GRU": gru_part(fc), "head ODE steps": f"head, {solver} {steps}"}
         return [(names.get(name, name), 1e3 * sec / 300) for name, sec in zip(COMPILED_PARTS, seconds)
                 if fc.model.uses_physics or "physics" not in name]
@@ -245,7 +251,8 @@ def bench_checkpoint(path: Path, args, horizon: int, es_data: Path | None) -> No
     size = (f"a seed ensemble of {len(members)} x {count_parameters(members[0].model):,} parameters"
             if len(members) > 1 else f"{count_parameters(fc.model):,} parameters")
     print(f"\n## {path.name}: {size}, L = {fc.history_length}, "
-          f"{fc.physics.substeps} physics substep(s), history encoder {enc}, default {default[0]} {default[1]}",
+          f"{fc.physics.substeps} physics substep(s), history encoder {enc}, default {default[0]} {default[1]}"
+          f"{' (bf16 matmuls)' if fc.bf16 else ''}",
           flush=True)
     es = es_hook_for(fc, es_data) if es_data else None
     rows = []
@@ -253,6 +260,8 @@ def bench_checkpoint(path: Path, args, horizon: int, es_data: Path | None) -> No
         torch.set_num_threads(threads)
         for solver, steps in settings:
             variants = [(p, False) for p in args.paths]
+            if args.bf16 and "compiled" in args.paths:
+                variants.append(("compiled", True))
             if args.bf16 and "torch" in args.paths and (solver, steps) in (default, ("euler", 40)):
                 variants.append(("torch", True))
             for p, bf16 in variants:
@@ -277,14 +286,15 @@ def bench_checkpoint(path: Path, args, horizon: int, es_data: Path | None) -> No
     print("|---:|---|---:|---|---:|---:|---:|---:|")
     for threads, solver, steps, p, ms, sec, score in rows:
         mark = "**" if (solver, steps) == default else ""
-        rate = f"{gflop[(solver, steps)] / sec:.0f}" if p == "compiled" else ""
+        rate = f"{gflop[(solver, steps)] / sec:.0f}" if p.startswith("compiled") else ""
         print(f"| {threads} | {mark}{solver}{mark} | {mark}{steps}{mark} | {p} | {ms:.2f} | {sec:.3f} | {rate} | "
               f"{'' if score is None else f'{score:.2f}'} |")
-    for p in args.paths:
-        parts = transition_parts(members[0], *default, p)
+    for p, bf16 in [(p, False) for p in args.paths] + ([("compiled", True)] if args.bf16 and "compiled" in args.paths else []):
+        parts = transition_parts(members[0], *default, p, bf16)
         total = sum(ms for _, ms in parts)
         whose = " (its first member alone)" if len(members) > 1 else ""
-        print(f"\nOne transition{whose}, K = 64, {args.threads[0]} thread(s), {p} path, {default[0]} {default[1]}, by part (ms):")
+        print(f"\nOne transition{whose}, K = 64, {args.threads[0]} thread(s), {p}{' bf16' if bf16 else ''} path, "
+              f"{default[0]} {default[1]}, by part (ms):")
         print("| part | ms | x 300 (s) |\n|---|---:|---:|")
         for name, ms in parts:
             print(f"| {name} | {ms:.3f} | {ms * 0.3:.3f} |")
@@ -301,7 +311,8 @@ def main(argv=None) -> int:
                         help="reference: torch throughout; torch: with the physics kernel; compiled: one compiled "
                              "call per rollout")
     parser.add_argument("--reference", action="store_true", help="today's path only (same as --paths reference)")
-    parser.add_argument("--bf16", action="store_true", help="also the new path under bf16 autocast")
+    parser.add_argument("--bf16", action="store_true",
+                        help="also the compiled path with bf16 matmuls, and the torch path under bf16 autocast")
     parser.add_argument("--config", type=Path, default=ROOT / "config" / "train" / "flow_online.yaml",
                         help="training config whose epoch times --data measures")
     parser.add_argument("--data", type=Path, help="dataset folder for training time per epoch")

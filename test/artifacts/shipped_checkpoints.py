@@ -1,6 +1,6 @@
 """Frozen outputs of the shipped checkpoints (the stored-artifact pattern of lerobot's policy
 tests): a fixed history from a committed sample bag, a fixed seed, K = 8 trajectories of
-H = 12 transitions at each checkpoint's own sampling settings.
+H = 12 transitions at each checkpoint's own sampling settings, in float32 (sampling.bf16 off).
 
 Regenerate after retraining a shipped checkpoint (and only then), from the workspace root:
     .venv/bin/python test/artifacts/shipped_checkpoints.py [NAME ...]
@@ -46,6 +46,7 @@ def sample(checkpoint: Path, q_hist: np.ndarray, u_hist: np.ndarray, u_future: n
     torch.set_num_threads(1)
     try:
         forecaster = load_forecaster(checkpoint)
+        forecaster.bf16 = False  # float32 on every host (bf16 runs only where AVX512-BF16 is: its own tests)
         out = forecaster.rollout(torch.as_tensor(q_hist, dtype=torch.float32),
                                  torch.as_tensor(u_hist, dtype=torch.float32),
                                  torch.as_tensor(u_future, dtype=torch.float32), K,

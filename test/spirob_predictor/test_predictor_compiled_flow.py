@@ -173,3 +173,56 @@ def test_the_cache_follows_replaced_parameters_and_lets_models_go():
     del model, runner
     gc.collect()
     assert gone() is None  # the cache does not keep a model alive
+
+
+#: Every hidden layer a whole number of 16-float vectors (GRU 3 x 16, condition 64, head 64), so
+#: each of them takes the bf16 matmul where the host has AVX512-BF16.
+BF16_WIDTHS = {"gru_hidden": 16, "cond_hidden": 64, "head_hidden": 64, "head_layers": 3}
+
+
+def test_bf16_matmuls_stay_near_float32_and_only_where_the_host_has_them():
+    """SamplingConfig.bf16 on the compiled path: where the build has AVX512-BF16, a 12-transition
+    ensemble moves off the float32 one by rounding only (far less than its own spread) and
+    layers whose columns are not whole 16-float vectors stay float32; elsewhere the request is
+    a warning and float32, the same numbers."""
+    physics = PhysicsReference(ROBOT, substeps=1)
+    q, u, u_future = _inputs(2, 6, 12)
+
+    def ensembles(model) -> tuple[torch.Tensor, torch.Tensor]:
+        runner = compiled_flow.compiled_rollout(model)
+        return tuple(runner.rollout(physics, DT, q, u, u_future, 16, torch.Generator().manual_seed(4), 2, "euler",
+                                    bf16=bf16) for bf16 in (False, True))
+
+    model = _model(**BF16_WIDTHS)
+    fc = GenerativeForecaster(model, physics, DT, 6, ROBOT, SamplingConfig(steps=2, bf16=True))
+    if compiled_flow.bf16_supported():
+        fp32, bf16 = ensembles(model)
+        assert fc.precision == "bf16"
+        moved = (bf16 - fp32).abs().max()
+        spread = (fp32 - fp32.mean(0)).abs().max()
+        assert 0 < moved < 0.02 * spread, (moved, spread)
+        # GRU 3 x pad8(5) = 24 columns, condition 40, head 24: no layer of whole 16-float vectors.
+        narrow_fp32, narrow_bf16 = ensembles(_model(gru_hidden=5, head_hidden=21))
+        assert torch.equal(narrow_fp32, narrow_bf16)
+        fc.bf16 = False
+        assert fc.precision == "fp32"
+    else:
+        with pytest.warns(RuntimeWarning, match="no AVX512-BF16"):
+            fp32, bf16 = ensembles(model)
+        assert torch.equal(fp32, bf16) and fc.precision == "fp32"
+    # The torch path (compiled off) is float32 whatever sampling.bf16 says.
+    fc.bf16, fc.compiled = True, False
+    assert fc.precision == "fp32"
+
+
+def test_bf16_asked_for_on_a_host_without_it_is_float32_with_a_warning(monkeypatch):
+    monkeypatch.setattr(compiled_flow, "bf16_supported", lambda: False)
+    monkeypatch.setattr(compiled_flow, "_warned_no_bf16", False)
+    model = _model(**BF16_WIDTHS)  # a new model: its runner reads the host's support when built
+    runner = compiled_flow.compiled_rollout(model)
+    physics = PhysicsReference(ROBOT, substeps=1)
+    q, u, u_future = _inputs(1, 6, 5)
+    fp32 = runner.rollout(physics, DT, q, u, u_future, 8, torch.Generator().manual_seed(4), 2, "euler")
+    with pytest.warns(RuntimeWarning, match="no AVX512-BF16"):
+        asked = runner.rollout(physics, DT, q, u, u_future, 8, torch.Generator().manual_seed(4), 2, "euler", bf16=True)
+    assert torch.equal(asked, fp32)

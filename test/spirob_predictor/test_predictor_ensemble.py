@@ -11,7 +11,7 @@ import torch
 from spirob_predictor.checkpoint import CheckpointError, load_forecaster, read_checkpoint, save_ensemble
 from spirob_predictor.evaluation.cli import run as evaluate_main
 from spirob_predictor.forecaster import EnsembleForecaster
-from spirob_predictor.models.compiled_flow import run_jobs
+from spirob_predictor.models.compiled_flow import bf16_supported, run_jobs
 from spirob_predictor.runtime.online import OnlineConfig, OnlinePredictor
 from spirob_predictor.training.cli import main as train_main
 from spirob_predictor.training.ensemble import main as ensemble_main
@@ -53,6 +53,29 @@ def test_the_ensemble_is_its_members_mixed_in_order(members, tmp_path):
     assert one.shape == (5, 1, 23)
     fc.steps = 3  # the sampling settings reach every member
     assert all(m.steps == 3 for m in fc.members) and fc.steps == 3
+
+
+def test_the_bundle_can_set_bf16_sampling_for_every_member(members, synthetic_dataset, tmp_path, capsys):
+    path = tmp_path / "ens_bf16.pt"
+    assert ensemble_main(["--out", str(path), "--bf16", *map(str, members)]) == 0
+    assert "bf16 sampling" in capsys.readouterr().out
+    data, plain = read_checkpoint(path), read_checkpoint(save_ensemble(tmp_path / "ens.pt", members))
+    assert data["config"]["sampling"] == {**plain["config"]["sampling"], "bf16": True}
+    assert all(m["config"]["sampling"]["bf16"] for m in data["members"]) and data["train"]["sampling"] == {"bf16": True}
+    for mine, theirs in zip(data["members"], plain["members"]):  # the weights are the members' own
+        assert all(torch.equal(mine["state_dict"][k], v) for k, v in theirs["state_dict"].items())
+    fc = load_forecaster(path)
+    assert fc.bf16 and all(m.bf16 for m in fc.members) and not load_forecaster(members[0]).bf16
+    with pytest.raises(CheckpointError, match="sampling"):
+        save_ensemble(tmp_path / "bad.pt", members, {"precision": "bf16"})
+    assert not (tmp_path / "bad.pt").exists()
+    # spirob-evaluate samples at the checkpoint's precision unless told, and records what ran.
+    for flag, precision in (([], "bf16" if bf16_supported() else "fp32"), (["--no-bf16"], "fp32")):
+        out = tmp_path / f"eval{len(flag)}"
+        assert evaluate_main(["--checkpoint", str(path), "--data", str(synthetic_dataset / "test"), "--out", str(out),
+                              "--samples", "4", "--queries", "1", "--horizon", "0.2", "--no-figures", "--no-progress",
+                              *flag]) == 0
+        assert json.loads((out / "metrics.json").read_text())["precision"] == precision
 
 
 def test_the_online_core_samples_an_ensemble(members, tmp_path):

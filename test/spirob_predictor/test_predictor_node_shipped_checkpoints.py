@@ -17,6 +17,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from ros_helpers import NodeProcess, TestNode, run_node
 
 from spirob_predictor.checkpoint import CheckpointError, read_checkpoint
+from spirob_predictor.models.compiled_flow import bf16_supported
 from spirob_predictor.runtime.nodes.predictor_node import (SHIPPED_CHECKPOINT, resolve_checkpoint,
                                                            shipped_checkpoint, shipped_checkpoints)
 
@@ -76,6 +77,14 @@ def test_a_shipped_name_configures_that_checkpoint_and_an_unknown_one_fails_nami
                         node)
         values = loaded()
         assert int(values["sampling_steps"]) == sampling["steps"] and values["sampling_solver"] == sampling["solver"]
+        # The shipped files sample with bf16 matmuls where the CPU has them; precision:=fp32 turns them off.
+        assert sampling["bf16"] and values["sampling_precision"] == ("bf16" if bf16_supported() else "fp32")
+        [ok] = test.set_parameters(NODE, {"precision": "fp32"}, node)
+        assert ok.successful, ok.reason
+        test.spin_until(lambda: loaded().get("sampling_precision") == "fp32", 10.0, "precision fp32 in diagnostics",
+                        node)
+        [refused] = test.set_parameters(NODE, {"precision": "fp16"}, node)
+        assert not refused.successful and "precision" in refused.reason
         assert node.stop() == 0, node.output()
 
 

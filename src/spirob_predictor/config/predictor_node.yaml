@@ -8,6 +8,7 @@
     horizon_s: 5.0             # prediction horizon (s): round(horizon_s / dt) steps of the checkpoint
     steps: 0                   # ODE steps per transition; 0 = the checkpoint's sampling config (shipped: 2)
     solver: ""                 # euler | midpoint; "" = the checkpoint's (shipped: euler)
+    precision: ""              # bf16 | fp32: the compiled rollout's hidden-layer matmuls; "" = the checkpoint's (shipped: bf16, fp32 on CPUs without AVX512-BF16)
     period: 0.25               # a new ensemble every period s (steady clock); slower if sampling takes longer
     seed: 0                    # sampling noise seed
     threads: 1                 # torch intra-op threads (1 is fastest on a busy 2-core machine)

@@ -12,6 +12,7 @@ weights and its own fitted physics reference).
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import os
 import pickle
@@ -22,7 +23,7 @@ import torch
 
 from spirob_description import NominalMechanics, RobotDescription
 
-from .config import ExperimentConfig
+from .config import ExperimentConfig, SamplingConfig
 from .data.normalizer import Normalizer
 from .forecaster import EnsembleForecaster, GenerativeForecaster, PhysicsForecaster
 from .models.transition import TransitionModel
@@ -83,9 +84,12 @@ def _without_seed(config: dict) -> dict:
     return {**config, "name": None, "train": {**config["train"], "seed": None}}
 
 
-def save_ensemble(path: str | Path, members: list[str | Path]) -> Path:
+def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | None = None) -> Path:
     """One checkpoint holding ``members`` (checkpoint files of one config and one dataset,
-    trained from different seeds) as an EnsembleForecaster; refuses anything else."""
+    trained from different seeds) as an EnsembleForecaster; refuses anything else. ``sampling``
+    (e.g. {"bf16": True}) replaces those keys of config["sampling"], the bundle's and every
+    member's alike (the node's default sampling; the weights are the members' own), and is
+    recorded under train["sampling"]."""
     if len(members) < 2:
         raise CheckpointError(f"an ensemble needs at least 2 member checkpoints, got {len(members)}")
     payloads = [read_checkpoint(m) for m in members]
@@ -100,12 +104,20 @@ def save_ensemble(path: str | Path, members: list[str | Path]) -> Path:
                 raise CheckpointError(f"{m}: another {key} than {members[0]} (members come from one dataset)")
     if first["model_type"] in ("ensemble", "physics"):
         raise CheckpointError(f"{members[0]}: a {first['model_type']} checkpoint cannot be an ensemble member")
+    if sampling:
+        try:
+            merged = SamplingConfig(**{**first["config"]["sampling"], **sampling})
+        except (TypeError, ValueError) as err:
+            raise CheckpointError(f"sampling {sampling}: {err}") from None
+        for data in payloads:
+            data["config"] = {**data["config"], "sampling": dataclasses.asdict(merged)}
     sources = [{"checkpoint": str(m), "sha256": hashlib.sha256(Path(m).read_bytes()).hexdigest()[:16],
                 "seed": data["config"]["train"]["seed"],
                 **{k: data["train"].get(k) for k in ("epoch", "dev_es_mm", "minutes")}}
                for m, data in zip(members, payloads)]
     payload = {**{k: first[k] for k in _KEYS}, "model_type": "ensemble", "state_dict": None,
-               "train": {"members": sources}, "members": payloads}
+               "train": {"members": sources, **({"sampling": dict(sampling)} if sampling else {})},
+               "members": payloads}
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")

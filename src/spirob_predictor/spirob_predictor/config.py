@@ -145,11 +145,17 @@ class SamplingConfig:
         steps: ODE steps per transition at inference (the paper: 40 Euler steps).
         solver: "euler" | "midpoint".
         truncate: draw the Gaussian source inside [-1, 1] by rejection (the paper's physical data).
+        bf16: the compiled rollout's matmuls between hidden layers (GRU recurrence, condition MLP
+            after its first layer, head blocks) in bf16 with float32 sums, where the host has
+            AVX512-BF16 (else float32, with a warning): about 1.4x faster there. The layers that
+            read measured quantities and the output layer stay float32. The torch path (training,
+            CVAE, diffusion) is float32 throughout. README, "Sampling speed", has its effect on ES.
     """
 
     steps: int = 40
     solver: str = "euler"
     truncate: bool = False
+    bf16: bool = False
 
     def __post_init__(self) -> None:
         _check(self.steps >= 1, f"sampling.steps must be >= 1, got {self.steps}")

@@ -16,6 +16,7 @@ import torch
 from spirob_description import RobotDescription
 
 from .config import SamplingConfig
+from .models import compiled_flow
 from .models.compiled_flow import RolloutJob, compiled_rollout, run_jobs
 from .models.transition import TransitionModel
 from .physics.reference import PhysicsReference
@@ -123,16 +124,18 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
 def sample_rollout(model: TransitionModel, physics: PhysicsReference, dt: float, q_hist: torch.Tensor,
                    u_hist: torch.Tensor, u_future: torch.Tensor, n_samples: int,
                    generator: torch.Generator | None = None, steps: int = 40, solver: str = "euler",
-                   truncate: bool = False, compiled: bool = True) -> torch.Tensor:
+                   truncate: bool = False, compiled: bool = True, bf16: bool = False) -> torch.Tensor:
     """``recursive_rollout`` for inference, no autograd: [K, B, H, n], a tensor the caller owns.
 
     With ``compiled`` (and the physics kernel on, ``physics.fast``), a model the compiled rollout
     runs (models/compiled_flow.py: Flow heads) takes it: the same draws from ``generator``, the
     same ensemble to float32 rounding (the node's default 64 x 300: 1.13 -> 0.45 s on one thread,
-    README "Sampling speed"). Anything else runs the torch path."""
+    README "Sampling speed"); ``bf16``: its hidden-layer matmuls in bf16 (SamplingConfig.bf16).
+    Anything else runs the torch path (float32)."""
     runner = compiled_rollout(model) if compiled and physics.fast else None
     if runner is not None:
-        return runner.rollout(physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate)
+        return runner.rollout(physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate,
+                              bf16=bf16)
     with torch.inference_mode():
         out = recursive_rollout(model, physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver,
                                 truncate)
@@ -160,7 +163,8 @@ class GenerativeForecaster(_SampledForecaster):
 
     ``steps``, ``solver`` and ``truncate`` default to the checkpoint's sampling config and
     may be changed on the object or per call (the speed benchmark sweeps them). ``compiled``
-    (default True) samples Flow models through the compiled rollout (``sample_rollout``).
+    (default True) samples Flow models through the compiled rollout (``sample_rollout``), with
+    its hidden-layer matmuls in bf16 where ``bf16`` (default: the checkpoint's sampling config).
     """
 
     def __init__(self, model: TransitionModel, physics: PhysicsReference, dt: float, history_length: int,
@@ -173,7 +177,7 @@ class GenerativeForecaster(_SampledForecaster):
         self.model_type = model_type
         sampling = sampling or SamplingConfig()
         self.steps, self.solver, self.truncate = sampling.steps, sampling.solver, sampling.truncate
-        self.compiled = True
+        self.compiled, self.bf16 = True, sampling.bf16
 
     def _sampling(self, steps, solver, truncate):
         return (self.steps if steps is None else steps, self.solver if solver is None else solver,
@@ -183,7 +187,7 @@ class GenerativeForecaster(_SampledForecaster):
         """``sample_rollout``: no autograd bookkeeping, and a result callers may write to."""
         steps, solver, truncate = self._sampling(steps, solver, truncate)
         return sample_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, n_samples, generator, steps,
-                              solver, truncate, self.compiled)
+                              solver, truncate, self.compiled, self.bf16)
 
     def _runner(self):
         """The compiled rollout this forecaster samples with, or None (see sample_rollout)."""
@@ -193,6 +197,12 @@ class GenerativeForecaster(_SampledForecaster):
     def runs_compiled(self) -> bool:
         """Whether rollouts take the compiled path (see sample_rollout)."""
         return self._runner() is not None
+
+    @property
+    def precision(self) -> str:
+        """What the rollouts' hidden-layer matmuls run in: "bf16" (on the compiled path, where the
+        host has AVX512-BF16, in the layers whose columns are whole 16-float vectors) or "fp32"."""
+        return "bf16" if self.bf16 and self.runs_compiled and compiled_flow.bf16_supported() else "fp32"
 
     def job(self, q_hist, u_hist, u_future, n_samples, generator=None, steps=None, solver=None,
             truncate=None) -> RolloutJob | None:
@@ -205,7 +215,7 @@ class GenerativeForecaster(_SampledForecaster):
             return None
         steps, solver, truncate = self._sampling(steps, solver, truncate)
         return runner.prepare(self.physics, self.dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver,
-                              truncate)
+                              truncate, bf16=self.bf16)
 
 
 class PhysicsForecaster:
@@ -272,6 +282,8 @@ class EnsembleForecaster(_SampledForecaster):
     solver = property(lambda self: self.members[0].solver, lambda self, v: self._set("solver", v))
     truncate = property(lambda self: self.members[0].truncate, lambda self, v: self._set("truncate", v))
     compiled = property(lambda self: self.members[0].compiled, lambda self, v: self._set("compiled", v))
+    bf16 = property(lambda self: self.members[0].bf16, lambda self, v: self._set("bf16", v))
+    precision = property(lambda self: self.members[0].precision)
 
     def _set(self, name: str, value) -> None:
         for m in self.members:

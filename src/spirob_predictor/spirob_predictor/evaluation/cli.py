@@ -44,7 +44,7 @@ class UsageError(Exception):
 def _default_loader(checkpoint: str, physics: bool, sampling: dict, data: Path) -> Forecaster:
     """Load a forecaster through ``spirob_predictor.checkpoint.load_forecaster``.
 
-    Sampling options (steps, solver, truncate) go to ``load_forecaster`` where it accepts
+    Sampling options (steps, solver, truncate, bf16) go to ``load_forecaster`` where it accepts
     them, else onto the forecaster's attributes of the same names. ``physics`` wraps the
     checkpoint's fitted physics reference in a deterministic ``PhysicsForecaster``. The
     checkpoint's robot must match the data's robot.yaml (``data`` is the split folder).
@@ -155,6 +155,7 @@ def _metrics_json(args, forecaster: Forecaster, results: list[GroupEvaluation], 
         "physics_reference": bool(args.physics), "data": str(args.data),
         "test_split": test_split_record(Path(args.data)),
         "n_samples": config.n_samples, "steps": args.steps, "solver": args.solver, "truncate": bool(args.truncate),
+        "precision": getattr(forecaster, "precision", "fp32"),
         "seed": config.seed, "dt": float(forecaster.dt), "history_length": int(forecaster.history_length),
         "cov_reg_mm": config.cov_reg_mm, "rmse_per_repeat": config.rmse_per_repeat,
         "observations": config.observations,
@@ -214,6 +215,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=40, help="solver steps per transition (paper: 40)")
     p.add_argument("--solver", default="euler", help="ODE solver / sampler (euler, midpoint, ddim, ...)")
     p.add_argument("--truncate", action="store_true", help="truncate the Gaussian source to [-1, 1]")
+    p.add_argument("--bf16", action=argparse.BooleanOptionalAction, default=None,
+                   help="the compiled rollout's hidden-layer matmuls in bf16, or not (default: the checkpoint's "
+                        "sampling.bf16; float32 where the host has no AVX512-BF16: metrics.json's precision says)")
     p.add_argument("--seed", type=int, default=0, help="sampling seed")
     p.add_argument("--horizon", type=float, default=5.0, help="recursive horizon (s), paper: 5")
     p.add_argument("--queries", type=int, default=20, help="one-step query times per command")
@@ -264,6 +268,8 @@ def run(argv: Sequence[str] | None = None,
         if not data.is_dir():
             raise UsageError(f"data folder {data} does not exist")
         sampling = {"steps": args.steps, "solver": args.solver, "truncate": args.truncate}
+        if args.bf16 is not None:
+            sampling["bf16"] = args.bf16
         checkpoint_sha256 = file_sha256(args.checkpoint)  # of what is loaded now, not of a later retrain
         forecaster = loader(args.checkpoint, args.physics, sampling, data)
         robot_yaml = data.parent / "robot.yaml"
@@ -296,7 +302,7 @@ def run(argv: Sequence[str] | None = None,
     five = mean[horizon_name(args.horizon)]
     floor = metrics["mean"][horizon_name(args.horizon)]
     ratio = f"{floor['es_to_floor']:.2f}x" if floor.get("es_to_floor") is not None else "n/a"
-    print(f"{len(groups)} command(s), {len(executions)} executions: one-step ES "
+    print(f"{len(groups)} command(s), {len(executions)} executions{', bf16 matmuls' if metrics['precision'] == 'bf16' else ''}: one-step ES "
           f"{mean['one_step'].es_mm:.3f} mm; {args.horizon:g}-s ES {five.es_mm:.3f} mm, D {five.spread_ratio:.3f}, "
           f"S90 {five.s90_pct:.1f} %; floor {floor.get('floor_es_mm') or float('nan'):.3f} mm ({ratio}) -> {out}")
     return 0

@@ -14,6 +14,7 @@ models it runs (Flow heads, one GRU layer); the forecaster falls back to torch f
 from __future__ import annotations
 
 import ctypes
+import warnings
 import weakref
 from concurrent.futures import ThreadPoolExecutor
 
@@ -29,6 +30,7 @@ from .transition import TransitionModel
 
 MAXL = 8
 _F = ctypes.POINTER(ctypes.c_float)
+_H = ctypes.POINTER(ctypes.c_ushort)
 
 
 class _FlowNet(ctypes.Structure):
@@ -43,7 +45,8 @@ class _FlowNet(ctypes.Structure):
         ("cond_w", _F * (MAXL + 1)), ("cond_b", _F * (MAXL + 1)), ("c_in", _F), ("c_in_b", _F), ("z_in_w", _F), ("z_in_b", _F)] + [
         (name, _F * MAXL) for name in ("blk_ln_w", "blk_ln_b", "blk_w", "blk_b")] + [
         (name, _F) for name in ("out_ln_w", "out_ln_b", "out_w", "out_b", "times")] + [
-        ("part_seconds", ctypes.POINTER(ctypes.c_double))]
+        ("part_seconds", ctypes.POINTER(ctypes.c_double)), ("bf16", ctypes.c_int),
+        ("cond_w16", _H * (MAXL + 1)), ("c_in16", _H), ("blk_w16", _H * MAXL), ("gru_whh16", _H)]
 PARTS = ("physics reference", "history GRU", "condition encoder", "head ODE steps", "the rest")
 
 
@@ -66,6 +69,16 @@ def _linear(weight: torch.Tensor, bias: torch.Tensor | None = None) -> tuple[np.
     return w, None if bias is None else _vector(bias)
 
 
+def _bf16_pairs(w: np.ndarray) -> np.ndarray:
+    """A packed [in][out] weight as bf16 (rounded to nearest even) pairs along the input,
+    [ceil(in / 2)][out][2], an odd input's last pair padded with 0 (flow_rollout.c, FlowNet.bf16)."""
+    rows = w.shape[0] + w.shape[0] % 2
+    padded = np.zeros((rows, w.shape[1]), np.float32)
+    padded[:w.shape[0]] = w
+    bits = torch.from_numpy(padded).to(torch.bfloat16).view(torch.int16).numpy().view(np.uint16)
+    return np.ascontiguousarray(bits.reshape(rows // 2, 2, w.shape[1]).transpose(0, 2, 1))
+
+
 def _gates(matrix: torch.Tensor, hidden: int) -> np.ndarray:
     """A GRU weight [3h, in] (gates r, z, n) as [in][3 pad8(h)], each gate in its own padded block."""
     gp = _pad8(hidden)
@@ -77,6 +90,23 @@ def _gates(matrix: torch.Tensor, hidden: int) -> np.ndarray:
 
 def _gate_bias(bias: torch.Tensor, hidden: int) -> np.ndarray:
     return _gates(bias[:, None], hidden)[0]
+
+
+def bf16_supported() -> bool:
+    """Whether the compiled library multiplies in bf16 on this host (built with AVX512-BF16)."""
+    lib = native.library()
+    return lib is not None and bool(lib.flow_rollout_bf16())
+
+
+_warned_no_bf16 = False
+
+
+def _warn_no_bf16() -> None:
+    global _warned_no_bf16
+    if not _warned_no_bf16:
+        _warned_no_bf16 = True
+        warnings.warn("bf16 sampling asked for, but this host's compiled kernels have no AVX512-BF16: "
+                      "sampling in float32", RuntimeWarning, stacklevel=3)
 
 
 def supports(model: TransitionModel) -> str | None:
@@ -110,6 +140,7 @@ class CompiledFlowRollout:
         self._fn = lib.flow_rollout
         self._fn.restype = ctypes.c_int
         self._fn.argtypes = [ctypes.POINTER(_FlowNet)] + [ctypes.c_int] * 3 + [ctypes.c_void_p] * 5
+        self._bf16 = bf16_supported()
         self._model = weakref.ref(model)  # for the time features; the cache below is keyed on the model
         self._keep: list[np.ndarray] = []  # the packed arrays the struct points into
         self._net = self._pack(model)
@@ -121,6 +152,11 @@ class CompiledFlowRollout:
         a = np.ascontiguousarray(a, dtype=np.float32)
         self._keep.append(a)
         return a.ctypes.data_as(_F)
+
+    def _ptr16(self, w: np.ndarray):
+        a = _bf16_pairs(w)
+        self._keep.append(a)
+        return a.ctypes.data_as(_H)
 
     def _pack(self, model: TransitionModel) -> _FlowNet:
         net, norm, head = _FlowNet(), model.normalizer, model.head
@@ -137,6 +173,7 @@ class CompiledFlowRollout:
         net.gru_wd = self._ptr(w_ih[n:2 * n])
         net.gru_bih = self._ptr(_gate_bias(gru.bias_ih_l0, gh))
         net.gru_whh = self._ptr(_gates(gru.weight_hh_l0, gh))
+        net.gru_whh16 = self._ptr16(_gates(gru.weight_hh_l0, gh))
         net.gru_bhh = self._ptr(_gate_bias(gru.bias_hh_l0, gh))
         *hidden, output = [m for m in model.condition_encoder.mlp if isinstance(m, nn.Linear)]
         net.cond_linears = len(hidden)
@@ -145,6 +182,8 @@ class CompiledFlowRollout:
             w, b = _linear(lin.weight, lin.bias)
             net.cond_width[i + 1] = lin.out_features
             net.cond_w[i], net.cond_b[i] = self._ptr(w), self._ptr(b)
+            if i > 0:  # the first layer reads the condition's inputs (FlowNet.bf16): float32
+                net.cond_w16[i] = self._ptr16(w)
         net.hh, net.blocks = head.z_in.out_features, len(head.blocks)
         # The MLP's output layer and the head's c_in are both linear, with nothing between them:
         # one product (in float64) saves a [cond_hidden x cond_dim] matmul a transition.
@@ -154,6 +193,8 @@ class CompiledFlowRollout:
             bias = bias + head.c_in.bias.detach().double()
         w, b = _linear(c_in @ output.weight.detach().double(), bias)
         net.c_in, net.c_in_b = self._ptr(w), self._ptr(b)
+        if hidden:
+            net.c_in16 = self._ptr16(w)
         w, b = _linear(head.z_in.weight, head.z_in.bias)
         net.z_in_w, net.z_in_b = self._ptr(w), self._ptr(b)
         eps = {m.eps for m in head.modules() if isinstance(m, nn.LayerNorm)}
@@ -161,7 +202,7 @@ class CompiledFlowRollout:
         for i, block in enumerate(head.blocks):
             w, b = _linear(block.linear.weight, block.linear.bias)
             net.blk_ln_w[i], net.blk_ln_b[i] = self._ptr(_vector(block.norm.weight)), self._ptr(_vector(block.norm.bias))
-            net.blk_w[i], net.blk_b[i] = self._ptr(w), self._ptr(b)
+            net.blk_w[i], net.blk_b[i], net.blk_w16[i] = self._ptr(w), self._ptr(b), self._ptr16(w)
         net.out_ln_w, net.out_ln_b = self._ptr(_vector(head.out_norm.weight)), self._ptr(_vector(head.out_norm.bias))
         w, b = _linear(head.out.weight, head.out.bias)
         net.out_w, net.out_b = self._ptr(w), self._ptr(b)
@@ -187,21 +228,24 @@ class CompiledFlowRollout:
     def rollout(self, physics: PhysicsReference, dt: float, q_hist: torch.Tensor, u_hist: torch.Tensor,
                 u_future: torch.Tensor, n_samples: int, generator: torch.Generator | None = None, steps: int = 40,
                 solver: str = "euler", truncate: bool = False, parts: np.ndarray | None = None,
-                threads: int | None = None) -> torch.Tensor:
+                threads: int | None = None, bf16: bool = False) -> torch.Tensor:
         """q_hist [B, L, n], u_hist [B, L, 2], u_future [B, H, 2] -> [K, B, H, n], as recursive_rollout.
         ``parts``: float64 [5], seconds of each of PARTS added to it (the speed bench's breakdown;
         one thread). ``threads`` (default: torch's intra-op thread count): the K samples are split
         into that many blocks, each one C call on its own thread (ctypes releases the GIL); the
         trajectories are independent, so the result does not depend on it."""
         job = self.prepare(physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate,
-                           parts)
+                           parts, bf16)
         run_jobs([job], 1 if parts is not None else threads)
         return job.result()
 
     def prepare(self, physics: PhysicsReference, dt: float, q_hist: torch.Tensor, u_hist: torch.Tensor,
                 u_future: torch.Tensor, n_samples: int, generator: torch.Generator | None = None, steps: int = 40,
-                solver: str = "euler", truncate: bool = False, parts: np.ndarray | None = None) -> "RolloutJob":
-        """The rollout's inputs and source draws, ready to run in blocks of samples (``run_jobs``)."""
+                solver: str = "euler", truncate: bool = False, parts: np.ndarray | None = None,
+                bf16: bool = False) -> "RolloutJob":
+        """The rollout's inputs and source draws, ready to run in blocks of samples (``run_jobs``);
+        ``bf16``: the hidden-layer matmuls in bf16 where the host has AVX512-BF16 (FlowNet.bf16),
+        else float32 with a warning, once."""
         if parts is not None and (parts.dtype != np.float64 or parts.shape != (len(PARTS),)):
             raise ValueError(f"parts must be float64 [{len(PARTS)}]")
         self._set_sampler(steps, solver)
@@ -216,6 +260,9 @@ class CompiledFlowRollout:
             for j in range(horizon):  # the torch path's draws, in its order
                 noise[j] = source_noise((rows, n), generator, truncate, torch.float32)
         net = _FlowNet.from_buffer_copy(self._net)  # its own copy: jobs of one model may run at once
+        if bf16 and not self._bf16:
+            _warn_no_bf16()
+        net.bf16 = int(bool(bf16) and self._bf16)
         consts = physics._kernel_constants()
         net.L, net.substeps, net.dt = length, int(physics.substeps), float(dt)
         net.phys = consts.ctypes.data_as(ctypes.POINTER(ctypes.c_double))

@@ -40,6 +40,15 @@ typedef struct {
     const float *out_ln_w, *out_ln_b, *out_w, *out_b;              /* [hp], [hp], [hh][np], [np] */
     const float *times;                                            /* [evaluations][hp] time features */
     double *part_seconds; /* NULL, or [5]: physics, history GRU, condition, ODE, the rest (added to) */
+    /* bf16: the matmuls between hidden layers (the GRU recurrence W_hh h, the condition MLP's layers
+     * after its first, c_in after a hidden layer, the head's blocks) multiply in bf16 (inputs
+     * rounded to nearest even, float32 sums) where the build has AVX512-BF16 and the layer's
+     * columns are whole 16-float vectors; the layers that read measured quantities (the GRU's input
+     * projection, the condition MLP's first layer, the head's z_in) and the output layer stay
+     * float32. A NULL weight keeps its layer float32. The bf16 weights are pairs along the input,
+     * [ceil(in / 2)][pad8(out)][2] (an odd input's last pair padded with 0). */
+    int bf16;
+    const unsigned short *cond_w16[MAXL + 1], *c_in16, *blk_w16[MAXL], *gru_whh16;
 } FlowNet;
 
 typedef float vf __attribute__((vector_size(32)));
@@ -64,29 +73,58 @@ static inline int pad8(int x) { return (x + VW - 1) / VW * VW; }
 static inline vf ld(const float *p) { vf v; memcpy(&v, p, sizeof v); return v; }
 static inline void st(float *p, vf v) { memcpy(p, &v, sizeof v); }
 static inline vf splat(float a) { return (vf){a, a, a, a, a, a, a, a}; }
-static inline vf vsel(vi m, vf a, vf b) { return (vf)((m & (vi)a) | (~m & (vi)b)); }
 
-/* exp to about 2 ulp on [-87, 88] (Cephes expf: Cody-Waite reduction, degree-5 polynomial). */
-static inline vf vexp(vf x) {
-    const vf hi = splat(88.0f), lo = splat(-87.0f), magic = splat(12582912.0f);
-    x = vsel(x > hi, hi, x);
-    x = vsel(x < lo, lo, x);
-    vf t = x * splat(1.44269504088896341f) + magic;
-    vf k = t - magic;
-    vf r = x - k * splat(0.693359375f) - k * splat(-2.12194440e-4f);
-    vf p = splat(1.9875691500e-4f);
-    p = p * r + splat(1.3981999507e-3f);
-    p = p * r + splat(8.3334519073e-3f);
-    p = p * r + splat(4.1665795894e-2f);
-    p = p * r + splat(1.6666665459e-1f);
-    p = p * r + splat(5.0000001201e-1f);
-    vf y = p * r * r + r + splat(1.0f);
-    vi e = ((vi)t - (vi)magic + 127) << 23;
-    return y * (vf)e;
-}
-static inline vf vsigmoid(vf x) { return splat(1.0f) / (splat(1.0f) + vexp(-x)); }
-static inline vf vsilu(vf x) { return x / (splat(1.0f) + vexp(-x)); }
-static inline vf vtanh(vf x) { return splat(2.0f) / (splat(1.0f) + vexp(splat(-2.0f) * x)) - splat(1.0f); }
+/* The elementwise functions, one definition for each vector type V (integer lanes VI) under the
+ * suffix S, so that 8- and 16-float vectors compute every lane with the same operations (the same
+ * bits). vexp: exp to about 2 ulp on [-87, 88] (Cephes expf: Cody-Waite reduction, degree-5
+ * polynomial). A scalar operand of a vector operation is that scalar in every lane. */
+#define DEFINE_MATH(S, V, VI)                                                                                 \
+    static inline V vsel##S(VI m, V a, V b) { return (V)((m & (VI)a) | (~m & (VI)b)); }                    \
+    static inline V vexp##S(V x) {                                                                         \
+        const V hi = (V){0} + 88.0f, lo = (V){0} - 87.0f, magic = (V){0} + 12582912.0f;                    \
+        x = vsel##S(x > hi, hi, x);                                                                        \
+        x = vsel##S(x < lo, lo, x);                                                                        \
+        V t = x * 1.44269504088896341f + magic;                                                            \
+        V k = t - magic;                                                                                   \
+        V r = x - k * 0.693359375f - k * -2.12194440e-4f;                                                  \
+        V p = (V){0} + 1.9875691500e-4f;                                                                   \
+        p = p * r + 1.3981999507e-3f;                                                                      \
+        p = p * r + 8.3334519073e-3f;                                                                      \
+        p = p * r + 4.1665795894e-2f;                                                                      \
+        p = p * r + 1.6666665459e-1f;                                                                      \
+        p = p * r + 5.0000001201e-1f;                                                                      \
+        V y = p * r * r + r + 1.0f;                                                                        \
+        VI e = ((VI)t - (VI)magic + 127) << 23;                                                            \
+        return y * (V)e;                                                                                   \
+    }                                                                                                      \
+    static inline V vsigmoid##S(V x) { return 1.0f / (1.0f + vexp##S(-x)); }                               \
+    static inline V vsilu##S(V x) { return x / (1.0f + vexp##S(-x)); }                                     \
+    static inline V vtanh##S(V x) { return 2.0f / (1.0f + vexp##S(-2.0f * x)) - 1.0f; }
+
+DEFINE_MATH(, vf, vi)
+
+#ifdef __AVX512F__
+/* 16-float (512-bit) vectors where the compiler targets AVX-512: the GRU gates, LayerNorm + SiLU
+ * and the ODE update run on whole 16-float vectors (twice the lanes an instruction), then 8-float
+ * ones for what is left. On hosts without it only the 8-float path exists. */
+typedef float vf16 __attribute__((vector_size(64)));
+typedef int vi16 __attribute__((vector_size(64)));
+static inline vf16 ld16(const float *p) { vf16 v; memcpy(&v, p, sizeof v); return v; }
+static inline void st16(float *p, vf16 v) { memcpy(p, &v, sizeof v); }
+DEFINE_MATH(16, vf16, vi16)
+/* for (k...) BODY(V, LD, ST, S, W): 16 floats a time while they fit, then 8 (count: a multiple of 8). */
+#define LANES(k, start, count, BODY)                                            \
+    do {                                                                        \
+        int k = (start);                                                        \
+        for (; k + 16 <= (count); k += 16) BODY(vf16, ld16, st16, 16, 16)       \
+        for (; k < (count); k += VW) BODY(vf, ld, st, , VW)                     \
+    } while (0)
+#else
+#define LANES(k, start, count, BODY)                                            \
+    do {                                                                        \
+        for (int k = (start); k < (count); k += VW) BODY(vf, ld, st, , VW)      \
+    } while (0)
+#endif
 
 /* y[rows][ldy] (+)= x[rows][ldx][:kd] w[kd][ldw] + bias, nv (<= 3) vectors of columns from y, w, bias:
  * one definition for each vector type V of W floats (loaded and stored with LD / ST). */
@@ -119,9 +157,6 @@ DEFINE_TILE(tile, vf, VW, ld, st)
  * 1.4x faster than the 8-float tile (64 x 384 x 384: 67 against 47 GFLOP/s on an AMD EPYC with
  * AVX-512). Every output sums a * b over k in the same order, so the results are the same bits.
  * Without AVX-512 the compiler would split it into twice the 256-bit registers there are. */
-typedef float vf16 __attribute__((vector_size(64)));
-static inline vf16 ld16(const float *p) { vf16 v; memcpy(&v, p, sizeof v); return v; }
-static inline void st16(float *p, vf16 v) { memcpy(p, &v, sizeof v); }
 DEFINE_TILE(tile16, vf16, 16, ld16, st16)
 #endif
 
@@ -148,6 +183,81 @@ static void gemm(int m, int kd, int n, const float *x, int ldx, const float *w, 
     COLUMN_BLOCKS(tile, 1, VW)
 }
 
+#ifdef __AVX512BF16__
+#include <immintrin.h>
+/* x [m][:kd] (row stride ldx) -> xw [m][ceil(kd / 2)]: bf16 pairs (x[2p] low, x[2p+1] high, 0 past kd). */
+static void bf16_pairs(int m, int kd, const float *x, int ldx, unsigned *xw) {
+    const int kd2 = (kd + 1) / 2;
+    for (int i = 0; i < m; i++)
+        for (int k = 0; k < kd; k += 32) {
+            const int left = kd - k, lo_n = left < 16 ? left : 16, hi_n = left - 16 < 0 ? 0 : (left - 16 < 16 ? left - 16 : 16);
+            const __m512 lo = _mm512_maskz_loadu_ps((__mmask16)((1u << lo_n) - 1), x + i * ldx + k);
+            const __m512 hi = _mm512_maskz_loadu_ps((__mmask16)((1u << hi_n) - 1), x + i * ldx + k + 16);
+            const int words = (left < 32 ? left + 1 : 32) / 2;
+            _mm512_mask_storeu_epi32(xw + i * kd2 + k / 2, (__mmask16)((1u << words) - 1),
+                                     (__m512i)_mm512_cvtne2ps_pbh(hi, lo));
+        }
+}
+
+/* gemm's tile in bf16: y (+)= xw w16 + bias for rows (<= 4) x nv (<= 3) vectors of 16 columns. */
+static inline __attribute__((always_inline)) void tile_bf16(const int rows, const int nv, int kd2, const unsigned *xw,
+                                                            const unsigned short *w16, int n, const float *bias,
+                                                            float *y, int ldy, int accumulate) {
+    __m512 c[4][3];
+    for (int r = 0; r < rows; r++)
+        for (int v = 0; v < nv; v++) {
+            __m512 init = bias ? _mm512_loadu_ps(bias + 16 * v) : _mm512_setzero_ps();
+            c[r][v] = accumulate ? _mm512_add_ps(_mm512_loadu_ps(y + r * ldy + 16 * v), init) : init;
+        }
+    for (int p = 0; p < kd2; p++) {
+        __m512bh b[3];
+        for (int v = 0; v < nv; v++) b[v] = (__m512bh)_mm512_loadu_si512(w16 + ((size_t)p * n + 16 * v) * 2);
+        for (int r = 0; r < rows; r++) {
+            const __m512bh a = (__m512bh)_mm512_set1_epi32((int)xw[r * kd2 + p]);
+            for (int v = 0; v < nv; v++) c[r][v] = _mm512_dpbf16_ps(c[r][v], a, b[v]);
+        }
+    }
+    for (int r = 0; r < rows; r++)
+        for (int v = 0; v < nv; v++) _mm512_storeu_ps(y + r * ldy + 16 * v, c[r][v]);
+}
+
+#define BF16_BLOCKS(NV)                                                                                             \
+    for (; j + 16 * (NV) <= n; j += 16 * (NV)) {                                                                     \
+        int i = 0;                                                                                                  \
+        for (; i + 4 <= m; i += 4)                                                                                  \
+            tile_bf16(4, NV, kd2, xw + i * kd2, w16 + 2 * j, n, bias ? bias + j : 0, y + i * ldy + j, ldy, accumulate); \
+        for (; i < m; i++)                                                                                          \
+            tile_bf16(1, NV, kd2, xw + i * kd2, w16 + 2 * j, n, bias ? bias + j : 0, y + i * ldy + j, ldy, accumulate); \
+    }
+#endif
+
+/* 1 where this build multiplies in bf16 (FlowNet.bf16 takes effect), else 0. */
+int flow_rollout_bf16(void) {
+#ifdef __AVX512BF16__
+    return 1;
+#else
+    return 0;
+#endif
+}
+
+/* y (+)= x w + bias, as gemm, in bf16 where net->bf16, the host and the shape allow it (w16 given,
+ * n a multiple of 16); xw: scratch of m * ceil(kd / 2) words. */
+static void matmul(const FlowNet *net, int m, int kd, int n, const float *x, int ldx, const float *w,
+                   const unsigned short *w16, const float *bias, float *y, int ldy, int accumulate, unsigned *xw) {
+#ifdef __AVX512BF16__
+    if (net->bf16 && w16 && n % 16 == 0) {
+        const int kd2 = (kd + 1) / 2;
+        bf16_pairs(m, kd, x, ldx, xw);
+        int j = 0;
+        BF16_BLOCKS(3)
+        BF16_BLOCKS(1)
+        return;
+    }
+#endif
+    (void)w16; (void)xw;
+    gemm(m, kd, n, x, ldx, w, bias, y, ldy, accumulate);
+}
+
 static inline float hsum(vf v) {
     float s = 0.0f;
     for (int l = 0; l < VW; l++) s += v[l];
@@ -171,31 +281,35 @@ static void norm_silu(int m, int width, const float *x, const float *g, const fl
         }
         const float var = (hsum(dev) - (stride - width) * mean * mean) / width;
         const float inv = 1.0f / __builtin_sqrtf(var + (float)eps);
-        for (int k = 0; k < stride; k += VW) st(o + k, vsilu((ld(xr + k) - splat(mean)) * splat(inv) * ld(g + k) + ld(b + k)));
+#define NORM_SILU(V, LD, ST, S, W) ST(o + k, vsilu##S((LD(xr + k) - mean) * inv * LD(g + k) + LD(b + k)));
+        LANES(k, 0, stride, NORM_SILU);
     }
 }
 
 static void silu_inplace(int count, float *x) {
-    for (int k = 0; k < count; k += VW) st(x + k, vsilu(ld(x + k)));
+#define SILU(V, LD, ST, S, W) ST(x + k, vsilu##S(LD(x + k)));
+    LANES(k, 0, count, SILU);
 }
 
 /* One GRU step for m rows: h [m][gp] <- GRU(gi, h); gi = W_ih x + b_ih [m][3gp]; h_zero: h is 0. */
-static void gru_step(const FlowNet *net, int m, const float *gi, float *h, float *gh_buf, int h_zero) {
+static void gru_step(const FlowNet *net, int m, const float *gi, float *h, float *gh_buf, int h_zero, unsigned *xw) {
     const int gp = pad8(net->gh), g3 = 3 * gp;
     if (h_zero)
         for (int i = 0; i < m; i++) memcpy(gh_buf + i * g3, net->gru_bhh, g3 * sizeof(float));
     else
-        gemm(m, net->gh, g3, h, gp, net->gru_whh, net->gru_bhh, gh_buf, g3, 0);
+        matmul(net, m, net->gh, g3, h, gp, net->gru_whh, net->gru_whh16, net->gru_bhh, gh_buf, g3, 0, xw);
     for (int i = 0; i < m; i++) {
         const float *a = gi + i * g3, *b = gh_buf + i * g3;
         float *hr = h + i * gp;
-        for (int k = 0; k < gp; k += VW) {
-            vf r = vsigmoid(ld(a + k) + ld(b + k));
-            vf z = vsigmoid(ld(a + gp + k) + ld(b + gp + k));
-            vf nn = vtanh(ld(a + 2 * gp + k) + r * ld(b + 2 * gp + k));
-            vf hp = h_zero ? splat(0.0f) : ld(hr + k);
-            st(hr + k, (splat(1.0f) - z) * nn + z * hp);
-        }
+#define GRU_GATES(V, LD, ST, S, W)                                        \
+    {                                                                     \
+        V r = vsigmoid##S(LD(a + k) + LD(b + k));                         \
+        V z = vsigmoid##S(LD(a + gp + k) + LD(b + gp + k));               \
+        V nn = vtanh##S(LD(a + 2 * gp + k) + r * LD(b + 2 * gp + k));     \
+        V hp = h_zero ? (V){0} : LD(hr + k);                              \
+        ST(hr + k, (1.0f - z) * nn + z * hp);                             \
+    }
+        LANES(k, 0, gp, GRU_GATES);
     }
 }
 
@@ -222,14 +336,14 @@ static void project_inputs(const FlowNet *net, int m, const float *q, int ldq, c
 
 /* v [m][np] = the velocity field at z [m][np], time features t [hp], condition features cf [m][hp]. */
 static void velocity(const FlowNet *net, int m, const float *z, int ldz, const float *t, const float *cf, float *x,
-                     float *tmp, float *v) {
+                     float *tmp, float *v, unsigned *xw) {
     const int hp = pad8(net->hh), np = pad8(net->n);
     gemm(m, net->n, hp, z, ldz, net->z_in_w, net->z_in_b, x, hp, 0);
     for (int i = 0; i < m; i++)
         for (int k = 0; k < hp; k += VW) st(x + i * hp + k, ld(x + i * hp + k) + ld(t + k) + ld(cf + i * hp + k));
     for (int b = 0; b < net->blocks; b++) {
         norm_silu(m, net->hh, x, net->blk_ln_w[b], net->blk_ln_b[b], net->ln_eps, tmp);
-        gemm(m, net->hh, hp, tmp, hp, net->blk_w[b], net->blk_b[b], x, hp, 1);
+        matmul(net, m, net->hh, hp, tmp, hp, net->blk_w[b], net->blk_w16[b], net->blk_b[b], x, hp, 1, xw);
     }
     norm_silu(m, net->hh, x, net->out_ln_w, net->out_ln_b, net->ln_eps, tmp);
     gemm(m, net->hh, np, tmp, hp, net->out_w, net->out_b, v, np, 0);
@@ -262,8 +376,8 @@ int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const 
         (size_t)rows * n, (size_t)rows * n, (size_t)rows * n, (size_t)rows * 2,  /* q_t, q_prev, q_phys, u_now */
         (size_t)rows * widest, (size_t)rows * widest,  /* MLP ping-pong */
         (size_t)rows * hp, (size_t)rows * hp, (size_t)rows * hp, (size_t)rows * np, (size_t)rows * np,
-        (size_t)rows * np, (size_t)g3};
-    enum { GI0, GIT, HST, GHB, XB, QT, QP, QPH, UN, MA, MB, CF, XH, TMP, Z, V, ZH, C0, NBUF };
+        (size_t)rows * np, (size_t)g3, (size_t)rows * widest};
+    enum { GI0, GIT, HST, GHB, XB, QT, QP, QPH, UN, MA, MB, CF, XH, TMP, Z, V, ZH, C0, XW, NBUF };
     float *buf[NBUF];
     size_t total = 0;
     for (int i = 0; i < NBUF; i++) total += (sizes[i] + 15) / 16 * 16;
@@ -283,7 +397,7 @@ int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const 
         float *giT = buf[GIT] + (size_t)(net->stream ? 0 : p) * ring * g3;
         project_inputs(net, distinct, q_hist + p * n, L * n, u_hist + p * 2, L * 2, p ? q_hist + (p - 1) * n : 0, L * n,
                        buf[XB], buf[C0], gi0, giT);
-        if (net->stream) gru_step(net, distinct, p ? giT : gi0, buf[HST], buf[GHB], p == 0);
+        if (net->stream) gru_step(net, distinct, p ? giT : gi0, buf[HST], buf[GHB], p == 0, (unsigned *)buf[XW]);
         replicate(gi0, ring, distinct, g3);
         if (p) replicate(giT, ring, distinct, g3);
     }
@@ -306,7 +420,7 @@ int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const 
         if (!net->stream) {
             for (int p = 0; p < L; p++) {
                 int slot = (head + p) % L;
-                gru_step(net, m, (p ? buf[GIT] : buf[GI0]) + (size_t)slot * ring * g3, hist, buf[GHB], p == 0);
+                gru_step(net, m, (p ? buf[GIT] : buf[GI0]) + (size_t)slot * ring * g3, hist, buf[GHB], p == 0, (unsigned *)buf[XW]);
             }
         }
         lap(net, P_HISTORY, &mark);
@@ -326,25 +440,28 @@ int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const 
         int width = c0;
         for (int l = 0; l < net->cond_linears; l++) {
             const int next = net->cond_width[l + 1];
-            gemm(m, width, pad8(next), a, pad8(width), net->cond_w[l], net->cond_b[l], b, pad8(next), 0);
+            matmul(net, m, width, pad8(next), a, pad8(width), net->cond_w[l], net->cond_w16[l], net->cond_b[l], b,
+                   pad8(next), 0, (unsigned *)buf[XW]);
             silu_inplace(m * pad8(next), b);
             float *swap = a; a = b; b = swap;
             width = next;
         }
-        gemm(m, width, hp, a, pad8(width), net->c_in, net->c_in_b, buf[CF], hp, 0);
+        matmul(net, m, width, hp, a, pad8(width), net->c_in, net->c_in16, net->c_in_b, buf[CF], hp, 0, (unsigned *)buf[XW]);
         replicate(buf[CF], rows, m, hp);
         lap(net, P_CONDITION, &mark);
         /* ODE from the source draw. */
         float *z = buf[Z];
         for (int i = 0; i < rows; i++) memcpy(z + i * np, noise + ((size_t)j * rows + i) * n, n * sizeof(float));
         for (int s = 0; s < net->steps; s++) {
-            velocity(net, rows, z, np, net->times + (size_t)s * hp, buf[CF], buf[XH], buf[TMP], buf[V]);
+            velocity(net, rows, z, np, net->times + (size_t)s * hp, buf[CF], buf[XH], buf[TMP], buf[V], (unsigned *)buf[XW]);
             if (net->midpoint) {
-                for (int i = 0; i < rows * np; i += VW) st(buf[ZH] + i, ld(z + i) + splat(0.5f * h) * ld(buf[V] + i));
+#define HALF_STEP(V_, LD, ST, S, W) ST(buf[ZH] + i, LD(z + i) + (0.5f * h) * LD(buf[V] + i));
+                LANES(i, 0, rows * np, HALF_STEP);
                 velocity(net, rows, buf[ZH], np, net->times + (size_t)(net->steps + s) * hp, buf[CF], buf[XH], buf[TMP],
-                         buf[V]);
+                         buf[V], (unsigned *)buf[XW]);
             }
-            for (int i = 0; i < rows * np; i += VW) st(z + i, ld(z + i) + splat(h) * ld(buf[V] + i));
+#define EULER_STEP(V_, LD, ST, S, W) ST(z + i, LD(z + i) + h * LD(buf[V] + i));
+            LANES(i, 0, rows * np, EULER_STEP);
         }
         lap(net, P_ODE, &mark);
         /* q_{t+1} = Pi(q_t + mu_d + sigma_d z); the window moves on. */
@@ -361,7 +478,7 @@ int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const 
             float *gi0 = buf[GI0] + (size_t)(net->stream ? 0 : head) * ring * g3;
             float *giT = buf[GIT] + (size_t)(net->stream ? 0 : head) * ring * g3;
             project_inputs(net, rows, q_next, n, buf[UN], 2, buf[QT], n, buf[XB], buf[C0], gi0, giT);
-            if (net->stream) gru_step(net, rows, giT, buf[HST], buf[GHB], 0);
+            if (net->stream) gru_step(net, rows, giT, buf[HST], buf[GHB], 0, (unsigned *)buf[XW]);
             lap(net, P_HISTORY, &mark);
             head = (head + 1) % L;
             float *swap = buf[QP]; buf[QP] = buf[QT]; buf[QT] = swap;

@@ -1,9 +1,11 @@
-"""spirob-ensemble --out <ensemble.pt> <member.pt> <member.pt> [...]
+"""spirob-ensemble --out <ensemble.pt> [--bf16] <member.pt> <member.pt> [...]
 
 Bundles checkpoints of one config and one dataset, trained with different ``--seed``s, into one
 checkpoint that samples as an equal-weight mixture (forecaster.EnsembleForecaster: the K samples
-split evenly over the members). Exit codes: 0 written, 2 members that do not form an ensemble
-(another config or dataset, a missing or unreadable file), with a message saying which.
+split evenly over the members). ``--bf16``: the bundle samples with sampling.bf16 (the compiled
+rollout's hidden-layer matmuls in bf16; config.SamplingConfig), the members' weights unchanged.
+Exit codes: 0 written, 2 members that do not form an ensemble (another config or dataset, a
+missing or unreadable file), with a message saying which.
 """
 from __future__ import annotations
 
@@ -18,13 +20,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="spirob-ensemble", description=__doc__.splitlines()[0])
     parser.add_argument("members", nargs="+", type=Path, help="member checkpoints (at least 2)")
     parser.add_argument("--out", required=True, type=Path, help="ensemble checkpoint to write")
+    parser.add_argument("--bf16", action="store_true",
+                        help="sample with sampling.bf16: the compiled rollout's hidden-layer matmuls in bf16")
     args = parser.parse_args(argv)
     try:
-        save_ensemble(args.out, args.members)
+        save_ensemble(args.out, args.members, {"bf16": True} if args.bf16 else None)
     except CheckpointError as err:
         print(f"spirob-ensemble: error: {err}", file=sys.stderr)
         return 2
-    print(f"spirob-ensemble: {len(args.members)} members -> {args.out}")
+    print(f"spirob-ensemble: {len(args.members)} members -> {args.out}" + (" (bf16 sampling)" if args.bf16 else ""))
     return 0
 
 

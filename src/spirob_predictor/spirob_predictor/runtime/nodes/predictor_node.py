@@ -31,7 +31,7 @@ command_out_of_range (outside 0 to the description's tension_max_n, 40 N),
 command_out_of_order; tendon_command_plan: bad_plan, plan_out_of_range, plan_out_of_order.
 
 Parameters (PredictorNodeConfig; `ros2 param describe` lists them): period, K, steps, solver,
-marker_times_s, marker_paths and frame_id change live (at the next sampling cycle); the others
+precision, marker_times_s, marker_paths and frame_id change live (at the next sampling cycle); the others
 are read at configure or once. A refused value is reported with its reason.
 Diagnostics on /diagnostics: lifecycle state, latency (receipt of the newest joint state ->
 ensemble published), publish rate, rejected inputs by reason, history state, resets,
@@ -76,6 +76,7 @@ from ...config import SOLVERS
 from ..online import MarkerSpec, OnlineConfig, OnlinePredictor, PredictionError, marker_specs, rejection_reason
 
 SHIPPED_CHECKPOINT = "flow_online_friction_variation.pt"
+PRECISIONS = ("", "fp32", "bf16")  # the precision parameter: "" = the checkpoint's sampling.bf16
 
 
 def shipped_checkpoints() -> dict[str, str]:
@@ -159,6 +160,9 @@ class PredictorNodeConfig:
                                   range=(0.0, 0.5), when=CONFIGURE)
     steps: int = param(0, "ODE steps per transition; 0 = the checkpoint's sampling config", range=(0, 1000), when=LIVE)
     solver: str = param("", "ODE solver; '' = the checkpoint's", choices=("", *SOLVERS), when=LIVE)
+    precision: str = param("", "matmuls between the compiled rollout's hidden layers: 'bf16' (about 1.4x faster where "
+                           "the CPU has AVX512-BF16, float32 elsewhere), 'fp32'; '' = the checkpoint's sampling.bf16 "
+                           "(diagnostics sampling_precision: what runs)", choices=PRECISIONS, when=LIVE)
     period: float = param(0.25, "a new ensemble every this many seconds (steady clock); where sampling takes "
                           "longer, one as soon as the last is out (diagnostics say so)", range=(0.01, 3600.0), when=LIVE)
     seed: int = param(0, "seed of the sampling noise (same inputs and seed -> same ensembles); reset at configure",
@@ -227,9 +231,10 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
     def on_parameters(self, new: PredictorNodeConfig, changed: set[str]) -> None:
         """A LIVE change (validated by NodeParameters): checked against the checkpoint, then
         handed to the sampling thread, which takes it at its next cycle."""
-        if self.core is not None and not self.core.sampling and {"steps", "solver"} & changed \
-                and (new.steps or new.solver):
-            raise ValueError(f"{self.checkpoint} is the deterministic physics model: steps and solver do not apply")
+        if self.core is not None and not self.core.sampling and {"steps", "solver", "precision"} & changed \
+                and (new.steps or new.solver or new.precision):
+            raise ValueError(f"{self.checkpoint} is the deterministic physics model: steps, solver and precision "
+                             "do not apply")
         with self.lock:
             self.pending = new
         self.wake.set()
@@ -247,6 +252,7 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
             if self.core.sampling:
                 self.core.sampling = {"steps": new.steps or self.forecaster.steps,
                                       "solver": new.solver or self.forecaster.solver}
+                self.forecaster.bf16 = self.checkpoint_bf16 if not new.precision else new.precision == "bf16"
 
     # ------------------------------------------------------------------ lifecycle
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -264,6 +270,9 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
             self.get_logger().error(f"configure failed: {err}")
             return TransitionCallbackReturn.FAILURE
         self.forecaster, self.core, self.checkpoint, self.configure_error = forecaster, core, path, ""
+        self.checkpoint_bf16 = getattr(forecaster, "bf16", False)
+        if core.sampling and cfg.precision:
+            forecaster.bf16 = cfg.precision == "bf16"
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.reset_statistics()
         self.ensemble_pub = self.create_lifecycle_publisher(Float32MultiArray, topics.PREDICTION_ENSEMBLE,
@@ -429,6 +438,8 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
                   "prediction_errors": self.prediction_errors, "overruns": self.overruns,
                   "K": core.config.n_samples, "H": core.horizon_steps, "checkpoint": self.checkpoint,
                   "period_s": f"{self.config.period:g}", **{f"sampling_{k}": v for k, v in core.sampling.items()}}
+        if core.sampling:
+            values["sampling_precision"] = self.forecaster.precision
         for name, series in (("latency", self.latencies_s), ("compute", self.compute_s)):
             if series:
                 values[f"{name}_ms_last"] = f"{series[-1] * 1e3:.1f}"
