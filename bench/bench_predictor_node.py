@@ -3,7 +3,7 @@
 (or --steps / --solver), on this machine.
 
     .venv/bin/python bench/bench_predictor_node.py [--checkpoint C] [--seconds 20] [--steps N] [--solver S]
-        [--period S] [--threads N]
+        [--period S] [--threads N] [--precision bf16|fp32]
 
 Starts predictor_node (a subprocess, its own ROS domain on loopback) and feeds it a recorded
 simulated execution (bags/samples, looped) at 60 Hz of joint states and commands in real time.
@@ -59,6 +59,8 @@ def main() -> int:
     parser.add_argument("--steps", type=int, default=0, help="0 = the checkpoint's")
     parser.add_argument("--threads", type=int, default=0, help="sampling threads; 0 = the node's default")
     parser.add_argument("--solver", default="", help="'' = the checkpoint's")
+    parser.add_argument("--precision", default="", choices=("", "fp32", "bf16"),
+                        help="the compiled rollout's hidden-layer matmuls; '' = the checkpoint's")
     args = parser.parse_args()
     if not Path(args.checkpoint).is_file():
         parser.error(f"checkpoint not found: {args.checkpoint}")
@@ -66,7 +68,7 @@ def main() -> int:
     data = read_bag_arrays(BAG)
     names = data.names
     params = {"checkpoint": args.checkpoint, "K": args.K, "horizon_s": args.horizon,
-              "steps": args.steps, "solver": args.solver, "diagnostics_period_s": 1.0}
+              "steps": args.steps, "solver": args.solver, "precision": args.precision, "diagnostics_period_s": 1.0}
     params.update({name: value for name, value in (("period", args.period), ("threads", args.threads)) if value > 0})
     sent_at: dict[int, float] = {}  # stamp (ns) -> wall time the joint state was published
     arrivals: list[tuple[float, float]] = []  # (stamp s, wall time the ensemble arrived)
@@ -103,8 +105,8 @@ def main() -> int:
     rate = (len(arrivals) - 1) / (arrivals[-1][1] - arrivals[0][1]) if len(arrivals) > 1 else float("nan")
     rows = [("checkpoint", Path(args.checkpoint).name),
             ("K x H", f"{args.K} x {status.get('H')} ({args.horizon:g} s at {1 / dt:.0f} Hz)"),
-            ("solver, steps, threads", f"{status.get('sampling_solver', '-')}, {status.get('sampling_steps', '-')}, "
-                                       f"{args.threads or 'default'}"),
+            ("solver, steps, precision, threads", f"{status.get('sampling_solver', '-')}, "
+             f"{status.get('sampling_steps', '-')}, {status.get('sampling_precision', '-')}, {args.threads or 'default'}"),
             ("ensembles received", f"{len(arrivals)} in {args.seconds:g} s (period {status.get('period_s')} s)"),
             ("node: latency p50 / max (ms)", f"{status.get('latency_ms_p50')} / {status.get('latency_ms_max')}"),
             ("node: compute p50 (ms)", status.get("compute_ms_p50")),
