@@ -32,7 +32,7 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float32MultiArray  # noqa: E402
 
-from ros_helpers import NodeProcess, TestNode  # noqa: E402
+from ros_helpers import NodeProcess, TestNode, status_values  # noqa: E402
 from spirob_msgs_py.bags import read_bag_arrays  # noqa: E402
 from spirob_msgs_py.codecs import encode_joint_state, encode_tendon_command, ensemble_stamp_s  # noqa: E402
 from spirob_msgs_py.qos import command_qos, ensemble_qos, sensor_qos  # noqa: E402
@@ -99,7 +99,7 @@ def main() -> int:
         for msg in diagnostics:
             for s in msg.status:
                 if "predictor_node" in s.name:
-                    status = {kv.key: kv.value for kv in s.values}
+                    status = status_values(s)
         node.stop()
     e2e = [wall - sent_at[round(stamp * 1e9)] for stamp, wall in arrivals if round(stamp * 1e9) in sent_at]
     rate = (len(arrivals) - 1) / (arrivals[-1][1] - arrivals[0][1]) if len(arrivals) > 1 else float("nan")

@@ -70,7 +70,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
-from ros_helpers import NodeProcess, TestNode  # noqa: E402
+from ros_helpers import NodeProcess, TestNode, status_values  # noqa: E402
 from spirob_msgs_py import codecs, topics  # noqa: E402
 from spirob_msgs_py.qos import command_qos, ensemble_qos, sensor_qos  # noqa: E402
 
@@ -133,7 +133,7 @@ class Observer:
             return
         for status in msg.status:
             node = status.name.split(":")[0].strip().lstrip("/").split("/")[-1]
-            self.diagnostics[node] = {kv.key: kv.value for kv in status.values}
+            self.diagnostics[node] = status_values(status)
             self.messages[node] = status.message
 
     def subscribe_ensemble(self, timeout_s: float = 60.0, process: NodeProcess | None = None) -> str:

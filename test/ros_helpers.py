@@ -125,9 +125,14 @@ def run_node(executable: str, params: dict[str, Any] | None = None, timeout_s: f
         return code, node.output()
 
 
+def status_values(status) -> dict[str, str]:
+    """A DiagnosticStatus's key-value pairs as a dict."""
+    return {kv.key: kv.value for kv in status.values}
+
+
 def diagnostic_values(messages: list, node: str) -> list[dict[str, str]]:
     """The key-value pairs of each status named after `node` in collected DiagnosticArrays, oldest first."""
-    return [{kv.key: kv.value for kv in s.values} for m in messages for s in m.status if s.name.startswith(node)]
+    return [status_values(s) for m in messages for s in m.status if s.name.startswith(node)]
 
 
 class TestNode:

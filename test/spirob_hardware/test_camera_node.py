@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
-from ros_helpers import NodeProcess, TestNode, run_node
+from ros_helpers import NodeProcess, TestNode, run_node, status_values
 from sensor_msgs.msg import Image, JointState, PointCloud2
 
 from spirob_description import default_robot, forward_kinematics
@@ -41,7 +41,7 @@ def link_rms_mm(q, q_true):
 
 
 def diagnostic_values(arrays):
-    return [({kv.key: kv.value for kv in s.values}, s) for a in arrays for s in a.status]
+    return [(status_values(s), s) for a in arrays for s in a.status]
 
 
 def shipped_parameters(**overrides):

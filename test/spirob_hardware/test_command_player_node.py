@@ -2,7 +2,7 @@
 the plans agree with the commands that follow, bad parameters exit with code 2."""
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from ros_helpers import NodeProcess, TestNode, run_node
+from ros_helpers import NodeProcess, TestNode, run_node, status_values
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -16,7 +16,7 @@ RATE_HZ, HORIZON_S = 50.0, 2.0
 def start_stamp(diagnostics):
     for array in diagnostics:
         for status in array.status:
-            values = {kv.key: kv.value for kv in status.values}
+            values = status_values(status)
             if "start_stamp_s" in values:
                 return float(values["start_stamp_s"]) + float(values["start_delay_s"])
     return None

@@ -14,7 +14,7 @@ from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from ros_helpers import NodeProcess, TestNode
+from ros_helpers import NodeProcess, TestNode, status_values
 from sensor_msgs.msg import JointState
 
 from spirob_hardware.j60.emulator import J60Emulator
@@ -35,7 +35,7 @@ def diag_values(msgs, name):
     for msg in reversed(msgs):
         for status in msg.status:
             if status.name.endswith(name):
-                return status, {kv.key: kv.value for kv in status.values}
+                return status, status_values(status)
     return None, {}
 
 

@@ -2,7 +2,7 @@
 while surviving a malformed one."""
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from ros_helpers import NodeProcess, TestNode
+from ros_helpers import NodeProcess, TestNode, status_values
 from std_msgs.msg import Float32MultiArray
 
 from spirob_msgs_py.codecs import Ensemble, encode_ensemble
@@ -47,7 +47,7 @@ def test_monitor_node_reports_regions_and_survives_a_malformed_ensemble():
             for array in reversed(diagnostics):
                 for status in array.status:
                     if status.name.startswith("ensemble_monitor"):
-                        return {kv.key: kv.value for kv in status.values}
+                        return status_values(status)
             return {}
 
         with NodeProcess("ensemble_monitor", {"report_times_s": [1.0, 5.0]}) as node:

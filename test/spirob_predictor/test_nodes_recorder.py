@@ -3,7 +3,7 @@ closes a bag that reads like a simulated execution; a bad output folder exits wi
 import numpy as np
 from rclpy.duration import Duration
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from ros_helpers import NodeProcess, TestNode, run_node
+from ros_helpers import NodeProcess, TestNode, run_node, status_values
 from rosbags.rosbag2 import Reader
 from sensor_msgs.msg import JointState
 
@@ -99,7 +99,7 @@ def test_recorder_diagnostics_count_messages_and_flag_unmatched_publishers(tmp_p
             for array in reversed(diagnostics):
                 for status in array.status:
                     if status.name.startswith("recorder_node"):
-                        return status.level, {kv.key: kv.value for kv in status.values}
+                        return status.level, status_values(status)
             return None, {}
 
         params = {"output": str(tmp_path / "bag"), "topics": ["tendon_state"], "diagnostics_period_s": 0.2}

@@ -15,7 +15,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from conftest import synthetic_execution
-from ros_helpers import NodeProcess, TestNode, run_node
+from ros_helpers import NodeProcess, TestNode, run_node, status_values
 from spirob_description import forward_kinematics, joint_names
 from spirob_msgs_py.codecs import decode_ensemble, encode_command_plan, encode_joint_state, encode_tendon_command
 from spirob_msgs_py.qos import command_qos, ensemble_qos, sensor_qos
@@ -86,7 +86,7 @@ class Harness:
             for status in msg.status:
                 if status.name.startswith("predictor_node"):
                     return {"message": status.message, "level": status.level,
-                            **{kv.key: kv.value for kv in status.values}}
+                            **status_values(status)}
         return {}
 
 

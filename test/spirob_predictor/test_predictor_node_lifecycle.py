@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from ros_helpers import NodeProcess, TestNode
+from ros_helpers import NodeProcess, TestNode, status_values
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray
 
@@ -55,7 +55,7 @@ class Feed:
 
     def values(self) -> dict:
         s = self.status()
-        return {} if s is None else {kv.key: kv.value for kv in s.values}
+        return {} if s is None else status_values(s)
 
 
 def test_lifecycle_transitions_through_change_state(tmp_path):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from ros_helpers import NodeProcess, TestNode, run_node
+from ros_helpers import NodeProcess, TestNode, run_node, status_values
 
 from spirob_predictor.checkpoint import CheckpointError, read_checkpoint
 from spirob_predictor.models.compiled_flow import bf16_supported
@@ -70,7 +70,7 @@ def test_a_shipped_name_configures_that_checkpoint_and_an_unknown_one_fails_nami
 
         def loaded() -> dict:
             s = predictor_status(diagnostics)
-            values = {} if s is None else {kv.key: kv.value for kv in s.values}
+            values = {} if s is None else status_values(s)
             return values if values.get("checkpoint") == path else {}
 
         test.spin_until(lambda: bool(loaded()), 10.0, "the shipped actuation_disturbance checkpoint in diagnostics",

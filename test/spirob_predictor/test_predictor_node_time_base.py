@@ -13,7 +13,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray
 
 from conftest import synthetic_execution
-from ros_helpers import NodeProcess, TestNode
+from ros_helpers import NodeProcess, TestNode, status_values
 from spirob_description import joint_names
 from spirob_msgs_py.codecs import encode_joint_state, encode_tendon_command, ensemble_stamp_s
 from spirob_msgs_py.qos import command_qos, ensemble_qos, sensor_qos
@@ -36,7 +36,7 @@ def test_a_publisher_clock_offset_is_measured_applied_and_logged_and_bad_tension
             for msg in reversed(diagnostics):
                 for s in msg.status:
                     if s.name.startswith("predictor_node"):
-                        return {"message": s.message, **{kv.key: kv.value for kv in s.values}}
+                        return {"message": s.message, **status_values(s)}
             return {}
 
         test.spin_until(lambda: joint_pub.get_subscription_count() and command_pub.get_subscription_count(),

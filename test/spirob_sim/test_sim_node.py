@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from ros_helpers import NodeProcess, TestNode, run_node
+from ros_helpers import NodeProcess, TestNode, run_node, status_values
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, JointState, PointCloud2
 
@@ -26,7 +26,7 @@ OK, WARN = DiagnosticStatus.OK[0], DiagnosticStatus.WARN[0]  # levels are bytes 
 
 def statuses(diagnostics):
     """(level, message, values) of every sim_node status received."""
-    return [(s.level[0], s.message, {kv.key: kv.value for kv in s.values})
+    return [(s.level[0], s.message, status_values(s))
             for array in diagnostics for s in array.status]
 
 

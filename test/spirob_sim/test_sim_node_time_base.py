@@ -11,7 +11,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 
-from ros_helpers import NodeProcess, TestNode
+from ros_helpers import NodeProcess, TestNode, status_values
 from spirob_msgs_py.codecs import stamp_to_seconds
 from spirob_msgs_py.qos import sensor_qos
 
@@ -37,7 +37,7 @@ def test_stamps_keep_following_the_wall_clock_after_a_stall():
             for msg in reversed(diagnostics):
                 for s in msg.status:
                     if s.name.startswith("sim_node"):
-                        return {"message": s.message, **{kv.key: kv.value for kv in s.values}}
+                        return {"message": s.message, **status_values(s)}
             return {}
 
         messages = [s.message for msg in diagnostics for s in msg.status if s.name.startswith("sim_node")]
