@@ -28,6 +28,7 @@ from spirob_predictor.training.cli import main as train_main
 
 ROOT = Path(__file__).resolve().parents[1]
 CAMERA_DT = 0.05
+SIM_RATE_HZ = 60.0  # friction_variation's sample rate: the sim's steps
 RECORD_S = 3.0  # commanded robot time per recorded execution
 
 
@@ -88,7 +89,18 @@ def test_reconstructed_joint_states_feed_the_predictor(checkpoint_20hz):
             assert sim.running() and player.running() and predictor.running()
     camera_stamps = np.array([stamp_to_seconds(m.header.stamp) for m in reconstructed])
     assert len(camera_stamps) >= 6
-    np.testing.assert_allclose(np.median(np.diff(camera_stamps)), CAMERA_DT, rtol=0.02)  # 20 Hz reconstructions
+    # 20 Hz reconstructions: a frame every 3 sim steps of 1/60 s. A sim behind real time drops
+    # steps and its stamps skip them (sim_node's steps_dropped), so frames then land whole steps
+    # further apart; the spacing is checked against what the sim says it did.
+    sim = [s for s in diagnostic_values(diagnostics, "sim_node") if "steps_dropped" in s]
+    dropped = int(sim[-1]["steps_dropped"]) if sim else 0
+    spacing_steps = np.diff(camera_stamps) * SIM_RATE_HZ
+    if dropped == 0:
+        np.testing.assert_allclose(np.median(np.diff(camera_stamps)), CAMERA_DT, rtol=0.02)
+    else:
+        np.testing.assert_allclose(spacing_steps, np.round(spacing_steps), atol=0.05,
+                                   err_msg=f"the sim dropped {dropped} steps: frames must still be whole steps apart")
+        assert spacing_steps.min() > CAMERA_DT * SIM_RATE_HZ - 0.05, (dropped, spacing_steps)
     for e in map(decode_ensemble, ensembles):
         assert np.abs(camera_stamps - e.stamp_s).min() < 1e-6, "ensemble not stamped with a reconstructed state"
         assert e.positions.shape == (4, 20, 23, 2) and np.isfinite(e.positions).all()
