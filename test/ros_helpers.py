@@ -206,14 +206,26 @@ class TestNode:
         return received
 
     def call(self, srv_type: type, service: str, request: Any, timeout_s: float = 10.0,
-             process: NodeProcess | None = None) -> Any:
-        """Call a service (as the ros2 CLI does) and return its response."""
+             process: NodeProcess | None = None, resend_s: float | None = None) -> Any:
+        """Call a service (as the ros2 CLI does) and return its response. ``resend_s``, for
+        queries only (asking twice changes nothing): send the request again when no response has
+        come in that long. A new client's first response can be lost in DDS when the server has not
+        yet matched the client's response reader (the server logs "failed to send response
+        (timeout)"; seen on a loaded host, 2026-12-20): a node's fault it is not."""
         client = self.node.create_client(srv_type, service)
         try:
             self.spin_until(client.service_is_ready, timeout_s, f"service {service}", process)
-            future = client.call_async(request)
-            self.spin_until(future.done, timeout_s, f"a response from {service}", process)
-            return future.result()
+            end = time.monotonic() + timeout_s
+            while True:
+                future = client.call_async(request)
+                wait = end - time.monotonic() if resend_s is None else min(resend_s, end - time.monotonic())
+                try:
+                    self.spin_until(future.done, max(wait, 0.0), f"a response from {service}", process)
+                    return future.result()
+                except AssertionError:
+                    if resend_s is None or time.monotonic() >= end:
+                        raise
+                    client.remove_pending_request(future)
         finally:
             self.node.destroy_client(client)
 
@@ -235,7 +247,7 @@ class TestNode:
         from rclpy.parameter import parameter_value_to_python
 
         response = self.call(GetParameters, f"{node}/get_parameters", GetParameters.Request(names=[name]),
-                             process=process)
+                             process=process, resend_s=3.0)
         return parameter_value_to_python(response.values[0])
 
     def describe_parameters(self, node: str, names: list[str], process: NodeProcess | None = None) -> list:
@@ -243,7 +255,7 @@ class TestNode:
         from rcl_interfaces.srv import DescribeParameters
 
         return self.call(DescribeParameters, f"{node}/describe_parameters", DescribeParameters.Request(names=names),
-                         process=process).descriptors
+                         process=process, resend_s=3.0).descriptors
 
     def lifecycle(self, node: str, transition: str, process: NodeProcess | None = None) -> bool:
         """`ros2 lifecycle set <node> <transition>` through ChangeState; True if it succeeded."""
@@ -260,7 +272,8 @@ class TestNode:
         """`ros2 lifecycle get <node>`: the state's label."""
         from lifecycle_msgs.srv import GetState
 
-        return self.call(GetState, f"{node}/get_state", GetState.Request(), process=process).current_state.label
+        return self.call(GetState, f"{node}/get_state", GetState.Request(), process=process,
+                         resend_s=3.0).current_state.label
 
     def close(self) -> None:
         import rclpy
