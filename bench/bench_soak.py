@@ -333,6 +333,10 @@ def scenario_b(obs: Observer) -> str:
         # the reset its ensembles already show, so wait (10 s at most) for one that reports it.
         obs.spin_until(lambda: obs.diagnostics.get("predictor_node", {}).get("resets", "0") != resets_before, 10.0,
                        "the predictor's diagnostics to report the reset")
+        # Its state-change lines are throttled (StateLog): "predicting" after the reset can come
+        # a diagnostics period after the ensembles above, so wait for it too (10 s at most).
+        obs.spin_until(lambda: predicting_after_reset(nodes["predictor_node"].output(), killed), 10.0,
+                       "the predictor's log line that it predicts again after the reset")
         d = obs.diagnostics.get("predictor_node", {})
         out = nodes["predictor_node"].output()
     finally:
@@ -354,6 +358,13 @@ def scenario_b(obs: Observer) -> str:
             ("predictor rejected", str({k: v for k, v in d.items() if k.startswith("rejected_")})),
             ("resumed", str(resumed)), ("exit codes (SIGINT)", str(codes))]
     return table("b: sim_node killed and restarted", rows)
+
+
+def predicting_after_reset(output: str, since: float) -> bool:
+    """Whether the node's log since `since` has a history reset and then a "state: predicting" line."""
+    lines = [line for line in output.splitlines() if log_time(line) > since]
+    text = "\n".join(lines)
+    return "history reset" in text and "state: predicting" in text.rsplit("history reset", 1)[1]
 
 
 def log_time(line: str) -> float:

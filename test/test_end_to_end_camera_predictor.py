@@ -91,18 +91,25 @@ def test_reconstructed_joint_states_feed_the_predictor(checkpoint_20hz):
     assert len(camera_stamps) >= 6
     # 20 Hz reconstructions: a frame every 3 sim steps of 1/60 s. A sim behind real time drops
     # steps and its stamps skip them (sim_node's steps_dropped), so frames then land whole steps
-    # further apart; the spacing is checked against what the sim says it did.
+    # further apart; the spacing is checked against what the sim says it did. (Its stamps also
+    # jump once by its start-up wait, StepPacer.startup_s, after its first frame: not whole steps.)
     sim = [s for s in diagnostic_values(diagnostics, "sim_node") if "steps_dropped" in s]
     dropped = int(sim[-1]["steps_dropped"]) if sim else 0
     spacing_steps = np.diff(camera_stamps) * SIM_RATE_HZ
     if dropped == 0:
         np.testing.assert_allclose(np.median(np.diff(camera_stamps)), CAMERA_DT, rtol=0.02)
     else:
-        np.testing.assert_allclose(spacing_steps, np.round(spacing_steps), atol=0.05,
+        np.testing.assert_allclose(spacing_steps[1:], np.round(spacing_steps[1:]), atol=0.05,
                                    err_msg=f"the sim dropped {dropped} steps: frames must still be whole steps apart")
         assert spacing_steps.min() > CAMERA_DT * SIM_RATE_HZ - 0.05, (dropped, spacing_steps)
     for e in map(decode_ensemble, ensembles):
-        assert np.abs(camera_stamps - e.stamp_s).min() < 1e-6, "ensemble not stamped with a reconstructed state"
         assert e.positions.shape == (4, 20, 23, 2) and np.isfinite(e.positions).all()
+        if dropped == 0:  # input at the checkpoint's rate: stamped with the reconstructed state itself
+            assert np.abs(camera_stamps - e.stamp_s).min() < 1e-6, "ensemble not stamped with a reconstructed state"
+        else:  # frames off the 20-Hz grid may be resampled onto it: a grid time, whole sim steps from a frame
+            offset = (e.stamp_s - camera_stamps) * SIM_RATE_HZ
+            assert camera_stamps.min() - 1e-6 <= e.stamp_s <= camera_stamps.max() + 1e-6, (dropped, e.stamp_s)
+            assert np.abs(offset - np.round(offset)).min() < 0.01, (dropped, offset)
     last = [s for s in diagnostic_values(diagnostics, "predictor_node") if "ensembles_published" in s][-1]
-    assert int(last["accepted_joint_states"]) >= 6 and "checkpoint's rate (20.0 Hz)" in last["resampling"]
+    assert int(last["accepted_joint_states"]) >= 6
+    assert dropped > 0 or "checkpoint's rate (20.0 Hz)" in last["resampling"], last["resampling"]
