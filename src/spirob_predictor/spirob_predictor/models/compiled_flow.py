@@ -154,6 +154,9 @@ class CompiledFlowRollout:
         return a.ctypes.data_as(_F)
 
     def _ptr16(self, w: np.ndarray):
+        """The bf16 copy of a packed weight (FlowNet.bf16), None where the host cannot use it."""
+        if not self._bf16:
+            return None
         a = _bf16_pairs(w)
         self._keep.append(a)
         return a.ctypes.data_as(_H)
