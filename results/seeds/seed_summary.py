@@ -46,14 +46,14 @@ HELDOUT_ONLINE, ONLINE_SEEDS, ONLINE_STEPS = "heldout_seeds_flow_online", tuple(
 #: configs whose seeds ensembles.sh bundles in threes ({0,1,2}, {3,4,5}, {6,7,8}), scored at Euler 2.
 ENSEMBLE_CONFIGS, ENSEMBLES = ("flow_online_ema", "flow_online_reach", "flow_online_reach_long",
                               "flow_online_reach_w32", "flow_online_reach_w32_more_data",
-                              "flow_online_reach_w32_short_stage1"), (0, 1, 2)
+                              "flow_online_reach_w32_short_stage1", "flow_online_reach_w32_geo1"), (0, 1, 2)
 #: Other bundles of ensembles.sh, (config, name tag, table label): SIZE=6 (<config>_x6_ens<e>) and
 #: SIZE=6 BEST=3 (the three of six seeds with the lowest dev ES: <config>_best3of6_ens<e>).
 OTHER_ENSEMBLES = (("flow_online_reach_w32", "_x6", "x6"), ("flow_online_reach_w32", "_best3of6", "best 3 of 6"))
 #: config/train/<name>.yaml run by that script (CONFIG=<name>): the shipped online Flow, then trials.
 ONLINE_CONFIGS = ("flow_online", "flow_online_long", "flow_online_ema", "flow_online_lite", "flow_online_reach",
                   "flow_online_reach_long", "flow_online_reach_w32", "flow_online_reach_w32_more_data",
-                  "flow_online_reach_w32_short_stage1")
+                  "flow_online_reach_w32_short_stage1", "flow_online_reach_w32_geo1")
 
 
 def cell(values: np.ndarray, digits: int) -> str:
@@ -92,7 +92,9 @@ def heldout_online(results: Path) -> int:
              "the same with four more epochs at the 5-s reach; flow_online_reach_w32: its last two epochs at "
              "32-transition windows instead of 16; flow_online_reach_w32_more_data: that on 256 training executions, "
              "friction only, `bags/friction_variation_train256`, stage 1 at the same steps; its single rows' dev ES is on that folder's dev; "
-             "flow_online_reach_w32_short_stage1: 20 stage-1 epochs instead of 60) trained with `--seed` 0, 1, 2 (n: those run) on `bags/<scenario>` (train/dev from "
+             "flow_online_reach_w32_short_stage1: 20 stage-1 epochs instead of 60; flow_online_reach_w32_geo1: "
+             "the stage-2 rollout Energy Score weighted up, geo_grad_ratio 1.0 instead of 0.3, the friction "
+             "file since 2026-12-20 evening) trained with `--seed` 0, 1, 2 (n: those run) on `bags/<scenario>` (train/dev from "
              "generator seed 0), each selected on dev "
              "by the trainer (dev ES: its selection score, 5 s, 4 starts x 32 samples at Euler 2); scored on "
              "`bags/heldout_<scenario>/test` (generator seed 7919, 32 executions) with spirob-evaluate, "
