@@ -255,13 +255,14 @@ def bench_checkpoint(path: Path, args, horizon: int, es_data: Path | None) -> No
           f"{' (bf16 matmuls)' if fc.bf16 else ''}",
           flush=True)
     es = es_hook_for(fc, es_data) if es_data else None
+    # (path, bf16) timed at every setting and split by part: each path, and with --bf16 the compiled one in bf16
+    path_variants = [(p, False) for p in args.paths] + ([("compiled", True)] if args.bf16 and "compiled" in args.paths
+                                                        else [])
     rows = []
     for threads in args.threads:
         torch.set_num_threads(threads)
         for solver, steps in settings:
-            variants = [(p, False) for p in args.paths]
-            if args.bf16 and "compiled" in args.paths:
-                variants.append(("compiled", True))
+            variants = list(path_variants)
             if args.bf16 and "torch" in args.paths and (solver, steps) in (default, ("euler", 40)):
                 variants.append(("torch", True))
             for p, bf16 in variants:
@@ -289,7 +290,7 @@ def bench_checkpoint(path: Path, args, horizon: int, es_data: Path | None) -> No
         rate = f"{gflop[(solver, steps)] / sec:.0f}" if p.startswith("compiled") else ""
         print(f"| {threads} | {mark}{solver}{mark} | {mark}{steps}{mark} | {p} | {ms:.2f} | {sec:.3f} | {rate} | "
               f"{'' if score is None else f'{score:.2f}'} |")
-    for p, bf16 in [(p, False) for p in args.paths] + ([("compiled", True)] if args.bf16 and "compiled" in args.paths else []):
+    for p, bf16 in path_variants:
         parts = transition_parts(members[0], *default, p, bf16)
         total = sum(ms for _, ms in parts)
         whose = " (its first member alone)" if len(members) > 1 else ""

@@ -302,7 +302,8 @@ def run(argv: Sequence[str] | None = None,
     five = mean[horizon_name(args.horizon)]
     floor = metrics["mean"][horizon_name(args.horizon)]
     ratio = f"{floor['es_to_floor']:.2f}x" if floor.get("es_to_floor") is not None else "n/a"
-    print(f"{len(groups)} command(s), {len(executions)} executions{', bf16 matmuls' if metrics['precision'] == 'bf16' else ''}: one-step ES "
+    bf16 = ", bf16 matmuls" if metrics["precision"] == "bf16" else ""
+    print(f"{len(groups)} command(s), {len(executions)} executions{bf16}: one-step ES "
           f"{mean['one_step'].es_mm:.3f} mm; {args.horizon:g}-s ES {five.es_mm:.3f} mm, D {five.spread_ratio:.3f}, "
           f"S90 {five.s90_pct:.1f} %; floor {floor.get('floor_es_mm') or float('nan'):.3f} mm ({ratio}) -> {out}")
     return 0

@@ -252,7 +252,11 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
             if self.core.sampling:
                 self.core.sampling = {"steps": new.steps or self.forecaster.steps,
                                       "solver": new.solver or self.forecaster.solver}
-                self.forecaster.bf16 = self.checkpoint_bf16 if not new.precision else new.precision == "bf16"
+                self.apply_precision(new.precision)
+
+    def apply_precision(self, precision: str) -> None:
+        """The precision parameter onto the forecaster: '' = the checkpoint's sampling.bf16."""
+        self.forecaster.bf16 = precision == "bf16" if precision else self.checkpoint_bf16
 
     # ------------------------------------------------------------------ lifecycle
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -271,8 +275,8 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
             return TransitionCallbackReturn.FAILURE
         self.forecaster, self.core, self.checkpoint, self.configure_error = forecaster, core, path, ""
         self.checkpoint_bf16 = getattr(forecaster, "bf16", False)
-        if core.sampling and cfg.precision:
-            forecaster.bf16 = cfg.precision == "bf16"
+        if core.sampling:
+            self.apply_precision(cfg.precision)
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.reset_statistics()
         self.ensemble_pub = self.create_lifecycle_publisher(Float32MultiArray, topics.PREDICTION_ENSEMBLE,
