@@ -46,14 +46,17 @@ HELDOUT_ONLINE, ONLINE_SEEDS, ONLINE_STEPS = "heldout_seeds_flow_online", tuple(
 #: configs whose seeds ensembles.sh bundles in threes ({0,1,2}, {3,4,5}, {6,7,8}), scored at Euler 2.
 ENSEMBLE_CONFIGS, ENSEMBLES = ("flow_online_ema", "flow_online_reach", "flow_online_reach_long",
                               "flow_online_reach_w32", "flow_online_reach_w32_more_data",
-                              "flow_online_reach_w32_short_stage1", "flow_online_reach_w32_geo1"), (0, 1, 2)
+                              "flow_online_reach_w32_short_stage1", "flow_online_reach_w32_geo1",
+                              "flow_online_reach_w32_geo05"), (0, 1, 2)
 #: Other bundles of ensembles.sh, (config, name tag, table label): SIZE=6 (<config>_x6_ens<e>) and
-#: SIZE=6 BEST=3 (the three of six seeds with the lowest dev ES: <config>_best3of6_ens<e>).
-OTHER_ENSEMBLES = (("flow_online_reach_w32", "_x6", "x6"), ("flow_online_reach_w32", "_best3of6", "best 3 of 6"))
+#: SIZE=6 BEST=3 (the three of six seeds with the lowest dev ES: <config>_best3of6_ens<e>; RANK=splits: the
+#: lowest ES on dev and the third split together, <config>_best3of6_splits_ens<e>).
+OTHER_ENSEMBLES = (("flow_online_reach_w32", "_x6", "x6"), ("flow_online_reach_w32", "_best3of6", "best 3 of 6"),
+                   ("flow_online_reach_w32_geo1", "_best3of6_splits", "best 3 of 6 on dev + third split"))
 #: config/train/<name>.yaml run by that script (CONFIG=<name>): the shipped online Flow, then trials.
 ONLINE_CONFIGS = ("flow_online", "flow_online_long", "flow_online_ema", "flow_online_lite", "flow_online_reach",
                   "flow_online_reach_long", "flow_online_reach_w32", "flow_online_reach_w32_more_data",
-                  "flow_online_reach_w32_short_stage1", "flow_online_reach_w32_geo1")
+                  "flow_online_reach_w32_short_stage1", "flow_online_reach_w32_geo1", "flow_online_reach_w32_geo05")
 
 
 def cell(values: np.ndarray, digits: int) -> str:
@@ -94,7 +97,7 @@ def heldout_online(results: Path) -> int:
              "friction only, `bags/friction_variation_train256`, stage 1 at the same steps; its single rows' dev ES is on that folder's dev; "
              "flow_online_reach_w32_short_stage1: 20 stage-1 epochs instead of 60; flow_online_reach_w32_geo1: "
              "the stage-2 rollout Energy Score weighted up, geo_grad_ratio 1.0 instead of 0.3, the friction "
-             "file since 2026-12-20 evening) trained with `--seed` 0, 1, 2 (n: those run) on `bags/<scenario>` (train/dev from "
+             "file since 2026-12-20 evening; flow_online_reach_w32_geo05: the same at 0.5) trained with `--seed` 0, 1, 2 (n: those run) on `bags/<scenario>` (train/dev from "
              "generator seed 0), each selected on dev "
              "by the trainer (dev ES: its selection score, 5 s, 4 starts x 32 samples at Euler 2); scored on "
              "`bags/heldout_<scenario>/test` (generator seed 7919, 32 executions) with spirob-evaluate, "
@@ -105,7 +108,8 @@ def heldout_online(results: Path) -> int:
              "ensembles (`results/heldout_seeds_flow_online/ensembles.sh`: seeds {0,1,2}, {3,4,5}, {6,7,8} "
              "bundled by spirob-ensemble, K = 64 split 22/21/21; `x6`: seeds 0-5, K split "
              "11/11/11/11/10/10; `best 3 of 6`: the three of seeds 0-5 with the lowest dev ES, the trainer's "
-             "selection score), n = ensembles; their dev ES is "
+             "selection score; `best 3 of 6 on dev + third split`: the three with the lowest 5-s ES of the test "
+             "protocol on dev and `bags/select_<scenario>/test` together, weighted by execution), n = ensembles; their dev ES is "
              "spirob-evaluate's 5-s ES on the dev split (the test protocol, 1 start per command).", ""]
     header = ("| scenario | config | Euler steps | n | dev ES (mm) | 5-s ES (mm) | floor (mm) | ES / floor | 5-s D | "
               "5-s S90 (%) | 5-s Shape (mm) | one-step ES (mm) |")
