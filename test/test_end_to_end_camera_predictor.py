@@ -93,11 +93,22 @@ def test_reconstructed_joint_states_feed_the_predictor(checkpoint_20hz):
     # steps and its stamps skip them (sim_node's steps_dropped), so frames then land whole steps
     # further apart; the spacing is checked against what the sim says it did. (Its stamps also
     # jump once by its start-up wait, StepPacer.startup_s, after its first frame: not whole steps.)
+    # Images lost between the sim and camera_node on a loaded host (a reliable KEEP_LAST queue
+    # overrun) leave whole camera periods out, which camera_node must report as `missed`.
     sim = [s for s in diagnostic_values(diagnostics, "sim_node") if "steps_dropped" in s]
     dropped = int(sim[-1]["steps_dropped"]) if sim else 0
     spacing_steps = np.diff(camera_stamps) * SIM_RATE_HZ
-    if dropped == 0:
-        np.testing.assert_allclose(np.median(np.diff(camera_stamps)), CAMERA_DT, rtol=0.02)
+    if dropped == 0:  # up to the sim's last report (steps it dropped after it are not known here)
+        known = camera_stamps[1:][camera_stamps[1:] <= float(sim[-1]["stamp_s"]) + 1e-6] if sim else camera_stamps[1:]
+        periods = np.diff(known) / CAMERA_DT  # after the start-up jump
+        np.testing.assert_allclose(periods, np.round(periods), atol=0.02, err_msg="frames off the 20-Hz grid")
+        cam = [s for s in diagnostic_values(diagnostics, "camera_node") if "last_stamp_s" in s]
+        reported = cam[-1] if cam else {"missed": "0", "last_stamp_s": "0"}
+        seen = np.diff(known[known <= float(reported["last_stamp_s"]) + 1e-6])
+        gaps = int(np.round(seen / CAMERA_DT).sum() - seen.size)
+        assert int(reported["missed"]) >= gaps, (reported, gaps)  # every gap it had seen, reported
+        if int(reported["missed"]) == 0:
+            np.testing.assert_allclose(np.median(np.diff(camera_stamps)), CAMERA_DT, rtol=0.02)
     else:
         np.testing.assert_allclose(spacing_steps[1:], np.round(spacing_steps[1:]), atol=0.05,
                                    err_msg=f"the sim dropped {dropped} steps: frames must still be whole steps apart")

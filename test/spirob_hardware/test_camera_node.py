@@ -54,9 +54,11 @@ def shipped_parameters(**overrides):
 def test_camera_node_turns_image_messages_into_joint_states_and_markers():
     camera = SyntheticCamera()
     rng = np.random.default_rng(0)
-    n_frames = 40
-    stamps = T0 + np.arange(n_frames) / 20.0
-    truths = [pose(t - T0) for t in stamps]
+    missing = {35, 36}  # two camera periods with no image: counted as missed
+    every = T0 + np.arange(40) / 20.0
+    stamps = np.array([t for k, t in enumerate(every) if k not in missing])
+    n_frames = len(stamps)
+    truths = [pose(t - T0) for t in every]
     with TestNode() as test:
         joints = test.collect(JointState, "joint_states", sensor_qos())
         markers = test.collect(PointCloud2, "markers", sensor_qos())
@@ -65,7 +67,10 @@ def test_camera_node_turns_image_messages_into_joint_states_and_markers():
         params = shipped_parameters(diagnostics_period_s=0.5, image_reliability="reliable")  # every frame counts
         with NodeProcess("camera_node", params) as node:
             test.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0, "camera_node's subscription", node)
-            for k, (stamp, q) in enumerate(zip(stamps, truths)):
+            for k, (stamp, q) in enumerate(zip(every, truths)):
+                if k in missing:
+                    test.spin_for(0.05)
+                    continue
                 pixels = camera.render(q, rng=rng)
                 if k == 10:  # a colour camera's frame: same picture as bgr8
                     publisher.publish(image_msg(cv2.cvtColor(pixels, cv2.COLOR_GRAY2BGR), stamp, "bgr8"))
@@ -92,7 +97,7 @@ def test_camera_node_turns_image_messages_into_joint_states_and_markers():
     samples = [decode_joint_state(m, ROBOT.joint_names) for m in joints]
     got_stamps = np.array([s.stamp_s for s in samples])
     np.testing.assert_allclose(got_stamps, stamps, atol=1e-6)  # every frame, with the image's stamp
-    errors = [link_rms_mm(s.position, q) for s, q in zip(samples, truths)]
+    errors = [link_rms_mm(s.position, q) for s, q in zip(samples, [q for k, q in enumerate(truths) if k not in missing])]
     assert max(errors) < 1.0, errors
     assert samples[0].velocity is None and all(s.velocity is not None for s in samples[1:])
     np.testing.assert_allclose(samples[5].velocity, (samples[5].position - samples[4].position) / 0.05, rtol=1e-6)
@@ -111,6 +116,7 @@ def test_camera_node_turns_image_messages_into_joint_states_and_markers():
     assert any("needs" in m for m in rejected)  # the truncated buffer
     last, status = values[-1]
     assert int(last["published"]) == n_frames and int(last["bad_images"]) == 4 and int(last["skipped"]) == 1
+    assert int(last["missed"]) == len(missing)
     assert int(last["valid_markers"]) == 18
     assert float(last["residual_px"]) < 1.0 and float(last["processing_ms"]) > 0
 

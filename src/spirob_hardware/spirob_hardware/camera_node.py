@@ -7,7 +7,10 @@ through spirob_hardware.camera.CameraPipeline and, when the joint angles could b
 reconstructed, the node publishes `markers` (PointCloud2, base frame, id = index in the
 robot's marker list, valid flag) and `joint_states` (joint_1..joint_23, velocity by backward
 difference) with the image's stamp. Bad images (size, encoding, stale stamps) and lost frames
-are counted and reported on /diagnostics; the node never stops for them.
+are counted and reported on /diagnostics; the node never stops for them. `missed` counts the
+camera periods with no image between two tracked ones (topic input: from the image stamps), so
+images lost on the way (a publisher's or this subscription's queue overrun on a loaded host)
+are reported, not silent; rejected images count there too.
 
 The image subscription is best effort by default (`image_reliability`), the sensor-data QoS
 camera drivers (v4l2_camera, usb_cam) publish with: a reliable subscription would never
@@ -104,7 +107,7 @@ class CameraNode(Node):
         self.pipeline = CameraPipeline(self.calibration, self.robot, pipeline_config,
                                        np.asarray(initial_q, dtype=float) if initial_q else None)
         self.marker_ids = np.arange(len(self.robot.marker_links))
-        self.counts = {"frames": 0, "published": 0, "lost": 0, "bad_images": 0, "skipped": 0}
+        self.counts = {"frames": 0, "published": 0, "lost": 0, "bad_images": 0, "skipped": 0, "missed": 0}
         self.last_frame: CameraFrame | None = None
         self.last_error = ""
         self.last_input_bad = False
@@ -166,6 +169,8 @@ class CameraNode(Node):
             if decimate and stamp < self.last_stamp + 0.9 / self.rate_hz:
                 self.counts["skipped"] += 1  # an image topic faster than the camera rate: keep rate_hz
                 return
+            if decimate and stamp > self.last_stamp + 1.5 / self.rate_hz:  # whole camera periods without an image
+                self.counts["missed"] += round((stamp - self.last_stamp) * self.rate_hz) - 1
             frame = self.pipeline.process(gray, stamp)
         except FrameError as err:
             self.reject(str(err))
