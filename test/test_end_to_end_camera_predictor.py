@@ -89,33 +89,30 @@ def test_reconstructed_joint_states_feed_the_predictor(checkpoint_20hz):
             assert sim.running() and player.running() and predictor.running()
     camera_stamps = np.array([stamp_to_seconds(m.header.stamp) for m in reconstructed])
     assert len(camera_stamps) >= 6
-    # 20 Hz reconstructions: a frame every 3 sim steps of 1/60 s. A sim behind real time drops
-    # steps and its stamps skip them (sim_node's steps_dropped), so frames then land whole steps
-    # further apart; the spacing is checked against what the sim says it did. (Its stamps also
-    # jump once by its start-up wait, StepPacer.startup_s, after its first frame: not whole steps.)
-    # Images lost between the sim and camera_node on a loaded host (a reliable KEEP_LAST queue
-    # overrun) leave whole camera periods out, which camera_node must report as `missed`.
+    # 20 Hz reconstructions: a frame every 3 sim steps of 1/60 s, stamped with the image. On a
+    # loaded host two things degrade it, and each node must say so: a sim behind real time drops
+    # steps and its stamps skip them (sim_node's steps_dropped), and images lost between the sim
+    # and camera_node leave camera periods out (camera_node's missed). Where neither reports
+    # anything, every frame is one period after the last; otherwise frames are still in order, at
+    # most at the camera rate, and whole sim steps apart. (The sim's stamps also jump once by its
+    # start-up wait, StepPacer.startup_s, after its first frame: not whole steps.)
     sim = [s for s in diagnostic_values(diagnostics, "sim_node") if "steps_dropped" in s]
+    cam = [s for s in diagnostic_values(diagnostics, "camera_node") if "last_stamp_s" in s]
     dropped = int(sim[-1]["steps_dropped"]) if sim else 0
+    missed = int(cam[-1]["missed"]) if cam else 0
+    exact = dropped == 0 and missed == 0
     spacing_steps = np.diff(camera_stamps) * SIM_RATE_HZ
-    if dropped == 0:  # up to the sim's last report (steps it dropped after it are not known here)
-        known = camera_stamps[1:][camera_stamps[1:] <= float(sim[-1]["stamp_s"]) + 1e-6] if sim else camera_stamps[1:]
-        periods = np.diff(known) / CAMERA_DT  # after the start-up jump
-        np.testing.assert_allclose(periods, np.round(periods), atol=0.02, err_msg="frames off the 20-Hz grid")
-        cam = [s for s in diagnostic_values(diagnostics, "camera_node") if "last_stamp_s" in s]
-        reported = cam[-1] if cam else {"missed": "0", "last_stamp_s": "0"}
-        seen = np.diff(known[known <= float(reported["last_stamp_s"]) + 1e-6])
-        gaps = int(np.round(seen / CAMERA_DT).sum() - seen.size)
-        assert int(reported["missed"]) >= gaps, (reported, gaps)  # every gap it had seen, reported
-        if int(reported["missed"]) == 0:
-            np.testing.assert_allclose(np.median(np.diff(camera_stamps)), CAMERA_DT, rtol=0.02)
-    else:
-        np.testing.assert_allclose(spacing_steps[1:], np.round(spacing_steps[1:]), atol=0.05,
-                                   err_msg=f"the sim dropped {dropped} steps: frames must still be whole steps apart")
-        assert spacing_steps.min() > CAMERA_DT * SIM_RATE_HZ - 0.05, (dropped, spacing_steps)
+    assert spacing_steps.min() > CAMERA_DT * SIM_RATE_HZ * 0.9 - 1e-3, spacing_steps  # in order, decimated
+    np.testing.assert_allclose(spacing_steps[1:], np.round(spacing_steps[1:]), atol=0.05,
+                               err_msg=f"frames must be whole sim steps apart (dropped {dropped}, missed {missed})")
+    if exact:  # up to both reports: what either did after its last one is not known here
+        until = min(float(sim[-1]["stamp_s"]) if sim else np.inf, float(cam[-1]["last_stamp_s"]) if cam else np.inf)
+        known = camera_stamps[1:][camera_stamps[1:] <= until + 1e-6]
+        np.testing.assert_allclose(np.diff(known), CAMERA_DT, atol=1e-3,
+                                   err_msg="a camera period left out that neither node reported")
     for e in map(decode_ensemble, ensembles):
         assert e.positions.shape == (4, 20, 23, 2) and np.isfinite(e.positions).all()
-        if dropped == 0:  # input at the checkpoint's rate: stamped with the reconstructed state itself
+        if exact:  # input at the checkpoint's rate: stamped with the reconstructed state itself
             assert np.abs(camera_stamps - e.stamp_s).min() < 1e-6, "ensemble not stamped with a reconstructed state"
         else:  # frames off the 20-Hz grid may be resampled onto it: a grid time, whole sim steps from a frame
             offset = (e.stamp_s - camera_stamps) * SIM_RATE_HZ
@@ -123,4 +120,4 @@ def test_reconstructed_joint_states_feed_the_predictor(checkpoint_20hz):
             assert np.abs(offset - np.round(offset)).min() < 0.01, (dropped, offset)
     last = [s for s in diagnostic_values(diagnostics, "predictor_node") if "ensembles_published" in s][-1]
     assert int(last["accepted_joint_states"]) >= 6
-    assert dropped > 0 or "checkpoint's rate (20.0 Hz)" in last["resampling"], last["resampling"]
+    assert not exact or "checkpoint's rate (20.0 Hz)" in last["resampling"], last["resampling"]

@@ -108,8 +108,12 @@ def test_readme_run_lines_connect_record_and_replay(tmp_path):
                 return max((int(v["accepted_joint_states"]) for v in diagnostic_values(diagnostics, "predictor_node")
                             if "accepted_joint_states" in v), default=0)
             # the player waited for the predictor: every recorded joint state reaches its history
-            test.spin_until(lambda: accepted() >= recorded, 15.0,
-                            f"the predictor to accept all {recorded} recorded joint states", procs[0])
+            try:
+                test.spin_until(lambda: accepted() >= recorded, 15.0,
+                                f"the predictor to accept all {recorded} recorded joint states", procs[0])
+            except AssertionError as err:  # say where they went: the predictor's own counts
+                report = [v for v in diagnostic_values(diagnostics, "predictor_node") if "accepted_joint_states" in v]
+                raise AssertionError(f"{err}\npredictor's last diagnostics: {report[-1] if report else None}") from None
             codes.append(procs[0].stop(30.0))
         finally:
             for p in procs:
