@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from ros_helpers import NodeProcess, TestNode, run_node, status_values
+from ros_helpers import NodeProcess, TestNode, diagnostic_values, run_node, status_values
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, JointState, PointCloud2
 
@@ -52,9 +52,15 @@ def test_sim_node_publishes_joint_states_tendon_state_markers_and_camera_then_ex
         tendons = test.collect(JointState, "sim/tendon_state", sensor_qos())
         markers = test.collect(PointCloud2, "sim/markers", sensor_qos())
         images = test.collect(Image, "camera/image_raw", sensor_qos(10))
-        with NodeProcess("sim_node", {"publish_camera": True, "camera_rate_hz": 20.0}) as node:
+        diagnostics = test.collect(DiagnosticArray, "/diagnostics", 50)
+        with NodeProcess("sim_node", {"publish_camera": True, "camera_rate_hz": 20.0,
+                                      "diagnostics_period_s": 0.2}) as node:
             test.spin_until(lambda: len(joints) >= 45 and len(images) >= 3 and len(markers) >= 10, TIMEOUT_S,
                             "45 joint states, 10 marker clouds and 3 images", node)
+            seen = stamp_to_seconds(joints[44].header.stamp)
+            reports = lambda: [v for v in diagnostic_values(diagnostics, "sim_node")  # noqa: E731
+                               if "steps_dropped" in v and float(v["stamp_s"]) >= seen]
+            test.spin_until(lambda: reports(), TIMEOUT_S, "a diagnostics report after 45 joint states", node)
             assert node.stop() == 0, node.output()
     samples = [decode_joint_state(m, ROBOT.joint_names) for m in joints]  # 23 names (raises otherwise)
     assert all(list(m.name) == ROBOT.joint_names for m in joints)
@@ -65,9 +71,15 @@ def test_sim_node_publishes_joint_states_tendon_state_markers_and_camera_then_ex
     # limit (the first EGL frames on a loaded machine) skips whole steps and the stamps jump by
     # them (the time base: they keep following the wall clock), so intervals are k x DT.
     # The first interval also holds the wait between the stamp origin and the first tick.
+    # Every skipped step is reported (steps_dropped), never silent; none reported, none skipped.
     steps = np.diff(stamps)[1:] / DT
     np.testing.assert_allclose(steps, np.round(steps), atol=2e-4)
-    assert np.all(np.round(steps) >= 1) and np.mean(np.round(steps) == 1) > 0.9 and stamps[1] - stamps[0] >= DT - 2e-6
+    assert np.all(np.round(steps) >= 1) and stamps[1] - stamps[0] >= DT - 2e-6
+    report = reports()[0]  # the first report after the 45th joint state: what it covers is known
+    covered = np.round(steps[stamps[2:] <= float(report["stamp_s"]) + 1e-6])
+    assert int(report["steps_dropped"]) >= int(covered.sum() - covered.size), (report, covered)
+    if int(report["steps_dropped"]) == 0:
+        assert np.all(covered == 1), covered
     # tendon_state: lengths, velocities, the nominal tension (the pretension: no command was sent)
     assert all(list(m.name) == ["tendon_1", "tendon_2"] for m in tendons)
     _, efforts = tendon_efforts(tendons)
@@ -94,7 +106,9 @@ def test_sim_node_publishes_joint_states_tendon_state_markers_and_camera_then_ex
     image_stamps = np.array([stamp_to_seconds(i.header.stamp) for i in images])
     frames = np.diff(image_stamps)[1:] / DT  # every 3rd step: 20 Hz (plus the skipped steps after a stall)
     np.testing.assert_allclose(frames, np.round(frames), atol=2e-4)
-    assert np.all(np.round(frames) >= 3) and np.mean(np.round(frames) == 3) > 0.5, frames
+    assert np.all(np.round(frames) >= 3), frames  # never faster than 20 Hz; slower only where steps were dropped
+    if int(report["steps_dropped"]) == 0:
+        assert np.all(np.round(frames[image_stamps[2:] <= float(report["stamp_s"]) + 1e-6]) == 3), frames
 
 
 def test_sim_node_tendon_1_command_curls_toward_plus_y_and_publishes_clock():
