@@ -46,11 +46,7 @@ for sc in ${scenarios[@]}; do
     if [[ -n $best && $rank == splits ]]; then  # each member on both selection splits first
       test -d bags/select_$sc/test || { echo "bags/select_$sc/test missing (RANK=splits)" >&2; exit 2; }
       for m in "${members[@]}"; do
-        stem=results/heldout_seeds_flow_online/$(basename "$m" .pt)
-        score ${stem}_dev_euler2 --checkpoint "$m" --data bags/$sc/dev \
-            --samples 64 --steps 2 --solver euler --seed 0 --threads 1 --no-figures --no-progress
-        score ${stem}_select_euler2 --checkpoint "$m" --data bags/select_$sc/test \
-            --samples 64 --steps 2 --solver euler --seed 0 --threads 1 --no-figures --no-progress
+        score_selection results/heldout_seeds_flow_online/$(basename "$m" .pt) "$m" "$sc"
       done
     fi
     if [[ -n $best ]]; then  # the BEST lowest scores (RANK), ties to the lower seed
@@ -59,16 +55,15 @@ import json, sys
 from pathlib import Path
 best, rank, members = int(sys.argv[1]), sys.argv[2], sys.argv[3:]
 here = Path("results/heldout_seeds_flow_online")
-def read(path):
-    if not path.is_file():
-        sys.exit(f"{path} missing: run run.sh first")
-    return json.loads(path.read_text())
+sys.path.insert(0, str(here))
+from selection_es import selection_scores
 def dev_train(m):
-    return read(here / (Path(m).stem + "_train.json"))["dev_es_mm"]
+    record = here / (Path(m).stem + "_train.json")
+    if not record.is_file():
+        sys.exit(f"{record} missing: run run.sh first")
+    return json.loads(record.read_text())["dev_es_mm"]
 def splits(m):  # 5-s ES on dev and the third split, weighted by execution
-    scores = [read(here / f"{Path(m).stem}_{split}_euler2" / "metrics.json") for split in ("dev", "select")]
-    n = [sum(c["n_repeats"] for c in s["commands"].values()) for s in scores]
-    return sum(k * s["mean"]["5s"]["es_mm"] for k, s in zip(n, scores)) / sum(n)
+    return selection_scores(here / Path(m).stem)["es"]
 key = {"dev_train": dev_train, "splits": splits}[rank]
 for m in sorted(members, key=key):
     print(f"{Path(m).stem}: {key(m):.2f}", file=sys.stderr)
@@ -81,17 +76,9 @@ PY
     name=${config}${tag}_ens${e}_${sc}
     ckpt=bags/checkpoints/heldout_seeds/${name}.pt
     test -f "$ckpt" || .venv/bin/spirob-ensemble --out "$ckpt" "${members[@]}"
-    splits=(heldout dev)
-    [[ -d bags/select_$sc/test ]] && splits+=(select)
-    for split in "${splits[@]}"; do
-      case $split in
-        heldout) data=bags/heldout_$sc/test; out=results/heldout_seeds_flow_online/${name}_euler2 ;;
-        dev) data=bags/$sc/dev; out=results/heldout_seeds_flow_online/${name}_dev_euler2 ;;
-        select) data=bags/select_$sc/test; out=results/heldout_seeds_flow_online/${name}_select_euler2 ;;
-      esac
-      score "$out" --checkpoint "$ckpt" --data "$data" \
-          --samples 64 --steps 2 --solver euler --seed 0 --threads 1 --no-figures --no-progress
-    done
+    score results/heldout_seeds_flow_online/${name}_euler2 --checkpoint "$ckpt" --data bags/heldout_$sc/test \
+        --samples 64 --steps 2 --solver euler --seed 0 --threads 1 --no-figures --no-progress
+    score_selection results/heldout_seeds_flow_online/$name "$ckpt" "$sc"
   done
 done
 .venv/bin/python results/seeds/seed_summary.py --heldout-online

@@ -31,27 +31,22 @@ one() {  # one subset: bundle, then score on both selection splits
   ckpt=bags/checkpoints/heldout_seeds/subsets/$name.pt
   test -f "$ckpt" || .venv/bin/spirob-ensemble --out "$ckpt" "${members[@]}" >/dev/null
   source results/trained.sh
-  score bags/checkpoints/heldout_seeds/subsets/${name}_dev_euler2 --checkpoint "$ckpt" --data bags/$sc/dev \
-      --samples 64 --steps 2 --solver euler --seed 0 --threads 1 --no-figures --no-progress
-  score bags/checkpoints/heldout_seeds/subsets/${name}_select_euler2 --checkpoint "$ckpt" --data bags/select_$sc/test \
-      --samples 64 --steps 2 --solver euler --seed 0 --threads 1 --no-figures --no-progress
+  score_selection bags/checkpoints/heldout_seeds/subsets/$name "$ckpt" "$sc"
 }
 export -f one
 export config sc
 printf '%s\n' $subsets | xargs -P 2 -I{} bash -c 'one {}' >/dev/null
 .venv/bin/python - "$config" "$sc" $subsets <<'PY'
-import json, sys
+import sys
 from pathlib import Path
 config, sc, subsets = sys.argv[1], sys.argv[2], sys.argv[3:]
+sys.path.insert(0, "results/heldout_seeds_flow_online")
+from selection_es import selection_scores
 here = Path("bags/checkpoints/heldout_seeds/subsets")
 rows = []
 for subset in subsets:
-    m = [json.loads((here / f"{config}_m{subset}_{sc}_{split}_euler2" / "metrics.json").read_text())
-         for split in ("dev", "select")]
-    n = [sum(c["n_repeats"] for c in x["commands"].values()) for x in m]
-    es = [x["mean"]["5s"]["es_mm"] for x in m]
-    rows.append((sum(k * e for k, e in zip(n, es)) / sum(n), subset.replace("_", ", "), es,
-                 [x["mean"]["5s"]["spread_ratio"] for x in m]))
+    s = selection_scores(here / f"{config}_m{subset}_{sc}")
+    rows.append((s["es"], subset.replace("_", ", "), [s["dev_es"], s["select_es"]], [s["dev_d"], s["select_d"]]))
 lines = [f"# Member subsets of {config} on {sc}: dev + third split", "",
          "Written by `results/heldout_seeds_flow_online/member_subsets.sh` (5-s ES of the test protocol, "
          "evaluation seed 0, K = 64, Euler 2; weighted by execution). Lowest first.", "",

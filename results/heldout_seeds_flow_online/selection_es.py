@@ -1,0 +1,28 @@
+"""The selection score of ensembles.sh (RANK=splits) and member_subsets.sh: a checkpoint's 5-s ES
+of the test protocol on dev and on the third selection split together, weighted by execution.
+
+Reads `<stem>_dev_euler2/metrics.json` and `<stem>_select_euler2/metrics.json` (written by
+`score_selection` in results/trained.sh)."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+SPLITS = ("dev", "select")
+
+
+def selection_scores(stem: str | Path) -> dict:
+    """{'es': together, 'dev_es', 'select_es', 'dev_d', 'select_d'} of one scored checkpoint; exits
+    with a message naming the missing folder."""
+    scores = {}
+    for split in SPLITS:
+        path = Path(f"{stem}_{split}_euler2") / "metrics.json"
+        if not path.is_file():
+            sys.exit(f"{path} missing: score it first (score_selection in results/trained.sh)")
+        scores[split] = json.loads(path.read_text())
+    n = {split: sum(c["n_repeats"] for c in m["commands"].values()) for split, m in scores.items()}
+    out = {f"{split}_es": m["mean"]["5s"]["es_mm"] for split, m in scores.items()}
+    out.update({f"{split}_d": m["mean"]["5s"]["spread_ratio"] for split, m in scores.items()})
+    out["es"] = sum(n[split] * out[f"{split}_es"] for split in SPLITS) / sum(n.values())
+    return out
