@@ -119,6 +119,11 @@ def test_checkpoint_round_trip_reproduces_the_samples(kind, tmp_path):
     roll = forecaster.rollout(q0[0], u0[0], torch.ones(4, 2), 3, torch.Generator().manual_seed(9))
     assert roll.shape == (3, 4, 23) and torch.isfinite(roll).all()
     assert (roll <= torch.as_tensor(robot.upper, dtype=torch.float32) + 1e-6).all()
+    if kind != "flow":  # a correlated source is a Flow source: refused where it is set
+        with pytest.raises(ValueError, match="for Flow models"):
+            forecaster.source_correlation = 0.5
+        with pytest.raises(ValueError, match="needs a Flow head"):
+            forecaster.model.sample_next(q0, u0, u0[:, -1], q0[:, -1], source=torch.zeros(1, 23))
 
 
 def test_cvae_kl_annealing_counts_training_steps_only():

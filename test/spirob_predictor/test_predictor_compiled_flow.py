@@ -61,14 +61,15 @@ WIDE = {"gru_hidden": 21, "cond_hidden": 53, "head_hidden": 61}
 
 
 @pytest.mark.parametrize("widths", [{}, WIDE], ids=["narrow", "wide"])
-@pytest.mark.parametrize("encoder, use_physics, solver, steps, truncate, samples", [
-    ("window", True, "euler", 2, False, 5),
-    ("window", True, "euler", 2, False, 8),  # 2 x 8 rows x 23 joints: the source drawn in one call
-    ("window", True, "midpoint", 3, True, 5),
-    ("stream", True, "euler", 1, False, 5),
-    ("window", False, "euler", 4, False, 5),
+@pytest.mark.parametrize("encoder, use_physics, solver, steps, truncate, samples, rho", [
+    ("window", True, "euler", 2, False, 5, 0.0),
+    ("window", True, "euler", 2, False, 8, 0.0),  # 2 x 8 rows x 23 joints: the source drawn in one call
+    ("window", True, "euler", 2, False, 8, 0.6),  # the same draws, correlated in time
+    ("window", True, "midpoint", 3, True, 5, 0.0),
+    ("stream", True, "euler", 1, False, 5, -0.4),
+    ("window", False, "euler", 4, False, 5, 0.0),
 ])
-def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver, steps, truncate, samples, widths):
+def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver, steps, truncate, samples, rho, widths):
     model = _model(history_encoder=encoder, use_physics=use_physics, **widths)
     physics = PhysicsReference(ROBOT, substeps=2)
     q, u, u_future = _inputs(2, 6, 12)
@@ -77,16 +78,20 @@ def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver,
     assert runner is not None, compiled_flow.native.library_error()
     with torch.inference_mode():
         expected = recursive_rollout(model, physics, DT, q, u, u_future, samples, torch.Generator().manual_seed(7),
-                                     steps, solver, truncate)
+                                     steps, solver, truncate, source_correlation=rho)
     got = runner.rollout(physics, DT, q, u, u_future, samples, torch.Generator().manual_seed(7), steps, solver,
-                         truncate)
+                         truncate, source_correlation=rho)
     assert got.shape == expected.shape == (samples, 2, 12, ROBOT.n_joints)
     assert (expected - q[None, :, -1:]).abs().max() > 1e-2  # the ensemble moved
     assert torch.allclose(got, expected, rtol=0, atol=2e-5), (got - expected).abs().max()
     # Split over threads, the samples are the same (each trajectory is independent).
     threaded = runner.rollout(physics, DT, q, u, u_future, samples, torch.Generator().manual_seed(7), steps, solver,
-                              truncate, threads=2)
+                              truncate, threads=2, source_correlation=rho)
     assert torch.equal(threaded, got)
+    if rho:  # the correlation changed the ensemble, from the same draws
+        independent = runner.rollout(physics, DT, q, u, u_future, samples, torch.Generator().manual_seed(7), steps,
+                                     solver, truncate)
+        assert (independent - got).abs().max() > 1e-3
     # A next step (H = 1): the window only on the distinct histories, nothing spread but the condition.
     with torch.inference_mode():
         first = recursive_rollout(model, physics, DT, q, u, u_future[:, :1], samples, torch.Generator().manual_seed(9),

@@ -149,3 +149,34 @@ def test_next_step_and_members_off_the_compiled_path_keep_the_draws(members, tmp
     torch.testing.assert_close(mixed, compiled, rtol=0, atol=2e-5)  # compiled vs torch: rounding only
     assert not torch.equal(mixed[shares[0]:shares[0] + shares[1]], compiled[shares[0]:shares[0] + shares[1]])
     assert torch.equal(mixed[:shares[0]], compiled[:shares[0]])
+
+
+def test_the_bundle_can_sample_a_source_correlated_in_time(members, synthetic_dataset, tmp_path, capsys):
+    path = tmp_path / "ens_rho.pt"
+    assert ensemble_main(["--out", str(path), "--source-correlation", "0.6", *map(str, members)]) == 0
+    assert "source correlation 0.6" in capsys.readouterr().out
+    data = read_checkpoint(path)
+    assert all(m["config"]["sampling"]["source_correlation"] == 0.6 for m in [data, *data["members"]])
+    fc, plain = load_forecaster(path), load_forecaster(save_ensemble(tmp_path / "ens.pt", members))
+    assert fc.source_correlation == 0.6 and plain.source_correlation == 0.0
+    q, u, uf = _history(fc, horizon=20)
+    correlated = fc.rollout(q, u, uf, 9, torch.Generator().manual_seed(3))
+    independent = plain.rollout(q, u, uf, 9, torch.Generator().manual_seed(3))
+    assert torch.equal(correlated[:, 0], independent[:, 0])  # the first transition's draw is the same
+    assert (correlated - independent).abs().max() > 1e-4
+    fc.source_correlation = 0.0  # settable, reaching every member: then the plain bundle's draws
+    torch.testing.assert_close(fc.rollout(q, u, uf, 9, torch.Generator().manual_seed(3)), independent, rtol=0, atol=0)
+    for bad in ("1.0", "nan"):
+        assert ensemble_main(["--out", str(tmp_path / "bad.pt"), "--source-correlation", bad, *map(str, members)]) == 2
+        assert "source_correlation" in capsys.readouterr().err and not (tmp_path / "bad.pt").exists()
+    with pytest.raises(ValueError, match="untruncated"):
+        fc.truncate, fc.source_correlation = True, 0.5
+    # spirob-evaluate samples at the checkpoint's correlation unless told, and records it.
+    common = ["--data", str(synthetic_dataset / "test"), "--samples", "4", "--queries", "1", "--horizon", "0.3",
+              "--no-figures", "--no-progress"]
+    for flag, rho in (([], 0.6), (["--source-correlation", "0"], 0.0), (["--source-correlation", "-0.3"], -0.3)):
+        out = tmp_path / f"eval{rho}"
+        assert evaluate_main(["--checkpoint", str(path), "--out", str(out), *common, *flag]) == 0
+        assert json.loads((out / "metrics.json").read_text())["source_correlation"] == rho
+    assert evaluate_main(["--checkpoint", str(path), "--out", str(tmp_path / "t"), *common, "--truncate"]) == 2
+    assert "--source-correlation 0" in capsys.readouterr().err

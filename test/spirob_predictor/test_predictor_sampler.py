@@ -1,6 +1,7 @@
 """Cheap transitions: the streaming history encoder against the windowed GRU it
 replaces, the streamed rollout against re-encoding everything, stage 1's streamed histories,
-and a few-step sampler's Energy Score against the 40-step sampler's."""
+a few-step sampler's Energy Score against the 40-step sampler's, and the source correlated in
+time (sampling.source_correlation)."""
 from __future__ import annotations
 
 import dataclasses
@@ -11,9 +12,10 @@ import pytest
 import torch
 
 from spirob_description import default_robot
-from spirob_predictor.config import ExperimentConfig
+from spirob_predictor.config import ConfigError, ExperimentConfig, SamplingConfig
 from spirob_predictor.data.normalizer import Normalizer
 from spirob_predictor.forecaster import physics_condition, recursive_rollout
+from spirob_predictor.models.heads.base import correlate_in_time
 from spirob_predictor.models.transition import TransitionModel
 from spirob_predictor.physics.reference import PhysicsReference
 
@@ -232,3 +234,28 @@ def test_trainer_distils_after_stage_one_and_resumes_with_its_teacher(synthetic_
     assert all(torch.equal(v, stage1[k]) for k, v in resumed.teacher.state_dict().items())
     resumed.run()
     assert np.isfinite(resumed.history[-1]["distill"]) and out.is_file()
+
+
+@pytest.mark.parametrize("rho", [0.6, -0.4])
+def test_the_correlated_source_keeps_standard_draws_with_the_asked_lag_correlation(rho):
+    noise = torch.randn(40, 20000, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+    z = correlate_in_time(noise, rho)
+    assert torch.equal(z[0], noise[0])
+    std = z.std(1)  # every transition still N(0, 1), so one-step sampling is the model's own
+    assert (std - 1).abs().max() < 0.03 and z.mean(1).abs().max() < 0.03
+    for lag in (1, 2, 5):
+        corr = (z[lag:] * z[:-lag]).mean(1).mean()  # unit variance: the mean product is the correlation
+        assert abs(corr - rho ** lag) < 0.01, (lag, float(corr))
+    assert correlate_in_time(noise, 0.0) is noise
+    # Independent draws would sum to a variance of H; correlated ones to H (1 + rho) / (1 - rho) roughly.
+    ratio = float(z.sum(0).var() / noise.sum(0).var())
+    assert abs(ratio - (1 + rho) / (1 - rho)) < 0.25 * (1 + rho) / (1 - rho)
+
+
+@pytest.mark.parametrize("bad, match", [({"source_correlation": 1.0}, "in \\(-1, 1\\)"),
+                                        ({"source_correlation": float("nan")}, "in \\(-1, 1\\)"),
+                                        ({"source_correlation": 0.5, "truncate": True}, "untruncated")])
+def test_sampling_refuses_a_source_correlation_it_cannot_draw(bad, match):
+    with pytest.raises(ConfigError, match=match):
+        SamplingConfig(**bad)
+    assert SamplingConfig(source_correlation=-0.99).source_correlation == -0.99

@@ -109,6 +109,8 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
             merged = SamplingConfig(**{**first["config"]["sampling"], **sampling})
         except (TypeError, ValueError) as err:
             raise CheckpointError(f"sampling {sampling}: {err}") from None
+        if merged.source_correlation and first["model_type"] != "flow":
+            raise CheckpointError(f"sampling.source_correlation is for Flow models, not {first['model_type']}")
         for data in payloads:
             data["config"] = {**data["config"], "sampling": dataclasses.asdict(merged)}
     sources = [{"checkpoint": str(m), "sha256": hashlib.sha256(Path(m).read_bytes()).hexdigest()[:16],

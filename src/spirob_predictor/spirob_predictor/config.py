@@ -150,16 +150,34 @@ class SamplingConfig:
             AVX512-BF16 (else float32, with a warning): about 1.4x faster there. The layers that
             read measured quantities and the output layer stay float32. The torch path (training,
             CVAE, diffusion) is float32 throughout. README, "Sampling speed", has its effect on ES.
+        source_correlation: rho, the correlation of one transition's source draw with the previous
+            one's in a rollout (Flow heads): the draws form a stationary AR(1) process in time,
+            z_j = rho z_{j-1} + sqrt(1 - rho^2) e_j, so each is still N(0, I) but consecutive
+            increments are drawn alike. 0 (the paper): independent draws. Why: the disturbances of
+            the robot persist over many transitions, and independent draws average their effect
+            out of a 5-s rollout, which comes out too narrow (data/README.md, "Correlated source").
+            Not with ``truncate`` (an AR(1) step leaves [-1, 1]).
     """
 
     steps: int = 40
     solver: str = "euler"
     truncate: bool = False
     bf16: bool = False
+    source_correlation: float = 0.0
 
     def __post_init__(self) -> None:
         _check(self.steps >= 1, f"sampling.steps must be >= 1, got {self.steps}")
         _check(self.solver in SOLVERS, f"sampling.solver must be one of {SOLVERS}, got {self.solver!r}")
+        check_source_correlation(self.source_correlation, self.truncate, ConfigError)
+
+
+def check_source_correlation(rho: float, truncate: bool, error: type[Exception] = ValueError) -> None:
+    """Refuse a source correlation outside (-1, 1) (NaN included) or with a truncated source."""
+    if not (isinstance(rho, (int, float)) and -1.0 < rho < 1.0):
+        raise error(f"sampling.source_correlation must lie in (-1, 1), got {rho!r}")
+    if rho and truncate:
+        raise error("sampling.source_correlation needs the untruncated source (truncate: an AR(1) step "
+                    "would leave [-1, 1])")
 
 
 @dataclass

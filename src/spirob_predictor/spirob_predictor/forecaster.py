@@ -15,9 +15,10 @@ import torch
 
 from spirob_description import RobotDescription
 
-from .config import SamplingConfig
+from .config import SamplingConfig, check_source_correlation
 from .models import compiled_flow
 from .models.compiled_flow import RolloutJob, compiled_rollout, run_jobs
+from .models.heads.base import correlated_draw, source_noise
 from .models.transition import TransitionModel
 from .physics.reference import PhysicsReference
 
@@ -62,10 +63,13 @@ def physics_condition(physics: PhysicsReference, q_hist: torch.Tensor, u_now: to
 def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: float, q_hist: torch.Tensor,
                       u_hist: torch.Tensor, u_future: torch.Tensor, n_samples: int,
                       generator: torch.Generator | None = None, steps: int = 40, solver: str = "euler",
-                      truncate: bool = False, grad_block: int | None = None) -> torch.Tensor:
+                      truncate: bool = False, grad_block: int | None = None,
+                      source_correlation: float = 0.0) -> torch.Tensor:
     """K = n_samples trajectories per history: q_hist [B, L, n], u_hist [B, L, 2], u_future
     [B, H, 2] -> [K, B, H, n]. Differentiable through the sampled transitions and histories
-    (the trainer's stage 2); wrap in ``torch.no_grad`` for inference.
+    (the trainer's stage 2); wrap in ``torch.no_grad`` for inference. ``source_correlation``:
+    the Flow source drawn as an AR(1) process over the transitions (SamplingConfig), from the
+    same draws of ``generator`` as independent sources.
 
     The physics condition stays outside the autograd graph as a whole: the model sees the
     reference increment q_phys - q_t as a constant (detaching q_phys alone would leave a
@@ -91,6 +95,8 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
     if stream:
         qh, uh = qh[:, -2:], uh[:, -2:]  # the encoder never re-reads the window
     q_out = qh[:, -1]  # the output chain (differs from qh[:, -1] only in its graph)
+    check_source_correlation(source_correlation, truncate)
+    source = None
     out = []
     for j in range(horizon):
         u_now = uf[:, j]
@@ -103,8 +109,10 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
                 q_phys = q_phys + (qh[:, -1] - qh[:, -1].detach())
         else:
             q_phys = None
+        if source_correlation:  # the head's own draw, made correlated with the previous transition's
+            source = correlated_draw(source, source_noise(qh[:, -1].shape, generator, False), source_correlation)
         q_next = model.sample_next(qh, uh, u_now, q_phys, generator, steps, solver, truncate,
-                                   history=None if state is None else state[-1], condition=condition)
+                                   history=None if state is None else state[-1], condition=condition, source=source)
         if grad_block is not None:
             free = ((q_next > model.lower) & (q_next < model.upper)).to(q_next.dtype)
             q_out = q_next + free * (q_out - qh[:, -1])
@@ -124,7 +132,8 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
 def sample_rollout(model: TransitionModel, physics: PhysicsReference, dt: float, q_hist: torch.Tensor,
                    u_hist: torch.Tensor, u_future: torch.Tensor, n_samples: int,
                    generator: torch.Generator | None = None, steps: int = 40, solver: str = "euler",
-                   truncate: bool = False, compiled: bool = True, bf16: bool = False) -> torch.Tensor:
+                   truncate: bool = False, compiled: bool = True, bf16: bool = False,
+                   source_correlation: float = 0.0) -> torch.Tensor:
     """``recursive_rollout`` for inference, no autograd: [K, B, H, n], a tensor the caller owns.
 
     With ``compiled`` (and the physics kernel on, ``physics.fast``), a model the compiled rollout
@@ -135,10 +144,10 @@ def sample_rollout(model: TransitionModel, physics: PhysicsReference, dt: float,
     runner = compiled_rollout(model) if compiled and physics.fast else None
     if runner is not None:
         return runner.rollout(physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate,
-                              bf16=bf16)
+                              bf16=bf16, source_correlation=source_correlation)
     with torch.inference_mode():
         out = recursive_rollout(model, physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver,
-                                truncate)
+                                truncate, source_correlation=source_correlation)
     return out.clone()
 
 
@@ -164,7 +173,8 @@ class GenerativeForecaster(_SampledForecaster):
     ``steps``, ``solver`` and ``truncate`` default to the checkpoint's sampling config and
     may be changed on the object or per call (the speed benchmark sweeps them). ``compiled``
     (default True) samples Flow models through the compiled rollout (``sample_rollout``), with
-    its hidden-layer matmuls in bf16 where ``bf16`` (default: the checkpoint's sampling config).
+    its hidden-layer matmuls in bf16 where ``bf16`` (default: the checkpoint's sampling config);
+    ``source_correlation`` (the same default) draws rollout sources as an AR(1) process.
     """
 
     def __init__(self, model: TransitionModel, physics: PhysicsReference, dt: float, history_length: int,
@@ -178,6 +188,19 @@ class GenerativeForecaster(_SampledForecaster):
         sampling = sampling or SamplingConfig()
         self.steps, self.solver, self.truncate = sampling.steps, sampling.solver, sampling.truncate
         self.compiled, self.bf16 = True, sampling.bf16
+        self.source_correlation = sampling.source_correlation
+
+    @property
+    def source_correlation(self) -> float:
+        return self._source_correlation
+
+    @source_correlation.setter
+    def source_correlation(self, rho: float) -> None:
+        """Checked here, so a wrong value is refused when it is set, not at the first rollout."""
+        check_source_correlation(rho, self.truncate)
+        if rho and self.model_type != "flow":
+            raise ValueError(f"sampling.source_correlation is for Flow models, not {self.model_type}")
+        self._source_correlation = float(rho)
 
     def _sampling(self, steps, solver, truncate):
         return (self.steps if steps is None else steps, self.solver if solver is None else solver,
@@ -187,7 +210,7 @@ class GenerativeForecaster(_SampledForecaster):
         """``sample_rollout``: no autograd bookkeeping, and a result callers may write to."""
         steps, solver, truncate = self._sampling(steps, solver, truncate)
         return sample_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, n_samples, generator, steps,
-                              solver, truncate, self.compiled, self.bf16)
+                              solver, truncate, self.compiled, self.bf16, self.source_correlation)
 
     def _runner(self):
         """The compiled rollout this forecaster samples with, or None (see sample_rollout)."""
@@ -215,7 +238,7 @@ class GenerativeForecaster(_SampledForecaster):
             return None
         steps, solver, truncate = self._sampling(steps, solver, truncate)
         return runner.prepare(self.physics, self.dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver,
-                              truncate, bf16=self.bf16)
+                              truncate, bf16=self.bf16, source_correlation=self.source_correlation)
 
 
 class PhysicsForecaster:
@@ -283,6 +306,8 @@ class EnsembleForecaster(_SampledForecaster):
     truncate = property(lambda self: self.members[0].truncate, lambda self, v: self._set("truncate", v))
     compiled = property(lambda self: self.members[0].compiled, lambda self, v: self._set("compiled", v))
     bf16 = property(lambda self: self.members[0].bf16, lambda self, v: self._set("bf16", v))
+    source_correlation = property(lambda self: self.members[0].source_correlation,
+                                  lambda self, v: self._set("source_correlation", v))
     precision = property(lambda self: self.members[0].precision)
 
     def _set(self, name: str, value) -> None:

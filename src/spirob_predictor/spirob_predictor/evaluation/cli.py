@@ -44,8 +44,8 @@ class UsageError(Exception):
 def _default_loader(checkpoint: str, physics: bool, sampling: dict, data: Path) -> Forecaster:
     """Load a forecaster through ``spirob_predictor.checkpoint.load_forecaster``.
 
-    Sampling options (steps, solver, truncate, bf16) go to ``load_forecaster`` where it accepts
-    them, else onto the forecaster's attributes of the same names. ``physics`` wraps the
+    Sampling options (steps, solver, truncate, bf16, source_correlation) go to ``load_forecaster``
+    where it accepts them, else onto the forecaster's attributes of the same names. ``physics`` wraps the
     checkpoint's fitted physics reference in a deterministic ``PhysicsForecaster``. The
     checkpoint's robot must match the data's robot.yaml (``data`` is the split folder).
     """
@@ -76,7 +76,13 @@ def _default_loader(checkpoint: str, physics: bool, sampling: dict, data: Path) 
             continue
         if not hasattr(forecaster, key):
             raise UsageError(f"the {type(forecaster).__name__} of {checkpoint} has no sampling option {key!r}")
-        setattr(forecaster, key, value)
+        try:
+            setattr(forecaster, key, value)
+        except ValueError as exc:
+            raise UsageError(f"{checkpoint}: {exc}") from exc
+    if getattr(forecaster, "truncate", False) and getattr(forecaster, "source_correlation", 0.0):
+        raise UsageError(f"{checkpoint} samples a correlated source (sampling.source_correlation "
+                         f"{forecaster.source_correlation}), which cannot be truncated: add --source-correlation 0")
     return forecaster
 
 
@@ -156,6 +162,7 @@ def _metrics_json(args, forecaster: Forecaster, results: list[GroupEvaluation], 
         "test_split": test_split_record(Path(args.data)),
         "n_samples": config.n_samples, "steps": args.steps, "solver": args.solver, "truncate": bool(args.truncate),
         "precision": getattr(forecaster, "precision", "fp32"),
+        "source_correlation": float(getattr(forecaster, "source_correlation", 0.0)),
         "seed": config.seed, "dt": float(forecaster.dt), "history_length": int(forecaster.history_length),
         "cov_reg_mm": config.cov_reg_mm, "rmse_per_repeat": config.rmse_per_repeat,
         "observations": config.observations,
@@ -218,6 +225,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bf16", action=argparse.BooleanOptionalAction, default=None,
                    help="the compiled rollout's hidden-layer matmuls in bf16, or not (default: the checkpoint's "
                         "sampling.bf16; float32 where the host has no AVX512-BF16: metrics.json's precision says)")
+    p.add_argument("--source-correlation", type=float, default=None, metavar="RHO",
+                   help="Flow: the rollout's source draws as an AR(1) process over the transitions, lag-one "
+                        "correlation RHO in (-1, 1) (default: the checkpoint's sampling.source_correlation; "
+                        "0: independent, the paper)")
     p.add_argument("--seed", type=int, default=0, help="sampling seed")
     p.add_argument("--horizon", type=float, default=5.0, help="recursive horizon (s), paper: 5")
     p.add_argument("--queries", type=int, default=20, help="one-step query times per command")
@@ -270,6 +281,8 @@ def run(argv: Sequence[str] | None = None,
         sampling = {"steps": args.steps, "solver": args.solver, "truncate": args.truncate}
         if args.bf16 is not None:
             sampling["bf16"] = args.bf16
+        if args.source_correlation is not None:
+            sampling["source_correlation"] = args.source_correlation
         checkpoint_sha256 = file_sha256(args.checkpoint)  # of what is loaded now, not of a later retrain
         forecaster = loader(args.checkpoint, args.physics, sampling, data)
         robot_yaml = data.parent / "robot.yaml"

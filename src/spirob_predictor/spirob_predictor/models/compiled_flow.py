@@ -23,8 +23,9 @@ import torch
 from torch import nn
 
 from .. import native
+from ..config import check_source_correlation
 from ..physics.reference import PhysicsReference
-from .heads.base import source_noise
+from .heads.base import correlate_in_time, source_noise
 from .heads.flow import FlowHead
 from .transition import TransitionModel
 
@@ -231,26 +232,28 @@ class CompiledFlowRollout:
     def rollout(self, physics: PhysicsReference, dt: float, q_hist: torch.Tensor, u_hist: torch.Tensor,
                 u_future: torch.Tensor, n_samples: int, generator: torch.Generator | None = None, steps: int = 40,
                 solver: str = "euler", truncate: bool = False, parts: np.ndarray | None = None,
-                threads: int | None = None, bf16: bool = False) -> torch.Tensor:
+                threads: int | None = None, bf16: bool = False, source_correlation: float = 0.0) -> torch.Tensor:
         """q_hist [B, L, n], u_hist [B, L, 2], u_future [B, H, 2] -> [K, B, H, n], as recursive_rollout.
         ``parts``: float64 [5], seconds of each of PARTS added to it (the speed bench's breakdown;
         one thread). ``threads`` (default: torch's intra-op thread count): the K samples are split
         into that many blocks, each one C call on its own thread (ctypes releases the GIL); the
         trajectories are independent, so the result does not depend on it."""
         job = self.prepare(physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate,
-                           parts, bf16)
+                           parts, bf16, source_correlation)
         run_jobs([job], 1 if parts is not None else threads)
         return job.result()
 
     def prepare(self, physics: PhysicsReference, dt: float, q_hist: torch.Tensor, u_hist: torch.Tensor,
                 u_future: torch.Tensor, n_samples: int, generator: torch.Generator | None = None, steps: int = 40,
                 solver: str = "euler", truncate: bool = False, parts: np.ndarray | None = None,
-                bf16: bool = False) -> "RolloutJob":
+                bf16: bool = False, source_correlation: float = 0.0) -> "RolloutJob":
         """The rollout's inputs and source draws, ready to run in blocks of samples (``run_jobs``);
         ``bf16``: the hidden-layer matmuls in bf16 where the host has AVX512-BF16 (FlowNet.bf16),
-        else float32 with a warning, once."""
+        else float32 with a warning, once; ``source_correlation``: the draws made an AR(1)
+        process over the transitions, as recursive_rollout makes them."""
         if parts is not None and (parts.dtype != np.float64 or parts.shape != (len(PARTS),)):
             raise ValueError(f"parts must be float64 [{len(PARTS)}]")
+        check_source_correlation(source_correlation, truncate)
         self._set_sampler(steps, solver)
         k, (b, length, n), horizon = n_samples, q_hist.shape, u_future.shape[1]
         rows = k * b  # row r = sample r // B of history r % B, as recursive_rollout
@@ -262,6 +265,7 @@ class CompiledFlowRollout:
             noise = torch.empty(horizon, rows, n)
             for j in range(horizon):  # the torch path's draws, in its order
                 noise[j] = source_noise((rows, n), generator, truncate, torch.float32)
+        noise = correlate_in_time(noise, source_correlation)
         net = _FlowNet.from_buffer_copy(self._net)  # its own copy: jobs of one model may run at once
         if bf16 and not self._bf16:
             _warn_no_bf16()

@@ -64,11 +64,18 @@ class TransitionModel(nn.Module):
 
     def sample_next(self, q_hist, u_hist, u_now, q_phys, generator=None, steps: int = 40, solver: str = "euler",
                     truncate: bool = False, history: torch.Tensor | None = None,
-                    condition: torch.Tensor | None = None) -> torch.Tensor:
+                    condition: torch.Tensor | None = None, source: torch.Tensor | None = None) -> torch.Tensor:
         """One draw of q_{t+1} [B, n] per row (eqs. 11-12), differentiable. ``condition``: c_t
-        where the caller has it (rows that share a history share it)."""
+        where the caller has it (rows that share a history share it). ``source``: the Flow
+        head's source z0 [B, n] where the caller draws it (a correlated source), else the head
+        draws its own from ``generator``."""
         c = self.condition(q_hist, u_hist, u_now, q_phys, history) if condition is None else condition
-        z = self.head.sample(c, generator, steps, solver, truncate)
+        if source is None:
+            z = self.head.sample(c, generator, steps, solver, truncate)
+        elif self.cfg.type == "flow":  # not DiffusionHead, a FlowHead by architecture only
+            z = self.head.integrate(source, c, steps, solver)
+        else:
+            raise ValueError(f"a given source needs a Flow head, not a {type(self.head).__name__}")
         return self.project(q_hist[:, -1] + self.normalizer.z_to_delta(z))
 
 

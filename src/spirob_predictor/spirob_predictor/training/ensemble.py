@@ -1,9 +1,10 @@
-"""spirob-ensemble --out <ensemble.pt> [--bf16] <member.pt> <member.pt> [...]
+"""spirob-ensemble --out <ensemble.pt> [--bf16] [--source-correlation RHO] <member.pt> <member.pt> [...]
 
 Bundles checkpoints of one config and one dataset, trained with different ``--seed``s, into one
 checkpoint that samples as an equal-weight mixture (forecaster.EnsembleForecaster: the K samples
 split evenly over the members). ``--bf16``: the bundle samples with sampling.bf16 (the compiled
-rollout's hidden-layer matmuls in bf16; config.SamplingConfig), the members' weights unchanged.
+rollout's hidden-layer matmuls in bf16; config.SamplingConfig), ``--source-correlation``: with
+its rollout sources an AR(1) process over the transitions (the same), the members' weights unchanged.
 Exit codes: 0 written, 2 members that do not form an ensemble (another config or dataset, a
 missing or unreadable file), with a message saying which.
 """
@@ -22,13 +23,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", required=True, type=Path, help="ensemble checkpoint to write")
     parser.add_argument("--bf16", action="store_true",
                         help="sample with sampling.bf16: the compiled rollout's hidden-layer matmuls in bf16")
+    parser.add_argument("--source-correlation", type=float, default=None, metavar="RHO",
+                        help="sample with sampling.source_correlation RHO: each rollout transition's source "
+                             "correlated RHO with the previous one's (an AR(1) process in time)")
     args = parser.parse_args(argv)
+    sampling = {**({"bf16": True} if args.bf16 else {}),
+                **({} if args.source_correlation is None else {"source_correlation": args.source_correlation})}
     try:
-        save_ensemble(args.out, args.members, {"bf16": True} if args.bf16 else None)
+        save_ensemble(args.out, args.members, sampling or None)
     except CheckpointError as err:
         print(f"spirob-ensemble: error: {err}", file=sys.stderr)
         return 2
-    print(f"spirob-ensemble: {len(args.members)} members -> {args.out}" + (" (bf16 sampling)" if args.bf16 else ""))
+    said = [*(["bf16"] if args.bf16 else []),
+            *([f"source correlation {args.source_correlation:g}"] if args.source_correlation is not None else [])]
+    print(f"spirob-ensemble: {len(args.members)} members -> {args.out}" + (f" ({', '.join(said)} sampling)" if said else ""))
     return 0
 
 

@@ -297,7 +297,8 @@ class Trainer:
         q_start, pred_start, samples = q_hist[:, -1], None, k
         if burn_in:
             lead = sample_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future[:, :burn_in], k, noise,
-                                  tc.rollout_sample_steps, sc.solver, sc.truncate)  # [K, B, b, n]
+                                  tc.rollout_sample_steps, sc.solver, sc.truncate,
+                                  source_correlation=sc.source_correlation)  # [K, B, b, n]
             length = self.history_length
             # row k * B + i: rollout k of history i (recursive_rollout's order), one sample each
             q_hist = torch.cat([q_hist.expand(k, -1, -1, -1), lead], 2)[:, :, -length:].flatten(0, 1)
@@ -306,7 +307,8 @@ class Trainer:
             u_future, q_future = u_future[:, burn_in:].repeat(k, 1, 1), q_future[:, burn_in:]
         q_pred = recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, samples, noise,
                                    tc.rollout_sample_steps, sc.solver, sc.truncate,
-                                   grad_block=tc.rollout_grad_block).reshape(k, b, horizon, -1)
+                                   grad_block=tc.rollout_grad_block,
+                                   source_correlation=sc.source_correlation).reshape(k, b, horizon, -1)
         fk = lambda q: forward_kinematics(q, self.robot)  # noqa: E731
         return self.geo_loss(fk(q_pred), fk(q_future), fk(q_start), None if pred_start is None else fk(pred_start))
 
@@ -429,7 +431,8 @@ class Trainer:
                                                 dtype=torch.float32)
             q_pred = sample_rollout(self.model, self.physics, self.dt, stack("q_hist"), stack("u_hist"),
                                     stack("u_future"), tc.val_samples, _generator(tc.seed, 424242),
-                                    tc.val_sample_steps, self.cfg.sampling.solver, self.cfg.sampling.truncate)
+                                    tc.val_sample_steps, self.cfg.sampling.solver, self.cfg.sampling.truncate,
+                                    source_correlation=self.cfg.sampling.source_correlation)
             horizons = {key: steps * self.dt for steps, key in
                         ((round(1.0 / self.dt), "es_1s_mm"), (round(2.0 / self.dt), "es_2s_mm"), (h, "es_mm"))
                         if steps <= h}

@@ -5,6 +5,7 @@ with D = 23; c is the condition of eq. 8, [B, C].
 """
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 
 import torch
@@ -22,6 +23,28 @@ def source_noise(shape: tuple[int, ...], generator: torch.Generator | None, trun
             redraw = torch.randn(int(outside.sum()), generator=generator, dtype=dtype)
             z[outside] = redraw
             outside = z.abs() > 1.0
+    return z
+
+
+def correlated_draw(previous: torch.Tensor | None, draw: torch.Tensor, rho: float) -> torch.Tensor:
+    """One step of the AR(1) source (SamplingConfig.source_correlation): the transition's
+    independent standard ``draw`` made rho-correlated with the ``previous`` transition's source,
+    rho z_{j-1} + sqrt(1 - rho^2) e_j, still N(0, I); the first transition (``previous`` None)
+    or rho = 0 takes ``draw`` itself."""
+    if previous is None or not rho:
+        return draw
+    return torch.add(draw * math.sqrt(1.0 - rho * rho), previous, alpha=rho)
+
+
+def correlate_in_time(noise: torch.Tensor, rho: float) -> torch.Tensor:
+    """Independent standard draws [H, ...], one per transition along dim 0, as the AR(1) source
+    of ``correlated_draw``: the lag-j correlation is rho^j. rho = 0 returns ``noise`` itself."""
+    if not rho:
+        return noise
+    z = torch.empty_like(noise)
+    z[0] = noise[0]
+    for j in range(1, noise.shape[0]):
+        z[j] = correlated_draw(z[j - 1], noise[j], rho)
     return z
 
 
