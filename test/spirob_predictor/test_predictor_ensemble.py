@@ -171,6 +171,16 @@ def test_the_bundle_can_sample_a_source_correlated_in_time(members, synthetic_da
         assert "source_correlation" in capsys.readouterr().err and not (tmp_path / "bad.pt").exists()
     with pytest.raises(ValueError, match="untruncated"):
         fc.truncate, fc.source_correlation = True, 0.5
+    # A bundle re-bundled with other sampling: the same members and record, the new default.
+    bf16 = save_ensemble(tmp_path / "ens_bf16.pt", members, {"bf16": True})
+    assert ensemble_main(["--out", str(tmp_path / "again.pt"), "--source-correlation", "0.6", str(bf16)]) == 0
+    again = read_checkpoint(tmp_path / "again.pt")
+    assert again["train"]["members"] == read_checkpoint(bf16)["train"]["members"]
+    assert again["train"]["sampling"] == {"bf16": True, "source_correlation": 0.6}
+    assert again["train"]["rebundled_from"]["checkpoint"] == str(bf16)
+    for mine, theirs in zip(again["members"], data["members"]):
+        assert mine["config"]["sampling"] == {**theirs["config"]["sampling"], "bf16": True}
+        assert all(torch.equal(mine["state_dict"][k], v) for k, v in theirs["state_dict"].items())
     # spirob-evaluate samples at the checkpoint's correlation unless told, and records it.
     common = ["--data", str(synthetic_dataset / "test"), "--samples", "4", "--queries", "1", "--horizon", "0.3",
               "--no-figures", "--no-progress"]

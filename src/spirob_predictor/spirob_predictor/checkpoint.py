@@ -89,21 +89,37 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
     trained from different seeds) as an EnsembleForecaster; refuses anything else. ``sampling``
     (e.g. {"bf16": True}) replaces those keys of config["sampling"], the bundle's and every
     member's alike (the node's default sampling; the weights are the members' own), and is
-    recorded under train["sampling"]."""
-    if len(members) < 2:
-        raise CheckpointError(f"an ensemble needs at least 2 member checkpoints, got {len(members)}")
-    payloads = [read_checkpoint(m) for m in members]
+    recorded under train["sampling"]. One ensemble file as ``members``: its members re-bundled
+    with ``sampling`` (a shipped bundle given other default sampling without its member files;
+    their record is kept, and train["rebundled_from"] names the file)."""
+    rebundled = None
+    if len(members) == 1 and Path(members[0]).is_file():
+        data = read_checkpoint(members[0])
+        if data["model_type"] == "ensemble":
+            rebundled = {"checkpoint": str(members[0]),
+                         "sha256": hashlib.sha256(Path(members[0]).read_bytes()).hexdigest()[:16]}
+            sampling = {**data["train"].get("sampling", {}), **(sampling or {})}
+            names = [f"{members[0]} member {i}" for i in range(len(data["members"]))]
+            payloads, sources = data["members"], data["train"]["members"]
+    if rebundled is None:
+        if len(members) < 2:
+            raise CheckpointError(f"an ensemble needs at least 2 member checkpoints, got {len(members)}")
+        names, payloads = [str(m) for m in members], [read_checkpoint(m) for m in members]
+        sources = [{"checkpoint": str(m), "sha256": hashlib.sha256(Path(m).read_bytes()).hexdigest()[:16],
+                    "seed": data["config"]["train"]["seed"],
+                    **{k: data["train"].get(k) for k in ("epoch", "dev_es_mm", "minutes")}}
+                   for m, data in zip(members, payloads)]
     first = payloads[0]
-    for m, data in zip(members[1:], payloads[1:]):
+    for m, data in zip(names[1:], payloads[1:]):
         if data["model_type"] in ("ensemble", "physics") or data["model_type"] != first["model_type"]:
             raise CheckpointError(f"{m}: a {data['model_type']} checkpoint cannot join a {first['model_type']} ensemble")
         if _without_seed(data["config"]) != _without_seed(first["config"]):
-            raise CheckpointError(f"{m}: another config than {members[0]} (members differ only in train.seed)")
+            raise CheckpointError(f"{m}: another config than {names[0]} (members differ only in train.seed)")
         for key in ("dt", "history_length", "robot", "mechanics"):  # physics_params: each member keeps its own fit
             if data[key] != first[key]:
-                raise CheckpointError(f"{m}: another {key} than {members[0]} (members come from one dataset)")
+                raise CheckpointError(f"{m}: another {key} than {names[0]} (members come from one dataset)")
     if first["model_type"] in ("ensemble", "physics"):
-        raise CheckpointError(f"{members[0]}: a {first['model_type']} checkpoint cannot be an ensemble member")
+        raise CheckpointError(f"{names[0]}: a {first['model_type']} checkpoint cannot be an ensemble member")
     if sampling:
         try:
             merged = SamplingConfig(**{**first["config"]["sampling"], **sampling})
@@ -113,12 +129,9 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
             raise CheckpointError(f"sampling.source_correlation is for Flow models, not {first['model_type']}")
         for data in payloads:
             data["config"] = {**data["config"], "sampling": dataclasses.asdict(merged)}
-    sources = [{"checkpoint": str(m), "sha256": hashlib.sha256(Path(m).read_bytes()).hexdigest()[:16],
-                "seed": data["config"]["train"]["seed"],
-                **{k: data["train"].get(k) for k in ("epoch", "dev_es_mm", "minutes")}}
-               for m, data in zip(members, payloads)]
     payload = {**{k: first[k] for k in _KEYS}, "model_type": "ensemble", "state_dict": None,
-               "train": {"members": sources, **({"sampling": dict(sampling)} if sampling else {})},
+               "train": {"members": sources, **({"sampling": dict(sampling)} if sampling else {}),
+                         **({"rebundled_from": rebundled} if rebundled else {})},
                "members": payloads}
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -5,6 +5,8 @@ checkpoint that samples as an equal-weight mixture (forecaster.EnsembleForecaste
 split evenly over the members). ``--bf16``: the bundle samples with sampling.bf16 (the compiled
 rollout's hidden-layer matmuls in bf16; config.SamplingConfig), ``--source-correlation``: with
 its rollout sources an AR(1) process over the transitions (the same), the members' weights unchanged.
+One ensemble file instead of the members: its members re-bundled with the sampling asked for
+(``spirob-ensemble --out new.pt --source-correlation 0.65 old.pt``; their record kept).
 Exit codes: 0 written, 2 members that do not form an ensemble (another config or dataset, a
 missing or unreadable file), with a message saying which.
 """
@@ -19,7 +21,7 @@ from ..checkpoint import CheckpointError, save_ensemble
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="spirob-ensemble", description=__doc__.splitlines()[0])
-    parser.add_argument("members", nargs="+", type=Path, help="member checkpoints (at least 2)")
+    parser.add_argument("members", nargs="+", type=Path, help="member checkpoints (at least 2), or one ensemble to re-bundle")
     parser.add_argument("--out", required=True, type=Path, help="ensemble checkpoint to write")
     parser.add_argument("--bf16", action="store_true",
                         help="sample with sampling.bf16: the compiled rollout's hidden-layer matmuls in bf16")
