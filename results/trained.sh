@@ -16,16 +16,17 @@ score() {
     rm -f "$out"/ensembles_*.npz
   fi
 }
-# score_selection STEM CKPT SCENARIO: CKPT on the two selection splits with the test protocol (K = 64,
-# Euler 2, evaluation seed 0): bags/<scenario>/dev into STEM_dev_euler2 and, where it exists, the
-# third split bags/select_<scenario>/test into STEM_select_euler2 (heldout_seeds_flow_online/selection_es.py
-# reads them).
+# score_selection STEM CKPT SCENARIO [ARGS...]: CKPT on the two selection splits with the test protocol
+# (K = 64, Euler 2, evaluation seed 0; ARGS, e.g. --seed 1, are added to spirob-evaluate's and win):
+# bags/<scenario>/dev into STEM_dev_euler2 and, where it exists, the third split
+# bags/select_<scenario>/test into STEM_select_euler2 (heldout_seeds_flow_online/selection_es.py reads them).
 score_selection() {
   local stem=$1 ckpt=$2 sc=$3 split data
+  shift 3
   for split in dev select; do
     if [[ $split == dev ]]; then data=bags/$sc/dev; else data=bags/select_$sc/test; fi
     [[ -d $data ]] || continue
     score ${stem}_${split}_euler2 --checkpoint "$ckpt" --data "$data" \
-        --samples 64 --steps 2 --solver euler --seed 0 --threads 1 --no-figures --no-progress
+        --samples 64 --steps 2 --solver euler --seed 0 --threads 1 --no-figures --no-progress "$@"
   done
 }

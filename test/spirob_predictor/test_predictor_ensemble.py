@@ -2,6 +2,7 @@
 load_forecaster samples as an equal-weight mixture (K split over the members, in order)."""
 from __future__ import annotations
 
+import contextlib
 import json
 from pathlib import Path
 
@@ -174,6 +175,7 @@ def test_the_bundle_can_sample_a_source_correlated_in_time(members, synthetic_da
     # A bundle re-bundled with other sampling: the same members and record, the new default.
     bf16 = save_ensemble(tmp_path / "ens_bf16.pt", members, {"bf16": True})
     assert ensemble_main(["--out", str(tmp_path / "again.pt"), "--source-correlation", "0.6", str(bf16)]) == 0
+    assert "3 members" in capsys.readouterr().out
     again = read_checkpoint(tmp_path / "again.pt")
     assert again["train"]["members"] == read_checkpoint(bf16)["train"]["members"]
     assert again["train"]["sampling"] == {"bf16": True, "source_correlation": 0.6}
@@ -190,3 +192,31 @@ def test_the_bundle_can_sample_a_source_correlated_in_time(members, synthetic_da
         assert json.loads((out / "metrics.json").read_text())["source_correlation"] == rho
     assert evaluate_main(["--checkpoint", str(path), "--out", str(tmp_path / "t"), *common, "--truncate"]) == 2
     assert "--source-correlation 0" in capsys.readouterr().err
+
+
+def test_member_weights_set_the_members_shares_of_the_samples(members, tmp_path, capsys):
+    equal = load_forecaster(save_ensemble(tmp_path / "ens.pt", members))
+    assert [equal.split(k) for k in (8, 64, 3)] == [[3, 3, 2], [22, 21, 21], [1, 1, 1]]  # as before weights
+    path = tmp_path / "weighted.pt"
+    assert ensemble_main(["--out", str(path), "--weights", "2,2,1", *map(str, members)]) == 0
+    assert "weights 2 2 1" in capsys.readouterr().out
+    fc = load_forecaster(path)
+    assert read_checkpoint(path)["member_weights"] == [2.0, 2.0, 1.0] and fc.weights == (2.0, 2.0, 1.0)
+    assert fc.split(64) == [26, 25, 13] and fc.split(5) == [2, 2, 1] and sum(fc.split(7)) == 7
+    q, u, uf = _history(fc)
+    out = fc.rollout(q, u, uf, 10, torch.Generator().manual_seed(3))
+    gen = torch.Generator().manual_seed(3)  # member by member, in their shares
+    alone = [load_forecaster(m).rollout(q, u, uf, k, gen) for m, k in zip(members, fc.split(10))]
+    torch.testing.assert_close(out, torch.cat(alone), rtol=0, atol=1e-6)
+    # Re-bundled with other sampling, the weights stay unless new ones are given.
+    assert ensemble_main(["--out", str(tmp_path / "again.pt"), "--source-correlation", "0.3", str(path)]) == 0
+    assert load_forecaster(tmp_path / "again.pt").weights == (2.0, 2.0, 1.0)
+    for bad in ("2,1", "1,0,1", "1,nan,1", "a,b,c"):
+        with pytest.raises(SystemExit) if bad == "a,b,c" else contextlib.nullcontext():  # argparse: exit 2
+            assert ensemble_main(["--out", str(tmp_path / "bad.pt"), "--weights", bad, *map(str, members)]) == 2
+        assert not (tmp_path / "bad.pt").exists()
+    data = torch.load(path, weights_only=True)
+    data["member_weights"] = [1.0, -1.0, 1.0]
+    torch.save(data, tmp_path / "damaged.pt")
+    with pytest.raises(CheckpointError, match="member weights"):
+        load_forecaster(tmp_path / "damaged.pt")

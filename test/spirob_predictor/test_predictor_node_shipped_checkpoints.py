@@ -77,6 +77,8 @@ def test_a_shipped_name_configures_that_checkpoint_and_an_unknown_one_fails_nami
                         node)
         values = loaded()
         assert int(values["sampling_steps"]) == sampling["steps"] and values["sampling_solver"] == sampling["solver"]
+        # its source correlated in time as the file says (data/README.md, "Correlated source")
+        assert float(values["sampling_source_correlation"]) == sampling.get("source_correlation", 0.0)
         # The shipped files sample with bf16 matmuls where the CPU has them; precision:=fp32 turns them off.
         assert sampling["bf16"] and values["sampling_precision"] == ("bf16" if bf16_supported() else "fp32")
         [ok] = test.set_parameters(NODE, {"precision": "fp32"}, node)

@@ -25,7 +25,7 @@ from spirob_description import NominalMechanics, RobotDescription
 
 from .config import ExperimentConfig, SamplingConfig
 from .data.normalizer import Normalizer
-from .forecaster import EnsembleForecaster, GenerativeForecaster, PhysicsForecaster
+from .forecaster import EnsembleForecaster, GenerativeForecaster, PhysicsForecaster, check_member_weights
 from .models.transition import TransitionModel
 from .physics.reference import PhysicsParams, PhysicsReference
 
@@ -77,6 +77,10 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
             if lacking or member.get("model_type") == "ensemble":
                 raise CheckpointError(f"checkpoint {path}: ensemble member {i} is not a model checkpoint"
                                       + (f" (lacks {lacking})" if lacking else ""))
+        try:
+            check_member_weights(data.get("member_weights"), len(members))
+        except (ValueError, TypeError) as err:
+            raise CheckpointError(f"checkpoint {path}: {err}") from None
     return data
 
 
@@ -84,14 +88,17 @@ def _without_seed(config: dict) -> dict:
     return {**config, "name": None, "train": {**config["train"], "seed": None}}
 
 
-def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | None = None) -> Path:
+def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | None = None,
+                  weights: list[float] | None = None) -> Path:
     """One checkpoint holding ``members`` (checkpoint files of one config and one dataset,
     trained from different seeds) as an EnsembleForecaster; refuses anything else. ``sampling``
     (e.g. {"bf16": True}) replaces those keys of config["sampling"], the bundle's and every
     member's alike (the node's default sampling; the weights are the members' own), and is
-    recorded under train["sampling"]. One ensemble file as ``members``: its members re-bundled
-    with ``sampling`` (a shipped bundle given other default sampling without its member files;
-    their record is kept, and train["rebundled_from"] names the file)."""
+    recorded under train["sampling"]. ``weights``: the members' shares of the K samples
+    (member_weights; None: equal). One ensemble file as ``members``: its members re-bundled
+    with ``sampling`` and ``weights`` (a shipped bundle given other default sampling without its
+    member files; their record, and their weights unless given, are kept, and
+    train["rebundled_from"] names the file)."""
     rebundled = None
     if len(members) == 1 and Path(members[0]).is_file():
         data = read_checkpoint(members[0])
@@ -101,6 +108,7 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
             sampling = {**data["train"].get("sampling", {}), **(sampling or {})}
             names = [f"{members[0]} member {i}" for i in range(len(data["members"]))]
             payloads, sources = data["members"], data["train"]["members"]
+            weights = data.get("member_weights") if weights is None else weights
     if rebundled is None:
         if len(members) < 2:
             raise CheckpointError(f"an ensemble needs at least 2 member checkpoints, got {len(members)}")
@@ -129,7 +137,12 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
             raise CheckpointError(f"sampling.source_correlation is for Flow models, not {first['model_type']}")
         for data in payloads:
             data["config"] = {**data["config"], "sampling": dataclasses.asdict(merged)}
+    try:
+        weights = None if weights is None else list(check_member_weights(weights, len(payloads)))
+    except ValueError as err:
+        raise CheckpointError(str(err)) from None
     payload = {**{k: first[k] for k in _KEYS}, "model_type": "ensemble", "state_dict": None,
+               **({"member_weights": weights} if weights is not None else {}),
                "train": {"members": sources, **({"sampling": dict(sampling)} if sampling else {}),
                          **({"rebundled_from": rebundled} if rebundled else {})},
                "members": payloads}
@@ -173,7 +186,7 @@ def load_forecaster(path: str | Path, robot: RobotDescription | str | Path | Non
     if data["model_type"] == "ensemble":
         members = [_forecaster(member, f"{path} member {i}", robot) for i, member in enumerate(data["members"])]
         try:
-            return EnsembleForecaster(members)
+            return EnsembleForecaster(members, data.get("member_weights"))
         except ValueError as err:
             raise CheckpointError(f"checkpoint {path}: {err}") from None
     return _forecaster(data, str(path), robot)

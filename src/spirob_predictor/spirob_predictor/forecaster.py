@@ -9,6 +9,7 @@ transition, and the only Python loops are over time and ODE steps.
 """
 from __future__ import annotations
 
+import math
 from typing import Protocol, runtime_checkable
 
 import torch
@@ -273,9 +274,20 @@ class PhysicsForecaster:
         return torch.stack(out)[None].expand(n_samples, -1, -1).clone()
 
 
+def check_member_weights(weights: list[float] | None, n_members: int) -> tuple[float, ...]:
+    """An ensemble's member weights (None: equal), refused unless one positive finite number per member."""
+    if weights is None:
+        return (1.0,) * n_members
+    values = tuple(float(w) for w in weights)
+    if len(values) != n_members or not all(math.isfinite(w) and w > 0 for w in values):
+        raise ValueError(f"member weights must be {n_members} positive numbers, one per member, got {list(weights)}")
+    return values
+
+
 class EnsembleForecaster(_SampledForecaster):
-    """Models of one config trained from different seeds, as one Forecaster: an equal-weight
-    mixture. The K samples are split over the members as evenly as possible (member i draws
+    """Models of one config trained from different seeds, as one Forecaster: a mixture, of equal
+    weights unless ``weights`` (one positive number per member, the bundle's member_weights)
+    say otherwise. The K samples are split over the members in proportion (member i draws
     ``split(K)[i]`` of them, in member order, from the one generator), so an ensemble costs
     what one model costs at the same K, plus a little for the smaller batches.
 
@@ -287,9 +299,10 @@ class EnsembleForecaster(_SampledForecaster):
 
     model_type = "ensemble"
 
-    def __init__(self, members: list[GenerativeForecaster]) -> None:
+    def __init__(self, members: list[GenerativeForecaster], weights: list[float] | None = None) -> None:
         if len(members) < 2:
             raise ValueError(f"an ensemble needs at least 2 members, got {len(members)}")
+        self.weights = check_member_weights(weights, len(members))
         first = members[0]
         for i, m in enumerate(members):
             if not isinstance(m, GenerativeForecaster):
@@ -318,9 +331,15 @@ class EnsembleForecaster(_SampledForecaster):
         return sum(p.numel() for m in self.members for p in m.model.parameters())
 
     def split(self, n_samples: int) -> list[int]:
-        """Samples per member: as even as possible, the first members one more."""
-        m = len(self.members)
-        return [n_samples // m + (i < n_samples % m) for i in range(m)]
+        """Samples per member in proportion to the weights, by largest remainder, ties to the
+        earlier member (equal weights: as even as possible, the first members one more)."""
+        total = sum(self.weights)
+        quotas = [n_samples * w / total for w in self.weights]
+        shares = [math.floor(q) for q in quotas]
+        ahead = sorted(range(len(shares)), key=lambda i: (shares[i] - quotas[i], i))
+        for i in ahead[:n_samples - sum(shares)]:
+            shares[i] += 1
+        return shares
 
     def _sample(self, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate) -> torch.Tensor:
         """[K, B, H, n] from checked inputs: the members' shares, drawn in member order. Compiled

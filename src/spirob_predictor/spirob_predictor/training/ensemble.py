@@ -1,8 +1,8 @@
-"""spirob-ensemble --out <ensemble.pt> [--bf16] [--source-correlation RHO] <member.pt> <member.pt> [...]
+"""spirob-ensemble --out <ensemble.pt> [--bf16] [--source-correlation RHO] [--weights W,W,...] <member.pt> <member.pt> [...]
 
 Bundles checkpoints of one config and one dataset, trained with different ``--seed``s, into one
-checkpoint that samples as an equal-weight mixture (forecaster.EnsembleForecaster: the K samples
-split evenly over the members). ``--bf16``: the bundle samples with sampling.bf16 (the compiled
+checkpoint that samples as a mixture (forecaster.EnsembleForecaster: the K samples split over
+the members evenly, or in proportion to ``--weights``, one number per member). ``--bf16``: the bundle samples with sampling.bf16 (the compiled
 rollout's hidden-layer matmuls in bf16; config.SamplingConfig), ``--source-correlation``: with
 its rollout sources an AR(1) process over the transitions (the same), the members' weights unchanged.
 One ensemble file instead of the members: its members re-bundled with the sampling asked for
@@ -16,7 +16,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..checkpoint import CheckpointError, save_ensemble
+from ..checkpoint import CheckpointError, read_checkpoint, save_ensemble
+
+
+def _weights(text: str) -> list[float]:
+    try:
+        return [float(w) for w in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not comma-separated numbers: {text!r}") from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -28,17 +35,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--source-correlation", type=float, default=None, metavar="RHO",
                         help="sample with sampling.source_correlation RHO: each rollout transition's source "
                              "correlated RHO with the previous one's (an AR(1) process in time)")
+    parser.add_argument("--weights", type=_weights, default=None, metavar="W,W,...",
+                        help="the members' shares of the K samples, one positive number per member, in member "
+                             "order, e.g. 2,2,1 (default: equal)")
     args = parser.parse_args(argv)
     sampling = {**({"bf16": True} if args.bf16 else {}),
                 **({} if args.source_correlation is None else {"source_correlation": args.source_correlation})}
     try:
-        save_ensemble(args.out, args.members, sampling or None)
+        n_members = len(read_checkpoint(save_ensemble(args.out, args.members, sampling or None,
+                                                      args.weights))["members"])
     except CheckpointError as err:
         print(f"spirob-ensemble: error: {err}", file=sys.stderr)
         return 2
-    said = [*(["bf16"] if args.bf16 else []),
+    said = [*(["bf16"] if args.bf16 else []), *([f"weights {' '.join(f'{w:g}' for w in args.weights)}"]
+                                                 if args.weights else []),
             *([f"source correlation {args.source_correlation:g}"] if args.source_correlation is not None else [])]
-    print(f"spirob-ensemble: {len(args.members)} members -> {args.out}" + (f" ({', '.join(said)} sampling)" if said else ""))
+    print(f"spirob-ensemble: {n_members} members -> {args.out}" + (f" ({', '.join(said)} sampling)" if said else ""))
     return 0
 
 

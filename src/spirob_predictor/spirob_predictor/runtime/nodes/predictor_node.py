@@ -444,6 +444,7 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
                   "period_s": f"{self.config.period:g}", **{f"sampling_{k}": v for k, v in core.sampling.items()}}
         if core.sampling:
             values["sampling_precision"] = self.forecaster.precision
+            values["sampling_source_correlation"] = f"{self.forecaster.source_correlation:g}"
         for name, series in (("latency", self.latencies_s), ("compute", self.compute_s)):
             if series:
                 values[f"{name}_ms_last"] = f"{series[-1] * 1e3:.1f}"
