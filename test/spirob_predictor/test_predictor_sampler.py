@@ -259,3 +259,30 @@ def test_sampling_refuses_a_source_correlation_it_cannot_draw(bad, match):
     with pytest.raises(ConfigError, match=match):
         SamplingConfig(**bad)
     assert SamplingConfig(source_correlation=-0.99).source_correlation == -0.99
+
+
+def test_a_config_s_source_correlation_reaches_training_rollouts_and_the_checkpoint(synthetic_dataset, tmp_path,
+                                                                                   monkeypatch):
+    """The rollout solver is the inference solver: stage 2's burn-in and scored windows and the
+    dev selection sample with sampling.source_correlation, and the checkpoint samples with it."""
+    from spirob_predictor import forecaster
+    from spirob_predictor.checkpoint import load_forecaster
+    from spirob_predictor.training import trainer as trainer_module
+    seen: list[tuple[str, float]] = []
+
+    def spy(name, fn):
+        def wrapped(*args, **kwargs):
+            seen.append((name, kwargs.get("source_correlation", 0.0)))
+            return fn(*args, **kwargs)
+        monkeypatch.setattr(trainer_module, name, wrapped)
+
+    spy("recursive_rollout", forecaster.recursive_rollout)
+    spy("sample_rollout", forecaster.sample_rollout)
+    cfg = ExperimentConfig.load(TINY)
+    cfg = dataclasses.replace(cfg, sampling=dataclasses.replace(cfg.sampling, source_correlation=0.6),
+                              train=dataclasses.replace(cfg.train, rollout_burn_in=[0, 3]))
+    out = tmp_path / "rho.pt"
+    trainer_module.Trainer(cfg, synthetic_dataset, out, debug=True, progress=False, log=lambda _m: None).run()
+    assert {name for name, _ in seen} == {"recursive_rollout", "sample_rollout"}
+    assert all(rho == 0.6 for _, rho in seen), seen
+    assert load_forecaster(out).source_correlation == 0.6
