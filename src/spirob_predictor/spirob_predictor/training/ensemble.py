@@ -1,12 +1,13 @@
 """spirob-ensemble --out <ensemble.pt> [--bf16] [--source-correlation RHO] [--weights W,W,...] <member.pt> <member.pt> [...]
 
 Bundles checkpoints of one config and one dataset, trained with different ``--seed``s, into one
-checkpoint that samples as a mixture (forecaster.EnsembleForecaster: the K samples split over
-the members evenly, or in proportion to ``--weights``, one number per member). ``--bf16``: the bundle samples with sampling.bf16 (the compiled
-rollout's hidden-layer matmuls in bf16; config.SamplingConfig), ``--source-correlation``: with
-its rollout sources an AR(1) process over the transitions (the same), the members' weights unchanged.
-One ensemble file instead of the members: its members re-bundled with the sampling asked for
-(``spirob-ensemble --out new.pt --source-correlation 0.65 old.pt``; their record kept).
+checkpoint that samples as a mixture (forecaster.EnsembleForecaster: the K samples split over the
+members evenly, or in proportion to ``--weights``, one number per member). ``--bf16``: the bundle
+samples with sampling.bf16 (the compiled rollout's hidden-layer matmuls in bf16;
+config.SamplingConfig); ``--source-correlation``: with its rollout sources an AR(1) process over
+the transitions (the same); the members' weights unchanged. One ensemble file instead of the
+members: its members re-bundled with the sampling and weights asked for (``spirob-ensemble --out
+new.pt --source-correlation 0.65 old.pt``; their record kept).
 Exit codes: 0 written, 2 members that do not form an ensemble (another config or dataset, a
 missing or unreadable file), with a message saying which.
 """
@@ -28,7 +29,8 @@ def _weights(text: str) -> list[float]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="spirob-ensemble", description=__doc__.splitlines()[0])
-    parser.add_argument("members", nargs="+", type=Path, help="member checkpoints (at least 2), or one ensemble to re-bundle")
+    parser.add_argument("members", nargs="+", type=Path,
+                        help="member checkpoints (at least 2), or one ensemble to re-bundle")
     parser.add_argument("--out", required=True, type=Path, help="ensemble checkpoint to write")
     parser.add_argument("--bf16", action="store_true",
                         help="sample with sampling.bf16: the compiled rollout's hidden-layer matmuls in bf16")
@@ -47,10 +49,10 @@ def main(argv: list[str] | None = None) -> int:
     except CheckpointError as err:
         print(f"spirob-ensemble: error: {err}", file=sys.stderr)
         return 2
-    said = [*(["bf16"] if args.bf16 else []), *([f"weights {' '.join(f'{w:g}' for w in args.weights)}"]
-                                                 if args.weights else []),
+    said = [*(["bf16 sampling"] if args.bf16 else []),
+            *([f"weights {' '.join(f'{w:g}' for w in args.weights)}"] if args.weights else []),
             *([f"source correlation {args.source_correlation:g}"] if args.source_correlation is not None else [])]
-    print(f"spirob-ensemble: {n_members} members -> {args.out}" + (f" ({', '.join(said)} sampling)" if said else ""))
+    print(f"spirob-ensemble: {n_members} members -> {args.out}" + (f" ({', '.join(said)})" if said else ""))
     return 0
 
 
