@@ -185,11 +185,12 @@ def test_the_cache_follows_replaced_parameters_and_lets_models_go():
 BF16_WIDTHS = {"gru_hidden": 16, "cond_hidden": 64, "head_hidden": 64, "head_layers": 3}
 
 
-def test_bf16_matmuls_stay_near_float32_and_only_where_the_host_has_them():
+def test_bf16_matmuls_stay_near_float32_and_only_where_the_host_has_them(monkeypatch):
     """SamplingConfig.bf16 on the compiled path: where the build has AVX512-BF16, a 12-transition
     ensemble moves off the float32 one by rounding only (far less than its own spread) and
     layers whose columns are not whole 16-float vectors stay float32; elsewhere the request is
     a warning and float32, the same numbers."""
+    monkeypatch.setattr(compiled_flow, "_warned_no_bf16", False)  # warned once a process: not by an earlier test
     physics = PhysicsReference(ROBOT, substeps=1)
     q, u, u_future = _inputs(2, 6, 12)
 
