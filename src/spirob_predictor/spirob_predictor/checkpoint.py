@@ -23,7 +23,7 @@ import torch
 
 from spirob_description import NominalMechanics, RobotDescription
 
-from .config import ExperimentConfig, SamplingConfig
+from .config import ExperimentConfig, SamplingConfig, check_source_correlation
 from .data.normalizer import Normalizer
 from .forecaster import EnsembleForecaster, GenerativeForecaster, PhysicsForecaster, check_member_weights
 from .models.transition import TransitionModel
@@ -133,8 +133,7 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
             merged = SamplingConfig(**{**first["config"]["sampling"], **sampling})
         except (TypeError, ValueError) as err:
             raise CheckpointError(f"sampling {sampling}: {err}") from None
-        if merged.source_correlation and first["model_type"] != "flow":
-            raise CheckpointError(f"sampling.source_correlation is for Flow models, not {first['model_type']}")
+        check_source_correlation(merged.source_correlation, merged.truncate, CheckpointError, first["model_type"])
         for data in payloads:
             data["config"] = {**data["config"], "sampling": dataclasses.asdict(merged)}
     try:

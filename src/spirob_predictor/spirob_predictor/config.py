@@ -171,13 +171,17 @@ class SamplingConfig:
         check_source_correlation(self.source_correlation, self.truncate, ConfigError)
 
 
-def check_source_correlation(rho: float, truncate: bool, error: type[Exception] = ValueError) -> None:
-    """Refuse a source correlation outside (-1, 1) (NaN included) or with a truncated source."""
+def check_source_correlation(rho: float, truncate: bool, error: type[Exception] = ValueError,
+                             model_type: str | None = None) -> None:
+    """Refuse a source correlation outside (-1, 1) (NaN included), with a truncated source, or,
+    where ``model_type`` is given, for a model with no Flow source (CVAE, diffusion)."""
     if not (isinstance(rho, (int, float)) and -1.0 < rho < 1.0):
         raise error(f"sampling.source_correlation must lie in (-1, 1), got {rho!r}")
     if rho and truncate:
         raise error("sampling.source_correlation needs the untruncated source (truncate: an AR(1) step "
                     "would leave [-1, 1])")
+    if rho and model_type is not None and model_type != "flow":
+        raise error(f"sampling.source_correlation is for Flow models, not {model_type}")
 
 
 @dataclass

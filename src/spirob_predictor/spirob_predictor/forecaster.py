@@ -198,9 +198,7 @@ class GenerativeForecaster(_SampledForecaster):
     @source_correlation.setter
     def source_correlation(self, rho: float) -> None:
         """Checked here, so a wrong value is refused when it is set, not at the first rollout."""
-        check_source_correlation(rho, self.truncate)
-        if rho and self.model_type != "flow":
-            raise ValueError(f"sampling.source_correlation is for Flow models, not {self.model_type}")
+        check_source_correlation(rho, self.truncate, model_type=self.model_type)
         self._source_correlation = float(rho)
 
     def _sampling(self, steps, solver, truncate):

@@ -29,6 +29,7 @@ import yaml
 
 from spirob_description import RobotDescription, forward_kinematics
 
+from ..config import check_source_correlation
 from ..forecaster import Forecaster
 from .floor import attach_floor
 from .plots import plot_one_step, plot_rollout
@@ -80,9 +81,11 @@ def _default_loader(checkpoint: str, physics: bool, sampling: dict, data: Path) 
             setattr(forecaster, key, value)
         except ValueError as exc:
             raise UsageError(f"{checkpoint}: {exc}") from exc
-    if getattr(forecaster, "truncate", False) and getattr(forecaster, "source_correlation", 0.0):
-        raise UsageError(f"{checkpoint} samples a correlated source (sampling.source_correlation "
-                         f"{forecaster.source_correlation}), which cannot be truncated: add --source-correlation 0")
+    if hasattr(forecaster, "source_correlation"):  # --truncate on a file that samples a correlated source
+        try:
+            check_source_correlation(forecaster.source_correlation, forecaster.truncate)
+        except ValueError as exc:
+            raise UsageError(f"{checkpoint}: {exc}; add --source-correlation 0") from exc
     return forecaster
 
 
