@@ -2,7 +2,8 @@
 the package (spirob_predictor/data/<name>.pt); '' is the friction_variation default:
 
 - a shipped name (flow_online_actuation_disturbance) configures that checkpoint, sampling
-  with its own `config["sampling"]` (diagnostics: checkpoint, sampling_steps/solver);
+  with its own `config["sampling"]` (diagnostics: checkpoint, sampling_steps/solver); precision
+  and source_correlation change it live, and -1 / '' return to the file's;
 - neither a file nor a shipped name: configure FAILS, and the reason (log and diagnostics)
   names the shipped checkpoints; with autostart it is a clear message and exit code 2;
 - the resolution itself (runtime.nodes.predictor_node.resolve_checkpoint): '', names with and
@@ -18,8 +19,8 @@ from ros_helpers import NodeProcess, TestNode, run_node, status_values
 
 from spirob_predictor.checkpoint import CheckpointError, read_checkpoint
 from spirob_predictor.models.compiled_flow import bf16_supported
-from spirob_predictor.runtime.nodes.predictor_node import (SHIPPED_CHECKPOINT, resolve_checkpoint,
-                                                           shipped_checkpoint, shipped_checkpoints)
+from spirob_predictor.runtime.nodes.predictor_node import (CHECKPOINT_CORRELATION, SHIPPED_CHECKPOINT,
+                                                           resolve_checkpoint, shipped_checkpoint, shipped_checkpoints)
 
 NODE = "/spirob/predictor_node"
 PARAMS = {"K": 4, "horizon_s": 0.5, "period": 0.2, "diagnostics_period_s": 0.2, "threads": 1, "autostart": False}
@@ -87,6 +88,15 @@ def test_a_shipped_name_configures_that_checkpoint_and_an_unknown_one_fails_nami
                         node)
         [refused] = test.set_parameters(NODE, {"precision": "fp16"}, node)
         assert not refused.successful and "precision" in refused.reason
+        # source_correlation live: 0 = the paper's independent draws, -1 = the file's again; 1 refused.
+        for value, expected in ((0.0, 0.0), (-0.4, -0.4), (CHECKPOINT_CORRELATION, sampling["source_correlation"])):
+            [ok] = test.set_parameters(NODE, {"source_correlation": value}, node)
+            assert ok.successful, ok.reason
+            test.spin_until(lambda: loaded().get("sampling_source_correlation") == f"{expected:g}", 10.0,
+                            f"source correlation {expected:g} in diagnostics", node)
+        [refused] = test.set_parameters(NODE, {"source_correlation": 1.0}, node)
+        assert not refused.successful and "(-1, 1)" in refused.reason, refused.reason
+        assert loaded()["sampling_source_correlation"] == f"{sampling['source_correlation']:g}"
         assert node.stop() == 0, node.output()
 
 

@@ -31,7 +31,7 @@ command_out_of_range (outside 0 to the description's tension_max_n, 40 N),
 command_out_of_order; tendon_command_plan: bad_plan, plan_out_of_range, plan_out_of_order.
 
 Parameters (PredictorNodeConfig; `ros2 param describe` lists them): period, K, steps, solver,
-precision, marker_times_s, marker_paths and frame_id change live (at the next sampling cycle); the others
+precision, source_correlation, marker_times_s, marker_paths and frame_id change live (at the next sampling cycle); the others
 are read at configure or once. A refused value is reported with its reason.
 Diagnostics on /diagnostics: lifecycle state, latency (receipt of the newest joint state ->
 ensemble published), publish rate, rejected inputs by reason, history state, resets,
@@ -72,11 +72,12 @@ from spirob_msgs_py.codecs import (BASE_FRAME, CodecError, decode_command_plan, 
 from spirob_msgs_py.qos import command_qos, ensemble_qos, sensor_qos
 
 from ...checkpoint import CheckpointError, load_forecaster
-from ...config import SOLVERS
+from ...config import SOLVERS, check_source_correlation
 from ..online import MarkerSpec, OnlineConfig, OnlinePredictor, PredictionError, marker_specs, rejection_reason
 
 SHIPPED_CHECKPOINT = "flow_online_friction_variation.pt"
 PRECISIONS = ("", "fp32", "bf16")  # the precision parameter: "" = the checkpoint's sampling.bf16
+CHECKPOINT_CORRELATION = -1.0  # the source_correlation parameter: the checkpoint's (outside the valid (-1, 1))
 
 
 def shipped_checkpoints() -> dict[str, str]:
@@ -142,6 +143,20 @@ def to_marker_array(specs: list[MarkerSpec], stamp_s: float, frame_id: str) -> M
     return MarkerArray(markers=markers)
 
 
+#: The sampling parameters and their "the checkpoint's" values.
+SAMPLING_PARAMETERS = {"steps": 0, "solver": "", "precision": "", "source_correlation": CHECKPOINT_CORRELATION}
+
+
+def physics_refusal(checkpoint: str, cfg: "PredictorNodeConfig", names: set[str]) -> None:
+    """ValueError where any of ``names`` sets a sampling parameter away from 'the checkpoint's'
+    for the deterministic physics model, which has no sampler to apply it to."""
+    set_ = [n for n, own in SAMPLING_PARAMETERS.items() if n in names and getattr(cfg, n) != own]
+    if set_:
+        raise ValueError(f"{checkpoint} is the deterministic physics model: {', '.join(set_)} "
+                         f"{'does' if len(set_) == 1 else 'do'} not apply (leave steps 0, solver and precision '', "
+                         "source_correlation -1)")
+
+
 @dataclass
 class PredictorNodeConfig:
     """The predictor node's parameters (config/predictor_node.yaml); each field is one ROS
@@ -163,6 +178,11 @@ class PredictorNodeConfig:
     precision: str = param("", "matmuls between the compiled rollout's hidden layers: 'bf16' (about 1.4x faster where "
                            "the CPU has AVX512-BF16, float32 elsewhere), 'fp32'; '' = the checkpoint's sampling.bf16 "
                            "(diagnostics sampling_precision: what runs)", choices=PRECISIONS, when=LIVE)
+    source_correlation: float = param(CHECKPOINT_CORRELATION, "Flow rollouts: the correlation of each transition's "
+                                      "source draw with the previous one's (an AR(1) process in time; 0 = independent "
+                                      "draws, the paper's sampler); -1 = the checkpoint's sampling.source_correlation "
+                                      "(diagnostics sampling_source_correlation: what runs)", range=(-1.0, 1.0),
+                                      when=LIVE)
     period: float = param(0.25, "a new ensemble every this many seconds (steady clock); where sampling takes "
                           "longer, one as soon as the last is out (diagnostics say so)", range=(0.01, 3600.0), when=LIVE)
     seed: int = param(0, "seed of the sampling noise (same inputs and seed -> same ensembles); reset at configure",
@@ -179,6 +199,8 @@ class PredictorNodeConfig:
 
     def __post_init__(self) -> None:
         self.online_config()  # OnlineConfig's checks (K >= 2, horizon, gaps ...)
+        if self.source_correlation != CHECKPOINT_CORRELATION:
+            check_source_correlation(self.source_correlation, False)  # (-1, 1): 1 is not a correlation here
         if not all(math.isfinite(t) and t > 0 for t in self.marker_times_s):
             raise ValueError(f"marker_times_s must be finite and > 0, got {self.marker_times_s}")
 
@@ -231,10 +253,12 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
     def on_parameters(self, new: PredictorNodeConfig, changed: set[str]) -> None:
         """A LIVE change (validated by NodeParameters): checked against the checkpoint, then
         handed to the sampling thread, which takes it at its next cycle."""
-        if self.core is not None and not self.core.sampling and {"steps", "solver", "precision"} & changed \
-                and (new.steps or new.solver or new.precision):
-            raise ValueError(f"{self.checkpoint} is the deterministic physics model: steps, solver and precision "
-                             "do not apply")
+        if self.core is not None and not self.core.sampling:
+            physics_refusal(self.checkpoint, new, changed)
+        elif self.core is not None and "source_correlation" in changed \
+                and new.source_correlation != CHECKPOINT_CORRELATION:
+            check_source_correlation(new.source_correlation, self.forecaster.truncate,
+                                     model_type=getattr(self.forecaster, "members", [self.forecaster])[0].model_type)
         with self.lock:
             self.pending = new
         self.wake.set()
@@ -252,11 +276,15 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
             if self.core.sampling:
                 self.core.sampling = {"steps": new.steps or self.forecaster.steps,
                                       "solver": new.solver or self.forecaster.solver}
-                self.apply_precision(new.precision)
+                self.apply_sampling(new)
 
-    def apply_precision(self, precision: str) -> None:
-        """The precision parameter onto the forecaster: '' = the checkpoint's sampling.bf16."""
-        self.forecaster.bf16 = precision == "bf16" if precision else self.checkpoint_bf16
+    def apply_sampling(self, cfg: PredictorNodeConfig) -> None:
+        """The precision and source_correlation parameters onto the forecaster ('' and -1: the
+        checkpoint's sampling.bf16 and sampling.source_correlation)."""
+        self.forecaster.bf16 = cfg.precision == "bf16" if cfg.precision else self.checkpoint_sampling["bf16"]
+        self.forecaster.source_correlation = (self.checkpoint_sampling["source_correlation"]
+                                              if cfg.source_correlation == CHECKPOINT_CORRELATION
+                                              else cfg.source_correlation)
 
     # ------------------------------------------------------------------ lifecycle
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -269,14 +297,19 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
             torch.set_num_threads(cfg.threads)
             forecaster = load_forecaster(path)
             core = OnlinePredictor(forecaster, cfg.online_config(), cfg.steps or None, cfg.solver or None)
+            if not core.sampling:
+                physics_refusal(path, cfg, set(SAMPLING_PARAMETERS))
+            self.checkpoint_sampling = ({"bf16": forecaster.bf16, "source_correlation": forecaster.source_correlation}
+                                        if core.sampling else {})
+            self.forecaster = forecaster
+            if core.sampling:
+                self.apply_sampling(cfg)  # refuses a correlation the model has no source for (CVAE, diffusion)
         except (CheckpointError, OSError, ValueError, RuntimeError) as err:
+            self.forecaster = None
             self.configure_error = str(err)
             self.get_logger().error(f"configure failed: {err}")
             return TransitionCallbackReturn.FAILURE
-        self.forecaster, self.core, self.checkpoint, self.configure_error = forecaster, core, path, ""
-        self.checkpoint_bf16 = getattr(forecaster, "bf16", False)
-        if core.sampling:
-            self.apply_precision(cfg.precision)
+        self.core, self.checkpoint, self.configure_error = core, path, ""
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.reset_statistics()
         self.ensemble_pub = self.create_lifecycle_publisher(Float32MultiArray, topics.PREDICTION_ENSEMBLE,
