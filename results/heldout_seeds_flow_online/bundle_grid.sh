@@ -5,7 +5,9 @@
 # on), for each of VALUES of VARY, at evaluation seeds SEEDS (K = 64, Euler 2), then ranked by the two
 # 5-s ES together, weighted by execution, mean over the seeds.
 #   VARY=source_correlation: spirob-evaluate --source-correlation V (sampling.source_correlation);
-#   VARY=weights: CKPT re-bundled with spirob-ensemble --weights V (the members' sample shares).
+#   VARY=weights: CKPT re-bundled with spirob-ensemble --weights V (the members' sample shares);
+#   VARY=checkpoint: VALUES are checkpoint files, each scored at its own sampling (CKPT unused;
+#       NAME required; rows named by file stem).
 # The rule, fixed before the scores: ship the lowest row if it is lower than the BASELINE row
 # (default: the first value) on both splits. Nothing here reads the held-out split.
 #
@@ -13,6 +15,7 @@
 #       VALUES="0 0.3 0.5 0.6 0.65 0.7 0.75 0.8" results/heldout_seeds_flow_online/bundle_grid.sh actuation_disturbance
 #   CKPT=bags/checkpoints/shipped/flow_online_friction_variation.pt VARY=weights \
 #       VALUES="1,1,1 2,2,1 3,3,1 1,1,0.5" results/heldout_seeds_flow_online/bundle_grid.sh friction_variation
+#   NAME=long VARY=checkpoint VALUES="<shipped copy>.pt <candidate>.pt" results/heldout_seeds_flow_online/bundle_grid.sh actuation_disturbance
 #   SEEDS="0 1 2" NAME=<tag> BASELINE=<value>   (defaults: seeds 0-2, the CKPT's stem, the first value)
 #
 # Bundles and scores in bags/bundle_grid/ (not committed), the table in
@@ -21,15 +24,21 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
 sc=${1:?scenario}
-ckpt=${CKPT:?CKPT=<bundle to score>}
-vary=${VARY:?VARY=source_correlation|weights}
+vary=${VARY:?VARY=source_correlation|weights|checkpoint}
 values=${VALUES:?VALUES=\"v v ...\"}
-[[ $vary == source_correlation || $vary == weights ]] || { echo "VARY must be source_correlation or weights" >&2; exit 2; }
-name=${NAME:-$(basename "$ckpt" .pt)}
+[[ $vary == source_correlation || $vary == weights || $vary == checkpoint ]] \
+    || { echo "VARY must be source_correlation, weights or checkpoint" >&2; exit 2; }
+if [[ $vary == checkpoint ]]; then
+  ckpt=""; name=${NAME:?NAME=<tag> for VARY=checkpoint}
+  for v in $values; do test -f "$v" || { echo "$v missing" >&2; exit 2; }; done
+else
+  ckpt=${CKPT:?CKPT=<bundle to score>}; name=${NAME:-$(basename "$ckpt" .pt)}
+fi
 seeds=${SEEDS:-0 1 2}
 test -d bags/select_$sc/test || { echo "bags/select_$sc/test missing" >&2; exit 2; }
 mkdir -p bags/bundle_grid
-stem() { echo "bags/bundle_grid/${vary}_${name}_${sc}_${1//,/_}"; }
+label() { if [[ $vary == checkpoint ]]; then basename "$1" .pt; else echo "${1//,/_}"; fi; }
+stem() { echo "bags/bundle_grid/${vary}_${name}_${sc}_$(label "$1")"; }
 if [[ $vary == weights ]]; then  # one bundle per weighting, made here, not in parallel
   for v in $values; do
     test -f "$(stem "$v").pt" || .venv/bin/spirob-ensemble --out "$(stem "$v").pt" --weights "$v" "$ckpt" >/dev/null
@@ -41,20 +50,25 @@ one() {  # one (value, seed) on both selection splits
   s=$(stem "$1")
   if [[ $vary == weights ]]; then
     score_selection "${s}_seed$2" "$s.pt" "$sc" --seed "$2"
+  elif [[ $vary == checkpoint ]]; then
+    score_selection "${s}_seed$2" "$1" "$sc" --seed "$2"
   else
     score_selection "${s}_seed$2" "$ckpt" "$sc" --seed "$2" --source-correlation "$1"
   fi
 }
-export -f one stem
+export -f one stem label
 export ckpt name sc vary
 for v in $values; do for seed in $seeds; do echo "$v $seed"; done; done | xargs -P 2 -n 2 bash -c 'one "$0" "$1"' >/dev/null
 .venv/bin/python - "$vary" "$name" "$sc" "$seeds" "${BASELINE:-}" $values <<'PY'
 import sys
+from pathlib import Path
 sys.path.insert(0, "results/heldout_seeds_flow_online")
 from selection_es import selection_scores
 
 vary, name, sc, seeds, baseline, values = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4].split(), sys.argv[5], sys.argv[6:]
 baseline = baseline or values[0]
+if vary == "checkpoint":  # rows by file stem
+    values, baseline = [Path(v).stem for v in values], Path(baseline).stem
 keys = ("es", "dev_es", "select_es", "dev_d", "select_d")
 rows = {}
 for v in values:
@@ -62,7 +76,7 @@ for v in values:
     rows[v] = {k: sum(r[k] for r in runs) / len(runs) for k in keys}
 best = min(rows, key=lambda v: rows[v]["es"])
 ships = best != baseline and all(rows[best][k] < rows[baseline][k] for k in ("dev_es", "select_es"))
-label = {"source_correlation": "source correlation", "weights": "member weights"}[vary]
+label = {"source_correlation": "source correlation", "weights": "member weights", "checkpoint": "checkpoint"}[vary]
 lines = [f"# {name} on {sc}: {label} on the selection splits",
          "", f"5-s ES (mm) and D of the test protocol, K = 64, Euler 2, mean over evaluation seeds {', '.join(seeds)};",
          "both: dev and bags/select_<scenario>/test together, weighted by execution. Written by",
