@@ -220,3 +220,25 @@ def test_member_weights_set_the_members_shares_of_the_samples(members, tmp_path,
     torch.save(data, tmp_path / "damaged.pt")
     with pytest.raises(CheckpointError, match="member weights"):
         load_forecaster(tmp_path / "damaged.pt")
+
+
+def test_one_member_of_a_bundle_can_be_written_as_a_checkpoint_of_its_own(members, tmp_path, capsys):
+    bundle = tmp_path / "ens.pt"
+    assert ensemble_main(["--out", str(bundle), "--weights", "2,2,1", *map(str, members)]) == 0
+    one = tmp_path / "m1.pt"
+    assert ensemble_main(["--member", "1", "--out", str(one), str(bundle)]) == 0
+    assert f"member 1 of {bundle}" in capsys.readouterr().out
+    data = read_checkpoint(one)
+    assert data["model_type"] == "flow" and data["config"]["train"]["seed"] == 1
+    assert data["train"]["extracted_from"]["member"] == 1 and data["train"]["extracted_from"]["checkpoint"] == str(bundle)
+    q, u, uf = _history(load_forecaster(one))  # it samples as the member file it came from
+    torch.testing.assert_close(load_forecaster(one).rollout(q, u, uf, 4, torch.Generator().manual_seed(2)),
+                               load_forecaster(members[1]).rollout(q, u, uf, 4, torch.Generator().manual_seed(2)),
+                               rtol=0, atol=0)
+    for argv, message in ((["--member", "3", str(bundle)], "no member 3; it has 3"),
+                          (["--member", "0", str(members[0])], "not an ensemble"),
+                          (["--member", "0", "--bf16", str(bundle)], "no other option"),
+                          (["--member", "0", str(bundle), str(bundle)], "one ensemble file")):
+        assert ensemble_main(["--out", str(tmp_path / "bad.pt"), *argv]) == 2
+        assert message in capsys.readouterr().err
+        assert not (tmp_path / "bad.pt").exists()

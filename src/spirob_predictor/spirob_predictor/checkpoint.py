@@ -153,6 +153,30 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
     return path
 
 
+def extract_member(path: str | Path, bundle: str | Path, index: int) -> Path:
+    """Member ``index`` (from 0, in member order) of the ensemble file ``bundle`` as a checkpoint
+    of its own at ``path``: to score or run one member of a shipped file whose member files are
+    not at hand. Its config (sampling included) is as the bundle gave it; train["extracted_from"]
+    names the bundle, its hash and the index. CheckpointError for a file that is no ensemble or
+    an index it has not."""
+    data = read_checkpoint(bundle)
+    if data["model_type"] != "ensemble":
+        raise CheckpointError(f"{bundle}: a {data['model_type']} checkpoint, not an ensemble: it has no members")
+    members = data["members"]
+    if not (isinstance(index, int) and 0 <= index < len(members)):
+        raise CheckpointError(f"{bundle}: no member {index}; it has {len(members)} (0 to {len(members) - 1})")
+    member = members[index]
+    member["train"] = {**member["train"], "extracted_from": {
+        "checkpoint": str(bundle), "sha256": hashlib.sha256(Path(bundle).read_bytes()).hexdigest()[:16],
+        "member": index}}
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(member, tmp)
+    os.replace(tmp, path)
+    return path
+
+
 def _as_robot(robot: RobotDescription | str | Path) -> RobotDescription:
     if isinstance(robot, RobotDescription):
         return robot

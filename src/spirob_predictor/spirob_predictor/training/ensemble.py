@@ -7,7 +7,9 @@ samples with sampling.bf16 (the compiled rollout's hidden-layer matmuls in bf16;
 config.SamplingConfig); ``--source-correlation``: with its rollout sources an AR(1) process over
 the transitions (the same); the members' weights unchanged. One ensemble file instead of the
 members: its members re-bundled with the sampling and weights asked for (``spirob-ensemble --out
-new.pt --source-correlation 0.65 old.pt``; their record kept).
+new.pt --source-correlation 0.65 old.pt``; their record kept). ``--member I`` with one ensemble file
+writes its member I (from 0) as a checkpoint of its own (``spirob-ensemble --member 1 --out
+m1.pt shipped.pt``: to score one member of a shipped file).
 Exit codes: 0 written, 2 members that do not form an ensemble (another config or dataset, a
 missing or unreadable file), with a message saying which.
 """
@@ -17,7 +19,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..checkpoint import CheckpointError, read_checkpoint, save_ensemble
+from ..checkpoint import CheckpointError, extract_member, read_checkpoint, save_ensemble
 
 
 def _weights(text: str) -> list[float]:
@@ -40,7 +42,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--weights", type=_weights, default=None, metavar="W,W,...",
                         help="the members' shares of the K samples, one positive number per member, in member "
                              "order, e.g. 2,2,1 (default: equal)")
+    parser.add_argument("--member", type=int, default=None, metavar="I",
+                        help="with one ensemble file and no other option: write its member I (from 0) as a "
+                             "checkpoint of its own")
     args = parser.parse_args(argv)
+    if args.member is not None:
+        if len(args.members) != 1 or args.bf16 or args.source_correlation is not None or args.weights:
+            print("spirob-ensemble: error: --member takes one ensemble file and no other option", file=sys.stderr)
+            return 2
+        try:
+            extract_member(args.out, args.members[0], args.member)
+        except CheckpointError as err:
+            print(f"spirob-ensemble: error: {err}", file=sys.stderr)
+            return 2
+        print(f"spirob-ensemble: member {args.member} of {args.members[0]} -> {args.out}")
+        return 0
     sampling = {**({"bf16": True} if args.bf16 else {}),
                 **({} if args.source_correlation is None else {"source_correlation": args.source_correlation})}
     try:
