@@ -235,6 +235,18 @@ def test_one_member_of_a_bundle_can_be_written_as_a_checkpoint_of_its_own(member
     torch.testing.assert_close(load_forecaster(one).rollout(q, u, uf, 4, torch.Generator().manual_seed(2)),
                                load_forecaster(members[1]).rollout(q, u, uf, 4, torch.Generator().manual_seed(2)),
                                rtol=0, atol=0)
+    # A member written out of a bf16 bundle joins the other members again (bf16 is inference only) ...
+    assert ensemble_main(["--out", str(tmp_path / "bf16.pt"), "--bf16", *map(str, members)]) == 0
+    assert ensemble_main(["--member", "0", "--out", str(tmp_path / "m0_bf16.pt"), str(tmp_path / "bf16.pt")]) == 0
+    assert read_checkpoint(tmp_path / "m0_bf16.pt")["config"]["sampling"]["bf16"]
+    assert ensemble_main(["--out", str(tmp_path / "again.pt"), str(tmp_path / "m0_bf16.pt"), *map(str, members[1:])]) == 0
+    assert read_checkpoint(tmp_path / "again.pt")["config"]["sampling"]["bf16"] is True  # the first member's
+    # ... but not one whose training sampled otherwise (the solver of the training rollouts).
+    data = read_checkpoint(members[2])
+    data["config"] = {**data["config"], "sampling": {**data["config"]["sampling"], "solver": "midpoint"}}
+    torch.save(data, tmp_path / "midpoint.pt")
+    assert ensemble_main(["--out", str(tmp_path / "bad.pt"), str(members[0]), str(tmp_path / "midpoint.pt")]) == 2
+    assert "another config" in capsys.readouterr().err
     for argv, message in ((["--member", "3", str(bundle)], "no member 3; it has 3"),
                           (["--member", "0", str(members[0])], "not an ensemble"),
                           (["--member", "0", "--bf16", str(bundle)], "no other option"),

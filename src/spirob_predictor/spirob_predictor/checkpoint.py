@@ -85,7 +85,11 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
 
 
 def _without_seed(config: dict) -> dict:
-    return {**config, "name": None, "train": {**config["train"], "seed": None}}
+    """What members of one ensemble share: the config but its name, train.seed and sampling.bf16
+    (inference only: training runs float32 whatever it says, so a member written out of a bf16
+    bundle with --member joins members trained from the same config)."""
+    return {**config, "name": None, "train": {**config["train"], "seed": None},
+            "sampling": {**config.get("sampling", {}), "bf16": None}}
 
 
 def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | None = None,
