@@ -107,6 +107,16 @@ def test_members_that_do_not_form_an_ensemble_are_refused(members, synthetic_dat
     torch.save(data, other)
     with pytest.raises(CheckpointError, match="another config"):
         save_ensemble(tmp_path / "bad.pt", [members[0], other])
+    # The robot description to the last bits (another host's libm) is one dataset; a changed link is not.
+    for scale, accepted in ((1 + 1e-15, True), (1 + 1e-3, False)):
+        data = torch.load(members[1], weights_only=True)
+        data["robot"]["link_inertias_kgm2"] = [v * scale for v in data["robot"]["link_inertias_kgm2"]]
+        torch.save(data, tmp_path / "robot.pt")
+        if accepted:
+            save_ensemble(tmp_path / "ok.pt", [members[0], tmp_path / "robot.pt"])
+        else:
+            with pytest.raises(CheckpointError, match="another robot"):
+                save_ensemble(tmp_path / "bad.pt", [members[0], tmp_path / "robot.pt"])
     nested = save_ensemble(tmp_path / "ens.pt", members[:2])
     with pytest.raises(CheckpointError, match="cannot"):
         save_ensemble(tmp_path / "bad.pt", [nested, members[2]])

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 import os
 import pickle
 from pathlib import Path
@@ -84,6 +85,19 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
     return data
 
 
+def _same_description(a: Any, b: Any, rtol: float = 1e-9) -> bool:
+    """Equal, floats to ``rtol``: the robot description and mechanics a dataset derives from the
+    geometry differ in the last bits between hosts (another libm), not between datasets."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same_description(a[k], b[k], rtol) for k in a)
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(_same_description(x, y, rtol) for x, y in zip(a, b))
+    if isinstance(a, float) or isinstance(b, float):
+        return isinstance(a, (int, float)) and isinstance(b, (int, float)) and math.isclose(a, b, rel_tol=rtol,
+                                                                                           abs_tol=1e-300)
+    return a == b
+
+
 def _without_seed(config: dict) -> dict:
     """What members of one ensemble share: the config but its name, train.seed and sampling.bf16
     (inference only: training runs float32 whatever it says, so a member written out of a bf16
@@ -128,7 +142,7 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
         if _without_seed(data["config"]) != _without_seed(first["config"]):
             raise CheckpointError(f"{m}: another config than {names[0]} (members differ only in train.seed)")
         for key in ("dt", "history_length", "robot", "mechanics"):  # physics_params: each member keeps its own fit
-            if data[key] != first[key]:
+            if not _same_description(data[key], first[key]):
                 raise CheckpointError(f"{m}: another {key} than {names[0]} (members come from one dataset)")
     if first["model_type"] in ("ensemble", "physics"):
         raise CheckpointError(f"{names[0]}: a {first['model_type']} checkpoint cannot be an ensemble member")
