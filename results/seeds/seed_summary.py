@@ -42,7 +42,7 @@ METRICS = (("5s", "es_mm", "5-s ES (mm)", 2), ("5s", "es_to_floor", "5-s ES / fl
 
 
 #: The online Flow over training seeds on the held-out splits (results/heldout_seeds_flow_online/run.sh).
-HELDOUT_ONLINE, ONLINE_SEEDS, ONLINE_STEPS = "heldout_seeds_flow_online", tuple(range(9)), (2, 40)
+HELDOUT_ONLINE, ONLINE_SEEDS, ONLINE_STEPS = "heldout_seeds_flow_online", tuple(range(12)), (2, 40)
 #: configs whose seeds ensembles.sh bundles in threes ({0,1,2}, {3,4,5}, {6,7,8}), scored at Euler 2.
 ENSEMBLE_CONFIGS, ENSEMBLES = ("flow_online_ema", "flow_online_reach", "flow_online_reach_long",
                               "flow_online_reach_w32", "flow_online_reach_w32_more_data",
