@@ -199,8 +199,9 @@ class PredictorNodeConfig:
 
     def __post_init__(self) -> None:
         self.online_config()  # OnlineConfig's checks (K >= 2, horizon, gaps ...)
-        if self.source_correlation != CHECKPOINT_CORRELATION:
-            check_source_correlation(self.source_correlation, False)  # (-1, 1): 1 is not a correlation here
+        if self.source_correlation != CHECKPOINT_CORRELATION and not -1.0 < self.source_correlation < 1.0:
+            raise ValueError(f"source_correlation must lie in (-1, 1), or be -1 for the checkpoint's; "
+                             f"got {self.source_correlation!r}")
         if not all(math.isfinite(t) and t > 0 for t in self.marker_times_s):
             raise ValueError(f"marker_times_s must be finite and > 0, got {self.marker_times_s}")
 
@@ -321,7 +322,9 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
             self.create_subscription(JointState, topics.JOINT_STATES, self.on_joint_state, sensor_qos()),
             self.create_subscription(JointState, topics.TENDON_COMMAND, self.on_command, command_qos()),
             self.create_subscription(JointTrajectory, topics.TENDON_COMMAND_PLAN, self.on_plan, command_qos())]
-        sampling = core.sampling or {"model": "physics (deterministic)"}
+        sampling = ({**core.sampling, "precision": forecaster.precision,
+                     "source_correlation": forecaster.source_correlation} if core.sampling
+                    else {"model": "physics (deterministic)"})
         self.get_logger().info(f"{path}: dt {core.dt * 1e3:.2f} ms, L {forecaster.history_length}, "
                                f"K {cfg.K}, H {core.horizon_steps} ({cfg.horizon_s:g} s), "
                                f"{sampling}, every {cfg.period:g} s")
