@@ -39,20 +39,25 @@ class CheckpointError(ValueError):
     """A checkpoint that is missing, unreadable, incomplete or for another robot."""
 
 
-def save_checkpoint(path: str | Path, *, config: ExperimentConfig, state_dict: dict | None, dt: float,
-                    history_length: int, physics_params: PhysicsParams, mechanics: NominalMechanics,
-                    robot: RobotDescription, fit: dict | None = None, train: dict | None = None) -> Path:
+def _write(payload: dict, path: str | Path) -> Path:
     """Write atomically (temporary file, then rename) so a crash never leaves half a checkpoint."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    payload = {"format": FORMAT, "model_type": config.model.type, "config": config.to_dict(),
-               "state_dict": state_dict, "dt": float(dt), "history_length": int(history_length),
-               "physics_params": physics_params.to_dict(), "mechanics": mechanics.to_dict(),
-               "robot": robot.to_dict(), "fit": fit or {}, "train": train or {}}
     tmp = path.with_name(path.name + ".tmp")
     torch.save(payload, tmp)
     os.replace(tmp, path)
     return path
+
+
+def save_checkpoint(path: str | Path, *, config: ExperimentConfig, state_dict: dict | None, dt: float,
+                    history_length: int, physics_params: PhysicsParams, mechanics: NominalMechanics,
+                    robot: RobotDescription, fit: dict | None = None, train: dict | None = None) -> Path:
+    """One model's checkpoint, written atomically."""
+    payload = {"format": FORMAT, "model_type": config.model.type, "config": config.to_dict(),
+               "state_dict": state_dict, "dt": float(dt), "history_length": int(history_length),
+               "physics_params": physics_params.to_dict(), "mechanics": mechanics.to_dict(),
+               "robot": robot.to_dict(), "fit": fit or {}, "train": train or {}}
+    return _write(payload, path)
 
 
 def read_checkpoint(path: str | Path) -> dict[str, Any]:
@@ -163,12 +168,7 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
                "train": {"members": sources, **({"sampling": dict(sampling)} if sampling else {}),
                          **({"rebundled_from": rebundled} if rebundled else {})},
                "members": payloads}
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(payload, tmp)
-    os.replace(tmp, path)
-    return path
+    return _write(payload, path)
 
 
 def extract_member(path: str | Path, bundle: str | Path, index: int) -> Path:
@@ -187,12 +187,7 @@ def extract_member(path: str | Path, bundle: str | Path, index: int) -> Path:
     member["train"] = {**member["train"], "extracted_from": {
         "checkpoint": str(bundle), "sha256": hashlib.sha256(Path(bundle).read_bytes()).hexdigest()[:16],
         "member": index}}
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(member, tmp)
-    os.replace(tmp, path)
-    return path
+    return _write(member, path)
 
 
 def _as_robot(robot: RobotDescription | str | Path) -> RobotDescription:
