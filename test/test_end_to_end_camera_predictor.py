@@ -68,6 +68,12 @@ def test_lab_session_records_the_camera_pipeline(camera_dataset, checkpoint_20hz
     assert checkpoint["config"]["sampling"]["truncate"] is True
 
 
+def accepted(diagnostics: list) -> int:
+    """The joint states the predictor's latest diagnostics say it accepted (0 before any)."""
+    reports = [s for s in diagnostic_values(diagnostics, "predictor_node") if "ensembles_published" in s]
+    return int(reports[-1]["accepted_joint_states"]) if reports else 0
+
+
 def test_reconstructed_joint_states_feed_the_predictor(checkpoint_20hz):
     sim_params = {"scenario": "friction_variation", "publish_camera": True, "camera_rate_hz": 20.0,
                   "real_time_factor": 1.0, "initial_tensions": [1.0, 1.0]}
@@ -86,6 +92,9 @@ def test_reconstructed_joint_states_feed_the_predictor(checkpoint_20hz):
                                                               "-r", "markers:=sim/markers"]) as sim, \
                 NodeProcess("command_player", {"profile": "hw_test_1"}) as player:  # held out from training
             test.spin_until(lambda: len(ensembles) >= 3, 60.0, "ensembles from reconstructed joint states", camera)
+            # Its diagnostics come every 0.5 s, not with each ensemble: wait for one that counts the states.
+            test.spin_until(lambda: accepted(diagnostics) >= 6, 10.0, "diagnostics counting the reconstructed states",
+                            predictor)
             assert sim.running() and player.running() and predictor.running()
     camera_stamps = np.array([stamp_to_seconds(m.header.stamp) for m in reconstructed])
     assert len(camera_stamps) >= 6
