@@ -1,4 +1,4 @@
-"""spirob-ensemble --out <ensemble.pt> [--bf16] [--source-correlation RHO] [--weights W,W,...] <member.pt> <member.pt> [...]
+"""spirob-ensemble --out <ensemble.pt> [--bf16] [--source-correlation RHO] [--weights W,W,...] <member.pt> <member.pt> [...] | --member I --out <member.pt> <ensemble.pt>
 
 Bundles checkpoints of one config and one dataset, trained with different ``--seed``s, into one
 checkpoint that samples as a mixture (forecaster.EnsembleForecaster: the K samples split over the
