@@ -46,20 +46,17 @@ def main(argv: list[str] | None = None) -> int:
                         help="with one ensemble file and no other option: write its member I (from 0) as a "
                              "checkpoint of its own")
     args = parser.parse_args(argv)
-    if args.member is not None:
-        if len(args.members) != 1 or args.bf16 or args.source_correlation is not None or args.weights:
-            print("spirob-ensemble: error: --member takes one ensemble file and no other option", file=sys.stderr)
-            return 2
-        try:
-            extract_member(args.out, args.members[0], args.member)
-        except CheckpointError as err:
-            print(f"spirob-ensemble: error: {err}", file=sys.stderr)
-            return 2
-        print(f"spirob-ensemble: member {args.member} of {args.members[0]} -> {args.out}")
-        return 0
+    if args.member is not None and (len(args.members) != 1 or args.bf16 or args.source_correlation is not None
+                                    or args.weights):
+        print("spirob-ensemble: error: --member takes one ensemble file and no other option", file=sys.stderr)
+        return 2
     sampling = {**({"bf16": True} if args.bf16 else {}),
                 **({} if args.source_correlation is None else {"source_correlation": args.source_correlation})}
     try:
+        if args.member is not None:
+            extract_member(args.out, args.members[0], args.member)
+            print(f"spirob-ensemble: member {args.member} of {args.members[0]} -> {args.out}")
+            return 0
         n_members = len(read_checkpoint(save_ensemble(args.out, args.members, sampling or None,
                                                       args.weights))["members"])
     except CheckpointError as err:

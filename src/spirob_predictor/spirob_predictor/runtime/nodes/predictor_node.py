@@ -31,8 +31,8 @@ command_out_of_range (outside 0 to the description's tension_max_n, 40 N),
 command_out_of_order; tendon_command_plan: bad_plan, plan_out_of_range, plan_out_of_order.
 
 Parameters (PredictorNodeConfig; `ros2 param describe` lists them): period, K, steps, solver,
-precision, source_correlation, marker_times_s, marker_paths and frame_id change live (at the next sampling cycle); the others
-are read at configure or once. A refused value is reported with its reason.
+precision, source_correlation, marker_times_s, marker_paths and frame_id change live (at the next
+sampling cycle); the others are read at configure or once. A refused value is reported with its reason.
 Diagnostics on /diagnostics: lifecycle state, latency (receipt of the newest joint state ->
 ensemble published), publish rate, rejected inputs by reason, history state, resets,
 resampling, command age and plan, the clock offset. With autostart, a bad checkpoint or parameter is a clear
@@ -298,13 +298,13 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
             torch.set_num_threads(cfg.threads)
             forecaster = load_forecaster(path)
             core = OnlinePredictor(forecaster, cfg.online_config(), cfg.steps or None, cfg.solver or None)
-            if not core.sampling:
-                physics_refusal(path, cfg, set(SAMPLING_PARAMETERS))
-            self.checkpoint_sampling = ({"bf16": forecaster.bf16, "source_correlation": forecaster.source_correlation}
-                                        if core.sampling else {})
             self.forecaster = forecaster
             if core.sampling:
+                self.checkpoint_sampling = {"bf16": forecaster.bf16,
+                                            "source_correlation": forecaster.source_correlation}
                 self.apply_sampling(cfg)  # refuses a correlation the model has no source for (CVAE, diffusion)
+            else:
+                physics_refusal(path, cfg, set(SAMPLING_PARAMETERS))
         except (CheckpointError, OSError, ValueError, RuntimeError) as err:
             self.forecaster = None
             self.configure_error = str(err)
