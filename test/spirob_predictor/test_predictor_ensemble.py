@@ -117,6 +117,19 @@ def test_members_that_do_not_form_an_ensemble_are_refused(members, synthetic_dat
         else:
             with pytest.raises(CheckpointError, match="another robot"):
                 save_ensemble(tmp_path / "bad.pt", [members[0], tmp_path / "robot.pt"])
+    # A member saved before a config key existed (its default then implied) joins one saved after;
+    # the same key at another value is another config, and a broken config is refused by name.
+    for key, value, accepted in (("rollout_burn_in_source_correlation", None, True),
+                                 ("rollout_burn_in_source_correlation", 0.5, False),
+                                 ("rollout_samples", 1, False)):
+        data = torch.load(members[1], weights_only=True)
+        data["config"]["train"].pop(key) if accepted else data["config"]["train"].__setitem__(key, value)
+        torch.save(data, tmp_path / "older.pt")
+        if accepted:
+            save_ensemble(tmp_path / "ok.pt", [members[0], tmp_path / "older.pt"])
+        else:
+            with pytest.raises(CheckpointError, match="another config" if value == 0.5 else "rollout_samples"):
+                save_ensemble(tmp_path / "bad.pt", [members[0], tmp_path / "older.pt"])
     nested = save_ensemble(tmp_path / "ens.pt", members[:2])
     with pytest.raises(CheckpointError, match="cannot"):
         save_ensemble(tmp_path / "bad.pt", [nested, members[2]])

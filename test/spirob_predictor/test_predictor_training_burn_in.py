@@ -80,3 +80,27 @@ def test_burn_in_runs_in_training_and_is_checked(synthetic_dataset, tmp_path):
     too_long = _trainer(synthetic_dataset, tmp_path / "long.pt", [0, 10_000])
     with pytest.raises(ConfigError, match="burn-in of 10000"):
         too_long.run()
+
+
+def test_burn_in_can_draw_its_source_correlated_in_time(synthetic_dataset, tmp_path, monkeypatch):
+    """train.rollout_burn_in_source_correlation reaches the burn-in's sampler only; the window
+    keeps the sampler's own (sampling.source_correlation, 0 here)."""
+    trainer = _trainer(synthetic_dataset, tmp_path / "flow.pt", [0, 4])
+    trainer.cfg.train.rollout_burn_in_source_correlation = 0.65
+    rhos = {}
+    for name in ("sample_rollout", "recursive_rollout"):
+        fn = getattr(trainer_module, name)
+        monkeypatch.setattr(trainer_module, name, lambda *a, _fn=fn, _name=name, **kw: (
+            rhos.__setitem__(_name, kw["source_correlation"]), _fn(*a, **kw))[1])
+    rows = trainer.train_set.window_starts(7)[:2]
+    loss, _ = trainer._geo_loss(rows, 3, torch.Generator().manual_seed(0), burn_in=4)
+    assert rhos == {"sample_rollout": 0.65, "recursive_rollout": 0.0} and torch.isfinite(loss)
+    cfg = ExperimentConfig.load(TINY).to_dict()
+    for bad, message in ((1.0, "lie in"), (float("nan"), "lie in")):
+        cfg["train"]["rollout_burn_in_source_correlation"] = bad
+        with pytest.raises(ConfigError, match=message):
+            ExperimentConfig.from_dict(cfg)
+    cfg["train"]["rollout_burn_in_source_correlation"] = 0.5
+    cfg["sampling"]["truncate"] = True
+    with pytest.raises(ConfigError, match="untruncated"):
+        ExperimentConfig.from_dict(cfg)

@@ -24,7 +24,7 @@ import torch
 
 from spirob_description import NominalMechanics, RobotDescription
 
-from .config import ExperimentConfig, SamplingConfig, check_source_correlation
+from .config import ConfigError, ExperimentConfig, SamplingConfig, check_source_correlation
 from .data.normalizer import Normalizer
 from .forecaster import EnsembleForecaster, GenerativeForecaster, PhysicsForecaster, check_member_weights
 from .models.transition import TransitionModel
@@ -105,7 +105,12 @@ def _same_description(a: Any, b: Any, rtol: float = 1e-9) -> bool:
 def _without_seed(config: dict) -> dict:
     """What members of one ensemble share: the config but its name, train.seed and sampling.bf16
     (inference only: training runs float32 whatever it says, so a member written out of a bf16
-    bundle with --member joins members trained from the same config)."""
+    bundle with --member joins members trained from the same config). Compared with every
+    default filled in, so a member saved before a config key existed joins one saved after."""
+    try:
+        config = ExperimentConfig.from_dict(config, "member config").to_dict()
+    except ConfigError as err:
+        raise CheckpointError(str(err)) from None
     return {**config, "name": None, "train": {**config["train"], "seed": None},
             "sampling": {**config.get("sampling", {}), "bf16": None}}
 

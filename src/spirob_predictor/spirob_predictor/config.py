@@ -217,6 +217,11 @@ class TrainConfig:
             at 60 Hz) at the cost of inference, and the model learns from the states its own
             rollouts reach, with backpropagation truncated to the window. [] (default): 0 for
             every window, the recorded history's window only.
+        rollout_burn_in_source_correlation: the burn-in's Flow source correlation (AR(1) over
+            its transitions, as sampling.source_correlation); None: the sampler's. A correlated
+            source drifts whole rollouts (slow or fast ones, not jitter), so the windows start
+            more often from states off the record that the model must learn to leave: stalled
+            curls the independent draws reach in a few of 256 samples.
         geo_weights: w_r for body, ee, terminal, motion (eq. 16).
         lambda_geo: fixed weight of L_geo; None: calibrated from training-set gradient norms
             so that lambda_geo |grad L_geo| = geo_grad_ratio |grad L_FM|.
@@ -266,6 +271,7 @@ class TrainConfig:
     rollout_sample_steps: int = 4
     rollout_grad_block: int | None = None
     rollout_burn_in: list[int] = field(default_factory=list)
+    rollout_burn_in_source_correlation: float | None = None
     stream_history_steps: int = 300
     distill_epochs: int = 0
     distill_weight: float = 0.0
@@ -312,6 +318,10 @@ class TrainConfig:
                                             and all(int(b) >= 0 for b in self.rollout_burn_in)),
                f"train.rollout_burn_in must be [] or one count >= 0 per rollout window "
                f"{self.rollout_windows}, got {self.rollout_burn_in}")
+        if self.rollout_burn_in_source_correlation is not None:
+            _check(-1.0 < self.rollout_burn_in_source_correlation < 1.0,
+                   f"train.rollout_burn_in_source_correlation must lie in (-1, 1) or be null, got "
+                   f"{self.rollout_burn_in_source_correlation}")
         _check(self.rollout_grad_block is None or int(self.rollout_grad_block) >= 1,
                f"train.rollout_grad_block must be >= 1 or null (full backpropagation), got {self.rollout_grad_block}")
         _check(int(self.distill_epochs) >= 0 and self.distill_weight >= 0 and int(self.distill_teacher_steps) >= 1,
@@ -332,6 +342,11 @@ class ExperimentConfig:
     model: ModelConfig = field(default_factory=ModelConfig)
     sampling: SamplingConfig = field(default_factory=SamplingConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
+
+    def __post_init__(self) -> None:
+        if self.train.rollout_burn_in_source_correlation:
+            _check(not self.sampling.truncate, "train.rollout_burn_in_source_correlation needs the untruncated "
+                                               "source (sampling.truncate: an AR(1) step would leave [-1, 1])")
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -296,9 +296,10 @@ class Trainer:
         q_hist, u_hist, u_future, q_future = self.train_set.window(rows, burn_in + horizon)
         q_start, pred_start, samples = q_hist[:, -1], None, k
         if burn_in:
+            rho = tc.rollout_burn_in_source_correlation
             lead = sample_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future[:, :burn_in], k, noise,
                                   tc.rollout_sample_steps, sc.solver, sc.truncate,
-                                  source_correlation=sc.source_correlation)  # [K, B, b, n]
+                                  source_correlation=sc.source_correlation if rho is None else rho)  # [K, B, b, n]
             length = self.history_length
             # row k * B + i: rollout k of history i (recursive_rollout's order), one sample each
             q_hist = torch.cat([q_hist.expand(k, -1, -1, -1), lead], 2)[:, :, -length:].flatten(0, 1)
