@@ -7,7 +7,9 @@
 #   VARY=source_correlation: spirob-evaluate --source-correlation V (sampling.source_correlation);
 #   VARY=weights: CKPT re-bundled with spirob-ensemble --weights V (the members' sample shares);
 #   VARY=checkpoint: VALUES are checkpoint files, each scored at its own sampling (CKPT unused;
-#       NAME required; rows named by file stem).
+#       NAME required; rows named by file stem);
+#   VARY=truncate: VALUES off and/or on: spirob-evaluate --truncate (the Flow source drawn in
+#       [-1, 1] by rejection, sampling.truncate) or not.
 # The rule, fixed before the scores: ship the lowest row if it is lower than the BASELINE row
 # (default: the first value) on both splits. Nothing here reads the held-out split.
 #
@@ -24,10 +26,13 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
 sc=${1:?scenario}
-vary=${VARY:?VARY=source_correlation|weights|checkpoint}
+vary=${VARY:?VARY=source_correlation|weights|checkpoint|truncate}
 values=${VALUES:?VALUES=\"v v ...\"}
-[[ $vary == source_correlation || $vary == weights || $vary == checkpoint ]] \
-    || { echo "VARY must be source_correlation, weights or checkpoint" >&2; exit 2; }
+[[ $vary == source_correlation || $vary == weights || $vary == checkpoint || $vary == truncate ]] \
+    || { echo "VARY must be source_correlation, weights, checkpoint or truncate" >&2; exit 2; }
+if [[ $vary == truncate ]]; then
+  for v in $values; do [[ $v == off || $v == on ]] || { echo "VARY=truncate takes VALUES off and on, got $v" >&2; exit 2; }; done
+fi
 if [[ $vary == checkpoint ]]; then
   ckpt=""; name=${NAME:?NAME=<tag> for VARY=checkpoint}
   for v in $values; do test -f "$v" || { echo "$v missing" >&2; exit 2; }; done
@@ -52,6 +57,8 @@ one() {  # one (value, seed) on both selection splits
     score_selection "${s}_seed$2" "$s.pt" "$sc" --seed "$2"
   elif [[ $vary == checkpoint ]]; then
     score_selection "${s}_seed$2" "$1" "$sc" --seed "$2"
+  elif [[ $vary == truncate ]]; then
+    score_selection "${s}_seed$2" "$ckpt" "$sc" --seed "$2" $([[ $1 == on ]] && echo --truncate)
   else
     score_selection "${s}_seed$2" "$ckpt" "$sc" --seed "$2" --source-correlation "$1"
   fi
@@ -69,23 +76,25 @@ vary, name, sc, seeds, baseline, values = sys.argv[1], sys.argv[2], sys.argv[3],
 baseline = baseline or values[0]
 if vary == "checkpoint":  # rows by file stem
     values, baseline = [Path(v).stem for v in values], Path(baseline).stem
-keys = ("es", "dev_es", "select_es", "dev_d", "select_d")
+keys = ("es", "dev_es", "select_es", "dev_d", "select_d", "dev_s90", "select_s90")
 rows = {}
 for v in values:
     runs = [selection_scores(f"bags/bundle_grid/{vary}_{name}_{sc}_{v.replace(',', '_')}_seed{s}") for s in seeds]
     rows[v] = {k: sum(r[k] for r in runs) / len(runs) for k in keys}
 best = min(rows, key=lambda v: rows[v]["es"])
 ships = best != baseline and all(rows[best][k] < rows[baseline][k] for k in ("dev_es", "select_es"))
-label = {"source_correlation": "source correlation", "weights": "member weights", "checkpoint": "checkpoint"}[vary]
+label = {"source_correlation": "source correlation", "weights": "member weights", "checkpoint": "checkpoint",
+         "truncate": "source truncated to [-1, 1]"}[vary]
 lines = [f"# {name} on {sc}: {label} on the selection splits",
-         "", f"5-s ES (mm) and D of the test protocol, K = 64, Euler 2, mean over evaluation seeds {', '.join(seeds)};",
+         "", f"5-s ES (mm), D and S90 (%) of the test protocol, K = 64, Euler 2, mean over evaluation seeds {', '.join(seeds)};",
          "both: dev and bags/select_<scenario>/test together, weighted by execution. Written by",
          "results/heldout_seeds_flow_online/bundle_grid.sh.", "",
-         f"| {label} | both | dev | third split | D dev | D third split |", "|---:|---:|---:|---:|---:|---:|"]
+         f"| {label} | both | dev | third split | D dev | D third split | S90 dev | S90 third split |",
+         "|---:|---:|---:|---:|---:|---:|---:|---:|"]
 for v, r in rows.items():
     mark = "**" if v == best else ""
     lines.append(f"| {mark}{v}{mark} | {mark}{r['es']:.2f}{mark} | {r['dev_es']:.2f} | {r['select_es']:.2f} "
-                 f"| {r['dev_d']:.2f} | {r['select_d']:.2f} |")
+                 f"| {r['dev_d']:.2f} | {r['select_d']:.2f} | {r['dev_s90']:.1f} | {r['select_s90']:.1f} |")
 lines += ["", f"Lowest: {best}; " + (f"lower than {baseline} on both splits: ship {best}." if ships else
                                     f"not lower than {baseline} on both splits: keep {baseline}.")]
 out = f"results/heldout_seeds_flow_online/{vary}_{name}_{sc}.md"

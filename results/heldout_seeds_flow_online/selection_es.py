@@ -13,7 +13,7 @@ SPLITS = ("dev", "select")
 
 
 def selection_scores(stem: str | Path) -> dict:
-    """{'es': together, 'dev_es', 'select_es', 'dev_d', 'select_d'} of one scored checkpoint; exits
+    """{'es': together, 'dev_es', 'select_es', 'dev_d', 'select_d', 'dev_s90', 'select_s90'} of one scored checkpoint; exits
     with a message naming the missing folder."""
     scores = {}
     for split in SPLITS:
@@ -24,5 +24,6 @@ def selection_scores(stem: str | Path) -> dict:
     n = {split: sum(c["n_repeats"] for c in m["commands"].values()) for split, m in scores.items()}
     out = {f"{split}_es": m["mean"]["5s"]["es_mm"] for split, m in scores.items()}
     out.update({f"{split}_d": m["mean"]["5s"]["spread_ratio"] for split, m in scores.items()})
+    out.update({f"{split}_s90": m["mean"]["5s"]["s90_pct"] for split, m in scores.items()})
     out["es"] = sum(n[split] * out[f"{split}_es"] for split in SPLITS) / sum(n.values())
     return out
