@@ -198,8 +198,13 @@ class GenerativeForecaster(_SampledForecaster):
     @source_correlation.setter
     def source_correlation(self, rho: float) -> None:
         """Checked here, so a wrong value is refused when it is set, not at the first rollout."""
-        check_source_correlation(rho, self.truncate, model_type=self.model_type)
+        self.validate_source_correlation(rho)
         self._source_correlation = float(rho)
+
+    def validate_source_correlation(self, rho: float) -> None:
+        """Raises ValueError where ``rho`` cannot be this model's source correlation (the node
+        checks a live change with it before handing it to the sampling thread)."""
+        check_source_correlation(rho, self.truncate, model_type=self.model_type)
 
     def _sampling(self, steps, solver, truncate):
         return (self.steps if steps is None else steps, self.solver if solver is None else solver,
@@ -324,6 +329,10 @@ class EnsembleForecaster(_SampledForecaster):
     def _set(self, name: str, value) -> None:
         for m in self.members:
             setattr(m, name, value)
+
+    def validate_source_correlation(self, rho: float) -> None:
+        """The members' check (one config: member 0 speaks for all)."""
+        self.members[0].validate_source_correlation(rho)
 
     def n_parameters(self) -> int:
         return sum(p.numel() for m in self.members for p in m.model.parameters())

@@ -72,7 +72,7 @@ from spirob_msgs_py.codecs import (BASE_FRAME, CodecError, decode_command_plan, 
 from spirob_msgs_py.qos import command_qos, ensemble_qos, sensor_qos
 
 from ...checkpoint import CheckpointError, load_forecaster
-from ...config import SOLVERS, check_source_correlation
+from ...config import SOLVERS
 from ..online import MarkerSpec, OnlineConfig, OnlinePredictor, PredictionError, marker_specs, rejection_reason
 
 SHIPPED_CHECKPOINT = "flow_online_friction_variation.pt"
@@ -258,8 +258,7 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
             physics_refusal(self.checkpoint, new, changed)
         elif self.core is not None and "source_correlation" in changed \
                 and new.source_correlation != CHECKPOINT_CORRELATION:
-            check_source_correlation(new.source_correlation, self.forecaster.truncate,
-                                     model_type=getattr(self.forecaster, "members", [self.forecaster])[0].model_type)
+            self.forecaster.validate_source_correlation(new.source_correlation)
         with self.lock:
             self.pending = new
         self.wake.set()
