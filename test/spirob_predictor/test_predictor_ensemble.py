@@ -195,6 +195,11 @@ def test_the_bundle_can_sample_a_source_correlated_in_time(members, synthetic_da
         assert "source_correlation" in capsys.readouterr().err and not (tmp_path / "bad.pt").exists()
     with pytest.raises(ValueError, match="untruncated"):
         fc.truncate, fc.source_correlation = True, 0.5
+    fc.truncate = False  # the node's live check: refuses as the setter does, and sets nothing
+    fc.validate_source_correlation(0.5)
+    assert fc.source_correlation == 0.0 and all(m.source_correlation == 0.0 for m in fc.members)
+    with pytest.raises(ValueError, match=r"\(-1, 1\)"):
+        fc.validate_source_correlation(1.0)
     # A bundle re-bundled with other sampling: the same members and record, the new default.
     bf16 = save_ensemble(tmp_path / "ens_bf16.pt", members, {"bf16": True})
     assert ensemble_main(["--out", str(tmp_path / "again.pt"), "--source-correlation", "0.6", str(bf16)]) == 0
