@@ -36,6 +36,8 @@ def _model(seed: int = 0, **changes) -> TransitionModel:
     norm.q_std.fill_(0.3)
     norm.u_mean.fill_(3.0)
     norm.u_std.fill_(2.0)
+    norm.residual_mean.normal_(0, 1e-4)
+    norm.residual_std.uniform_(5e-4, 2e-3)
     model = TransitionModel(cfg, norm, torch.as_tensor(ROBOT.lower), torch.as_tensor(ROBOT.upper)).eval()
     with torch.no_grad():  # LayerNorm affine parameters away from their 1 / 0 initialisation
         for module in model.head.modules():
@@ -61,16 +63,19 @@ WIDE = {"gru_hidden": 21, "cond_hidden": 53, "head_hidden": 61}
 
 
 @pytest.mark.parametrize("widths", [{}, WIDE], ids=["narrow", "wide"])
-@pytest.mark.parametrize("encoder, use_physics, solver, steps, truncate, samples, rho", [
-    ("window", True, "euler", 2, False, 5, 0.0),
-    ("window", True, "euler", 2, False, 8, 0.0),  # 2 x 8 rows x 23 joints: the source drawn in one call
-    ("window", True, "euler", 2, False, 8, 0.6),  # the same draws, correlated in time
-    ("window", True, "midpoint", 3, True, 5, 0.0),
-    ("stream", True, "euler", 1, False, 5, -0.4),
-    ("window", False, "euler", 4, False, 5, 0.0),
+@pytest.mark.parametrize("encoder, use_physics, solver, steps, truncate, samples, rho, base", [
+    ("window", True, "euler", 2, False, 5, 0.0, "state"),
+    ("window", True, "euler", 2, False, 8, 0.0, "state"),  # 2 x 8 rows x 23 joints: the source drawn in one call
+    ("window", True, "euler", 2, False, 8, 0.6, "state"),  # the same draws, correlated in time
+    ("window", True, "midpoint", 3, True, 5, 0.0, "state"),
+    ("stream", True, "euler", 1, False, 5, -0.4, "state"),
+    ("window", False, "euler", 4, False, 5, 0.0, "state"),
+    ("window", True, "euler", 2, False, 5, 0.0, "reference"),  # increments from the physics reference
+    ("stream", True, "midpoint", 2, False, 8, 0.6, "reference"),
 ])
-def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver, steps, truncate, samples, rho, widths):
-    model = _model(history_encoder=encoder, use_physics=use_physics, **widths)
+def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver, steps, truncate, samples, rho, base,
+                                                   widths):
+    model = _model(history_encoder=encoder, use_physics=use_physics, increment_base=base, **widths)
     physics = PhysicsReference(ROBOT, substeps=2)
     q, u, u_future = _inputs(2, 6, 12)
     assert compiled_flow.supports(model) is None
@@ -104,6 +109,46 @@ def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver,
     other = runner.rollout(physics, DT, q, u, u_future, samples, torch.Generator().manual_seed(8), steps, solver,
                            truncate)
     assert (other - got).abs().max() > 1e-3
+
+
+def test_increments_from_the_reference_are_the_same_draws_moved_to_its_base():
+    """Two models with the same weights, one measuring increments from the state (eq. 9) and
+    one from the physics reference: from the same source draws z, a next step of the first is
+    q_t + mu_Delta + sigma_Delta z and of the second q_phys + mu_r + sigma_r z (where neither is
+    at a joint limit), compiled and torch alike."""
+    state, reference = _model(increment_base="state"), _model(increment_base="reference")
+    assert all(torch.equal(a, b) for a, b in zip(state.state_dict().values(), reference.state_dict().values()))
+    physics = PhysicsReference(ROBOT, substeps=2)
+    q, u, u_future = _inputs(2, 6, 1)
+    ensembles = {}
+    for model in (state, reference):
+        runner = compiled_flow.compiled_rollout(model)
+        assert runner is not None, compiled_flow.native.library_error()
+        got = runner.rollout(physics, DT, q, u, u_future, 4, torch.Generator().manual_seed(7), 2, "euler")
+        with torch.inference_mode():
+            torch_path = recursive_rollout(model, physics, DT, q, u, u_future, 4, torch.Generator().manual_seed(7), 2)
+        assert torch.allclose(got, torch_path, rtol=0, atol=2e-5)
+        ensembles[model.cfg.increment_base] = got[:, :, 0]
+    q_phys = physics.next_configuration(q[:, -1], q[:, -2], u_future[:, 0], DT)
+    norm = state.normalizer
+    z = (ensembles["state"] - q[:, -1] - norm.delta_mean) / norm.delta_std
+    moved = q_phys + norm.residual_mean + norm.residual_std * z
+    lower, upper = torch.as_tensor(ROBOT.lower).float(), torch.as_tensor(ROBOT.upper).float()
+    free = ((ensembles["state"] > lower) & (ensembles["state"] < upper) & (moved > lower) & (moved < upper))
+    assert free.float().mean() > 0.5
+    assert torch.allclose(ensembles["reference"][free], moved[free], rtol=0, atol=2e-5)
+    assert (moved - ensembles["state"])[free].abs().max() > 1e-3  # the bases differ
+
+
+def test_increments_from_the_reference_need_the_reference():
+    with pytest.raises(ValueError, match="increment_base"):
+        _model(increment_base="reference", use_physics=False)
+    with pytest.raises(ValueError, match="increment_base"):
+        _model(increment_base="residual")
+    model = _model(increment_base="reference")
+    q, u, _ = _inputs(2, 6, 1)
+    with pytest.raises(ValueError, match="physics reference"):
+        model.loss(q, u, u[:, -1], None, q[:, -1])
 
 
 def test_the_forecaster_samples_compiled_and_follows_weight_changes():

@@ -36,6 +36,26 @@ def test_round_trip_and_state_dict():
     assert float(other.vel_scale) == pytest.approx(3 * float(other.pos_scale), rel=0.05)
 
 
+def test_residual_statistics_are_fitted_when_given_and_default_in_older_checkpoints():
+    gen = torch.Generator().manual_seed(1)
+    q, delta, u = torch.randn(200, 23, generator=gen), torch.randn(200, 23, generator=gen), torch.rand(200, 2)
+    pos = torch.randn(200, 23, 2, generator=gen)
+    residual = torch.randn(200, 23, generator=gen) * 2e-3 + 1e-3
+    norm = Normalizer.fit(q, delta, u, pos, pos, residual)
+    assert torch.allclose(norm.residual_mean, residual.mean(0))
+    assert torch.allclose(norm.residual_std, residual.std(0, unbiased=False))
+    plain = Normalizer.fit(q, delta, u, pos, pos)
+    assert torch.equal(plain.residual_mean, torch.zeros(23)) and torch.equal(plain.residual_std, torch.ones(23))
+    residual[3, 4] = float("nan")
+    with pytest.raises(ValueError, match="residual"):
+        Normalizer.fit(q, delta, u, pos, pos, residual)
+    # A state dict written before the residual statistics existed still loads (strictly).
+    old = {k: v for k, v in norm.state_dict().items() if not k.startswith("residual")}
+    loaded = Normalizer(23)
+    loaded.load_state_dict(old)
+    assert torch.equal(loaded.delta_std, norm.delta_std) and torch.equal(loaded.residual_std, torch.ones(23))
+
+
 def test_normalizer_refuses_non_finite_data():
     q = torch.zeros(10, 23)
     q[3, 2] = float("nan")

@@ -17,6 +17,7 @@ import yaml
 SOLVERS = ("euler", "midpoint")
 FM_SOURCES = ("gaussian", "sampling")
 DIFFUSION_PREDICTIONS = ("epsilon", "v")
+INCREMENT_BASES = ("state", "reference")
 DISTANCES = ("body", "ee", "terminal", "motion")
 
 
@@ -112,6 +113,12 @@ class ModelConfig:
         head_hidden, head_layers, time_embed_dim: the velocity field v_theta.
         diffusion_prediction: what the diffusion baseline's network predicts, "epsilon" (the
             paper's DDPM baseline) or "v" (Salimans & Ho 2022; models/heads/diffusion.py).
+        increment_base: what the generated increment is measured from: "state" (the paper's
+            eq. 9, z = (q_{t+1} - q_t - mu_Delta) / sigma_Delta) or "reference" (the physics
+            reference's next configuration, z = (q_{t+1} - q_phys_{t+1}) / sigma_Delta: the head
+            models the correction to the nominal dynamics, so off the training states a sample
+            keeps the reference's motion unless the correction it learned says otherwise; not
+            in the paper, needs use_physics).
     """
 
     type: str = "flow"
@@ -126,6 +133,7 @@ class ModelConfig:
     head_layers: int = 4
     time_embed_dim: int = 64
     diffusion_prediction: str = "epsilon"
+    increment_base: str = "state"
 
     def __post_init__(self) -> None:
         _check(self.diffusion_prediction in DIFFUSION_PREDICTIONS,
@@ -137,6 +145,10 @@ class ModelConfig:
         _check(self.time_embed_dim % 2 == 0, f"model.time_embed_dim must be even, got {self.time_embed_dim}")
         _check(self.history_encoder in ("window", "stream"),
                f"model.history_encoder must be 'window' or 'stream', got {self.history_encoder!r}")
+        _check(self.increment_base in INCREMENT_BASES,
+               f"model.increment_base must be one of {INCREMENT_BASES}, got {self.increment_base!r}")
+        _check(self.increment_base != "reference" or self.use_physics,
+               "model.increment_base 'reference' measures increments from the physics reference: it needs use_physics")
 
 
 @dataclass

@@ -102,8 +102,8 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
     for j in range(horizon):
         u_now = uf[:, j]
         condition = None
-        if j == 0:
-            q_phys, condition = None, first
+        if j == 0:  # the condition is given; the reference is needed only as an increment's base
+            q_phys, condition = (q_phys0.repeat(k, 1) if model.from_reference else None), first
         elif model.uses_physics:
             q_phys = physics_condition(physics, qh, u_now, dt)
             if qh.requires_grad:

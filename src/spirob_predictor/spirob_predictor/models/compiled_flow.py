@@ -47,7 +47,8 @@ class _FlowNet(ctypes.Structure):
         (name, _F * MAXL) for name in ("blk_ln_w", "blk_ln_b", "blk_w", "blk_b")] + [
         (name, _F) for name in ("out_ln_w", "out_ln_b", "out_w", "out_b", "times")] + [
         ("part_seconds", ctypes.POINTER(ctypes.c_double)), ("bf16", ctypes.c_int),
-        ("cond_w16", _H * (MAXL + 1)), ("c_in16", _H), ("blk_w16", _H * MAXL), ("gru_whh16", _H)]
+        ("cond_w16", _H * (MAXL + 1)), ("c_in16", _H), ("blk_w16", _H * MAXL), ("gru_whh16", _H),
+        ("from_reference", ctypes.c_int), ("r_mean", _F), ("r_std", _F)]
 PARTS = ("physics reference", "history GRU", "condition encoder", "head ODE steps", "the rest")
 
 
@@ -168,6 +169,8 @@ class CompiledFlowRollout:
         gh = gru.hidden_size
         net.n, net.L, net.gh = n, 0, gh
         net.stream, net.use_physics = int(model.streams_history), int(model.uses_physics)
+        net.from_reference = int(model.from_reference)
+        net.r_mean, net.r_std = self._ptr(_vector(norm.residual_mean)), self._ptr(_vector(norm.residual_std))
         for name in ("q_mean", "q_std", "u_mean", "u_std"):
             setattr(net, name, self._ptr(_vector(getattr(norm, name))))
         net.d_mean, net.d_std = self._ptr(_vector(norm.delta_mean)), self._ptr(_vector(norm.delta_std))

@@ -49,6 +49,10 @@ typedef struct {
      * [ceil(in / 2)][pad8(out)][2] (an odd input's last pair padded with 0). */
     int bf16;
     const unsigned short *cond_w16[MAXL + 1], *c_in16, *blk_w16[MAXL], *gru_whh16;
+    /* model.increment_base "reference": q_{t+1} = Pi(q_phys + r_mean + r_std z), not
+     * Pi(q_t + mu_d + sigma_d z) (needs use_physics). */
+    int from_reference;
+    const float *r_mean, *r_std;
 } FlowNet;
 
 typedef float vf __attribute__((vector_size(32)));
@@ -364,7 +368,8 @@ int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const 
                  const float *u_future, const float *noise, float *out) {
     const int n = net->n, L = net->L, gp = pad8(net->gh), g3 = 3 * gp, hp = pad8(net->hh), np = pad8(n);
     if (n < 1 || n > 64 || L < 2 || net->cond_linears < 0 || net->cond_linears > MAXL || net->blocks > MAXL ||
-        net->steps < 1 || rows < 1 || horizon < 1 || distinct < 1 || rows % distinct)
+        net->steps < 1 || rows < 1 || horizon < 1 || distinct < 1 || rows % distinct ||
+        (net->from_reference && !net->use_physics))
         return -1;
     int widest = hp > g3 ? hp : g3;
     for (int i = 0; i <= net->cond_linears; i++) widest = widest > pad8(net->cond_width[i]) ? widest : pad8(net->cond_width[i]);
@@ -374,10 +379,11 @@ int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const 
         (size_t)win * ring * g3, (size_t)win * ring * g3,  /* gi0, giT rings */
         (size_t)rows * gp, (size_t)rows * g3, (size_t)rows * (n + 2 > widest ? n + 2 : widest),
         (size_t)rows * n, (size_t)rows * n, (size_t)rows * n, (size_t)rows * 2,  /* q_t, q_prev, q_phys, u_now */
+        (size_t)rows * n,  /* q_next */
         (size_t)rows * widest, (size_t)rows * widest,  /* MLP ping-pong */
         (size_t)rows * hp, (size_t)rows * hp, (size_t)rows * hp, (size_t)rows * np, (size_t)rows * np,
         (size_t)rows * np, (size_t)g3, (size_t)rows * widest};
-    enum { GI0, GIT, HST, GHB, XB, QT, QP, QPH, UN, MA, MB, CF, XH, TMP, Z, V, ZH, C0, XW, NBUF };
+    enum { GI0, GIT, HST, GHB, XB, QT, QP, QPH, UN, QN, MA, MB, CF, XH, TMP, Z, V, ZH, C0, XW, NBUF };
     float *buf[NBUF];
     size_t total = 0;
     for (int i = 0; i < NBUF; i++) total += (sizes[i] + 15) / 16 * 16;
@@ -464,11 +470,13 @@ int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const 
             LANES(i, 0, rows * np, EULER_STEP);
         }
         lap(net, P_ODE, &mark);
-        /* q_{t+1} = Pi(q_t + mu_d + sigma_d z); the window moves on. */
-        float *q_next = buf[QPH];
+        /* q_{t+1} = Pi(q_t + mu_d + sigma_d z), or Pi(q_phys + r_mean + r_std z) (from_reference; the
+         * first transition's q_phys is on the distinct rows, row i's is row i % m); the window moves on. */
+        float *q_next = buf[QN];
         for (int i = 0; i < rows; i++)
             for (int k = 0; k < n; k++) {
-                float q = buf[QT][i * n + k] + (net->d_mean[k] + net->d_std[k] * z[i * np + k]);
+                float q = net->from_reference ? buf[QPH][(i % m) * n + k] + (net->r_mean[k] + net->r_std[k] * z[i * np + k])
+                                              : buf[QT][i * n + k] + (net->d_mean[k] + net->d_std[k] * z[i * np + k]);
                 q = q < net->upper[k] ? q : net->upper[k];
                 q = q > net->lower[k] ? q : net->lower[k];
                 q_next[i * n + k] = q;

@@ -51,11 +51,37 @@ class TransitionModel(nn.Module):
             history = self.history_encoder(q_hist, u_hist, self.normalizer)
         return self.condition_encoder(history, q_hist[:, -1], u_now, q_phys, self.normalizer)
 
+    @property
+    def from_reference(self) -> bool:
+        """Increments are measured from the physics reference (model.increment_base)."""
+        return getattr(self.cfg, "increment_base", "state") == "reference"
+
+    def increment_to_z(self, q_next: torch.Tensor, q_t: torch.Tensor, q_phys: torch.Tensor | None) -> torch.Tensor:
+        """The head's target: (q_{t+1} - q_t - mu_Delta) / sigma_Delta (eq. 9), or from the
+        reference (model.increment_base) (q_{t+1} - q_phys - mu_r) / sigma_r."""
+        norm = self.normalizer
+        if self.from_reference:
+            return (q_next - self._reference(q_phys) - norm.residual_mean) / norm.residual_std
+        return norm.delta_to_z(q_next - q_t)
+
+    def z_to_next(self, z: torch.Tensor, q_t: torch.Tensor, q_phys: torch.Tensor | None) -> torch.Tensor:
+        """increment_to_z's inverse, projected onto the joint limits (eq. 12)."""
+        norm = self.normalizer
+        if self.from_reference:
+            return self.project(self._reference(q_phys) + norm.residual_mean + norm.residual_std * z)
+        return self.project(q_t + norm.z_to_delta(z))
+
+    @staticmethod
+    def _reference(q_phys: torch.Tensor | None) -> torch.Tensor:
+        if q_phys is None:
+            raise ValueError("this model measures increments from the physics reference: q_phys is required")
+        return q_phys
+
     def loss(self, q_hist, u_hist, u_now, q_phys, q_next, generator=None,
              history: torch.Tensor | None = None, truncate: bool = False) -> torch.Tensor:
-        """The head's one-step loss on z1 = (q_{t+1} - q_t - mu) / sigma (eqs. 9-10);
+        """The head's one-step loss on z1 (increment_to_z; eqs. 9-10);
         ``truncate``: a Flow head's source drawn within [-1, 1] (train.fm_source)."""
-        z1 = self.normalizer.delta_to_z(q_next - q_hist[:, -1])
+        z1 = self.increment_to_z(q_next, q_hist[:, -1], q_phys)
         return self.head.loss(z1, self.condition(q_hist, u_hist, u_now, q_phys, history), generator, truncate)
 
     def project(self, q: torch.Tensor) -> torch.Tensor:
@@ -76,7 +102,7 @@ class TransitionModel(nn.Module):
             z = self.head.integrate(source, c, steps, solver)
         else:
             raise ValueError(f"a given source needs a Flow head, not a {type(self.head).__name__}")
-        return self.project(q_hist[:, -1] + self.normalizer.z_to_delta(z))
+        return self.z_to_next(z, q_hist[:, -1], q_phys)
 
 
 def count_parameters(module: nn.Module) -> int:

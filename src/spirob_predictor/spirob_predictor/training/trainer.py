@@ -94,6 +94,7 @@ class Trainer:
         self.model: TransitionModel | None = None
         if cfg.model.type == "physics":
             return
+        self.q_phys_train = self._physics_condition(self.train_set) if cfg.model.use_physics else None
         torch.manual_seed(tc.seed)
         self.model = TransitionModel(cfg.model, self._fit_normalizer(), torch.as_tensor(self.robot.lower),
                                      torch.as_tensor(self.robot.upper))
@@ -103,7 +104,6 @@ class Trainer:
         self.optimizer = torch.optim.AdamW(self.model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
         norm = self.model.normalizer
         self.geo_loss = GeometricLoss(tc.geo_weights, float(norm.pos_scale), float(norm.vel_scale), self.dt)
-        self.q_phys_train = self._physics_condition(self.train_set) if cfg.model.use_physics else None
         self.epoch, self.best_val, self.lambda_geo, self.history = 0, math.inf, tc.lambda_geo, []
         self.lambda_horizon = 0  # the window lambda_geo was last calibrated for
         self.teacher: TransitionModel | None = None  # few-step distillation's frozen stage-1 model
@@ -155,7 +155,8 @@ class Trainer:
         q, q_next, q_prev = ts.q[t], ts.q[t + 1], ts.q[t - 1]
         pos = forward_kinematics(q, self.robot)
         vel = (pos - forward_kinematics(q_prev, self.robot)) / self.dt
-        return Normalizer.fit(q, q_next - q, ts.u[t], pos, vel)
+        residual = q_next - self.q_phys_train[t] if self.cfg.model.increment_base == "reference" else None
+        return Normalizer.fit(q, q_next - q, ts.u[t], pos, vel, residual)
 
     def _physics_condition(self, ts: TransitionSet) -> torch.Tensor:
         """q_phys_{t+1} for every sample row (rows elsewhere stay NaN), computed once."""
