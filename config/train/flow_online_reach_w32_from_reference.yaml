@@ -3,6 +3,11 @@
 # flow_online_reach_w32_geo1_from_reference.yaml). A trial. The rule, written before any score:
 # go on to seed 4 and a bundle only if the mean of seeds 1 and 2 on dev + the third selection
 # split (evaluation seed 0) is below the shipped members' 19.805 mm (19.02 and 20.59).
+# Seeds 1 and 2 scored 18.83 and 19.25 (19.04): go. The bundle of seeds 1, 2 and 4 (`spirob-ensemble
+# --bf16 --source-correlation 0.65`, the file's sampling) replaces the file only if it is lower than
+# the file on both selection splits over evaluation seeds 0-2 (bundle_grid.sh VARY=checkpoint), the
+# rule every earlier actuation bundle met or failed. Seeds 0 and 3 (the two that failed under
+# flow_online_reach_w32) are trained beside it to see whether their failure persists.
 base: flow_online_reach_w32.yaml
 name: flow_online_reach_w32_from_reference
 model:
