@@ -8,6 +8,12 @@
 # the file on both selection splits over evaluation seeds 0-2 (bundle_grid.sh VARY=checkpoint), the
 # rule every earlier actuation bundle met or failed. Seeds 0 and 3 (the two that failed under
 # flow_online_reach_w32) are trained beside it to see whether their failure persists.
+# That bundle: 18.61 mm (dev 17.09 / third split 19.37, D 1.59 / 1.34) against the file's 16.69
+# (15.50 / 17.29): the file stays. Its members were trained and chosen with independent sources
+# (single members' D 0.6-1.1), and the file's correlation 0.65 (chosen for the old members) makes
+# their mixture too wide. A second rule, written before its scores: the same bundle sampled at
+# source correlation 0, 0.3 and 0.5 (bundle_grid.sh VARY=source_correlation, evaluation seeds
+# 0-2); the lowest replaces the file only if it is lower than the file on both selection splits.
 base: flow_online_reach_w32.yaml
 name: flow_online_reach_w32_from_reference
 model:
