@@ -14,6 +14,9 @@
 # their mixture too wide. A second rule, written before its scores: the same bundle sampled at
 # source correlation 0, 0.3 and 0.5 (bundle_grid.sh VARY=source_correlation, evaluation seeds
 # 0-2); the lowest replaces the file only if it is lower than the file on both selection splits.
+# Lowest: 0.3, 17.94 (dev 15.93 / third split 18.95): the file stays. A third candidate, written
+# before seeds 3 and 5 are trained: the three of seeds 0-5 with the lowest trainer's dev ES (how the
+# file's members were chosen), bundled with --bf16 --source-correlation 0.3, the same rule.
 base: flow_online_reach_w32.yaml
 name: flow_online_reach_w32_from_reference
 model:
