@@ -17,6 +17,11 @@
 # Lowest: 0.3, 17.94 (dev 15.93 / third split 18.95): the file stays. A third candidate, written
 # before seeds 3 and 5 are trained: the three of seeds 0-5 with the lowest trainer's dev ES (how the
 # file's members were chosen), bundled with --bf16 --source-correlation 0.3, the same rule.
+# Seeds 5, 4, 0: 16.80 (dev 14.46 / third split 17.98, D 0.92 / 0.89, S90 89 / 90 %) against the
+# file's 16.69 (15.50 / 17.29): lower on dev only, the file stays. Last candidates, written before
+# their scores: the same three at source correlation 0.5, and all six seeds at 0.3 (the mixture
+# the old members gained most from); the lower of the two replaces the file only if it is lower
+# than the file on both selection splits (evaluation seeds 0-2).
 base: flow_online_reach_w32.yaml
 name: flow_online_reach_w32_from_reference
 model:
