@@ -21,7 +21,8 @@
 # file's 16.69 (15.50 / 17.29): lower on dev only, the file stays. Last candidates, written before
 # their scores: the same three at source correlation 0.5, and all six seeds at 0.3 (the mixture
 # the old members gained most from); the lower of the two replaces the file only if it is lower
-# than the file on both selection splits (evaluation seeds 0-2).
+# than the file on both selection splits (evaluation seeds 0-2). They read 16.85 (dev 14.65 / third
+# split 17.95) and 17.31 (15.02 / 18.45): the file stays (data/README.md).
 base: flow_online_reach_w32.yaml
 name: flow_online_reach_w32_from_reference
 model:
