@@ -23,6 +23,8 @@
 # the old members gained most from); the lower of the two replaces the file only if it is lower
 # than the file on both selection splits (evaluation seeds 0-2). They read 16.85 (dev 14.65 / third
 # split 17.95) and 17.31 (15.02 / 18.45): the file stays (data/README.md).
+# On friction_variation (a trial, after geo1 with the same change failed there): the rule, written
+# before its scores, is the friction one, seeds 0 and 2 below the shipped members' 18.705 mm together.
 base: flow_online_reach_w32.yaml
 name: flow_online_reach_w32_from_reference
 model:
