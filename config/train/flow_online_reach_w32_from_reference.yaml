@@ -23,6 +23,14 @@
 # the old members gained most from); the lower of the two replaces the file only if it is lower
 # than the file on both selection splits (evaluation seeds 0-2). They read 16.85 (dev 14.65 / third
 # split 17.95) and 17.31 (15.02 / 18.45): the file stays (data/README.md).
+# A confirmation of the best three at 0.3 (2026-12-23), written before any score on its splits and
+# after both held-out scores had been read (so it does not use them): a fourth split, generator seed
+# 15485863 (bags/select2_actuation_disturbance, 32 test repeats, used for nothing else), scores the
+# file and that bundle (seeds 5, 4, 0 retrained; each must reproduce its recorded trainer's dev ES)
+# over evaluation seeds 0-2. The bundle replaces the file only if it is lower on the fourth split
+# and on dev + third + fourth split together (weighted by execution). The final figures of both then
+# come from a fifth split, generator seed 32452843 (bags/heldout2_actuation_disturbance), read by
+# nothing before.
 # On friction_variation (a trial, after geo1 with the same change failed there): the rule, written
 # before its scores, is the friction one, seeds 0 and 2 below the shipped members' 18.705 mm together.
 base: flow_online_reach_w32.yaml
