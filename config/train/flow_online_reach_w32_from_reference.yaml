@@ -33,6 +33,7 @@
 # nothing before.
 # On friction_variation (a trial, after geo1 with the same change failed there): the rule, written
 # before its scores, is the friction one, seeds 0 and 2 below the shipped members' 18.705 mm together.
+# Seed 0 22.72 (dev selection at epoch 5, stage 1), seed 2 24.71: 23.71 together, no go.
 base: flow_online_reach_w32.yaml
 name: flow_online_reach_w32_from_reference
 model:
