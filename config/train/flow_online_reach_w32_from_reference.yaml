@@ -30,7 +30,11 @@
 # over evaluation seeds 0-2. The bundle replaces the file only if it is lower on the fourth split
 # and on dev + third + fourth split together (weighted by execution). The final figures of both then
 # come from a fifth split, generator seed 32452843 (bags/heldout2_actuation_disturbance), read by
-# nothing before.
+# nothing before. Amended before any score on the fourth split: the retrained members did not repeat
+# their records bit for bit (this host: Intel Xeon with AVX-512; they were trained on an AMD EPYC
+# with AVX2, and torch's kernels round differently), dev ES 14.87 / 15.12 against 14.82 / 15.12 for
+# seeds 5 / 4, so the rule is applied to the bundle of the retrained members (the same recipe), and
+# both it and the file are scored on this host on all three selection splits (dev, third, fourth).
 # On friction_variation (a trial, after geo1 with the same change failed there): the rule, written
 # before its scores, is the friction one, seeds 0 and 2 below the shipped members' 18.705 mm together.
 # Seed 0 22.72 (dev selection at epoch 5, stage 1), seed 2 24.71: 23.71 together, no go.
