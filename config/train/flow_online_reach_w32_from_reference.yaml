@@ -35,6 +35,9 @@
 # with AVX2, and torch's kernels round differently), dev ES 14.87 / 15.12 against 14.82 / 15.12 for
 # seeds 5 / 4, so the rule is applied to the bundle of the retrained members (the same recipe), and
 # both it and the file are scored on this host on all three selection splits (dev, third, fourth).
+# Fourth split: 15.50 mm (D 0.96, S90 88.6 %) against the file's 16.43 (D 1.13, S90 72.7 %); dev /
+# third split here 14.45 / 18.03 against 15.50 / 17.29; the three together 16.30 against 16.59: the
+# bundle replaces the file (split_confirm_from_reference_best3.md, checkpoint_from_reference_best3_xeon_*.md).
 # On friction_variation (a trial, after geo1 with the same change failed there): the rule, written
 # before its scores, is the friction one, seeds 0 and 2 below the shipped members' 18.705 mm together.
 # Seed 0 22.72 (dev selection at epoch 5, stage 1), seed 2 24.71: 23.71 together, no go.
