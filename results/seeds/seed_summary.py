@@ -92,7 +92,7 @@ def heldout_online(results: Path) -> int:
     lines = ["# The online Flow over three training seeds on the held-out test splits", "",
              "Written by `results/seeds/seed_summary.py --heldout-online` (commands: "
              "`results/heldout_seeds_flow_online/run.sh`). `config/train/<config>.yaml` (flow_online: the "
-             "shipped online Flow; flow_online_long: its stage-2 trial with rollout windows up to 64 "
+             "online Flow first shipped; flow_online_long: its stage-2 trial with rollout windows up to 64 "
              "transitions; flow_online_ema: its weights averaged over about two epochs; flow_online_lite: "
              "the same averaging on a cheaper model; flow_online_reach: flow_online_ema with stage-2 rollouts "
              "that first sample up to 120 or 284 transitions without gradient, reaching 5 s; flow_online_reach_long: "
@@ -101,7 +101,7 @@ def heldout_online(results: Path) -> int:
              "friction only, `bags/friction_variation_train256`, stage 1 at the same steps; its single rows' dev ES is on that folder's dev; "
              "flow_online_reach_w32_short_stage1: 20 stage-1 epochs instead of 60; flow_online_reach_w32_geo1: "
              "the stage-2 rollout Energy Score weighted up, geo_grad_ratio 1.0 instead of 0.3, the friction "
-             "file since 2026-12-20 evening; flow_online_reach_w32_geo05 and _geo015: the same at 0.5 and 0.15; flow_online_reach_w32_k8: 8 samples a history in stage 2's Energy Score over 16 histories; flow_online_reach_w32_rho065: its training rollouts and its own sampling with the source correlated in time, sampling.source_correlation 0.65; flow_online_reach_w32_long: flow_online_reach_w32 with four more stage-2 epochs at window 32; flow_online_reach_w32_geo2: geo_grad_ratio 2.0; flow_online_reach_w32_from_reference and flow_online_reach_w32_geo1_from_reference: the generated increment measured from the physics reference, model.increment_base reference) trained with `--seed` 0, 1, 2 (n: those run) on `bags/<scenario>` (train/dev from "
+             "file since 2026-12-20 evening; flow_online_reach_w32_geo05 and _geo015: the same at 0.5 and 0.15; flow_online_reach_w32_k8: 8 samples a history in stage 2's Energy Score over 16 histories; flow_online_reach_w32_rho065: its training rollouts and its own sampling with the source correlated in time, sampling.source_correlation 0.65; flow_online_reach_w32_long: flow_online_reach_w32 with four more stage-2 epochs at window 32; flow_online_reach_w32_geo2: geo_grad_ratio 2.0; flow_online_reach_w32_from_reference and flow_online_reach_w32_geo1_from_reference: the generated increment measured from the physics reference, model.increment_base reference; the former's seeds 5, 4, 0 the actuation file since 2026-12-23) trained with `--seed` 0, 1, 2 (n: those run) on `bags/<scenario>` (train/dev from "
              "generator seed 0), each selected on dev "
              "by the trainer (dev ES: its selection score, 5 s, 4 starts x 32 samples at Euler 2); scored on "
              "`bags/heldout_<scenario>/test` (generator seed 7919, 32 executions) with spirob-evaluate, "
