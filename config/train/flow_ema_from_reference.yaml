@@ -9,6 +9,8 @@
 # the held-out splits, reported beside flow_ema.yaml (own 25.54 +/- 5.14 / 32.64 +/- 1.69 mm,
 # held-out 25.61 +/- 5.23 / 32.16 +/- 1.02) and the CVAE (own 30.69 +/- 6.57 / 29.23 +/- 0.82);
 # it changes no table's Flow row (those stay the paper's method).
+# Own test splits 18.35 +/- 2.21 / 16.66 +/- 0.50 mm, held-out 16.60 +/- 1.76 / 16.14 +/- 1.24
+# (friction / actuation; results/seeds/summary.md, results/heldout_paper_size/).
 base: flow_ema.yaml
 name: flow_ema_from_reference
 model:
