@@ -7,6 +7,7 @@
 # results/heldout_paper_size/run.sh's on the held-out splits, reported beside diffusion_v_ema.yaml
 # (own 29.33 +/- 15.61 / 38.51 +/- 5.28 mm) and flow_ema_from_reference.yaml; a trial, no table's
 # diffusion row changes.
+# Own test splits 18.98 +/- 3.34 / 16.52 +/- 0.41 mm, held-out 16.39 +/- 2.11 / 15.68 +/- 0.35.
 base: diffusion_v_ema.yaml
 name: diffusion_v_ema_from_reference
 model:
