@@ -8,3 +8,14 @@ base: flow_online_reach_w32.yaml
 name: flow_online_reach_w32_geo1
 train:
   geo_grad_ratio: 1.0
+# A stall-free bundle (a trial, 2026-12-23; the rule written before seeds 9 and 10 are retrained):
+# the friction file's error left is its stalled samples (data/README.md, "What the stalls are"),
+# which members 2 and 6 draw and seeds 0, 9 and 10 do not (stalled_samples.py, 0-1 of 256 on both
+# selection splits' curl); those three are biased and narrow alone (D 0.6-0.9), a mixture of them
+# may not be. Seed 0 is the file's member 0 (spirob-ensemble --member 0), seeds 9 and 10 retrained
+# here by run.sh's command (each must reproduce its record's epoch, dev ES within 0.1 mm; this host
+# is an Intel Xeon, the records an AMD EPYC). The bundle, equal weights, `spirob-ensemble --bf16`
+# (source correlation 0, the file's sampling), replaces the friction file only if it is lower than
+# the file on both selection splits (dev + third split, evaluation seeds 0-2, K = 64, Euler 2;
+# bundle_grid.sh VARY=checkpoint), the rule of every friction bundle; the held-out splits are
+# read only after that decision.
