@@ -19,3 +19,10 @@ train:
 # the file on both selection splits (dev + third split, evaluation seeds 0-2, K = 64, Euler 2;
 # bundle_grid.sh VARY=checkpoint), the rule of every friction bundle; the held-out splits are
 # read only after that decision.
+# Amended before any score: retrained here, seeds 9 and 10 chose their records' epochs (69, 66) but
+# read dev ES 26.30 / 27.70 mm against 26.69 / 28.03 (0.3-0.4 mm apart: torch rounds differently on
+# this CPU), so, as for the actuation members, the rule is applied to the recipe's members as
+# retrained here, and their stall counts (the trial's premise) are checked and reported first.
+# Stalls (third split / dev curl, of 256): member 0 0 / 2, seed 9 1 / 0, seed 10 0 / 0. The bundle:
+# 18.19 mm (dev 22.21 / third split 16.17) against the file's 17.37 (21.65 / 15.24): the file stays
+# (results/heldout_seeds_flow_online/checkpoint_stall_free_friction_variation.md).
