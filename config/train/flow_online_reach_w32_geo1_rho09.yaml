@@ -1,0 +1,18 @@
+# flow_online_reach_w32_geo1.yaml (the friction file's members) trained and sampled with the Flow
+# source correlated in time (sampling.source_correlation 0.9, an AR(1) process over the transitions,
+# each draw still N(0, I)), so the stage-2 rollouts (burn-in and scored window) and the trainer's dev
+# selection sample as the node will. Friction is one draw per execution, persistent over the whole
+# horizon, while independent draws make every transition's noise fresh: a rollout cannot hold a
+# "slow" or "fast" hypothesis but by what its own history shows, and its fastest early curls end in
+# the stalls (data/README.md, "What the stalls are"). A correlated source is a persistent hypothesis
+# the Energy Score of the rollouts can teach the model to use. Sampling at a correlation without
+# training under it did not help friction (-0.3 to 0.65); under training it helped the actuation
+# singles (flow_online_reach_w32_rho065.yaml). A trial, beside flow_online_reach_w32_geo1_rho065.yaml.
+# The rule, written before any score (2026-12-23): the friction trials' rule, seeds 0 and 2 on dev +
+# the third split (evaluation seed 0, each at its own sampling) below the shipped members' 18.705 mm
+# together; if so, seed 6 and the bundle of 0, 2, 6 (spirob-ensemble --bf16, weights as the file's)
+# replaces the file only if lower than it on both selection splits (evaluation seeds 0-2).
+base: flow_online_reach_w32_geo1.yaml
+name: flow_online_reach_w32_geo1_rho09
+sampling:
+  source_correlation: 0.9
