@@ -12,6 +12,9 @@
 # the third split (evaluation seed 0, each at its own sampling) below the shipped members' 18.705 mm
 # together; if so, seed 6 and the bundle of 0, 2, 6 (spirob-ensemble --bf16, weights as the file's)
 # replaces the file only if lower than it on both selection splits (evaluation seeds 0-2).
+# Amended before the seed-2 scores, after seed 0 (rho 0.65: 19.28 mm; rho 0.9: 20.29 against
+# geo1 seed 0 18.80): seed 2 is trained for rho 0.65 only, since rho 0.9 would need seed 2 below
+# 17.12 and no friction single has scored below 18.58; rho 0.9 stops at seed 0 (no go).
 base: flow_online_reach_w32_geo1.yaml
 name: flow_online_reach_w32_geo1_rho065
 sampling:
