@@ -13,3 +13,7 @@ name: flow_online_reach_w32_geo1_long
 train:
   rollout_windows: [4, 8, 16, 32, 32, 32, 32]
   rollout_burn_in: [0, 120, 284, 268, 268, 268, 268]
+# Seed 0: 20.22 mm (dev 25.68 / third split 17.49, D 0.41 / 0.67; its dev selection kept epoch 69 of
+# 74, 27.97 mm, and the four extra epochs read 28.8-29.7) against geo1 seed 0's 18.80 (the file's
+# member 0, rescored on this host: 18.80): no go. Seed 2 was stopped in training, as for rho 0.9:
+# it would need 17.19, below every friction single scored.

@@ -19,3 +19,5 @@ base: flow_online_reach_w32_geo1.yaml
 name: flow_online_reach_w32_geo1_rho065
 sampling:
   source_correlation: 0.65
+# Seed 0: 19.28 mm (dev 22.11 / third split 17.87, D 1.08 / 1.38), seed 2: 18.73 (21.32 / 17.43, D
+# 0.98 / 1.66) against geo1's 18.80 / 18.61: the pair 19.01 against 18.705, no go.

@@ -19,3 +19,5 @@ base: flow_online_reach_w32_geo1.yaml
 name: flow_online_reach_w32_geo1_rho09
 sampling:
   source_correlation: 0.9
+# Seed 0: 20.29 mm (dev 23.36 / third split 18.75, D 1.52 / 2.00, S90 88.2 / 93.5 %): no go. The
+# correlated source widens the singles' fans (rho 0.65: D 1.08 / 1.38) without lowering the ES.
