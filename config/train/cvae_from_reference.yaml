@@ -7,6 +7,8 @@
 # its latent once a transition, steps do not apply) and results/heldout_paper_size/run.sh's on the
 # held-out splits, reported beside cvae.yaml (own 30.69 +/- 6.57 / 29.23 +/- 0.82 mm) and the two
 # trials above; a trial, no table's CVAE row changes.
+# Own test splits 19.50 +/- 1.19 / 18.45 +/- 1.76 mm (D 0.45-0.73), held-out 17.59 +/- 1.17 /
+# 16.62 +/- 1.57.
 base: cvae.yaml
 name: cvae_from_reference
 model:
