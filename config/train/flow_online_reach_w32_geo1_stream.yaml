@@ -14,3 +14,8 @@ base: flow_online_reach_w32_geo1.yaml
 name: flow_online_reach_w32_geo1_stream
 model:
   history_encoder: stream
+# Seed 0: 22.09 mm (dev 25.82 / third split 20.23, D 0.56 / 0.85), seed 2: 22.28 (27.75 / 19.54, D
+# 0.45 / 0.58); 11.8-11.9 min a member, two side by side: the pair 22.19 against 18.705, no go. The
+# streamed state all but removes the stalls (stalled_samples.py, third split / dev curl: 3 / 0 and
+# 0 / 0 of 256), but its rollouts curl too fast by 1 s (total bend 6.3-6.9 against the record's
+# 5.2-5.4 rad) and too narrowly.
