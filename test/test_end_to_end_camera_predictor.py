@@ -20,7 +20,7 @@ from std_msgs.msg import Float32MultiArray
 
 from ros_helpers import NodeProcess, TestNode, diagnostic_values
 from spirob_msgs_py.bags import read_bag_arrays
-from spirob_msgs_py.codecs import decode_ensemble, stamp_to_seconds
+from spirob_msgs_py.codecs import decode_ensemble, ensemble_stamp_s, stamp_to_seconds
 from spirob_msgs_py.qos import ensemble_qos, sensor_qos
 from spirob_predictor.checkpoint import read_checkpoint
 from spirob_predictor.apps.lab_session import SessionConfig, record_session
@@ -74,13 +74,6 @@ def accepted(diagnostics: list) -> int:
     return int(reports[-1]["accepted_joint_states"]) if reports else 0
 
 
-def last_stamp(messages: list, ensemble: bool = False) -> float:
-    """The stamp of the last message received (-inf before any)."""
-    if not messages:
-        return -np.inf
-    return decode_ensemble(messages[-1]).stamp_s if ensemble else stamp_to_seconds(messages[-1].header.stamp)
-
-
 def test_reconstructed_joint_states_feed_the_predictor(checkpoint_20hz):
     sim_params = {"scenario": "friction_variation", "publish_camera": True, "camera_rate_hz": 20.0,
                   "real_time_factor": 1.0, "initial_tensions": [1.0, 1.0]}
@@ -104,7 +97,8 @@ def test_reconstructed_joint_states_feed_the_predictor(checkpoint_20hz):
                             predictor)
             # The states the latest ensemble was conditioned on may still be in this node's queue
             # (its executor takes one message a spin, on a loaded host behind the ensembles).
-            test.spin_until(lambda: last_stamp(ensembles, ensemble=True) <= last_stamp(reconstructed) + 1e-6, 10.0,
+            test.spin_until(lambda: bool(reconstructed) and ensemble_stamp_s(ensembles[-1])
+                            <= stamp_to_seconds(reconstructed[-1].header.stamp) + 1e-6, 10.0,
                             "the reconstructed states the latest ensemble was conditioned on", camera)
             assert sim.running() and player.running() and predictor.running()
     camera_stamps = np.array([stamp_to_seconds(m.header.stamp) for m in reconstructed])
