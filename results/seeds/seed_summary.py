@@ -30,12 +30,11 @@ from pathlib import Path
 
 import numpy as np
 
-MODELS = ("flow", "flow_no_physics", "flow_short_history", "cvae", "diffusion", "flow_reach", "flow_windows16",
-          "flow_ema", "flow_select_euler40", "diffusion_v", "flow_ema_head192", "diffusion_v_ema",
-          "flow_ema_from_reference", "diffusion_v_ema_from_reference", "cvae_from_reference")
 #: Trial configs that make reproduce does not run: every seed, 0 included, under results/seeds/.
-TRIALS = ("flow_reach", "flow_windows16", "diffusion_v", "flow_ema", "flow_select_euler40", "flow_ema_head192",
+TRIALS = ("flow_reach", "flow_windows16", "flow_ema", "flow_select_euler40", "diffusion_v", "flow_ema_head192",
           "diffusion_v_ema", "flow_ema_from_reference", "diffusion_v_ema_from_reference", "cvae_from_reference")
+#: The summary's rows: make reproduce's models (seed 0 in results/<model>_<scenario>/), then the trials.
+MODELS = ("flow", "flow_no_physics", "flow_short_history", "cvae", "diffusion") + TRIALS
 SCENARIOS = ("friction_variation", "actuation_disturbance")
 METRICS = (("5s", "es_mm", "5-s ES (mm)", 2), ("5s", "es_to_floor", "5-s ES / floor", 2),
            ("5s", "shape_mm", "5-s Shape (mm)", 2), ("5s", "spread_ratio", "5-s D", 2),
