@@ -119,6 +119,12 @@ class ModelConfig:
             models the correction to the nominal dynamics, so off the training states a sample
             keeps the reference's motion unless the correction it learned says otherwise; not
             in the paper, needs use_physics).
+        rollout_latent_dim: width d of a latent w ~ N(0, I_d) drawn once per rollout and kept for
+            all its transitions, added to the condition as A w (A learned, [cond_dim, d]); 0 (the
+            paper) draws none. A per-execution unknown such as the friction scenario's coefficient
+            moves a whole trajectory one way, which independent per-transition sources average out;
+            w gives the model one draw that lasts the rollout. The one-step loss sees w = 0, so only
+            the rollout Energy Score (stage 2) teaches A. Not in the paper.
     """
 
     type: str = "flow"
@@ -134,6 +140,7 @@ class ModelConfig:
     time_embed_dim: int = 64
     diffusion_prediction: str = "epsilon"
     increment_base: str = "state"
+    rollout_latent_dim: int = 0
 
     def __post_init__(self) -> None:
         _check(self.diffusion_prediction in DIFFUSION_PREDICTIONS,
@@ -142,6 +149,8 @@ class ModelConfig:
         for name in ("gru_hidden", "gru_layers", "cond_dim", "cond_hidden", "cond_layers", "head_hidden", "head_layers",
                      "time_embed_dim"):
             _check(int(getattr(self, name)) >= 1, f"model.{name} must be >= 1, got {getattr(self, name)}")
+        _check(int(self.rollout_latent_dim) >= 0,
+               f"model.rollout_latent_dim must be >= 0, got {self.rollout_latent_dim}")
         _check(self.time_embed_dim % 2 == 0, f"model.time_embed_dim must be even, got {self.time_embed_dim}")
         _check(self.history_encoder in ("window", "stream"),
                f"model.history_encoder must be 'window' or 'stream', got {self.history_encoder!r}")

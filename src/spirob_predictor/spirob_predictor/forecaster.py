@@ -65,7 +65,7 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
                       u_hist: torch.Tensor, u_future: torch.Tensor, n_samples: int,
                       generator: torch.Generator | None = None, steps: int = 40, solver: str = "euler",
                       truncate: bool = False, grad_block: int | None = None,
-                      source_correlation: float = 0.0) -> torch.Tensor:
+                      source_correlation: float = 0.0, latent: torch.Tensor | None = None) -> torch.Tensor:
     """K = n_samples trajectories per history: q_hist [B, L, n], u_hist [B, L, 2], u_future
     [B, H, 2] -> [K, B, H, n]. Differentiable through the sampled transitions and histories
     (the trainer's stage 2); wrap in ``torch.no_grad`` for inference. ``source_correlation``:
@@ -81,8 +81,17 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
 
     A streaming model (``model.streams_history``) encodes the window once and then advances
     its GRU state by one step per transition; it keeps only the last two configurations (the
-    physics reference's inputs) instead of the whole sliding window."""
+    physics reference's inputs) instead of the whole sliding window.
+
+    A model with a per-rollout latent (model.rollout_latent_dim) adds A w to every condition of
+    row r, w = ``latent[r]`` [K * B, d] where given (a rollout continued, as after the trainer's
+    burn-in), else drawn from ``generator`` before the first transition."""
     k, (b, horizon) = n_samples, u_future.shape[:2]
+    if latent is None:
+        latent = model.draw_latent(k * b, generator)
+    elif latent.shape[0] != k * b:
+        raise ValueError(f"latent needs one row per rollout ({k * b}), got {tuple(latent.shape)}")
+    shift = model.latent_shift(latent)
     qh = q_hist.repeat(k, 1, 1)  # row r = sample r // B of history r % B
     uh = u_hist.repeat(k, 1, 1)
     uf = u_future.repeat(k, 1, 1)
@@ -110,6 +119,10 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
                 q_phys = q_phys + (qh[:, -1] - qh[:, -1].detach())
         else:
             q_phys = None
+        if shift is not None:
+            if condition is None:
+                condition = model.condition(qh, uh, u_now, q_phys, None if state is None else state[-1])
+            condition = condition + shift
         if source_correlation:  # the head's own draw, made correlated with the previous transition's
             source = correlated_draw(source, source_noise(qh[:, -1].shape, generator, False), source_correlation)
         q_next = model.sample_next(qh, uh, u_now, q_phys, generator, steps, solver, truncate,
@@ -134,21 +147,22 @@ def sample_rollout(model: TransitionModel, physics: PhysicsReference, dt: float,
                    u_hist: torch.Tensor, u_future: torch.Tensor, n_samples: int,
                    generator: torch.Generator | None = None, steps: int = 40, solver: str = "euler",
                    truncate: bool = False, compiled: bool = True, bf16: bool = False,
-                   source_correlation: float = 0.0) -> torch.Tensor:
+                   source_correlation: float = 0.0, latent: torch.Tensor | None = None) -> torch.Tensor:
     """``recursive_rollout`` for inference, no autograd: [K, B, H, n], a tensor the caller owns.
 
     With ``compiled`` (and the physics kernel on, ``physics.fast``), a model the compiled rollout
     runs (models/compiled_flow.py: Flow heads) takes it: the same draws from ``generator``, the
     same ensemble to float32 rounding (the node's default 64 x 300: 1.13 -> 0.45 s on one thread,
     README "Sampling speed"); ``bf16``: its hidden-layer matmuls in bf16 (SamplingConfig.bf16).
-    Anything else runs the torch path (float32)."""
+    Anything else runs the torch path (float32), as does a model with a per-rollout ``latent``
+    (recursive_rollout)."""
     runner = compiled_rollout(model) if compiled and physics.fast else None
     if runner is not None:
         return runner.rollout(physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate,
                               bf16=bf16, source_correlation=source_correlation)
     with torch.inference_mode():
         out = recursive_rollout(model, physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver,
-                                truncate, source_correlation=source_correlation)
+                                truncate, source_correlation=source_correlation, latent=latent)
     return out.clone()
 
 

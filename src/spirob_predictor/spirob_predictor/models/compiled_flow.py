@@ -123,6 +123,8 @@ def supports(model: TransitionModel) -> str | None:
         return "more layers than the compiled rollout holds"
     if model.lower.numel() > 64:
         return "more than 64 joints"
+    if model.latent_dim:
+        return "a per-rollout latent (model.rollout_latent_dim)"
     return None
 
 

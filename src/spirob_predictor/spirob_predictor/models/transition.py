@@ -34,6 +34,11 @@ class TransitionModel(nn.Module):
         self.condition_encoder = ConditionEncoder(n, cfg.gru_hidden, cfg.cond_hidden, cfg.cond_dim, cfg.use_physics,
                                                   cfg.cond_layers)
         self.head = build_head(cfg, n)
+        latent = int(getattr(cfg, "rollout_latent_dim", 0))
+        if latent:
+            # small, not zero: at A = 0 the Energy Score's gradient on A has mean zero (a saddle)
+            self.latent_in = nn.Linear(latent, cfg.cond_dim, bias=False)
+            nn.init.normal_(self.latent_in.weight, std=0.05)
 
     @property
     def uses_physics(self) -> bool:
@@ -50,6 +55,25 @@ class TransitionModel(nn.Module):
         if history is None:
             history = self.history_encoder(q_hist, u_hist, self.normalizer)
         return self.condition_encoder(history, q_hist[:, -1], u_now, q_phys, self.normalizer)
+
+    @property
+    def latent_dim(self) -> int:
+        """Width of the per-rollout latent (model.rollout_latent_dim; 0: none)."""
+        return self.latent_in.in_features if hasattr(self, "latent_in") else 0
+
+    def draw_latent(self, rows: int, generator: torch.Generator | None = None) -> torch.Tensor | None:
+        """One latent w ~ N(0, I) per rollout row [rows, d], or None for a model without one."""
+        if not self.latent_dim:
+            return None
+        return torch.randn(rows, self.latent_dim, generator=generator)
+
+    def latent_shift(self, latent: torch.Tensor | None) -> torch.Tensor | None:
+        """A w [rows, C], added to every transition's condition c_t of that rollout."""
+        if latent is None:
+            return None
+        if latent.ndim != 2 or latent.shape[1] != self.latent_dim:
+            raise ValueError(f"latent must be [rows, {self.latent_dim}], got {tuple(latent.shape)}")
+        return self.latent_in(latent)
 
     @property
     def from_reference(self) -> bool:

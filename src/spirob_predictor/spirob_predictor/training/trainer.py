@@ -296,11 +296,13 @@ class Trainer:
         k, b = tc.rollout_samples, len(rows)
         q_hist, u_hist, u_future, q_future = self.train_set.window(rows, burn_in + horizon)
         q_start, pred_start, samples = q_hist[:, -1], None, k
+        latent = self.model.draw_latent(k * b, noise)  # one per rollout, kept from burn-in through the window
         if burn_in:
             rho = tc.rollout_burn_in_source_correlation
             lead = sample_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future[:, :burn_in], k, noise,
                                   tc.rollout_sample_steps, sc.solver, sc.truncate,
-                                  source_correlation=sc.source_correlation if rho is None else rho)  # [K, B, b, n]
+                                  source_correlation=sc.source_correlation if rho is None else rho,
+                                  latent=latent)  # [K, B, b, n]
             length = self.history_length
             # row k * B + i: rollout k of history i (recursive_rollout's order), one sample each
             q_hist = torch.cat([q_hist.expand(k, -1, -1, -1), lead], 2)[:, :, -length:].flatten(0, 1)
@@ -310,7 +312,7 @@ class Trainer:
         q_pred = recursive_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, samples, noise,
                                    tc.rollout_sample_steps, sc.solver, sc.truncate,
                                    grad_block=tc.rollout_grad_block,
-                                   source_correlation=sc.source_correlation).reshape(k, b, horizon, -1)
+                                   source_correlation=sc.source_correlation, latent=latent).reshape(k, b, horizon, -1)
         fk = lambda q: forward_kinematics(q, self.robot)  # noqa: E731
         return self.geo_loss(fk(q_pred), fk(q_future), fk(q_start), None if pred_start is None else fk(pred_start))
 
