@@ -15,3 +15,13 @@ base: flow_online_reach_w32_geo1.yaml
 name: flow_online_reach_w32_geo1_latent
 model:
   rollout_latent_dim: 4
+# Seed 0: 20.21 mm (dev 21.79 / third split 19.41, D 1.65 / 2.12, S90 96 / 97 %), seed 2: 22.22
+# (23.57 / 21.54, D 1.83 / 2.72, S90 98 / 99 %); 15.5-15.8 min a member (torch-path burn-in), two
+# side by side: the pair 21.21 against 18.705, no go. The latent turns the geo1 members' narrow fans
+# (D 0.45-1.24 at seeds 0 and 2) into too-wide ones: its 5-s effect is trained only through the
+# 32-transition windows after a burn-in without gradient.
+# A second trial, its rule written before any score of it: the latent scaled down at sampling
+# (w's scale s, baked into a copy of the checkpoint by results/heldout_seeds_flow_online/
+# scale_latent.py: A -> s A). s is chosen among 0, 0.25, 0.5 and 0.75 by seed 0's dev ES alone
+# (16 executions, evaluation seed 0); then the friction trials' rule at that s, seeds 0 and 2 on dev
+# + the third split below 18.705 mm together, and if so, as above, seed 6 and the bundle.
