@@ -25,3 +25,7 @@ model:
 # scale_latent.py: A -> s A). s is chosen among 0, 0.25, 0.5 and 0.75 by seed 0's dev ES alone
 # (16 executions, evaluation seed 0); then the friction trials' rule at that s, seeds 0 and 2 on dev
 # + the third split below 18.705 mm together, and if so, as above, seed 6 and the bundle.
+# Scaled: seed 0's dev ES at s = 0 / 0.25 / 0.5 / 0.75 / 1: 24.67 / 22.13 / 21.78 / 21.77 / 21.79
+# mm, so s = 0.75: seed 0 19.54 (dev 21.76 / third split 18.42, D 1.42 / 1.73), seed 2 19.76 (21.35
+# / 18.96, D 1.57 / 2.36), the pair 19.65 against 18.705, no go. Without the latent (s = 0) the same
+# model is narrow (D 0.61): the width is the latent's, and it is too much on the third split.

@@ -1,0 +1,18 @@
+# flow_online_reach_w32_geo1_latent.yaml with its last two stage-2 epochs on the whole 5-s horizon
+# (a window of 300 transitions from the recorded history, no burn-in; backpropagation truncated to
+# blocks of 32 inputs, every position keeping its gradient to all earlier increments). After a
+# burn-in without gradient, the Energy Score of a 32-transition window cannot move the spread that
+# the per-rollout latent built up before it, and the latent members came out too wide at 5 s (D
+# 1.65-2.72); over the whole horizon the latent's matrix A is trained on what it does to the 5-s
+# fan. About 8 s a stage-2 step on one thread (torch path, 32 histories x 4 rollouts). A trial,
+# 2026-12-23.
+# The rule, written before any score: the friction trials' rule, seeds 0 and 2 on dev + the third
+# split (evaluation seed 0, at their own sampling, the latent unscaled) below the shipped members'
+# 18.705 mm together; if so, seed 6 and the bundle of 0, 2, 6 (spirob-ensemble --bf16 --weights
+# 3,3,1) replaces the file only if lower than it on both selection splits (evaluation seeds 0-2).
+base: flow_online_reach_w32_geo1_latent.yaml
+name: flow_online_reach_w32_geo1_latent_full
+train:
+  rollout_windows: [4, 8, 16, 32, 300]
+  rollout_burn_in: [0, 120, 284, 268, 0]
+  rollout_grad_block: 32
