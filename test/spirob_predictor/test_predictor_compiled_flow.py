@@ -63,19 +63,25 @@ WIDE = {"gru_hidden": 21, "cond_hidden": 53, "head_hidden": 61}
 
 
 @pytest.mark.parametrize("widths", [{}, WIDE], ids=["narrow", "wide"])
-@pytest.mark.parametrize("encoder, use_physics, solver, steps, truncate, samples, rho, base", [
-    ("window", True, "euler", 2, False, 5, 0.0, "state"),
-    ("window", True, "euler", 2, False, 8, 0.0, "state"),  # 2 x 8 rows x 23 joints: the source drawn in one call
-    ("window", True, "euler", 2, False, 8, 0.6, "state"),  # the same draws, correlated in time
-    ("window", True, "midpoint", 3, True, 5, 0.0, "state"),
-    ("stream", True, "euler", 1, False, 5, -0.4, "state"),
-    ("window", False, "euler", 4, False, 5, 0.0, "state"),
-    ("window", True, "euler", 2, False, 5, 0.0, "reference"),  # increments from the physics reference
-    ("stream", True, "midpoint", 2, False, 8, 0.6, "reference"),
+@pytest.mark.parametrize("encoder, use_physics, solver, steps, truncate, samples, rho, base, latent", [
+    ("window", True, "euler", 2, False, 5, 0.0, "state", 0),
+    ("window", True, "euler", 2, False, 8, 0.0, "state", 0),  # 2 x 8 rows x 23 joints: the source drawn in one call
+    ("window", True, "euler", 2, False, 8, 0.6, "state", 0),  # the same draws, correlated in time
+    ("window", True, "midpoint", 3, True, 5, 0.0, "state", 0),
+    ("stream", True, "euler", 1, False, 5, -0.4, "state", 0),
+    ("window", False, "euler", 4, False, 5, 0.0, "state", 0),
+    ("window", True, "euler", 2, False, 5, 0.0, "reference", 0),  # increments from the physics reference
+    ("stream", True, "midpoint", 2, False, 8, 0.6, "reference", 0),
+    ("window", True, "euler", 2, False, 5, 0.0, "state", 3),  # a per-rollout latent
+    ("stream", True, "midpoint", 2, False, 8, 0.6, "reference", 2),
 ])
 def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver, steps, truncate, samples, rho, base,
-                                                   widths):
-    model = _model(history_encoder=encoder, use_physics=use_physics, increment_base=base, **widths)
+                                                   latent, widths):
+    model = _model(history_encoder=encoder, use_physics=use_physics, increment_base=base, rollout_latent_dim=latent,
+                   **widths)
+    if latent:
+        with torch.no_grad():
+            model.latent_in.weight.mul_(20.0)  # large enough that a latent misplaced by a row would show
     physics = PhysicsReference(ROBOT, substeps=2)
     q, u, u_future = _inputs(2, 6, 12)
     assert compiled_flow.supports(model) is None

@@ -1,5 +1,6 @@
 """The per-rollout latent (model.rollout_latent_dim): one draw w per rollout, A w added to every
-transition's condition, kept when a rollout is continued (the trainer's burn-in, then its window)."""
+transition's condition, kept when a rollout is continued (the trainer's burn-in, then its window).
+The compiled rollout against the torch path with a latent: test_predictor_compiled_flow.py."""
 from __future__ import annotations
 
 import dataclasses
@@ -95,9 +96,14 @@ def test_a_continued_rollout_with_its_latent_equals_the_whole_rollout():
         rest = recursive_rollout(model, physics, DT, qh, uh, uf[:, burn:].repeat(k, 1, 1), 1, gen, steps=2,
                                  latent=latent).reshape(k, 3, 7 - burn, -1)
     assert torch.allclose(torch.cat([lead, rest], 2), whole, atol=1e-5)
+    assert compiled_flow.compiled_rollout(model) is not None  # the burn-in ran compiled, with the given latent
+    plain = _model(0)
+    runner = compiled_flow.compiled_rollout(plain)
+    with pytest.raises(ValueError, match="without one"):
+        runner.rollout(physics, DT, q, u, uf, k, None, 2, latent=latent)
 
 
-def test_only_the_rollout_loss_trains_the_latent_and_the_compiled_rollout_refuses_it():
+def test_only_the_rollout_loss_trains_the_latent():
     model = _model(3).train()
     q, u, uf = _inputs(4, 6, 1)
     physics = PhysicsReference(ROBOT, substeps=2)
@@ -107,8 +113,7 @@ def test_only_the_rollout_loss_trains_the_latent_and_the_compiled_rollout_refuse
     out = recursive_rollout(model, physics, DT, q, u, uf, 2, torch.Generator().manual_seed(0), steps=2)
     out.square().sum().backward()
     assert float(model.latent_in.weight.grad.abs().max()) > 0
-    assert "latent" in compiled_flow.supports(model)
-    assert compiled_flow.supports(_model(0)) is None and _model(0).draw_latent(5) is None
+    assert _model(0).draw_latent(5) is None
     cfg = ExperimentConfig.load(TINY).to_dict()
     cfg["model"]["rollout_latent_dim"] = -1
     with pytest.raises(ConfigError, match="rollout_latent_dim"):

@@ -154,12 +154,12 @@ def sample_rollout(model: TransitionModel, physics: PhysicsReference, dt: float,
     runs (models/compiled_flow.py: Flow heads) takes it: the same draws from ``generator``, the
     same ensemble to float32 rounding (the node's default 64 x 300: 1.13 -> 0.45 s on one thread,
     README "Sampling speed"); ``bf16``: its hidden-layer matmuls in bf16 (SamplingConfig.bf16).
-    Anything else runs the torch path (float32), as does a model with a per-rollout ``latent``
+    Anything else runs the torch path (float32). ``latent``: a per-rollout latent model's w
     (recursive_rollout)."""
     runner = compiled_rollout(model) if compiled and physics.fast else None
     if runner is not None:
         return runner.rollout(physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate,
-                              bf16=bf16, source_correlation=source_correlation)
+                              bf16=bf16, source_correlation=source_correlation, latent=latent)
     with torch.inference_mode():
         out = recursive_rollout(model, physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver,
                                 truncate, source_correlation=source_correlation, latent=latent)

@@ -123,8 +123,6 @@ def supports(model: TransitionModel) -> str | None:
         return "more layers than the compiled rollout holds"
     if model.lower.numel() > 64:
         return "more than 64 joints"
-    if model.latent_dim:
-        return "a per-rollout latent (model.rollout_latent_dim)"
     return None
 
 
@@ -143,7 +141,7 @@ class CompiledFlowRollout:
             raise RuntimeError(native.library_error())
         self._fn = lib.flow_rollout
         self._fn.restype = ctypes.c_int
-        self._fn.argtypes = [ctypes.POINTER(_FlowNet)] + [ctypes.c_int] * 3 + [ctypes.c_void_p] * 5
+        self._fn.argtypes = [ctypes.POINTER(_FlowNet)] + [ctypes.c_int] * 3 + [ctypes.c_void_p] * 6
         self._bf16 = bf16_supported()
         self._model = weakref.ref(model)  # for the time features; the cache below is keyed on the model
         self._keep: list[np.ndarray] = []  # the packed arrays the struct points into
@@ -202,6 +200,9 @@ class CompiledFlowRollout:
             bias = bias + head.c_in.bias.detach().double()
         w, b = _linear(c_in @ output.weight.detach().double(), bias)
         net.c_in, net.c_in_b = self._ptr(w), self._ptr(b)
+        # A per-rollout latent enters the condition as A w, so c_in's features as (c_in A) w [hh, d].
+        self._latent_map = None if not model.latent_dim else (
+            (c_in @ model.latent_in.weight.detach().double()).to(torch.float32))
         if hidden:
             net.c_in16 = self._ptr16(w)
         w, b = _linear(head.z_in.weight, head.z_in.bias)
@@ -237,31 +238,35 @@ class CompiledFlowRollout:
     def rollout(self, physics: PhysicsReference, dt: float, q_hist: torch.Tensor, u_hist: torch.Tensor,
                 u_future: torch.Tensor, n_samples: int, generator: torch.Generator | None = None, steps: int = 40,
                 solver: str = "euler", truncate: bool = False, parts: np.ndarray | None = None,
-                threads: int | None = None, bf16: bool = False, source_correlation: float = 0.0) -> torch.Tensor:
+                threads: int | None = None, bf16: bool = False, source_correlation: float = 0.0,
+                latent: torch.Tensor | None = None) -> torch.Tensor:
         """q_hist [B, L, n], u_hist [B, L, 2], u_future [B, H, 2] -> [K, B, H, n], as recursive_rollout.
         ``parts``: float64 [5], seconds of each of PARTS added to it (the speed bench's breakdown;
         one thread). ``threads`` (default: torch's intra-op thread count): the K samples are split
         into that many blocks, each one C call on its own thread (ctypes releases the GIL); the
         trajectories are independent, so the result does not depend on it."""
         job = self.prepare(physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate,
-                           parts, bf16, source_correlation)
+                           parts, bf16, source_correlation, latent)
         run_jobs([job], 1 if parts is not None else threads)
         return job.result()
 
     def prepare(self, physics: PhysicsReference, dt: float, q_hist: torch.Tensor, u_hist: torch.Tensor,
                 u_future: torch.Tensor, n_samples: int, generator: torch.Generator | None = None, steps: int = 40,
                 solver: str = "euler", truncate: bool = False, parts: np.ndarray | None = None,
-                bf16: bool = False, source_correlation: float = 0.0) -> "RolloutJob":
+                bf16: bool = False, source_correlation: float = 0.0,
+                latent: torch.Tensor | None = None) -> "RolloutJob":
         """The rollout's inputs and source draws, ready to run in blocks of samples (``run_jobs``);
         ``bf16``: the hidden-layer matmuls in bf16 where the host has AVX512-BF16 (FlowNet.bf16),
         else float32 with a warning, once; ``source_correlation``: the draws made an AR(1)
-        process over the transitions, as recursive_rollout makes them."""
+        process over the transitions, as recursive_rollout makes them; ``latent``: a per-rollout
+        latent model's w [K * B, d], else drawn from ``generator`` first, as recursive_rollout."""
         if parts is not None and (parts.dtype != np.float64 or parts.shape != (len(PARTS),)):
             raise ValueError(f"parts must be float64 [{len(PARTS)}]")
         check_source_correlation(source_correlation, truncate)
         self._set_sampler(steps, solver)
         k, (b, length, n), horizon = n_samples, q_hist.shape, u_future.shape[1]
         rows = k * b  # row r = sample r // B of history r % B, as recursive_rollout
+        row_bias = self._row_bias(rows, generator, latent)
         if not truncate and rows * n % 16 == 0:
             # One call: torch's CPU normal fills 16 values at a time, so for whole blocks of 16
             # this is the same stream as one draw per transition (tested), without 300 calls.
@@ -280,7 +285,23 @@ class CompiledFlowRollout:
         net.phys = consts.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         net.part_seconds = None if parts is None else parts.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         inputs = [x.detach().to(torch.float32).contiguous() for x in (q_hist, u_hist, u_future)]
-        return RolloutJob(self._fn, net, (self, consts, self._times), k, b, horizon, noise, *inputs)
+        return RolloutJob(self._fn, net, (self, consts, self._times), k, b, horizon, noise, *inputs, row_bias)
+
+    def _row_bias(self, rows: int, generator: torch.Generator | None, latent: torch.Tensor | None):
+        """(c_in A) w per row [rows, pad8(hh)] for a per-rollout latent model, else None."""
+        model = self._model()
+        if self._latent_map is None:
+            if latent is not None:
+                raise ValueError("a latent was given to a model without one (model.rollout_latent_dim 0)")
+            return None
+        if latent is None:
+            latent = model.draw_latent(rows, generator)
+        if latent.shape != (rows, self._latent_map.shape[1]):
+            raise ValueError(f"latent needs one row per rollout ({rows}), got {tuple(latent.shape)}")
+        hh = self._latent_map.shape[0]
+        out = torch.zeros(rows, _pad8(hh))
+        out[:, :hh] = latent.detach().to(torch.float32) @ self._latent_map.T
+        return out
 
 
 class RolloutJob:
@@ -289,16 +310,17 @@ class RolloutJob:
     are the B histories once (row r of a call starts from history r % B)."""
 
     def __init__(self, fn, net: _FlowNet, keep: tuple, k: int, b: int, horizon: int, noise: torch.Tensor,
-                 qh: torch.Tensor, uh: torch.Tensor, uf: torch.Tensor) -> None:
-        self._fn, self._net, self._keep = fn, net, keep
+                 qh: torch.Tensor, uh: torch.Tensor, uf: torch.Tensor, row_bias: torch.Tensor | None = None) -> None:
+        self._fn, self._net, self._keep, self.row_bias = fn, net, keep, row_bias
         self.k, self.b, self.horizon, self.noise, self.qh, self.uh, self.uf = k, b, horizon, noise, qh, uh, uf
         self.out = torch.empty(k * b, horizon, qh.shape[-1])
 
     def run(self, lo: int, hi: int) -> None:
         r0, r1 = lo * self.b, hi * self.b
         block = self.noise if (lo, hi) == (0, self.k) else self.noise[:, r0:r1].contiguous()
+        bias = None if self.row_bias is None else self.row_bias[r0].data_ptr()
         rc = self._fn(ctypes.byref(self._net), r1 - r0, self.b, self.horizon, self.qh.data_ptr(), self.uh.data_ptr(),
-                      self.uf.data_ptr(), block.data_ptr(), self.out[r0].data_ptr())
+                      self.uf.data_ptr(), block.data_ptr(), bias, self.out[r0].data_ptr())
         if rc != 0:
             raise RuntimeError(f"flow_rollout failed ({'unsupported sizes' if rc == -1 else 'out of memory'})")
 

@@ -363,9 +363,10 @@ static void replicate(float *x, int rows, int distinct, int width) {
  * transition) -> out [rows][H][n]. Row r starts from history r % distinct (the K samples of B
  * histories): the window's projections and the first transition's condition are computed on the
  * distinct rows only, and for H = 1 (a next step) nothing is spread to the other rows but the
- * condition. Returns 0, -1 for sizes it does not support, -2 when out of memory. */
+ * condition. row_bias: NULL, or [rows][hp] added to every transition's condition features of a row
+ * (a per-rollout latent). Returns 0, -1 for sizes it does not support, -2 when out of memory. */
 int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const float *q_hist, const float *u_hist,
-                 const float *u_future, const float *noise, float *out) {
+                 const float *u_future, const float *noise, const float *row_bias, float *out) {
     const int n = net->n, L = net->L, gp = pad8(net->gh), g3 = 3 * gp, hp = pad8(net->hh), np = pad8(n);
     if (n < 1 || n > 64 || L < 2 || net->cond_linears < 0 || net->cond_linears > MAXL || net->blocks > MAXL ||
         net->steps < 1 || rows < 1 || horizon < 1 || distinct < 1 || rows % distinct ||
@@ -454,6 +455,8 @@ int flow_rollout(const FlowNet *net, int rows, int distinct, int horizon, const 
         }
         matmul(net, m, width, hp, a, pad8(width), net->c_in, net->c_in16, net->c_in_b, buf[CF], hp, 0, (unsigned *)buf[XW]);
         replicate(buf[CF], rows, m, hp);
+        if (row_bias)  /* a per-rollout latent's c_in (A w) [rows][hp], the same at every transition */
+            for (size_t i = 0; i < (size_t)rows * hp; i++) buf[CF][i] += row_bias[i];
         lap(net, P_CONDITION, &mark);
         /* ODE from the source draw. */
         float *z = buf[Z];
