@@ -16,3 +16,9 @@ train:
   rollout_windows: [4, 8, 16, 32, 300]
   rollout_burn_in: [0, 120, 284, 268, 0]
   rollout_grad_block: 32
+# Seed 0: 19.07 mm (dev 20.67 / third split 18.27, D 1.28 / 1.60, S90 88 / 94 %), seed 2: 19.48
+# (21.36 / 18.53, D 1.44 / 1.98, S90 96 / 97 %); 34.1-34.2 min a member (the two 300-transition
+# epochs 9-11 min each), two side by side: the pair 19.27 against 18.705, no go. The whole-horizon
+# epochs narrow the latent's fans (D 2.12 / 2.72 -> 1.60 / 1.98 on the third split) and lower both
+# seeds on both splits (20.21 -> 19.07, 22.22 -> 19.48); seed 0's dev ES is 1.03x its floor, the
+# lowest dev ES of any friction single, but the third split still reads it too wide.
