@@ -14,3 +14,9 @@ train:
   rollout_windows: [4, 8, 16, 32, 300]
   rollout_burn_in: [0, 120, 284, 268, 0]
   rollout_grad_block: 32
+# Seed 0: 19.08 mm (dev 24.34 / third split 16.46, D 0.44 / 0.74), its dev selection at epoch 69 (a
+# 300-transition epoch); seed 2: 18.46 (22.35 / 16.52, D 0.63 / 1.19), its dev selection at epoch 64
+# (window 8: neither whole-horizon epoch beat it on dev); 29.8-29.9 min a member, two side by side:
+# the pair 18.77 against 18.705, no go. Without the latent the whole-horizon epochs make the fans
+# narrower still (the trainer's dev D 0.23-0.27 in them): it was the latent, not the windows, that
+# the latent trial's width came from.
