@@ -11,13 +11,13 @@ import torch
 
 from spirob_description import default_robot
 from spirob_predictor.config import ConfigError, ExperimentConfig
-from spirob_predictor.data.normalizer import Normalizer
 from spirob_predictor.forecaster import physics_condition, recursive_rollout, sample_rollout
 from spirob_predictor.models import compiled_flow
 from spirob_predictor.models.transition import TransitionModel
 from spirob_predictor.physics.reference import PhysicsReference
 from spirob_predictor.training import trainer as trainer_module
 from spirob_predictor.training.trainer import Trainer
+from test_predictor_sampler import _model as tiny_model
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ROOT / "config" / "train" / "flow_tiny.yaml"
@@ -26,13 +26,7 @@ DT = 1 / 60
 
 
 def _model(latent_dim: int, seed: int = 0) -> TransitionModel:
-    cfg = dataclasses.replace(ExperimentConfig.load(TINY).model, rollout_latent_dim=latent_dim)
-    torch.manual_seed(seed)
-    norm = Normalizer(ROBOT.n_joints)
-    norm.delta_std.fill_(2e-3)
-    norm.q_std.fill_(0.3)
-    norm.u_std.fill_(2.0)
-    model = TransitionModel(cfg, norm, torch.as_tensor(ROBOT.lower), torch.as_tensor(ROBOT.upper)).eval()
+    model = tiny_model(seed=seed, rollout_latent_dim=latent_dim)
     if latent_dim:
         with torch.no_grad():
             model.latent_in.weight.mul_(20.0)  # large enough that its effect cannot hide in rounding

@@ -24,8 +24,9 @@ TINY = ROOT / "config" / "train" / "flow_tiny.yaml"
 ROBOT = default_robot()
 
 
-def _model(history_encoder: str, seed: int = 0) -> TransitionModel:
-    cfg = dataclasses.replace(ExperimentConfig.load(TINY).model, history_encoder=history_encoder)
+def _model(history_encoder: str = "window", seed: int = 0, **changes) -> TransitionModel:
+    """flow_tiny.yaml's model with ``changes`` to its ModelConfig (test_predictor_rollout_latent.py too)."""
+    cfg = dataclasses.replace(ExperimentConfig.load(TINY).model, history_encoder=history_encoder, **changes)
     torch.manual_seed(seed)
     norm = Normalizer(ROBOT.n_joints)
     norm.delta_std.fill_(2e-3)
