@@ -22,3 +22,12 @@ train:
 # epochs narrow the latent's fans (D 2.12 / 2.72 -> 1.60 / 1.98 on the third split) and lower both
 # seeds on both splits (20.21 -> 19.07, 22.22 -> 19.48); seed 0's dev ES is 1.03x its floor, the
 # lowest dev ES of any friction single, but the third split still reads it too wide.
+# A second trial, its rule written before any score of it (2026-12-23, evening): the latent scaled
+# at sampling (results/heldout_seeds_flow_online/scale_latent.py: A -> s A), s among 0.25, 0.5,
+# 0.75 and 1. The scaled latent trial above chose s on seed 0's dev alone, and dev rewards width;
+# here s is chosen by seed 0's ES on dev + the third split together (48 executions, evaluation
+# seed 0, the selection score). Seed 0 has then been selected on, so the go needs both: seed 2 at
+# that s below geo1 seed 2's 18.612 mm on the same splits (dev 22.53 / third split 16.66), and
+# seeds 0 and 2 together below 18.705; if so, seed 6 and the bundle, as above. Seeds 0 and 2 are
+# retrained on this host first (the member files were on another machine); s = 1 re-measures their
+# records (19.073 and 19.476).
