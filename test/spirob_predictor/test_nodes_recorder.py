@@ -37,7 +37,9 @@ def test_recorder_keeps_every_message_of_a_10k_burst_in_order(tmp_path):
             for k in range(BURST):  # 1 ms apart in stamp, published back to back (>> 1 kHz)
                 msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
                 pub.publish(msg)
-            assert pub.wait_for_all_acked(Duration(seconds=20))
+            # Completeness, not speed, is asserted here (bench/ has the rate): on a 2-core host shared
+            # with other work the recorder took more than 20 s to take and write the 10,000.
+            assert pub.wait_for_all_acked(Duration(seconds=60)), rec.output()
             assert rec.stop(30.0) == 0, rec.output()
     stamps = bag_stamps(bag, "/spirob/joint_states")
     assert len(stamps) == BURST
