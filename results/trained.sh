@@ -1,5 +1,5 @@
-# Sourced by the results scripts (camera_run.sh, seeds/run_seeds.sh, heldout_seeds_flow_online/run.sh,
-# heldout_paper_size/run.sh).
+# Sourced by the results scripts (camera_run.sh, seeds/run_seeds.sh, heldout_paper_size/run.sh and
+# those in heldout_seeds_flow_online/).
 # trained CKPT: true once spirob-train has finished CKPT (train.minutes recorded). A stopped run
 # leaves its best-so-far checkpoint, which must be trained again, not scored as a result.
 trained() {
@@ -16,17 +16,25 @@ score() {
     rm -f "$out"/ensembles_*.npz
   fi
 }
+# score_protocol OUT CKPT DATA [ARGS...]: CKPT on the test split DATA with the test protocol of issue 13
+# (K = 64, Euler 2, evaluation seed 0, one thread, no figures) into OUT; ARGS (e.g. --seed 1,
+# --steps 40) are added to spirob-evaluate's and win.
+score_protocol() {
+  local out=$1 ckpt=$2 data=$3
+  shift 3
+  score "$out" --checkpoint "$ckpt" --data "$data" --samples 64 --steps 2 --solver euler --seed 0 --threads 1 \
+      --no-figures --no-progress "$@"
+}
 # score_selection STEM CKPT SCENARIO [ARGS...]: CKPT on the two selection splits with the test protocol
-# (K = 64, Euler 2, evaluation seed 0; ARGS, e.g. --seed 1, are added to spirob-evaluate's and win):
-# bags/<scenario>/dev into STEM_dev_euler2 and, where it exists, the third split
-# bags/select_<scenario>/test into STEM_select_euler2 (heldout_seeds_flow_online/selection_es.py reads them).
+# (score_protocol; ARGS as there): bags/<scenario>/dev into STEM_dev_euler2 and, where it exists, the
+# third split bags/select_<scenario>/test into STEM_select_euler2 (heldout_seeds_flow_online/selection_es.py
+# reads them).
 score_selection() {
   local stem=$1 ckpt=$2 sc=$3 split data
   shift 3
   for split in dev select; do
     if [[ $split == dev ]]; then data=bags/$sc/dev; else data=bags/select_$sc/test; fi
     [[ -d $data ]] || continue
-    score ${stem}_${split}_euler2 --checkpoint "$ckpt" --data "$data" \
-        --samples 64 --steps 2 --solver euler --seed 0 --threads 1 --no-figures --no-progress "$@"
+    score_protocol ${stem}_${split}_euler2 "$ckpt" "$data" "$@"
   done
 }

@@ -9,7 +9,10 @@
 #   VARY=checkpoint: VALUES are checkpoint files, each scored at its own sampling (CKPT unused;
 #       NAME required; rows named by file stem);
 #   VARY=truncate: VALUES off and/or on: spirob-evaluate --truncate (the Flow source drawn in
-#       [-1, 1] by rejection, sampling.truncate) or not.
+#       [-1, 1] by rejection, sampling.truncate) or not;
+#   VARY=latent_scale: CKPT one model with a per-rollout latent (model.rollout_latent_dim), copied
+#       with its latent scaled by each of VALUES (scale_latent.py: A -> s A); the lowest row is
+#       reported, the trial's own rule (in its config) decides.
 # The rule, fixed before the scores: ship the lowest row if it is lower than the BASELINE row
 # (default: the first value) on both splits. Nothing here reads the held-out split.
 #
@@ -18,6 +21,8 @@
 #   CKPT=bags/checkpoints/shipped/flow_online_friction_variation.pt VARY=weights \
 #       VALUES="1,1,1 2,2,1 3,3,1 1,1,0.5" results/heldout_seeds_flow_online/bundle_grid.sh friction_variation
 #   NAME=long VARY=checkpoint VALUES="<shipped copy>.pt <candidate>.pt" results/heldout_seeds_flow_online/bundle_grid.sh actuation_disturbance
+#   CKPT=<latent member>.pt VARY=latent_scale VALUES="0.25 0.5 0.75 1" SEEDS=0 \
+#       results/heldout_seeds_flow_online/bundle_grid.sh friction_variation
 #   SEEDS="0 1 2" NAME=<tag> BASELINE=<value>   (defaults: seeds 0-2, the CKPT's stem, the first value)
 #
 # Bundles and scores in bags/bundle_grid/ (not committed), the table in
@@ -28,8 +33,8 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; hous
 sc=${1:?scenario}
 vary=${VARY:?VARY=source_correlation|weights|checkpoint|truncate}
 values=${VALUES:?VALUES=\"v v ...\"}
-[[ $vary == source_correlation || $vary == weights || $vary == checkpoint || $vary == truncate ]] \
-    || { echo "VARY must be source_correlation, weights, checkpoint or truncate" >&2; exit 2; }
+[[ $vary == source_correlation || $vary == weights || $vary == checkpoint || $vary == truncate || $vary == latent_scale ]] \
+    || { echo "VARY must be source_correlation, weights, checkpoint, truncate or latent_scale" >&2; exit 2; }
 if [[ $vary == truncate ]]; then
   for v in $values; do [[ $v == off || $v == on ]] || { echo "VARY=truncate takes VALUES off and on, got $v" >&2; exit 2; }; done
 fi
@@ -48,12 +53,16 @@ if [[ $vary == weights ]]; then  # one bundle per weighting, made here, not in p
   for v in $values; do
     test -f "$(stem "$v").pt" || .venv/bin/spirob-ensemble --out "$(stem "$v").pt" --weights "$v" "$ckpt" >/dev/null
   done
+elif [[ $vary == latent_scale ]]; then  # one scaled copy per value
+  for v in $values; do
+    test -f "$(stem "$v").pt" || .venv/bin/python results/heldout_seeds_flow_online/scale_latent.py "$ckpt" "$v" "$(stem "$v").pt" >/dev/null
+  done
 fi
 one() {  # one (value, seed) on both selection splits
   source results/trained.sh
   local s
   s=$(stem "$1")
-  if [[ $vary == weights ]]; then
+  if [[ $vary == weights || $vary == latent_scale ]]; then
     score_selection "${s}_seed$2" "$s.pt" "$sc" --seed "$2"
   elif [[ $vary == checkpoint ]]; then
     score_selection "${s}_seed$2" "$1" "$sc" --seed "$2"
@@ -84,7 +93,7 @@ for v in values:
 best = min(rows, key=lambda v: rows[v]["es"])
 ships = best != baseline and all(rows[best][k] < rows[baseline][k] for k in ("dev_es", "select_es"))
 label = {"source_correlation": "source correlation", "weights": "member weights", "checkpoint": "checkpoint",
-         "truncate": "source truncated to [-1, 1]"}[vary]
+         "truncate": "source truncated to [-1, 1]", "latent_scale": "latent scale s"}[vary]
 lines = [f"# {name} on {sc}: {label} on the selection splits",
          "", f"5-s ES (mm), D and S90 (%) of the test protocol, K = 64, Euler 2, mean over evaluation seeds {', '.join(seeds)};",
          "both: dev and bags/select_<scenario>/test together, weighted by execution. Written by",
@@ -95,8 +104,11 @@ for v, r in rows.items():
     mark = "**" if v == best else ""
     lines.append(f"| {mark}{v}{mark} | {mark}{r['es']:.2f}{mark} | {r['dev_es']:.2f} | {r['select_es']:.2f} "
                  f"| {r['dev_d']:.2f} | {r['select_d']:.2f} | {r['dev_s90']:.1f} | {r['select_s90']:.1f} |")
-lines += ["", f"Lowest: {best}; " + (f"lower than {baseline} on both splits: ship {best}." if ships else
-                                    f"not lower than {baseline} on both splits: keep {baseline}.")]
+if vary == "latent_scale":  # a trial's choice of s, decided by the rule in its config
+    lines += ["", f"Lowest: s = {best}; the trial's rule, in its config, decides what follows."]
+else:
+    lines += ["", f"Lowest: {best}; " + (f"lower than {baseline} on both splits: ship {best}." if ships else
+                                        f"not lower than {baseline} on both splits: keep {baseline}.")]
 out = f"results/heldout_seeds_flow_online/{vary}_{name}_{sc}.md"
 open(out, "w").write("\n".join(lines) + "\n")
 print("\n".join(lines))

@@ -76,8 +76,7 @@ PY
     name=${config}${tag}_ens${e}_${sc}
     ckpt=bags/checkpoints/heldout_seeds/${name}.pt
     test -f "$ckpt" || .venv/bin/spirob-ensemble --out "$ckpt" "${members[@]}"
-    score results/heldout_seeds_flow_online/${name}_euler2 --checkpoint "$ckpt" --data bags/heldout_$sc/test \
-        --samples 64 --steps 2 --solver euler --seed 0 --threads 1 --no-figures --no-progress
+    score_protocol results/heldout_seeds_flow_online/${name}_euler2 "$ckpt" bags/heldout_$sc/test
     score_selection results/heldout_seeds_flow_online/$name "$ckpt" "$sc"
   done
 done

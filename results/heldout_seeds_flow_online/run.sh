@@ -40,9 +40,8 @@ rec = {"checkpoint": sys.argv[1], "sha256": hashlib.sha256(open(sys.argv[1], "rb
 open(sys.argv[3], "w").write(json.dumps(rec, indent=2) + "\n")' "$ckpt" "$seed" "$record"
     fi
     for steps in ${STEPS:-2 40}; do
-      score results/heldout_seeds_flow_online/${name}_euler${steps} --checkpoint "$ckpt" \
-          --data bags/heldout_$sc/test --samples 64 --steps "$steps" --solver euler --seed 0 --threads 1 \
-          --no-figures --no-progress
+      score_protocol results/heldout_seeds_flow_online/${name}_euler${steps} "$ckpt" bags/heldout_$sc/test \
+          --steps "$steps"
     done
   done
 done

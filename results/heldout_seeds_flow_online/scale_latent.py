@@ -12,7 +12,7 @@ import sys
 
 import torch
 
-from spirob_predictor.checkpoint import CheckpointError, _write, read_checkpoint
+from spirob_predictor.checkpoint import CheckpointError, read_checkpoint, write_checkpoint
 
 KEY = "latent_in.weight"
 
@@ -33,7 +33,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.exit(f"{args.checkpoint}: not one model with a per-rollout latent (model.rollout_latent_dim)")
     data["state_dict"][KEY] = data["state_dict"][KEY] * args.scale
     data["train"] = {**data["train"], "latent_scale": args.scale * data["train"].get("latent_scale", 1.0)}
-    _write(data, args.out)
+    write_checkpoint(data, args.out)
     print(f"{args.out}: latent scaled by {args.scale}")
     return 0
 

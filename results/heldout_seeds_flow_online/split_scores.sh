@@ -24,8 +24,7 @@ for c in "$@"; do test -f "$c" || { echo "$c missing" >&2; exit 2; }; done
 out=results/heldout_seeds_flow_online/split_$name
 one() {  # one (checkpoint, seed)
   source results/trained.sh
-  score "$out/$(basename "$1" .pt)_seed$2" --checkpoint "$1" --data "$split" --samples 64 --steps 2 \
-      --solver euler --seed "$2" --threads 1 --no-figures --no-progress
+  score_protocol "$out/$(basename "$1" .pt)_seed$2" "$1" "$split" --seed "$2"
 }
 export -f one
 export out split

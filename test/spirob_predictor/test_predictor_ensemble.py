@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from spirob_predictor.checkpoint import CheckpointError, load_forecaster, read_checkpoint, save_ensemble
+from spirob_predictor.checkpoint import (CheckpointError, load_forecaster, read_checkpoint, save_ensemble,
+                                         write_checkpoint)
 from spirob_predictor.evaluation.cli import run as evaluate_main
 from spirob_predictor.forecaster import EnsembleForecaster
 from spirob_predictor.models.compiled_flow import bf16_supported, run_jobs
@@ -282,3 +283,17 @@ def test_one_member_of_a_bundle_can_be_written_as_a_checkpoint_of_its_own(member
         assert ensemble_main(["--out", str(tmp_path / "bad.pt"), *argv]) == 2
         assert message in capsys.readouterr().err
         assert not (tmp_path / "bad.pt").exists()
+
+
+def test_an_edited_checkpoint_written_back_loads_with_the_edit(members, tmp_path):
+    """write_checkpoint is how tools outside the package (scale_latent.py) save an edited payload."""
+    data = read_checkpoint(members[0])
+    key = next(k for k, v in data["state_dict"].items() if v.is_floating_point())
+    data["state_dict"][key] = 2.0 * data["state_dict"][key]
+    data["train"] = {**data["train"], "edited": True}
+    path = write_checkpoint(data, tmp_path / "sub" / "edited.pt")
+    assert path.is_file() and not list(path.parent.glob("*.tmp"))  # the rename happened, nothing half-written
+    again = read_checkpoint(path)
+    assert again["train"]["edited"] is True
+    torch.testing.assert_close(again["state_dict"][key], 2.0 * read_checkpoint(members[0])["state_dict"][key])
+    assert load_forecaster(path) is not None

@@ -39,8 +39,9 @@ class CheckpointError(ValueError):
     """A checkpoint that is missing, unreadable, incomplete or for another robot."""
 
 
-def _write(payload: dict, path: str | Path) -> Path:
-    """Write atomically (temporary file, then rename) so a crash never leaves half a checkpoint."""
+def write_checkpoint(payload: dict, path: str | Path) -> Path:
+    """Write a checkpoint payload (what read_checkpoint returns, possibly edited) atomically: a
+    temporary file, then a rename, so a crash never leaves half a checkpoint."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
@@ -57,7 +58,7 @@ def save_checkpoint(path: str | Path, *, config: ExperimentConfig, state_dict: d
                "state_dict": state_dict, "dt": float(dt), "history_length": int(history_length),
                "physics_params": physics_params.to_dict(), "mechanics": mechanics.to_dict(),
                "robot": robot.to_dict(), "fit": fit or {}, "train": train or {}}
-    return _write(payload, path)
+    return write_checkpoint(payload, path)
 
 
 def read_checkpoint(path: str | Path) -> dict[str, Any]:
@@ -172,7 +173,7 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
                "train": {"members": sources, **({"sampling": dict(sampling)} if sampling else {}),
                          **({"rebundled_from": rebundled} if rebundled else {})},
                "members": payloads}
-    return _write(payload, path)
+    return write_checkpoint(payload, path)
 
 
 def extract_member(path: str | Path, bundle: str | Path, index: int) -> Path:
@@ -191,7 +192,7 @@ def extract_member(path: str | Path, bundle: str | Path, index: int) -> Path:
     member["train"] = {**member["train"], "extracted_from": {
         "checkpoint": str(bundle), "sha256": hashlib.sha256(Path(bundle).read_bytes()).hexdigest()[:16],
         "member": index}}
-    return _write(member, path)
+    return write_checkpoint(member, path)
 
 
 def _as_robot(robot: RobotDescription | str | Path) -> RobotDescription:
