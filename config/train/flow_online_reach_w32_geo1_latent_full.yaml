@@ -31,3 +31,12 @@ train:
 # seeds 0 and 2 together below 18.705; if so, seed 6 and the bundle, as above. Seeds 0 and 2 are
 # retrained on this host first (the member files were on another machine); s = 1 re-measures their
 # records (19.073 and 19.476).
+# Its scores (2026-12-23, late; retrained here, 33.8 / 32.7 min two side by side; tables by
+# bundle_grid.sh VARY=latent_scale in results/heldout_seeds_flow_online/latent_scale_*): seed 0 at
+# s = 0.25 / 0.5 / 0.75 / 1: 18.27 / 17.78 / 17.98 / 18.69 mm, so s = 0.5 (dev 21.09 / third split
+# 16.12, D 0.94 / 1.31, S90 75 / 84 %); seed 2 at 0.5: 17.36 (20.18 / 15.95, D 0.97 / 1.42) below
+# geo1 seed 2's 18.612, and the pair 17.57 below 18.705: go, seed 6 and the bundle. The retrains do
+# not reproduce the earlier host's members (s = 1: 18.69 and 18.83 here against 19.07 and 19.48
+# recorded): training is not bit-reproducible across machines. The data and the evaluation are:
+# the shipped file's members 0 and 2 re-scored here read 18.80 and 18.61 as recorded
+# (checkpoint_shipped_members_rescored_friction_variation.md).
