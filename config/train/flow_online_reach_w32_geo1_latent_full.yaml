@@ -40,3 +40,11 @@ train:
 # recorded): training is not bit-reproducible across machines. The data and the evaluation are:
 # the shipped file's members 0 and 2 re-scored here read 18.80 and 18.61 as recorded
 # (checkpoint_shipped_members_rescored_friction_variation.md).
+# Seed 6 and the bundle (2026-12-24, an AMD EPYC host with AVX512-BF16, 13.6-14.1 min a member; seeds
+# 0 and 2 retrained again: at s = 0.5 17.80 and 17.48 mm, the go held): seed 6 at 0.5 reads 19.87
+# (D 0.71 / 0.95). The bundle of the three at s = 0.5 (spirob-ensemble --bf16 --weights 3,3,1)
+# against the file, both bf16, on the selection splits, evaluation seeds 0-2: 17.22 against 17.29,
+# lower on dev (20.70 / 21.67) and higher on the third split (15.48 / 15.11): not lower on both,
+# the file stays (checkpoint_latent_full_x0.5_friction_variation.md). Held-out, reported after:
+# 13.99 against 13.69 mm over evaluation seeds 0-5 (1.12x / 1.10x, D 1.47 / 1.23, S90 91.6 / 84.1 %;
+# split_latent_full_x0.5_heldout.md).
