@@ -41,7 +41,7 @@ def test_evaluate_writes_every_output(split, tmp_path):
     for block in [metrics["mean"], *(c["metrics"] for c in metrics["commands"].values())]:
         assert set(block) == {"one_step", "1s", "2s", "5s"}
         assert set(block["one_step"]) == keys  # no floor for one-step queries
-        assert all(set(block[h]) == keys | {"floor_es_mm", "es_to_floor"} for h in ("1s", "2s", "5s"))
+        assert all(set(block[h]) == keys | {"floor_es_mm", "es_to_floor", "floor_s90_pct"} for h in ("1s", "2s", "5s"))
     curl = metrics["commands"]["curl"]
     assert curl["n_repeats"] == 3 and curl["executions"] == ["curl_r00", "curl_r01", "curl_r02"]
     mean_es = np.mean([c["metrics"]["5s"]["es_mm"] for c in metrics["commands"].values()])

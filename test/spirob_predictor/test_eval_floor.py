@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from spirob_predictor.evaluation import cli, floor as F
-from spirob_predictor.evaluation.metrics import energy_score_mm
+from spirob_predictor.evaluation.metrics import energy_score_mm, mahalanobis_sq, s90_pct
 from test_eval_support import RandomWalkForecaster, write_split
 
 
@@ -60,6 +60,20 @@ def test_a_model_of_the_true_distribution_reaches_the_floor_and_a_wrong_one_does
     assert energy_score_mm(draw(256, shift=0.006), repeats) / floor > 1.3
 
 
+def test_floor_s90_is_each_repeat_inside_the_others_ellipse_and_near_90_for_a_gaussian():
+    """By brute force on a few repeats; a Gaussian process's own S90 lies a little under 90 % (the
+    others only estimate its covariance), which is why a model's S90 is read beside the split's."""
+    rng = np.random.default_rng(3)
+    m = _bodies(rng, 5, h=8)
+    inside = [(mahalanobis_sq(np.delete(m, i, 0)[:, :4], m[i:i + 1, :4], 0.5) <= 4.605).mean() for i in range(5)]
+    got = F.leave_one_out_s90_pct(m, {"short": 4}, cov_reg_mm=0.5)["short"]
+    assert got == pytest.approx(100.0 * np.mean(inside), rel=1e-12)
+    assert got == pytest.approx(np.mean([s90_pct(np.delete(m, i, 0)[:, :4], m[i:i + 1, :4]) for i in range(5)]))
+    gaussian = F.leave_one_out_s90_pct(_bodies(rng, 40), {"h": 6}, cov_reg_mm=0.0)["h"]
+    assert 85.0 < gaussian < 90.0
+    assert math.isnan(F.leave_one_out_s90_pct(_bodies(rng, 2), {"h": 6})["h"])
+
+
 def test_attach_floor_writes_floor_and_ratio_beside_es():
     metrics = {"commands": {c: {"metrics": {"one_step": {"es_mm": 0.1}, "5s": {"es_mm": es}}}
                             for c, es in (("a", 20.0), ("b", 30.0))},
@@ -73,6 +87,9 @@ def test_attach_floor_writes_floor_and_ratio_beside_es():
     assert metrics["mean"]["5s"]["floor_es_mm"] == 15.0
     with pytest.raises(ValueError, match="'c'"):
         F.attach_floor(metrics, {"c": {"5s": 1.0}})
+    F.attach_floor(metrics, {"a": {"5s": 10.0}, "b": {"5s": 15.0}}, {"a": {"5s": 88.0}, "b": {"5s": 92.0}})
+    assert metrics["commands"]["b"]["metrics"]["5s"]["floor_s90_pct"] == 92.0
+    assert metrics["mean"]["5s"]["floor_s90_pct"] == 90.0 and metrics["mean"]["5s"]["es_to_floor"] == 2.0
 
 
 @pytest.fixture(scope="module")
@@ -99,9 +116,13 @@ def test_evaluate_writes_the_floor_and_the_test_split(split, tmp_path):
         for h in ("1s", "2s", "5s"):
             cell = c["metrics"][h]
             assert cell["floor_es_mm"] > 0 and cell["es_to_floor"] == pytest.approx(cell["es_mm"] / cell["floor_es_mm"])
+            assert 0.0 <= cell["floor_s90_pct"] <= 100.0
         with np.load(out / f"ensembles_{label}.npz") as data:  # the floor of exactly the scored window
             assert c["metrics"]["5s"]["floor_es_mm"] == pytest.approx(
                 F.leave_one_out_es_mm(data["measured"], {"5s": 100})["5s"], rel=1e-12)
+            assert c["metrics"]["5s"]["floor_s90_pct"] == pytest.approx(
+                F.leave_one_out_s90_pct(data["measured"], {"5s": 100}, cov_reg_mm=metrics["cov_reg_mm"])["5s"],
+                rel=1e-12)
     five = metrics["mean"]["5s"]
     assert five["floor_es_mm"] == pytest.approx(np.mean([c["metrics"]["5s"]["floor_es_mm"]
                                                          for c in metrics["commands"].values()]))
@@ -121,16 +142,21 @@ def test_backfill_recomputes_the_same_floor_from_the_split_and_refuses_another(s
     stripped = json.loads(json.dumps(written))
     for block in [stripped["mean"], *(c["metrics"] for c in stripped["commands"].values())]:
         for cell in block.values():
-            cell.pop("floor_es_mm", None), cell.pop("es_to_floor", None)
+            cell.pop("floor_es_mm", None), cell.pop("es_to_floor", None), cell.pop("floor_s90_pct", None)
     (out / "metrics.json").write_text(json.dumps(stripped))
     assert F.main([str(out)]) == 0
     again = json.loads((out / "metrics.json").read_text())
     for h in ("1s", "2s", "5s"):
-        assert again["mean"][h]["floor_es_mm"] == pytest.approx(written["mean"][h]["floor_es_mm"], rel=1e-12)
+        for key in ("floor_es_mm", "floor_s90_pct"):
+            assert again["mean"][h][key] == pytest.approx(written["mean"][h][key], rel=1e-12)
     other = write_split(tmp_path / "other" / "test", repeats=5, steps=120, seed=3)
     with pytest.raises(ValueError, match="the metrics were computed on"):
         F.floors_from_result(out, data=other)
     assert F.main([str(tmp_path / "missing")]) == 2
+    on_markers = dict(written, observations="markers")  # its floor needs the markers' validity
+    (out / "metrics.json").write_text(json.dumps(on_markers))
+    with pytest.raises(ValueError, match="scored on markers"):
+        F.floors_from_result(out)
 
 
 def test_heldout_results_get_their_own_table_with_seed_floor_and_ratio(split, tmp_path):

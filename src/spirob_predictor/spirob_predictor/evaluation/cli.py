@@ -5,7 +5,8 @@
 
 Writes metrics.json (per command and averaged, per horizon: shape_mm, ee_mm, es_mm,
 spread_ratio, m90_pct, s90_pct; for the recursive horizons also the split's floor
-``floor_es_mm`` and ``es_to_floor``, see ``evaluation.floor``; ``test_split``: the split and
+``floor_es_mm``, ``es_to_floor`` and the split's own S90 ``floor_s90_pct``, see
+``evaluation.floor``; ``test_split``: the split and
 the generator seed its dataset.yaml records), table.md, ensembles_<command>.npz (predicted [K,H,23,2],
 measured [N,H,23,2] link centres in m, t [H] s), fig_one_step_<command>.png (Fig. 4),
 fig_rollout_<command>.png (Fig. 5) and command.txt. ``--physics`` evaluates the checkpoint's
@@ -183,7 +184,8 @@ def _metrics_json(args, forecaster: Forecaster, results: list[GroupEvaluation], 
         "mean": {h: m.to_dict() for h, m in mean.items()},
         "timing": timing,
     }
-    return attach_floor(metrics, {r.group.label: r.floor_es_mm for r in results})
+    return attach_floor(metrics, {r.group.label: r.floor_es_mm for r in results},
+                        {r.group.label: r.floor_s90_pct for r in results})
 
 
 def _write_outputs(out: Path, args, forecaster: Forecaster, results: list[GroupEvaluation],
@@ -321,7 +323,8 @@ def run(argv: Sequence[str] | None = None,
     bf16 = ", bf16 matmuls" if metrics["precision"] == "bf16" else ""
     print(f"{len(groups)} command(s), {len(executions)} executions{bf16}: one-step ES "
           f"{mean['one_step'].es_mm:.3f} mm; {args.horizon:g}-s ES {five.es_mm:.3f} mm, D {five.spread_ratio:.3f}, "
-          f"S90 {five.s90_pct:.1f} %; floor {floor.get('floor_es_mm') or float('nan'):.3f} mm ({ratio}) -> {out}")
+          f"S90 {five.s90_pct:.1f} %; floor {floor.get('floor_es_mm') or float('nan'):.3f} mm ({ratio}), "
+          f"S90 {floor.get('floor_s90_pct') or float('nan'):.1f} % -> {out}")
     return 0
 
 

@@ -8,12 +8,17 @@ fair Energy Score with K samples is unbiased for the score of the distribution t
 from, so this is what a model that samples the true distribution would be expected to score
 on the split. A model's ``es_to_floor`` (its ES over the floor) says how far it is from there.
 
+The same leave-one-out gives the split's S90 (``floor_s90_pct`` beside ``s90_pct``): how many
+of a repeat's points fall inside the Gaussian 90 % ellipse of the other repeats. The true
+distribution need not be Gaussian and N - 1 repeats estimate its covariance, so this is what a
+perfect model's S90 is near on the split, not 90 %: a model's S90 short of it is the model's.
+
 The floor is defined for the recursive horizons only: a one-step query conditions on each
 repeat's own measured history, and the other repeats are not draws from that conditional.
 
     python -m spirob_predictor.evaluation.floor results/<name> [results/<name> ...]
 
-adds the floor to result folders written before it existed, from their recorded test split,
+adds the floors to result folders written before it existed, from their recorded test split,
 rollout start and horizons, and rewrites their ``table.md``.
 """
 from __future__ import annotations
@@ -23,16 +28,17 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Mapping, Sequence
+from functools import partial
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from .metrics import energy_score_mm
+from .metrics import DEFAULT_COV_REG_MM, energy_score_mm, s90_pct
 
 #: The fewest repeats with a floor: leaving one out must leave the two samples a fair ES needs.
 MIN_REPEATS = 3
 #: The metrics.json keys written beside ``es_mm``.
-FLOOR_KEY, RATIO_KEY = "floor_es_mm", "es_to_floor"
+FLOOR_KEY, RATIO_KEY, FLOOR_S90_KEY = "floor_es_mm", "es_to_floor", "floor_s90_pct"
 
 
 def leave_one_out_es_mm(measured, steps: Mapping[str, int], valid=None) -> dict[str, float]:
@@ -44,6 +50,19 @@ def leave_one_out_es_mm(measured, steps: Mapping[str, int], valid=None) -> dict[
     i is scored on its points that every other repeat observed too (the ensemble of the others
     must be complete where it is scored); invalid entries of ``measured`` may be NaN. A repeat
     with no such point is left out; NaN if fewer than ``MIN_REPEATS`` remain."""
+    return _leave_one_out(measured, steps, valid, energy_score_mm)
+
+
+def leave_one_out_s90_pct(measured, steps: Mapping[str, int], valid=None,
+                          cov_reg_mm: float = DEFAULT_COV_REG_MM) -> dict[str, float]:
+    """The split's S90 (%) per horizon, each repeat against the others as ``leave_one_out_es_mm``
+    scores it (the same arguments, the same support), with the evaluation's ``cov_reg_mm``."""
+    return _leave_one_out(measured, steps, valid, partial(s90_pct, cov_reg_mm=cov_reg_mm))
+
+
+def _leave_one_out(measured, steps: Mapping[str, int], valid, score: Callable[..., float]) -> dict[str, float]:
+    """``score(others [N-1, h, J, 2], repeat [1, h, J, 2], valid [1, h, J] | None)`` averaged over
+    the repeats, per horizon of ``steps``."""
     m = np.asarray(measured, np.float64)
     if m.ndim != 4 or m.shape[-1] != 2:
         raise ValueError(f"measured must have shape [N, H, J, 2], got {m.shape}")
@@ -64,8 +83,8 @@ def leave_one_out_es_mm(measured, steps: Mapping[str, int], valid=None) -> dict[
             if not support.any():
                 continue
             ensemble = np.where(support[None, ..., None], window[others], 0.0)  # unscored points: any finite value
-            scores.append(energy_score_mm(ensemble, np.where(support[..., None], window[i], 0.0)[None],
-                                          None if valid is None else support[None]))
+            scores.append(score(ensemble, np.where(support[..., None], window[i], 0.0)[None],
+                                None if valid is None else support[None]))
         out[name] = float(np.mean(scores)) if len(scores) >= MIN_REPEATS else math.nan
     return out
 
@@ -79,11 +98,22 @@ def _finite_or_none(value: float) -> float | None:
     return float(value) if math.isfinite(value) else None
 
 
-def attach_floor(metrics: dict, floors: Mapping[str, Mapping[str, float]]) -> dict:
+def attach_floor(metrics: dict, floors: Mapping[str, Mapping[str, float]],
+                 s90_floors: Mapping[str, Mapping[str, float]] | None = None) -> dict:
     """Write ``floor_es_mm`` and ``es_to_floor`` beside ``es_mm`` into a metrics.json dict, per
     command (``floors`` {command: {horizon: mm}}) and in ``mean`` (the mean floor over the
-    commands that have one; the ratio is mean ES over mean floor, as the tables quote it).
+    commands that have one; the ratio is mean ES over mean floor, as the tables quote it), and
+    ``floor_s90_pct`` beside ``s90_pct`` where ``s90_floors`` (the same layout, %) is given.
     Returns ``metrics`` (changed in place)."""
+    _attach(metrics, floors, FLOOR_KEY, "es_mm")
+    if s90_floors is not None:
+        _attach(metrics, s90_floors, FLOOR_S90_KEY, None)
+    return metrics
+
+
+def _attach(metrics: dict, floors: Mapping[str, Mapping[str, float]], key: str, ratio_of: str | None) -> None:
+    """One floor ``key`` per command and horizon, and its mean over commands; with ``ratio_of``
+    also RATIO_KEY = cell[ratio_of] / floor."""
     commands = metrics.get("commands", {})
     unknown = sorted(set(floors) - set(commands))
     if unknown:
@@ -94,22 +124,26 @@ def attach_floor(metrics: dict, floors: Mapping[str, Mapping[str, float]]) -> di
             cell = commands[label]["metrics"].get(h)
             if cell is None:
                 raise ValueError(f"command {label!r} has no horizon {h!r} in the metrics")
-            cell[FLOOR_KEY] = _finite_or_none(value)
-            cell[RATIO_KEY] = _ratio(cell.get("es_mm"), value)
+            cell[key] = _finite_or_none(value)
+            if ratio_of is not None:
+                cell[RATIO_KEY] = _ratio(cell.get(ratio_of), value)
     for h in horizons:
         values = [floors[c][h] for c in floors if h in floors[c] and math.isfinite(floors[c][h])]
         cell = metrics.get("mean", {}).get(h)
         if cell is not None:
-            cell[FLOOR_KEY] = float(np.mean(values)) if values else None
-            cell[RATIO_KEY] = _ratio(cell.get("es_mm"), cell[FLOOR_KEY])
-    return metrics
+            cell[key] = float(np.mean(values)) if values else None
+            if ratio_of is not None:
+                cell[RATIO_KEY] = _ratio(cell.get(ratio_of), cell[key])
 
 
-def floors_from_result(folder: str | Path, data: str | Path | None = None) -> dict[str, dict[str, float]]:
-    """The floor of each command of a spirob-evaluate result folder, recomputed from its test
-    split (``data``, default the folder's recorded ``data``) with the protocol's grouping, the
-    recorded rollout start and horizons. Refuses a split whose repeats differ from the ones the
-    metrics were computed on."""
+def floors_from_result(folder: str | Path, data: str | Path | None = None
+                       ) -> tuple[dict[str, dict[str, float]], dict[str, dict[str, float]]]:
+    """The floors (ES in mm, S90 in % at the recorded ``cov_reg_mm``) of each command of a
+    spirob-evaluate result folder, recomputed from its test split (``data``, default the
+    folder's recorded ``data``) with the protocol's grouping, the recorded rollout start and
+    horizons. Refuses a split whose repeats differ from the ones the metrics were computed on.
+    Scored on the joint-state bodies: a folder scored on marker observations is refused (its
+    floor needs the markers' validity, which only spirob-evaluate has)."""
     from spirob_description import RobotDescription, forward_kinematics
 
     from .protocol import group_by_command, load_executions
@@ -122,12 +156,15 @@ def floors_from_result(folder: str | Path, data: str | Path | None = None) -> di
     steps = {h: int(s) for h, s in metrics.get("horizons", {}).items() if h != "one_step"}
     if not steps:
         raise ValueError(f"{path}: no recursive horizons recorded")
+    if metrics.get("observations", "links") != "links":
+        raise ValueError(f"{path}: scored on {metrics['observations']}; rerun spirob-evaluate for its floor")
     split = Path(data if data is not None else metrics["data"])
     if not (split.parent / "robot.yaml").is_file():
         raise FileNotFoundError(f"{split.parent}: no robot.yaml (the description the split was recorded with)")
     robot = RobotDescription.load_yaml(split.parent / "robot.yaml")
     groups = {g.label: g for g in group_by_command(load_executions(split, robot, progress=False))}
-    out = {}
+    cov_reg_mm = float(metrics.get("cov_reg_mm", DEFAULT_COV_REG_MM))
+    es, s90 = {}, {}
     for label, record in metrics.get("commands", {}).items():
         group = groups.get(label)
         names = [e.name for e in group.executions] if group else None
@@ -136,8 +173,10 @@ def floors_from_result(folder: str | Path, data: str | Path | None = None) -> di
                              f"{record.get('executions')}")
         start = int(round(record["rollout_start_s"] / group.dt))
         window = group.q[:, start + 1:start + 1 + max(steps.values())]
-        out[label] = leave_one_out_es_mm(forward_kinematics(window, robot), steps)
-    return out
+        bodies = forward_kinematics(window, robot)
+        es[label] = leave_one_out_es_mm(bodies, steps)
+        s90[label] = leave_one_out_s90_pct(bodies, steps, cov_reg_mm=cov_reg_mm)
+    return es, s90
 
 
 def backfill(folder: str | Path) -> dict:
@@ -147,7 +186,7 @@ def backfill(folder: str | Path) -> dict:
     from .tables import parse_result_name, single_result_markdown
 
     root = Path(folder)
-    metrics = attach_floor(json.loads((root / "metrics.json").read_text()), floors_from_result(root))
+    metrics = attach_floor(json.loads((root / "metrics.json").read_text()), *floors_from_result(root))
     metrics.setdefault("test_split", test_split_record(Path(metrics["data"])))
     (root / "metrics.json").write_text(json.dumps(metrics, indent=2))
     parsed = parse_result_name(root.name)
@@ -169,7 +208,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             failed += 1
             continue
         cells = ", ".join(f"{h} floor {c.get(FLOOR_KEY) or float('nan'):.2f} mm (ES/floor "
-                          f"{c.get(RATIO_KEY) or float('nan'):.2f})"
+                          f"{c.get(RATIO_KEY) or float('nan'):.2f}, S90 {c.get(FLOOR_S90_KEY) or float('nan'):.1f} %)"
                           for h, c in metrics["mean"].items() if FLOOR_KEY in c)
         print(f"{folder}: {cells}")
     return 2 if failed else 0

@@ -31,7 +31,7 @@ from tqdm import tqdm
 from spirob_description import RobotDescription, forward_kinematics, marker_positions
 
 from ..forecaster import Forecaster
-from .floor import leave_one_out_es_mm
+from .floor import leave_one_out_es_mm, leave_one_out_s90_pct
 from .metrics import DEFAULT_COV_REG_MM, ForecastMetrics, forecast_metrics
 
 
@@ -349,7 +349,8 @@ class RolloutResult:
 @dataclass
 class GroupEvaluation:
     """Everything evaluated for one command group; ``floor_es_mm`` {horizon: mm} is the split's
-    floor on the same window (``floor.leave_one_out_es_mm``; NaN below three repeats)."""
+    floor on the same window (``floor.leave_one_out_es_mm``; NaN below three repeats) and
+    ``floor_s90_pct`` {horizon: %} its S90 (``floor.leave_one_out_s90_pct``)."""
 
     group: CommandGroup
     metrics: dict[str, ForecastMetrics]
@@ -357,6 +358,7 @@ class GroupEvaluation:
     rollout: RolloutResult
     figure_query_positions: list[int] = field(default_factory=list)
     floor_es_mm: dict[str, float] = field(default_factory=dict)
+    floor_s90_pct: dict[str, float] = field(default_factory=dict)
 
 
 def _history(q: np.ndarray, u: np.ndarray, s: int, length: int):
@@ -540,10 +542,11 @@ def evaluate_group(forecaster: Forecaster, group: CommandGroup, config: Protocol
     metrics.update(score_rollout(roll.predicted_q, roll.measured_q, forecaster.robot, dt, horizons, config.cov_reg_mm,
                                  config.rmse_per_repeat, roll_markers))
     floor_positions, floor_valid = roll_markers or (forward_kinematics(roll.measured_q, forecaster.robot), None)
-    floor = leave_one_out_es_mm(floor_positions, {horizon_name(h): horizon_steps(dt, h) for h in horizons},
-                                floor_valid)
+    floor_steps = {horizon_name(h): horizon_steps(dt, h) for h in horizons}
+    floor = leave_one_out_es_mm(floor_positions, floor_steps, floor_valid)
+    floor_s90 = leave_one_out_s90_pct(floor_positions, floor_steps, floor_valid, config.cov_reg_mm)
     shown = np.unique(np.linspace(0, len(indices) - 1, min(config.figure_queries, len(indices))).round().astype(int))
-    return GroupEvaluation(group, metrics, one, roll, shown.tolist(), floor)
+    return GroupEvaluation(group, metrics, one, roll, shown.tolist(), floor, floor_s90)
 
 
 def evaluate_forecaster(forecaster: Forecaster, groups: Sequence[CommandGroup], config: ProtocolConfig,
