@@ -1,10 +1,11 @@
-"""ES / D / floor against horizon from spirob-evaluate's ensemble archives."""
+"""ES / D / S90 / floor against horizon from spirob-evaluate's ensemble archives."""
 import json
 
 import numpy as np
 
 from spirob_predictor.evaluation import horizon
-from spirob_predictor.evaluation.metrics import energy_score_mm
+from spirob_predictor.evaluation import floor
+from spirob_predictor.evaluation.metrics import energy_score_mm, s90_pct
 
 
 def write_ensembles(folder, predicted, measured, dt=1 / 60):
@@ -27,6 +28,9 @@ def test_curves_figure_and_json(tmp_path):
     assert abs(data["good"]["es_mm"][-1] - energy_score_mm(good, measured)) < 1e-9
     assert all(b > g + 20 for g, b in zip(data["good"]["es_mm"], data["bad"]["es_mm"]))
     assert data["good"]["floor_es_mm"] == data["bad"]["floor_es_mm"]  # one split, one floor
+    assert data["good"]["s90_pct"][-1] == s90_pct(good, measured) and data["bad"]["s90_pct"][-1] < 5.0
+    assert data["good"]["floor_s90_pct"] == data["bad"]["floor_s90_pct"]
+    assert data["good"]["floor_s90_pct"][1] == floor.leave_one_out_s90_pct(measured, {"h": 10})["h"]
     assert (out / "fig_es_vs_horizon.png").stat().st_size > 10_000
 
 
