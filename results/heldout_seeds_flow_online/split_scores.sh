@@ -10,6 +10,7 @@
 #   NAME=confirm_from_reference_best3 SPLIT=bags/select2_actuation_disturbance/test \
 #       results/heldout_seeds_flow_online/split_scores.sh <file>.pt <candidate>.pt
 #   SEEDS="0 1 2"   (default)
+#   ARGS="--initial-history own"   (more spirob-evaluate arguments, the same for every checkpoint)
 #
 # Scores in results/heldout_seeds_flow_online/split_<NAME>/<checkpoint stem>_seed<S>/ (metrics.json,
 # table.md), the table in results/heldout_seeds_flow_online/split_<NAME>.md. Two at a time.
@@ -19,26 +20,29 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; hous
 name=${NAME:?NAME=<tag>}
 split=${SPLIT:?SPLIT=<a test split folder>}
 seeds=${SEEDS:-0 1 2}
+args=${ARGS:-}
 (( $# >= 1 )) || { echo "give one or more checkpoints" >&2; exit 2; }
 test -d "$split" || { echo "$split missing" >&2; exit 2; }
 for c in "$@"; do test -f "$c" || { echo "$c missing" >&2; exit 2; }; done
 out=results/heldout_seeds_flow_online/split_$name
 one() {  # one (checkpoint, seed)
   source results/trained.sh
-  score_protocol "$out/$(basename "$1" .pt)_seed$2" "$1" "$split" --seed "$2"
+  # shellcheck disable=SC2086  # ARGS is a list of words
+  score_protocol "$out/$(basename "$1" .pt)_seed$2" "$1" "$split" --seed "$2" $args
 }
 export -f one
-export out split
+export out split args
 for c in "$@"; do for s in $seeds; do echo "$c $s"; done; done | xargs -P 2 -n 2 bash -c 'one "$0" "$1"' >/dev/null
-.venv/bin/python - "$out" "$split" "$seeds" "$@" <<'PY'
+.venv/bin/python - "$out" "$split" "$seeds" "$args" "$@" <<'PY'
 import json
 import sys
 from pathlib import Path
 
-out, split, seeds, ckpts = Path(sys.argv[1]), sys.argv[2], sys.argv[3].split(), sys.argv[4:]
+out, split, seeds, args, ckpts = Path(sys.argv[1]), sys.argv[2], sys.argv[3].split(), sys.argv[4], sys.argv[5:]
 keys = ("es_mm", "floor_es_mm", "es_to_floor", "spread_ratio", "s90_pct")
 lines = [f"# {out.name.removeprefix('split_')}: checkpoints on {split}", "",
-         f"5-s ES (mm) of the test protocol, K = 64, Euler 2, each checkpoint at its own sampling, "
+         f"5-s ES (mm) of the test protocol{f' (spirob-evaluate {args})' if args else ''}, K = 64, Euler 2, "
+         "each checkpoint at its own sampling, "
          f"mean over evaluation seeds {', '.join(seeds)} (each seed's ES in brackets); the split's floor "
          "(its repeats scored against one another), the ratio, D, and S90 beside the split's own (each repeat "
          "inside the others' ellipse: what a perfect model's S90 is near). Written by "

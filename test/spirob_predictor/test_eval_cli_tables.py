@@ -37,6 +37,7 @@ def test_evaluate_writes_every_output(split, tmp_path):
     metrics = json.loads((out / "metrics.json").read_text())
     assert set(metrics["commands"]) == {"chirp", "curl"}
     assert metrics["horizons"] == {"one_step": 1, "1s": 20, "2s": 40, "5s": 100}
+    assert metrics["initial_history"] == "mean"  # the paper's start unless asked otherwise
     keys = {"shape_mm", "ee_mm", "es_mm", "spread_ratio", "m90_pct", "s90_pct"}
     for block in [metrics["mean"], *(c["metrics"] for c in metrics["commands"].values())]:
         assert set(block) == {"one_step", "1s", "2s", "5s"}
@@ -156,3 +157,18 @@ def test_real_tiny_checkpoint_end_to_end(tmp_path):
     assert f"| Internal friction variation | Flow | ours | {flow['mean']['one_step']['shape_mm']:.3f} |" in text
     # A 2-s evaluation fills no 5-s table cell: they say n/a rather than another horizon's value.
     assert "| Internal friction variation | Physics reference (deterministic) | ours | n/a | n/a |" in text
+
+
+def test_evaluate_from_each_repeats_own_history_records_it(split, tmp_path):
+    mean, own = tmp_path / "mean", tmp_path / "own"
+    assert _evaluate(split, mean, "--no-figures") == 0
+    assert _evaluate(split, own, "--no-figures", "--initial-history", "own") == 0
+    a, b = (json.loads((f / "metrics.json").read_text()) for f in (mean, own))
+    assert b["initial_history"] == "own" and "own" in (own / "command.txt").read_text()
+    assert a["mean"]["5s"]["floor_es_mm"] == b["mean"]["5s"]["floor_es_mm"]  # the same split, the same floor
+    with np.load(own / "ensembles_curl.npz") as data:  # sample k starts where repeat k mod 3 was
+        first = data["predicted"][:, 0]
+        assert np.abs(first[0::3] - first[0]).max() < np.abs(first[1] - first[0]).max()
+    with pytest.raises(SystemExit) as exc:  # argparse refuses it, with its choices
+        _evaluate(split, tmp_path / "x", "--initial-history", "median")
+    assert exc.value.code == 2

@@ -74,6 +74,40 @@ def test_rollout_starts_from_the_mean_history_under_nominal_commands(groups):
     assert res.t_s[0] == pytest.approx((s + 1) * DT)
 
 
+def test_rollout_from_own_histories_starts_sample_k_from_repeat_k_mod_n(groups):
+    seen = []
+
+    class Recording(RandomWalkForecaster):
+        def rollout(self, q_hist, u_hist, u_future, n_samples, generator=None):
+            seen.append(q_hist.numpy())
+            return super().rollout(q_hist, u_hist, u_future, n_samples, generator)
+
+    g = groups[1]
+    res = P.recursive_forecast(Recording(sigma_scale=1e-6), g, horizon_steps=20, n_samples=10, initial_history="own")
+    s, n = HISTORY, g.q.shape[0]
+    assert len(seen) == n and all(np.allclose(h, g.q[i, 1:s + 1], atol=1e-6) for i, h in enumerate(seen))
+    first = g.q[np.arange(10) % n, s] + 2e-3 * (g.u[s, 0] - g.u[s, 1])  # (almost) no noise: q_s + drift
+    assert np.allclose(res.predicted_q[:, 0], first, atol=1e-5)
+    assert np.allclose(res.q_hist, g.q.mean(0)[1:s + 1])  # the figures still draw the mean history
+    with pytest.raises(ValueError, match="initial_history must be one of"):
+        P.recursive_forecast(RandomWalkForecaster(), g, horizon_steps=20, n_samples=4, initial_history="last")
+    with pytest.raises(ValueError, match="initial_history must be one of"):
+        P.ProtocolConfig(initial_history="median")
+
+
+def test_the_true_process_from_own_histories_is_wider_early_and_scores_lower(tmp_path):
+    """The repeats are already apart when the rollout starts; from their mean history even the
+    true process is too narrow at first (D well under 1) and scores worse than from their own."""
+    split = write_split(tmp_path / "synthetic" / "test", repeats=8, steps=130)
+    groups = P.group_by_command(P.load_executions(split, default_robot(), progress=False))
+    scores = {}
+    for start in ("mean", "own"):
+        config = P.ProtocolConfig(n_samples=64, n_queries=2, common_history_s=1.0, initial_history=start)
+        scores[start] = P.evaluate_forecaster(RandomWalkForecaster(), groups, config, progress=False)[1]["1s"]
+    assert scores["mean"].spread_ratio < 0.7 < 0.8 < scores["own"].spread_ratio < 1.25
+    assert scores["own"].es_mm < scores["mean"].es_mm and scores["own"].s90_pct > scores["mean"].s90_pct + 10
+
+
 def test_one_step_queries_use_each_repeats_own_history(groups):
     g = groups[0]
     idx = P.query_indices(HISTORY, g.q.shape[1], 5)

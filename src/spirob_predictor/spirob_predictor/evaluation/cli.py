@@ -34,7 +34,7 @@ from ..config import check_source_correlation
 from ..forecaster import Forecaster
 from .floor import attach_floor
 from .plots import plot_one_step, plot_rollout
-from .protocol import (GroupEvaluation, ProtocolConfig, evaluate_forecaster, group_by_command,
+from .protocol import (INITIAL_HISTORIES, GroupEvaluation, ProtocolConfig, evaluate_forecaster, group_by_command,
                        horizon_name, horizon_steps, load_executions)
 from .tables import parse_result_name, single_result_markdown
 
@@ -169,7 +169,7 @@ def _metrics_json(args, forecaster: Forecaster, results: list[GroupEvaluation], 
         "source_correlation": float(getattr(forecaster, "source_correlation", 0.0)),
         "seed": config.seed, "dt": float(forecaster.dt), "history_length": int(forecaster.history_length),
         "cov_reg_mm": config.cov_reg_mm, "rmse_per_repeat": config.rmse_per_repeat,
-        "observations": config.observations,
+        "observations": config.observations, "initial_history": config.initial_history,
         "horizons": {"one_step": 1, **{horizon_name(h): horizon_steps(forecaster.dt, h)
                                        for h in [*config.prefix_horizons_s, config.horizon_s]}},
         "one_step_queries": config.n_queries,
@@ -247,6 +247,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--observations", choices=("links", "markers"), default="links",
                    help="score against link centres of the measured joint angles (simulation) or against the "
                         "camera's valid marker observations (the physical protocol: the bags must hold markers)")
+    p.add_argument("--initial-history", choices=INITIAL_HISTORIES, default="mean",
+                   help="start every sample from the repeats' mean history (the paper) or sample k from "
+                        "repeat k mod N's own history, as the node starts from one real history (N times the "
+                        "rollouts)")
     p.add_argument("--align-commands", type=float, default=None, metavar="TOL_N",
                    help="recorded sessions: align repeats on their command onset and group commands "
                         "equal within TOL_N newtons (e.g. 0.1); default: exact equality (simulated data)")
@@ -277,7 +281,7 @@ def run(argv: Sequence[str] | None = None,
                                     start_index=args.start, common_history_s=args.common_history,
                                     n_queries=args.queries, cov_reg_mm=args.cov_reg_mm,
                                     rmse_per_repeat=args.rmse_per_repeat, seed=args.seed,
-                                    observations=args.observations)
+                                    observations=args.observations, initial_history=args.initial_history)
         except ValueError as exc:
             raise UsageError(str(exc)) from exc
         data = Path(args.data)

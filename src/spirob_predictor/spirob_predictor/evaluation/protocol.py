@@ -247,6 +247,8 @@ def group_by_command(executions: Sequence[Execution], atol: float | None = None,
 
 #: What predictions can be scored against (ProtocolConfig.observations).
 OBSERVATIONS = ("links", "markers")
+#: Where a recursive forecast starts: the repeats' mean history (the paper) or each repeat's own.
+INITIAL_HISTORIES = ("mean", "own")
 
 
 @dataclass
@@ -274,6 +276,12 @@ class ProtocolConfig:
             forward kinematics of the measured joint angles) or "markers" (the physical
             protocol: the camera's marker observations, occluded or unmatched ones excluded;
             predicted markers by forward kinematics of the predicted joint angles).
+        initial_history: where the recursive forecast starts. "mean" (the paper): all K samples
+            from the repeats' mean history. "own": sample k from repeat k mod N's own measured
+            history, as the node starts from one real history; the mean hides how far and how
+            fast each repeat had already gone, and a model trained on real histories has never
+            seen one. Costs N rollouts of K per command (the pooled ensemble keeps an
+            ensemble's member proportions).
     """
 
     n_samples: int = 64
@@ -288,6 +296,7 @@ class ProtocolConfig:
     seed: int = 0
     max_batch: int = 64
     observations: str = "links"
+    initial_history: str = "mean"
 
     def common_start(self, history_length: int, dt: float) -> int:
         """The first query / rollout start index: max(L, common_history_s / dt)."""
@@ -310,6 +319,8 @@ class ProtocolConfig:
             raise ValueError(f"max_batch must be >= 1, got {self.max_batch}")
         if self.observations not in OBSERVATIONS:
             raise ValueError(f"observations must be one of {OBSERVATIONS}, got {self.observations!r}")
+        if self.initial_history not in INITIAL_HISTORIES:
+            raise ValueError(f"initial_history must be one of {INITIAL_HISTORIES}, got {self.initial_history!r}")
 
 
 def horizon_name(seconds: float) -> str:
@@ -448,17 +459,28 @@ def rollout_window(group: CommandGroup, start_index: int, history_length: int, h
 
 def recursive_forecast(forecaster: Forecaster, group: CommandGroup, horizon_steps: int,
                        n_samples: int, start_index: int | None = None,
-                       generator: torch.Generator | None = None) -> RolloutResult:
-    """K trajectories from the repeats' mean history under the group's nominal commands."""
+                       generator: torch.Generator | None = None, initial_history: str = "mean") -> RolloutResult:
+    """K trajectories from the repeats' mean history under the group's nominal commands, or with
+    ``initial_history`` "own" sample k from repeat k mod N's own history (``ProtocolConfig``);
+    ``seconds`` is one K-sample rollout's wall time either way, ``q_hist`` the mean history."""
+    if initial_history not in INITIAL_HISTORIES:
+        raise ValueError(f"initial_history must be one of {INITIAL_HISTORIES}, got {initial_history!r}")
     length = forecaster.history_length
     w = rollout_window(group, length if start_index is None else start_index, length, horizon_steps)
     s = w.start_index
-    as_t = lambda a: torch.as_tensor(a, dtype=torch.float32)  # noqa: E731
-    tic = time.perf_counter()
-    with torch.no_grad():
-        pred = forecaster.rollout(as_t(w.q_hist), as_t(w.u_hist), as_t(w.u_future), n_samples, generator=generator)
-    seconds = time.perf_counter() - tic
-    pred = _to_numpy(pred, (n_samples, horizon_steps, w.measured_q.shape[2]), "rollout")
+    as_t = lambda a: torch.as_tensor(np.ascontiguousarray(a), dtype=torch.float32)  # noqa: E731
+    shape = (n_samples, horizon_steps, w.measured_q.shape[2])
+    histories = [w.q_hist] if initial_history == "mean" else [_history(q, group.u, s, length)[0] for q in group.q]
+    runs, seconds = [], []
+    for q_hist in histories:
+        tic = time.perf_counter()
+        with torch.no_grad():
+            out = forecaster.rollout(as_t(q_hist), as_t(w.u_hist), as_t(w.u_future), n_samples, generator=generator)
+        seconds.append(time.perf_counter() - tic)
+        runs.append(_to_numpy(out, shape, "rollout"))
+    # Sample k of repeat k mod N: every sample index once, so an ensemble's member blocks keep their sizes.
+    pred = np.stack([runs[k % len(runs)][k] for k in range(n_samples)])
+    seconds = float(np.mean(seconds))
     return RolloutResult(predicted_q=pred, measured_q=w.measured_q, t_s=group.t[s + 1:s + 1 + horizon_steps],
                          q_hist=w.q_hist, start_index=s, seconds=seconds)
 
@@ -528,7 +550,7 @@ def evaluate_group(forecaster: Forecaster, group: CommandGroup, config: Protocol
     indices = query_indices(length, group.q.shape[1], config.n_queries, first)
     one = one_step_queries(forecaster, group, indices, config.n_samples, generator, config.max_batch)
     start = config.start_index if config.start_index is not None else first
-    roll = recursive_forecast(forecaster, group, steps, config.n_samples, start, generator)
+    roll = recursive_forecast(forecaster, group, steps, config.n_samples, start, generator, config.initial_history)
     observed = group.markers if config.observations == "markers" else None
     if config.observations == "markers" and observed is None:
         raise ValueError(f"command {group.label!r}: no marker observations to score on (record the camera's "
