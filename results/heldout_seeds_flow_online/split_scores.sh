@@ -41,8 +41,8 @@ from pathlib import Path
 out, split, seeds, args, ckpts = Path(sys.argv[1]), sys.argv[2], sys.argv[3].split(), sys.argv[4], sys.argv[5:]
 keys = ("es_mm", "floor_es_mm", "es_to_floor", "spread_ratio", "s90_pct")
 lines = [f"# {out.name.removeprefix('split_')}: checkpoints on {split}", "",
-         f"5-s ES (mm) of the test protocol{f' (spirob-evaluate {args})' if args else ''}, K = 64, Euler 2, "
-         "each checkpoint at its own sampling, "
+         f"5-s ES (mm) of the test protocol, K = 64, Euler 2, each checkpoint at its own sampling"
+         f"{f' and with spirob-evaluate {args} (these win)' if args else ''}, "
          f"mean over evaluation seeds {', '.join(seeds)} (each seed's ES in brackets); the split's floor "
          "(its repeats scored against one another), the ratio, D, and S90 beside the split's own (each repeat "
          "inside the others' ellipse: what a perfect model's S90 is near). Written by "

@@ -1,6 +1,7 @@
 """How many of a checkpoint's 5-s rollout samples end far from every record: per ensemble member
 (or the one model), one command group of a split, K samples from the repeats' mean history at the
-test protocol's common start (evaluation seed 0, the checkpoint's own sampling, float32).
+test protocol's common start (evaluation seed 0, the checkpoint's own sampling, float32), or with
+``--initial-history own`` sample k from repeat k mod N's own history (as the node starts).
 
 A sample counts as far when its total bend (the sum of the 23 joint angles, rad) at the last
 transition lies more than 5 measured standard deviations + 0.2 rad from the measured repeats' mean
@@ -44,6 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--samples", type=int, default=256)
     p.add_argument("--horizon-s", type=float, default=5.0)
     p.add_argument("--figure", default=None, metavar="PNG", help="also plot the joint groups' bend over time")
+    p.add_argument("--initial-history", choices=protocol.INITIAL_HISTORIES, default="mean",
+                   help="the repeats' mean history (the test protocol) or each repeat's own")
     args = p.parse_args(argv)
     fc = load_forecaster(args.checkpoint)
     fc.bf16 = False
@@ -59,7 +62,8 @@ def main(argv: list[str] | None = None) -> int:
     panels = []
     for i, model in enumerate(models):
         r = protocol.recursive_forecast(model, group, steps, args.samples, start_index=start,
-                                        generator=torch.Generator().manual_seed(0))
+                                        generator=torch.Generator().manual_seed(0),
+                                        initial_history=args.initial_history)
         bend, measured = r.predicted_q.sum(-1), r.measured_q.sum(-1)
         far = far_samples(bend, measured)
         panels.append((r, far))
