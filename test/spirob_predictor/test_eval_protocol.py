@@ -93,6 +93,8 @@ def test_rollout_from_own_histories_starts_sample_k_from_repeat_k_mod_n(groups):
         P.recursive_forecast(RandomWalkForecaster(), g, horizon_steps=20, n_samples=4, initial_history="last")
     with pytest.raises(ValueError, match="initial_history must be one of"):
         P.ProtocolConfig(initial_history="median")
+    with pytest.raises(ValueError, match="at least one sample per repeat, got 3 samples for 4 repeats"):
+        P.recursive_forecast(RandomWalkForecaster(), g, horizon_steps=20, n_samples=3, initial_history="own")
 
 
 def test_the_true_process_from_own_histories_is_wider_early_and_scores_lower(tmp_path):

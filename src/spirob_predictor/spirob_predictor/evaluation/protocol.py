@@ -465,6 +465,9 @@ def recursive_forecast(forecaster: Forecaster, group: CommandGroup, horizon_step
     ``seconds`` is one K-sample rollout's wall time either way, ``q_hist`` the mean history."""
     if initial_history not in INITIAL_HISTORIES:
         raise ValueError(f"initial_history must be one of {INITIAL_HISTORIES}, got {initial_history!r}")
+    if initial_history == "own" and n_samples < group.q.shape[0]:
+        raise ValueError(f"command {group.label!r}: own histories need at least one sample per repeat, "
+                         f"got {n_samples} samples for {group.q.shape[0]} repeats")
     length = forecaster.history_length
     w = rollout_window(group, length if start_index is None else start_index, length, horizon_steps)
     s = w.start_index
