@@ -34,8 +34,8 @@ from ..config import check_source_correlation
 from ..forecaster import Forecaster
 from .floor import attach_floor
 from .plots import plot_one_step, plot_rollout
-from .protocol import (INITIAL_HISTORIES, GroupEvaluation, ProtocolConfig, evaluate_forecaster, group_by_command,
-                       horizon_name, horizon_steps, load_executions)
+from .protocol import (INITIAL_HISTORIES, OBSERVATIONS, GroupEvaluation, ProtocolConfig, evaluate_forecaster,
+                       group_by_command, horizon_name, horizon_steps, load_executions)
 from .tables import parse_result_name, single_result_markdown
 
 
@@ -244,7 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "here for every model, whatever its own history length")
     p.add_argument("--cov-reg-mm", type=float, default=0.5, help="S90 regularisation (0.5 sim, 0.556 physical)")
     p.add_argument("--rmse-per-repeat", action="store_true", help="physical protocol: RMSE per repeat, averaged")
-    p.add_argument("--observations", choices=("links", "markers"), default="links",
+    p.add_argument("--observations", choices=OBSERVATIONS, default="links",
                    help="score against link centres of the measured joint angles (simulation) or against the "
                         "camera's valid marker observations (the physical protocol: the bags must hold markers)")
     p.add_argument("--initial-history", choices=INITIAL_HISTORIES, default="mean",

@@ -27,8 +27,8 @@ import argparse
 import json
 import math
 import sys
-from pathlib import Path
 from functools import partial
+from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
@@ -58,6 +58,14 @@ def leave_one_out_s90_pct(measured, steps: Mapping[str, int], valid=None,
     """The split's S90 (%) per horizon, each repeat against the others as ``leave_one_out_es_mm``
     scores it (the same arguments, the same support), with the evaluation's ``cov_reg_mm``."""
     return _leave_one_out(measured, steps, valid, partial(s90_pct, cov_reg_mm=cov_reg_mm))
+
+
+def leave_one_out_floors(measured, steps: Mapping[str, int], valid=None, cov_reg_mm: float = DEFAULT_COV_REG_MM
+                         ) -> tuple[dict[str, float], dict[str, float]]:
+    """(``leave_one_out_es_mm``, ``leave_one_out_s90_pct``) of one command's repeats: the two
+    floors every scoring writes beside a model's ES and S90."""
+    return (leave_one_out_es_mm(measured, steps, valid),
+            leave_one_out_s90_pct(measured, steps, valid, cov_reg_mm))
 
 
 def _leave_one_out(measured, steps: Mapping[str, int], valid, score: Callable[..., float]) -> dict[str, float]:
@@ -173,9 +181,7 @@ def floors_from_result(folder: str | Path, data: str | Path | None = None
                              f"{record.get('executions')}")
         start = int(round(record["rollout_start_s"] / group.dt))
         window = group.q[:, start + 1:start + 1 + max(steps.values())]
-        bodies = forward_kinematics(window, robot)
-        es[label] = leave_one_out_es_mm(bodies, steps)
-        s90[label] = leave_one_out_s90_pct(bodies, steps, cov_reg_mm=cov_reg_mm)
+        es[label], s90[label] = leave_one_out_floors(forward_kinematics(window, robot), steps, cov_reg_mm=cov_reg_mm)
     return es, s90
 
 

@@ -23,7 +23,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .floor import leave_one_out_es_mm, leave_one_out_s90_pct  # noqa: E402
+from .floor import leave_one_out_floors  # noqa: E402
 from .metrics import DEFAULT_COV_REG_MM, energy_score_mm, s90_pct, spread_ratio  # noqa: E402
 
 
@@ -34,32 +34,44 @@ def _positive(text: str) -> int:
     return value
 
 
+def _steps(n_steps: int, stride: int) -> list[int]:
+    """Every stride-th leading horizon, and the whole window."""
+    steps = list(range(stride, n_steps + 1, stride))
+    return steps if steps[-1] == n_steps else [*steps, n_steps]
+
+
 def curves(folder: Path, stride: int, cov_reg_mm: float = DEFAULT_COV_REG_MM) -> dict[str, list[float]]:
     """Mean over the folder's commands of ES (mm), D and S90 (%) over the leading steps, every
-    stride steps, with the split's floor and own S90."""
+    stride steps; ``_measured`` holds the commands' measured repeats (``floor_curves``)."""
     files = sorted(folder.glob("ensembles_*.npz"))
     if not files:
         raise FileNotFoundError(f"{folder}: no ensembles_*.npz (run spirob-evaluate without deleting them)")
-    es, d, s90, floor, floor_s90, t_s, measured = [], [], [], [], [], None, []
+    es, d, s90, t_s, measured = [], [], [], None, []
     for f in files:
         data = np.load(f)
         pred, meas, t = data["predicted"], data["measured"], data["t"]
-        steps = list(range(stride, pred.shape[1] + 1, stride))
-        if steps[-1] != pred.shape[1]:
-            steps.append(pred.shape[1])
+        steps = _steps(pred.shape[1], stride)
         es.append([energy_score_mm(pred[:, :s], meas[:, :s]) for s in steps])
         d.append([spread_ratio(pred[:, :s], meas[:, :s]) for s in steps])
         s90.append([s90_pct(pred[:, :s], meas[:, :s], cov_reg_mm=cov_reg_mm) for s in steps])
-        by_step = leave_one_out_es_mm(meas, {str(s): s for s in steps})
-        floor.append([by_step[str(s)] for s in steps])
-        own = leave_one_out_s90_pct(meas, {str(s): s for s in steps}, cov_reg_mm=cov_reg_mm)
-        floor_s90.append([own[str(s)] for s in steps])
         measured.append(meas)
         dt = float(t[1] - t[0])
         t_s = [s * dt for s in steps]  # horizon: time after the rollout start
     return {"t_s": t_s, "es_mm": np.mean(es, axis=0).tolist(), "spread_ratio": np.mean(d, axis=0).tolist(),
-            "s90_pct": np.mean(s90, axis=0).tolist(), "floor_es_mm": np.mean(floor, axis=0).tolist(),
-            "floor_s90_pct": np.mean(floor_s90, axis=0).tolist(), "_measured": measured}
+            "s90_pct": np.mean(s90, axis=0).tolist(), "_measured": measured}
+
+
+def floor_curves(measured: list[np.ndarray], stride: int, cov_reg_mm: float = DEFAULT_COV_REG_MM
+                 ) -> dict[str, list[float]]:
+    """The split's floor and own S90 at the same horizons as ``curves``, mean over its commands
+    (measured [N, H, J, 2] per command): a property of the split, drawn once for every model."""
+    floor, own = [], []
+    for meas in measured:
+        steps = _steps(meas.shape[1], stride)
+        es_by, s90_by = leave_one_out_floors(meas, {str(s): s for s in steps}, cov_reg_mm=cov_reg_mm)
+        floor.append([es_by[str(s)] for s in steps])
+        own.append([s90_by[str(s)] for s in steps])
+    return {"floor_es_mm": np.mean(floor, axis=0).tolist(), "floor_s90_pct": np.mean(own, axis=0).tolist()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -81,6 +93,9 @@ def main(argv: list[str] | None = None) -> int:
             if len(mine) != len(first) or not all(a.shape == b.shape and np.array_equal(a, b)
                                                   for a, b in zip(mine, first)):
                 raise ValueError(f"{label} was scored on another split or window than {pairs[0][0]}")
+        floors = floor_curves(first, args.stride, args.cov_reg_mm)
+        for c in data.values():
+            c.update(floors)
     except (ValueError, FileNotFoundError) as exc:
         print(f"horizon: {exc}", file=sys.stderr)
         return 2

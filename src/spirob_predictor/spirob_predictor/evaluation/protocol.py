@@ -31,7 +31,7 @@ from tqdm import tqdm
 from spirob_description import RobotDescription, forward_kinematics, marker_positions
 
 from ..forecaster import Forecaster
-from .floor import leave_one_out_es_mm, leave_one_out_s90_pct
+from .floor import leave_one_out_floors
 from .metrics import DEFAULT_COV_REG_MM, ForecastMetrics, forecast_metrics
 
 
@@ -251,6 +251,12 @@ OBSERVATIONS = ("links", "markers")
 INITIAL_HISTORIES = ("mean", "own")
 
 
+def check_initial_history(value: str) -> None:
+    """Refuse a start that is not one of INITIAL_HISTORIES (ProtocolConfig and recursive_forecast)."""
+    if value not in INITIAL_HISTORIES:
+        raise ValueError(f"initial_history must be one of {INITIAL_HISTORIES}, got {value!r}")
+
+
 @dataclass
 class ProtocolConfig:
     """How a forecaster is queried and scored.
@@ -319,8 +325,7 @@ class ProtocolConfig:
             raise ValueError(f"max_batch must be >= 1, got {self.max_batch}")
         if self.observations not in OBSERVATIONS:
             raise ValueError(f"observations must be one of {OBSERVATIONS}, got {self.observations!r}")
-        if self.initial_history not in INITIAL_HISTORIES:
-            raise ValueError(f"initial_history must be one of {INITIAL_HISTORIES}, got {self.initial_history!r}")
+        check_initial_history(self.initial_history)
 
 
 def horizon_name(seconds: float) -> str:
@@ -463,8 +468,7 @@ def recursive_forecast(forecaster: Forecaster, group: CommandGroup, horizon_step
     """K trajectories from the repeats' mean history under the group's nominal commands, or with
     ``initial_history`` "own" sample k from repeat k mod N's own history (``ProtocolConfig``);
     ``seconds`` is one K-sample rollout's wall time either way, ``q_hist`` the mean history."""
-    if initial_history not in INITIAL_HISTORIES:
-        raise ValueError(f"initial_history must be one of {INITIAL_HISTORIES}, got {initial_history!r}")
+    check_initial_history(initial_history)
     if initial_history == "own" and n_samples < group.q.shape[0]:
         raise ValueError(f"command {group.label!r}: own histories need at least one sample per repeat, "
                          f"got {n_samples} samples for {group.q.shape[0]} repeats")
@@ -567,9 +571,8 @@ def evaluate_group(forecaster: Forecaster, group: CommandGroup, config: Protocol
     metrics.update(score_rollout(roll.predicted_q, roll.measured_q, forecaster.robot, dt, horizons, config.cov_reg_mm,
                                  config.rmse_per_repeat, roll_markers))
     floor_positions, floor_valid = roll_markers or (forward_kinematics(roll.measured_q, forecaster.robot), None)
-    floor_steps = {horizon_name(h): horizon_steps(dt, h) for h in horizons}
-    floor = leave_one_out_es_mm(floor_positions, floor_steps, floor_valid)
-    floor_s90 = leave_one_out_s90_pct(floor_positions, floor_steps, floor_valid, config.cov_reg_mm)
+    floor, floor_s90 = leave_one_out_floors(floor_positions, {horizon_name(h): horizon_steps(dt, h) for h in horizons},
+                                            floor_valid, config.cov_reg_mm)
     shown = np.unique(np.linspace(0, len(indices) - 1, min(config.figure_queries, len(indices))).round().astype(int))
     return GroupEvaluation(group, metrics, one, roll, shown.tolist(), floor, floor_s90)
 
