@@ -23,9 +23,14 @@ old=$(mktemp -d)
 trap 'git worktree remove --force "$old" >/dev/null 2>&1 || rm -rf "$old"' EXIT
 git worktree add --detach --force "$old" "$rev" >/dev/null
 oldpath=$(printf "%s:" "$old"/src/*/ | sed 's/:$//')
+oldscript=$old/$script
+if [[ ! -f $oldscript ]]; then  # a bench written after REV: this tree's script on REV's packages
+  echo "$script is not in $rev: timing $rev's packages with the working tree's script"
+  oldscript=$script
+fi
 for round in $(seq "$rounds"); do
   echo "=== old ($rev) round $round"
-  PYTHONPATH=$oldpath .venv/bin/python "$old/$script" "$@"
+  PYTHONPATH=$oldpath .venv/bin/python "$oldscript" "$@"
   echo "=== new (working tree) round $round"
   .venv/bin/python "$script" "$@"
 done

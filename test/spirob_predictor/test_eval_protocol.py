@@ -79,13 +79,20 @@ def test_rollout_from_own_histories_starts_sample_k_from_repeat_k_mod_n(groups):
 
     class Recording(RandomWalkForecaster):
         def rollout(self, q_hist, u_hist, u_future, n_samples, generator=None):
-            seen.append(q_hist.numpy())
-            return super().rollout(q_hist, u_hist, u_future, n_samples, generator)
+            raise AssertionError("own histories are one rollout_each, not rollouts of K")
+
+        def rollout_each(self, q_hist, u_hist, u_future, generator=None):
+            seen.append((q_hist.numpy(), u_hist.numpy(), u_future.numpy()))
+            return super().rollout_each(q_hist, u_hist, u_future, generator)
 
     g = groups[1]
     res = P.recursive_forecast(Recording(sigma_scale=1e-6), g, horizon_steps=20, n_samples=10, initial_history="own")
     s, n = HISTORY, g.q.shape[0]
-    assert len(seen) == n and all(np.allclose(h, g.q[i, 1:s + 1], atol=1e-6) for i, h in enumerate(seen))
+    assert len(seen) == 1
+    q_hist, u_hist, u_future = seen[0]
+    assert np.allclose(q_hist, g.q[np.arange(10) % n, 1:s + 1], atol=1e-6)  # sample k: repeat k mod N
+    assert np.allclose(u_hist, g.u[None, :s], atol=1e-6) and u_hist.shape == (10, s, 2)
+    assert np.allclose(u_future, g.u[s:s + 20], atol=1e-6)
     first = g.q[np.arange(10) % n, s] + 2e-3 * (g.u[s, 0] - g.u[s, 1])  # (almost) no noise: q_s + drift
     assert np.allclose(res.predicted_q[:, 0], first, atol=1e-5)
     assert np.allclose(res.q_hist, g.q.mean(0)[1:s + 1])  # the figures still draw the mean history

@@ -34,11 +34,13 @@ class RandomWalkForecaster:
         return q_hist[:, -1] + drift(u_now, n) + self.sigma * noise
 
     def rollout(self, q_hist, u_hist, u_future, n_samples, generator=None):
-        n = q_hist.shape[-1]
-        q = q_hist[-1].expand(n_samples, n)
+        return self.rollout_each(q_hist[None].expand(n_samples, -1, -1), u_hist, u_future, generator)
+
+    def rollout_each(self, q_hist, u_hist, u_future, generator=None):
+        q, n = q_hist[:, -1], q_hist.shape[-1]
         out = []
         for u in u_future:
-            q = q + drift(u, n) + self.sigma * torch.randn((n_samples, n), generator=generator)
+            q = q + drift(u, n) + self.sigma * torch.randn(q.shape, generator=generator)
             out.append(q)
         return torch.stack(out, 1)
 
@@ -90,3 +92,4 @@ def test_support_forecaster_and_split_follow_the_contract(tmp_path):
     q_hist = torch.zeros(4, HISTORY, 23)
     assert f.one_step(q_hist, torch.zeros(4, HISTORY, 2), torch.ones(4, 2), 5).shape == (5, 4, 23)
     assert f.rollout(q_hist[0], torch.zeros(HISTORY, 2), torch.ones(7, 2), 5).shape == (5, 7, 23)
+    assert f.rollout_each(q_hist, torch.zeros(4, HISTORY, 2), torch.ones(7, 2)).shape == (4, 7, 23)

@@ -117,6 +117,49 @@ def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver,
     assert (other - got).abs().max() > 1e-3
 
 
+@pytest.mark.parametrize("encoder", ["window", "stream"])
+def test_one_sample_per_history_splits_over_threads_by_rows(encoder):
+    """K = 1 from B distinct histories (rollout_each): the job's units are rows, so a block of rows
+    reads its own histories; every thread split gives the torch rollout's ensemble."""
+    model = _model(history_encoder=encoder)
+    physics = PhysicsReference(ROBOT, substeps=2)
+    q, u, u_future = _inputs(5, 6, 10)
+    runner = compiled_flow.compiled_rollout(model)
+    assert runner is not None, compiled_flow.native.library_error()
+    with torch.inference_mode():
+        expected = recursive_rollout(model, physics, DT, q, u, u_future, 1, torch.Generator().manual_seed(7), 2)
+    job = runner.prepare(physics, DT, q, u, u_future, 1, torch.Generator().manual_seed(7), 2)
+    assert job.units == 5  # rows, where a sample of B histories would be one unit
+    for threads in (1, 2, 3):
+        got = runner.rollout(physics, DT, q, u, u_future, 1, torch.Generator().manual_seed(7), 2, threads=threads)
+        assert got.shape == (1, 5, 10, ROBOT.n_joints)
+        assert torch.allclose(got, expected, rtol=0, atol=2e-5), (threads, (got - expected).abs().max())
+    assert (expected[0, 1:] - expected[0, :1]).abs().max() > 1e-2  # the histories' trajectories differ
+
+
+def test_rollout_each_from_copies_of_one_history_is_rollout_draw_for_draw():
+    model = _model()
+    fc = GenerativeForecaster(model, PhysicsReference(ROBOT, substeps=1), DT, 6, ROBOT, SamplingConfig(steps=2))
+    q, u, u_future = _inputs(3, 6, 8)
+    for compiled in (True, False):
+        fc.compiled = compiled
+        one = fc.rollout(q[0], u[0], u_future[0], 6, torch.Generator().manual_seed(3))
+        each = fc.rollout_each(q[0].expand(6, -1, -1), u[0].expand(6, -1, -1), u_future[0],
+                               torch.Generator().manual_seed(3))
+        assert each.shape == one.shape == (6, 8, ROBOT.n_joints)
+        assert torch.allclose(each, one, rtol=0, atol=1e-6)
+        # Row k starts from history k: changing history 2 changes only trajectory 2.
+        moved = q[0].expand(6, -1, -1).clone()
+        moved[2] = q[1]
+        other = fc.rollout_each(moved, u[0].expand(6, -1, -1), u_future[0], torch.Generator().manual_seed(3))
+        changed = (other - each).abs().amax((1, 2)) > 1e-4
+        assert changed.tolist() == [False, False, True, False, False, False]
+    with pytest.raises(ValueError, match="u_hist must be"):
+        fc.rollout_each(q, u[:2], u_future[0])
+    with pytest.raises(ValueError, match="u_future must be"):
+        fc.rollout_each(q, u, u_future)
+
+
 def test_increments_from_the_reference_are_the_same_draws_moved_to_its_base():
     """Two models with the same weights, one measuring increments from the state (eq. 9) and
     one from the physics reference: from the same source draws z, a next step of the first is

@@ -57,6 +57,26 @@ def test_the_ensemble_is_its_members_mixed_in_order(members, tmp_path):
     assert all(m.steps == 3 for m in fc.members) and fc.steps == 3
 
 
+def test_rollout_each_gives_each_member_its_block_of_rows(members, tmp_path):
+    """One sample per history: member i draws the rows it draws as samples in rollout, so from
+    copies of one history rollout_each is rollout draw for draw, and a history moved inside a
+    member's block changes that row alone."""
+    fc = load_forecaster(save_ensemble(tmp_path / "ens.pt", members, weights=[1, 2, 1]))
+    q, u, uf = _history(fc)
+    k = 8
+    assert fc.split(k) == [2, 4, 2]
+    copies, u_hist = q.expand(k, -1, -1), u.expand(k, -1, -1)
+    for compiled in (True, False):
+        fc.compiled = compiled
+        one = fc.rollout(q, u, uf, k, torch.Generator().manual_seed(3))
+        each = fc.rollout_each(copies, u_hist, uf, torch.Generator().manual_seed(3))
+        torch.testing.assert_close(each, one, rtol=0, atol=1e-6)
+        moved = copies.clone()
+        moved[5] = moved[5] + 0.05  # a row of member 1's block (rows 2-5)
+        other = fc.rollout_each(moved, u_hist, uf, torch.Generator().manual_seed(3))
+        assert ((other - each).abs().amax((1, 2)) > 1e-4).tolist() == [False] * 5 + [True, False, False]
+
+
 def test_the_bundle_can_set_bf16_sampling_for_every_member(members, synthetic_dataset, tmp_path, capsys):
     path = tmp_path / "ens_bf16.pt"
     assert ensemble_main(["--out", str(path), "--bf16", *map(str, members)]) == 0

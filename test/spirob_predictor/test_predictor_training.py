@@ -80,6 +80,11 @@ def test_physics_only_checkpoint_is_deterministic(synthetic_dataset, tmp_path):
     q_hist, u_hist, u_future, q_future = _test_history(synthetic_dataset, fc.history_length)
     roll = fc.rollout(q_hist[0], u_hist[0], u_future[0], 3)
     assert roll.shape == (3, 12, 23) and torch.equal(roll[0], roll[2])
+    # One trajectory per history: each history's own rollout.
+    each = fc.rollout_each(q_hist, u_hist, u_future[0])
+    assert each.shape == (q_hist.shape[0], 12, 23) and torch.equal(each[0], roll[0])
+    assert all(torch.allclose(each[b], fc.rollout(q_hist[b], u_hist[b], u_future[0], 1)[0])
+               for b in range(q_hist.shape[0]))
     # The reference follows the recorded motion far better than standing still.
     err = (roll[0] - q_future[0]).abs().mean()
     still = (q_hist[0, -1] - q_future[0]).abs().mean()

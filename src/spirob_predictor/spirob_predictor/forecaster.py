@@ -38,10 +38,17 @@ class Forecaster(Protocol):
                 generator: torch.Generator | None = None) -> torch.Tensor:
         """[n_samples, H, n] = q_{t+1..t+H} from one history q_hist [L, n], u_hist [L, 2]."""
 
+    def rollout_each(self, q_hist: torch.Tensor, u_hist: torch.Tensor, u_future: torch.Tensor,
+                     generator: torch.Generator | None = None) -> torch.Tensor:
+        """[K, H, n]: trajectory k from history k (q_hist [K, L, n], u_hist [K, L, 2]) under one
+        command u_future [H, 2]. The evaluation's start from each repeat's own history takes its
+        K samples from N histories in one rollout, instead of K from each and keeping K of N * K."""
+
 
 def _check_rollout(q_hist: torch.Tensor, u_hist: torch.Tensor, u_future: torch.Tensor, history_length: int,
                    n: int) -> None:
-    _check_history(q_hist[None], u_hist[None], history_length, n)
+    """Histories q_hist [B, L, n], u_hist [B, L, 2] and one command u_future [H >= 1, 2]."""
+    _check_history(q_hist, u_hist, history_length, n)
     if u_future.ndim != 2 or u_future.shape[1] != 2 or u_future.shape[0] < 1:
         raise ValueError(f"u_future must be [H >= 1, 2], got {tuple(u_future.shape)}")
 
@@ -167,8 +174,9 @@ def sample_rollout(model: TransitionModel, physics: PhysicsReference, dt: float,
 
 
 class _SampledForecaster:
-    """``one_step`` and ``rollout`` of a learned forecaster: the inputs checked once, then
-    ``self._sample(q_hist [B, L, n], u_hist [B, L, 2], u_future [B, H, 2], K, ...)`` -> [K, B, H, n]."""
+    """``one_step``, ``rollout`` and ``rollout_each`` of a learned forecaster: the inputs checked
+    once, then ``self._sample(q_hist [B, L, n], u_hist [B, L, 2], u_future [B, H, 2], K, ...)`` ->
+    [K, B, H, n], or ``self._sample_each`` for one sample of each history."""
 
     def one_step(self, q_hist, u_hist, u_now, n_samples, generator=None, steps=None, solver=None, truncate=None):
         _check_history(q_hist, u_hist, self.history_length, self.robot.n_joints)
@@ -177,9 +185,18 @@ class _SampledForecaster:
         return self._sample(q_hist, u_hist, u_now[:, None], n_samples, generator, steps, solver, truncate)[:, :, 0]
 
     def rollout(self, q_hist, u_hist, u_future, n_samples, generator=None, steps=None, solver=None, truncate=None):
-        _check_rollout(q_hist, u_hist, u_future, self.history_length, self.robot.n_joints)
+        _check_rollout(q_hist[None], u_hist[None], u_future, self.history_length, self.robot.n_joints)
         return self._sample(q_hist[None], u_hist[None], u_future[None], n_samples, generator, steps, solver,
                             truncate)[:, 0]
+
+    def rollout_each(self, q_hist, u_hist, u_future, generator=None, steps=None, solver=None, truncate=None):
+        _check_rollout(q_hist, u_hist, u_future, self.history_length, self.robot.n_joints)
+        u_future = u_future[None].expand(q_hist.shape[0], -1, -1)
+        return self._sample_each(q_hist, u_hist, u_future, generator, steps, solver, truncate)
+
+    def _sample_each(self, q_hist, u_hist, u_future, generator, steps, solver, truncate) -> torch.Tensor:
+        """[B, H, n]: one sample of each history (``_sample`` with K = 1)."""
+        return self._sample(q_hist, u_hist, u_future, 1, generator, steps, solver, truncate)[0]
 
 
 class GenerativeForecaster(_SampledForecaster):
@@ -281,14 +298,24 @@ class PhysicsForecaster:
 
     @torch.no_grad()
     def rollout(self, q_hist, u_hist, u_future, n_samples, generator=None):
-        _check_history(q_hist[None], u_hist[None], self.history_length, self.robot.n_joints)
-        q_prev, q_t = q_hist[-2:-1], q_hist[-1:]
+        _check_rollout(q_hist[None], u_hist[None], u_future, self.history_length, self.robot.n_joints)
+        return self._trajectories(q_hist[None], u_future).expand(n_samples, -1, -1).clone()
+
+    @torch.no_grad()
+    def rollout_each(self, q_hist, u_hist, u_future, generator=None):
+        _check_rollout(q_hist, u_hist, u_future, self.history_length, self.robot.n_joints)
+        return self._trajectories(q_hist, u_future)
+
+    def _trajectories(self, q_hist: torch.Tensor, u_future: torch.Tensor) -> torch.Tensor:
+        """[B, H, n]: the reference's trajectory from each history q_hist [B, L, n]."""
+        q_prev, q_t = q_hist[:, -2], q_hist[:, -1]
         out = []
         for j in range(u_future.shape[0]):
-            q_next = self._limit(self.physics.next_configuration(q_t, q_prev, u_future[j:j + 1], self.dt))
-            out.append(q_next[0])
+            u_now = u_future[j].expand(q_t.shape[0], 2)
+            q_next = self._limit(self.physics.next_configuration(q_t, q_prev, u_now, self.dt))
+            out.append(q_next)
             q_prev, q_t = q_t, q_next
-        return torch.stack(out)[None].expand(n_samples, -1, -1).clone()
+        return torch.stack(out, 1)
 
 
 def check_member_weights(weights: list[float] | None, n_members: int) -> tuple[float, ...]:
@@ -363,18 +390,34 @@ class EnsembleForecaster(_SampledForecaster):
         return shares
 
     def _sample(self, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate) -> torch.Tensor:
-        """[K, B, H, n] from checked inputs: the members' shares, drawn in member order. Compiled
-        members run in one ``run_jobs`` call, so their samples share the threads equally (and a
-        next step costs one C call per member, the inputs checked once)."""
+        """[K, B, H, n] from checked inputs: the members' shares, drawn in member order."""
+        calls = [(m, q_hist, u_hist, u_future, k) for m, k in zip(self.members, self.split(n_samples)) if k]
+        return torch.cat(self._run_members(calls, generator, steps, solver, truncate))
+
+    def _sample_each(self, q_hist, u_hist, u_future, generator, steps, solver, truncate) -> torch.Tensor:
+        """[B, H, n], one sample of each history: member i takes the block of rows that it draws
+        as samples in ``_sample`` (its share of B), so with B copies of one history this is
+        ``_sample`` of B samples, draw for draw."""
+        calls, start = [], 0
+        for m, k in zip(self.members, self.split(q_hist.shape[0])):
+            if k:
+                rows = slice(start, start + k)
+                calls.append((m, q_hist[rows], u_hist[rows], u_future[rows], 1))
+            start += k
+        return torch.cat(self._run_members(calls, generator, steps, solver, truncate), 1)[0]
+
+    @staticmethod
+    def _run_members(calls, generator, steps, solver, truncate) -> list[torch.Tensor]:
+        """Each (member, q_hist, u_hist, u_future, K) call's [K, B, H, n], drawn in call order.
+        Compiled members run in one ``run_jobs`` call, so their samples share the threads
+        equally (and a next step costs one C call per member, the inputs checked once)."""
         parts, jobs = [], []
-        for m, k in zip(self.members, self.split(n_samples)):
-            if k == 0:
-                continue
-            job = m.job(q_hist, u_hist, u_future, k, generator, steps, solver, truncate)
+        for m, q, u, uf, k in calls:
+            job = m.job(q, u, uf, k, generator, steps, solver, truncate)
             if job is None:
-                parts.append(m._sample(q_hist, u_hist, u_future, k, generator, steps, solver, truncate))
+                parts.append(m._sample(q, u, uf, k, generator, steps, solver, truncate))
             else:
                 jobs.append(job)
                 parts.append(job)
         run_jobs(jobs)
-        return torch.cat([p.result() if isinstance(p, RolloutJob) else p for p in parts])
+        return [p.result() if isinstance(p, RolloutJob) else p for p in parts]

@@ -249,8 +249,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "camera's valid marker observations (the physical protocol: the bags must hold markers)")
     p.add_argument("--initial-history", choices=INITIAL_HISTORIES, default="mean",
                    help="start every sample from the repeats' mean history (the paper) or sample k from "
-                        "repeat k mod N's own history, as the node starts from one real history (N times the "
-                        "rollouts)")
+                        "repeat k mod N's own history, as the node starts from one real history (one rollout "
+                        "of K either way)")
     p.add_argument("--align-commands", type=float, default=None, metavar="TOL_N",
                    help="recorded sessions: align repeats on their command onset and group commands "
                         "equal within TOL_N newtons (e.g. 0.1); default: exact equality (simulated data)")

@@ -286,8 +286,8 @@ class ProtocolConfig:
             from the repeats' mean history. "own": sample k from repeat k mod N's own measured
             history, as the node starts from one real history; the mean hides how far and how
             fast each repeat had already gone, and a model trained on real histories has never
-            seen one. Costs N rollouts of K per command (the pooled ensemble keeps an
-            ensemble's member proportions).
+            seen one. One K-sample rollout per command either way (Forecaster.rollout_each),
+            an ensemble's members drawing the same blocks of samples.
     """
 
     n_samples: int = 64
@@ -466,30 +466,30 @@ def recursive_forecast(forecaster: Forecaster, group: CommandGroup, horizon_step
                        n_samples: int, start_index: int | None = None,
                        generator: torch.Generator | None = None, initial_history: str = "mean") -> RolloutResult:
     """K trajectories from the repeats' mean history under the group's nominal commands, or with
-    ``initial_history`` "own" sample k from repeat k mod N's own history (``ProtocolConfig``);
-    ``seconds`` is one K-sample rollout's wall time either way, ``q_hist`` the mean history."""
+    ``initial_history`` "own" sample k from repeat k mod N's own history (``ProtocolConfig``; one
+    ``rollout_each``, so both cost one K-sample rollout, ``seconds``); ``q_hist`` is the mean
+    history either way."""
     check_initial_history(initial_history)
-    if initial_history == "own" and n_samples < group.q.shape[0]:
+    n_repeats = group.q.shape[0]
+    if initial_history == "own" and n_samples < n_repeats:
         raise ValueError(f"command {group.label!r}: own histories need at least one sample per repeat, "
-                         f"got {n_samples} samples for {group.q.shape[0]} repeats")
+                         f"got {n_samples} samples for {n_repeats} repeats")
     length = forecaster.history_length
     w = rollout_window(group, length if start_index is None else start_index, length, horizon_steps)
     s = w.start_index
     as_t = lambda a: torch.as_tensor(np.ascontiguousarray(a), dtype=torch.float32)  # noqa: E731
     shape = (n_samples, horizon_steps, w.measured_q.shape[2])
-    histories = [w.q_hist] if initial_history == "mean" else [_history(q, group.u, s, length)[0] for q in group.q]
-    runs, seconds = [], []
-    for q_hist in histories:
-        tic = time.perf_counter()
-        with torch.no_grad():
-            out = forecaster.rollout(as_t(q_hist), as_t(w.u_hist), as_t(w.u_future), n_samples, generator=generator)
-        seconds.append(time.perf_counter() - tic)
-        runs.append(_to_numpy(out, shape, "rollout"))
-    # Sample k of repeat k mod N: every sample index once, so an ensemble's member blocks keep their sizes.
-    pred = np.stack([runs[k % len(runs)][k] for k in range(n_samples)])
-    seconds = float(np.mean(seconds))
-    return RolloutResult(predicted_q=pred, measured_q=w.measured_q, t_s=group.t[s + 1:s + 1 + horizon_steps],
-                         q_hist=w.q_hist, start_index=s, seconds=seconds)
+    tic = time.perf_counter()
+    with torch.no_grad():
+        if initial_history == "mean":
+            out = forecaster.rollout(as_t(w.q_hist), as_t(w.u_hist), as_t(w.u_future), n_samples, generator=generator)
+        else:
+            own = np.stack([_history(group.q[k % n_repeats], group.u, s, length)[0] for k in range(n_samples)])
+            u_hist = np.broadcast_to(w.u_hist, (n_samples, *w.u_hist.shape))
+            out = forecaster.rollout_each(as_t(own), as_t(u_hist), as_t(w.u_future), generator=generator)
+    seconds = time.perf_counter() - tic
+    return RolloutResult(predicted_q=_to_numpy(out, shape, "rollout"), measured_q=w.measured_q,
+                         t_s=group.t[s + 1:s + 1 + horizon_steps], q_hist=w.q_hist, start_index=s, seconds=seconds)
 
 
 def _scored_positions(predicted_q, measured_q, robot: RobotDescription, markers=None):

@@ -305,9 +305,11 @@ class CompiledFlowRollout:
 
 
 class RolloutJob:
-    """One prepared compiled rollout: ``run(lo, hi)`` computes samples lo..hi-1 (whole histories
-    each), in any order and on any thread; ``result()`` is the [K, B, H, n] ensemble. The inputs
-    are the B histories once (row r of a call starts from history r % B)."""
+    """One prepared compiled rollout: ``run(lo, hi)`` computes units lo..hi-1, in any order and on
+    any thread; ``result()`` is the [K, B, H, n] ensemble. The inputs are the B histories once
+    (row r of a call starts from history r % B). A unit is a sample (its B rows) where K > 1, and
+    a row where K = 1 (one sample per history, as ``rollout_each`` asks): a block of rows then
+    reads its own histories, so such a job still shares the threads."""
 
     def __init__(self, fn, net: _FlowNet, keep: tuple, k: int, b: int, horizon: int, noise: torch.Tensor,
                  qh: torch.Tensor, uh: torch.Tensor, uf: torch.Tensor, row_bias: torch.Tensor | None = None) -> None:
@@ -315,12 +317,21 @@ class RolloutJob:
         self.k, self.b, self.horizon, self.noise, self.qh, self.uh, self.uf = k, b, horizon, noise, qh, uh, uf
         self.out = torch.empty(k * b, horizon, qh.shape[-1])
 
+    @property
+    def units(self) -> int:
+        """What ``run`` counts: samples, or rows where each history has one sample."""
+        return self.b if self.k == 1 else self.k
+
     def run(self, lo: int, hi: int) -> None:
-        r0, r1 = lo * self.b, hi * self.b
-        block = self.noise if (lo, hi) == (0, self.k) else self.noise[:, r0:r1].contiguous()
+        per_row = self.k == 1
+        r0, r1 = (lo, hi) if per_row else (lo * self.b, hi * self.b)
+        block = self.noise if (r0, r1) == (0, self.k * self.b) else self.noise[:, r0:r1].contiguous()
         bias = None if self.row_bias is None else self.row_bias[r0].data_ptr()
-        rc = self._fn(ctypes.byref(self._net), r1 - r0, self.b, self.horizon, self.qh.data_ptr(), self.uh.data_ptr(),
-                      self.uf.data_ptr(), block.data_ptr(), bias, self.out[r0].data_ptr())
+        h0 = r0 if per_row else 0  # the first history this block reads
+        distinct = r1 - r0 if per_row else self.b
+        rc = self._fn(ctypes.byref(self._net), r1 - r0, distinct, self.horizon, self.qh[h0].data_ptr(),
+                      self.uh[h0].data_ptr(), self.uf[h0].data_ptr(), block.data_ptr(), bias,
+                      self.out[r0].data_ptr())
         if rc != 0:
             raise RuntimeError(f"flow_rollout failed ({'unsupported sizes' if rc == -1 else 'out of memory'})")
 
@@ -329,21 +340,21 @@ class RolloutJob:
 
 
 def run_jobs(jobs: list[RolloutJob], threads: int | None = None) -> None:
-    """Runs the jobs' samples on ``threads`` threads (default: torch's count) in equal shares:
-    the samples of all jobs, laid end to end, are cut into that many contiguous ranges, so a
-    seed ensemble of three members on two threads costs two calls a thread, not a member's
-    samples split in halves or a third member waiting."""
-    total = sum(job.k for job in jobs)
+    """Runs the jobs' units (RolloutJob.units: samples, or rows) on ``threads`` threads (default:
+    torch's count) in equal shares: the units of all jobs, laid end to end, are cut into that
+    many contiguous ranges, so a seed ensemble of three members on two threads costs two calls a
+    thread, not a member's samples split in halves or a third member waiting."""
+    total = sum(job.units for job in jobs)
     threads = max(1, min(total, torch.get_num_threads() if threads is None else threads))
     cuts = [round(i * total / threads) for i in range(threads + 1)]
     shares: list[list[tuple[RolloutJob, int, int]]] = []
     for lo, hi in zip(cuts[:-1], cuts[1:]):
         share, start = [], 0
         for job in jobs:
-            a, b = max(lo, start), min(hi, start + job.k)
+            a, b = max(lo, start), min(hi, start + job.units)
             if a < b:
                 share.append((job, a - start, b - start))
-            start += job.k
+            start += job.units
         shares.append(share)
 
     def work(share) -> None:
