@@ -164,6 +164,42 @@ def test_members_that_do_not_form_an_ensemble_are_refused(members, synthetic_dat
         load_forecaster(tmp_path / "damaged.pt")
 
 
+def test_across_configs_mixes_recipes_but_not_their_sampling(members, synthetic_dataset, tmp_path, capsys):
+    """--across-configs: members of another training config (here a wider head: other weights'
+    shapes) join, each sampled through its own model; the sampling config must still agree, and
+    a re-bundle of the mixture keeps the permission."""
+    config = tmp_path / "flow_tiny_wide.yaml"
+    config.write_text(f"base: {TINY}\nname: flow_tiny_wide\nmodel:\n  head_hidden: 48\n")
+    wide = tmp_path / "wide.pt"
+    assert train_main(["--config", str(config), "--data", str(synthetic_dataset), "--out", str(wide), "--debug",
+                       "--no-progress", "--seed", "3"]) == 0
+    mixture = tmp_path / "mixture.pt"
+    assert ensemble_main(["--out", str(mixture), str(members[0]), str(wide)]) == 2
+    assert "--across-configs" in capsys.readouterr().err and not mixture.exists()
+    assert ensemble_main(["--out", str(mixture), "--across-configs", "--weights", "1,3", str(members[0]),
+                          str(wide)]) == 0
+    assert "across configs" in capsys.readouterr().out
+    data = read_checkpoint(mixture)
+    assert data["train"]["across_configs"] is True
+    assert [m["config"] for m in data["train"]["members"]] == ["flow_tiny", "flow_tiny_wide"]
+    fc = load_forecaster(mixture)
+    assert fc.split(8) == [2, 6] and fc.members[1].model.head.z_in.out_features == 48
+    q, u, uf = _history(fc)
+    gen = torch.Generator().manual_seed(3)  # the same draws, member by member
+    alone = [load_forecaster(m).rollout(q, u, uf, k, gen) for m, k in zip((members[0], wide), (2, 6))]
+    torch.testing.assert_close(fc.rollout(q, u, uf, 8, torch.Generator().manual_seed(3)), torch.cat(alone),
+                               rtol=0, atol=1e-6)
+    # A re-bundle (bf16 sampling for all) keeps the mixture a mixture.
+    assert ensemble_main(["--out", str(tmp_path / "mixture_bf16.pt"), "--bf16", str(mixture)]) == 0
+    assert read_checkpoint(tmp_path / "mixture_bf16.pt")["train"]["across_configs"] is True
+    # Another sampling config is refused even across configs: the ensemble samples its members alike.
+    other = torch.load(wide, weights_only=True)
+    other["config"]["sampling"]["steps"] = 7
+    torch.save(other, tmp_path / "steps7.pt")
+    with pytest.raises(CheckpointError, match="another sampling config"):
+        save_ensemble(tmp_path / "bad.pt", [members[0], tmp_path / "steps7.pt"], across_configs=True)
+
+
 @pytest.mark.parametrize("threads", [2, 3, 5])
 def test_thread_shares_across_members_give_the_same_ensemble(members, tmp_path, threads):
     fc = load_forecaster(save_ensemble(tmp_path / "ens.pt", members))

@@ -117,9 +117,13 @@ def _without_seed(config: dict) -> dict:
 
 
 def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | None = None,
-                  weights: list[float] | None = None) -> Path:
+                  weights: list[float] | None = None, across_configs: bool = False) -> Path:
     """One checkpoint holding ``members`` (checkpoint files of one config and one dataset,
-    trained from different seeds) as an EnsembleForecaster; refuses anything else. ``sampling``
+    trained from different seeds) as an EnsembleForecaster; refuses anything else. With
+    ``across_configs`` the members may come from different training configs (a mixture of two
+    recipes' bundles), still of one model type and one dataset and with one sampling config,
+    since the ensemble samples all its members alike; recorded as train["across_configs"], and
+    a re-bundle of such a file keeps it. ``sampling``
     (e.g. {"bf16": True}) replaces those keys of config["sampling"], the bundle's and every
     member's alike (the node's default sampling; the weights are the members' own), and is
     recorded under train["sampling"]. ``weights``: the members' shares of the K samples
@@ -137,20 +141,26 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
             names = [f"{members[0]} member {i}" for i in range(len(data["members"]))]
             payloads, sources = data["members"], data["train"]["members"]
             weights = data.get("member_weights") if weights is None else weights
+            across_configs = across_configs or bool(data["train"].get("across_configs"))
     if rebundled is None:
         if len(members) < 2:
             raise CheckpointError(f"an ensemble needs at least 2 member checkpoints, got {len(members)}")
         names, payloads = [str(m) for m in members], [read_checkpoint(m) for m in members]
         sources = [{"checkpoint": str(m), "sha256": hashlib.sha256(Path(m).read_bytes()).hexdigest()[:16],
-                    "seed": data["config"]["train"]["seed"],
+                    "config": data["config"].get("name"), "seed": data["config"]["train"]["seed"],
                     **{k: data["train"].get(k) for k in ("epoch", "dev_es_mm", "minutes")}}
                    for m, data in zip(members, payloads)]
     first = payloads[0]
     for m, data in zip(names[1:], payloads[1:]):
         if data["model_type"] in ("ensemble", "physics") or data["model_type"] != first["model_type"]:
             raise CheckpointError(f"{m}: a {data['model_type']} checkpoint cannot join a {first['model_type']} ensemble")
-        if _without_seed(data["config"]) != _without_seed(first["config"]):
-            raise CheckpointError(f"{m}: another config than {names[0]} (members differ only in train.seed)")
+        if across_configs:
+            if _without_seed(data["config"])["sampling"] != _without_seed(first["config"])["sampling"]:
+                raise CheckpointError(f"{m}: another sampling config than {names[0]} (an ensemble samples its "
+                                      "members alike)")
+        elif _without_seed(data["config"]) != _without_seed(first["config"]):
+            raise CheckpointError(f"{m}: another config than {names[0]} (members differ only in train.seed; "
+                                  "--across-configs bundles members of different configs)")
         for key in ("dt", "history_length", "robot", "mechanics"):  # physics_params: each member keeps its own fit
             if not _same_description(data[key], first[key]):
                 raise CheckpointError(f"{m}: another {key} than {names[0]} (members come from one dataset)")
@@ -171,6 +181,7 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
     payload = {**{k: first[k] for k in _KEYS}, "model_type": "ensemble", "state_dict": None,
                **({"member_weights": weights} if weights is not None else {}),
                "train": {"members": sources, **({"sampling": dict(sampling)} if sampling else {}),
+                         **({"across_configs": True} if across_configs else {}),
                          **({"rebundled_from": rebundled} if rebundled else {})},
                "members": payloads}
     return write_checkpoint(payload, path)

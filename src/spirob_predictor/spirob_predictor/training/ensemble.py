@@ -1,4 +1,4 @@
-"""spirob-ensemble --out <ensemble.pt> [--bf16] [--source-correlation RHO] [--weights W,W,...] <member.pt> <member.pt> [...] | --member I --out <member.pt> <ensemble.pt>
+"""spirob-ensemble --out <ensemble.pt> [--bf16] [--source-correlation RHO] [--weights W,W,...] [--across-configs] <member.pt> <member.pt> [...] | --member I --out <member.pt> <ensemble.pt>
 
 Bundles checkpoints of one config and one dataset, trained with different ``--seed``s, into one
 checkpoint that samples as a mixture (forecaster.EnsembleForecaster: the K samples split over the
@@ -9,7 +9,8 @@ the transitions (the same); the members' weights unchanged. One ensemble file in
 members: its members re-bundled with the sampling and weights asked for (``spirob-ensemble --out
 new.pt --source-correlation 0.65 old.pt``; their record kept). ``--member I`` with one ensemble file
 writes its member I (from 0) as a checkpoint of its own (``spirob-ensemble --member 1 --out
-m1.pt shipped.pt``: to score one member of a shipped file).
+m1.pt shipped.pt``: to score one member of a shipped file). ``--across-configs``: members of
+different training configs (one model type, dataset and sampling config), a mixture of recipes.
 Exit codes: 0 written, 2 members that do not form an ensemble (another config or dataset, a
 missing or unreadable file), with a message saying which.
 """
@@ -42,12 +43,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--weights", type=_weights, default=None, metavar="W,W,...",
                         help="the members' shares of the K samples, one positive number per member, in member "
                              "order, e.g. 2,2,1 (default: equal)")
+    parser.add_argument("--across-configs", action="store_true",
+                        help="members may come from different training configs (one model type, dataset and "
+                             "sampling config): a mixture of two recipes' bundles")
     parser.add_argument("--member", type=int, default=None, metavar="I",
                         help="with one ensemble file and no other option: write its member I (from 0) as a "
                              "checkpoint of its own")
     args = parser.parse_args(argv)
     if args.member is not None and (len(args.members) != 1 or args.bf16 or args.source_correlation is not None
-                                    or args.weights):
+                                    or args.weights or args.across_configs):
         print("spirob-ensemble: error: --member takes one ensemble file and no other option", file=sys.stderr)
         return 2
     sampling = {**({"bf16": True} if args.bf16 else {}),
@@ -58,11 +62,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"spirob-ensemble: member {args.member} of {args.members[0]} -> {args.out}")
             return 0
         n_members = len(read_checkpoint(save_ensemble(args.out, args.members, sampling or None,
-                                                      args.weights))["members"])
+                                                      args.weights, args.across_configs))["members"])
     except CheckpointError as err:
         print(f"spirob-ensemble: error: {err}", file=sys.stderr)
         return 2
-    said = [*(["bf16 sampling"] if args.bf16 else []),
+    said = [*(["bf16 sampling"] if args.bf16 else []), *(["across configs"] if args.across_configs else []),
             *([f"weights {' '.join(f'{w:g}' for w in args.weights)}"] if args.weights else []),
             *([f"source correlation {args.source_correlation:g}"] if args.source_correlation is not None else [])]
     print(f"spirob-ensemble: {n_members} members -> {args.out}" + (f" ({', '.join(said)})" if said else ""))
