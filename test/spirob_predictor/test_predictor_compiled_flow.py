@@ -158,6 +158,8 @@ def test_rollout_each_from_copies_of_one_history_is_rollout_draw_for_draw():
         fc.rollout_each(q, u[:2], u_future[0])
     with pytest.raises(ValueError, match="u_future must be"):
         fc.rollout_each(q, u, u_future)
+    with pytest.raises(ValueError, match="at least one history"):
+        fc.rollout_each(q[:0], u[:0], u_future[0])
 
 
 def test_increments_from_the_reference_are_the_same_draws_moved_to_its_base():

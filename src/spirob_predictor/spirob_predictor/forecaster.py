@@ -47,8 +47,10 @@ class Forecaster(Protocol):
 
 def _check_rollout(q_hist: torch.Tensor, u_hist: torch.Tensor, u_future: torch.Tensor, history_length: int,
                    n: int) -> None:
-    """Histories q_hist [B, L, n], u_hist [B, L, 2] and one command u_future [H >= 1, 2]."""
+    """Histories q_hist [B >= 1, L, n], u_hist [B, L, 2] and one command u_future [H >= 1, 2]."""
     _check_history(q_hist, u_hist, history_length, n)
+    if q_hist.shape[0] < 1:
+        raise ValueError("a rollout needs at least one history, got none")
     if u_future.ndim != 2 or u_future.shape[1] != 2 or u_future.shape[0] < 1:
         raise ValueError(f"u_future must be [H >= 1, 2], got {tuple(u_future.shape)}")
 
