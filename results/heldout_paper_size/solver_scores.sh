@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# The rule of results/heldout_paper_size/solver_rule.md: paper-size models (training seeds 0-2,
+# both scenarios, bags/checkpoints/seeds/<model>_s<seed>_<scenario>.pt) scored with the test
+# protocol (K = 64, mean history, evaluation seed 0, one thread) at 40 and at 4 solver steps, on
+# dev (the decision), the held-out split (generator seed 7919) and the own test split; then
+# results/heldout_paper_size/solver_<model>.md, the 5-s ES mean +/- sd over the seeds.
+#
+#   results/heldout_paper_size/solver_scores.sh flow_ema_from_reference [diffusion_v_ema_from_reference]
+#
+# Two at a time. Scores in results/heldout_paper_size/solver/<model>_s<seed>_<scenario>_<split>_steps<S>/.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
+(( $# >= 1 )) || { echo "give one or more model configs" >&2; exit 2; }
+splits="dev heldout test"
+one() {  # model scenario seed split steps
+  source results/trained.sh
+  local ckpt=bags/checkpoints/seeds/$1_s$3_$2.pt data
+  case $4 in dev) data=bags/$2/dev ;; heldout) data=bags/heldout_$2/test ;; test) data=bags/$2/test ;; esac
+  trained "$ckpt" || { echo "$ckpt is not trained" >&2; exit 2; }
+  score results/heldout_paper_size/solver/$1_s$3_$2_$4_steps$5 --checkpoint "$ckpt" --data "$data" --samples 64 \
+      --steps "$5" --seed 0 --threads 1 --no-figures --no-progress >/dev/null
+}
+export -f one
+for m in "$@"; do for sc in friction_variation actuation_disturbance; do for s in 0 1 2; do for sp in $splits; do
+  for st in 40 4; do echo "$m $sc $s $sp $st"; done; done; done; done; done | xargs -P 2 -n 5 bash -c 'one "$@"' _
+.venv/bin/python - "$splits" "$@" <<'PY'
+import json
+import statistics
+import sys
+from pathlib import Path
+
+splits, models = sys.argv[1].split(), sys.argv[2:]
+root = Path("results/heldout_paper_size")
+names = {"dev": "dev (the decision)", "heldout": "held-out (seed 7919)", "test": "own test split"}
+for m in models:
+    lines = [f"# {m}: 40 against 4 solver steps", "",
+             "5-s ES (mm) of the test protocol (K = 64, mean history, evaluation seed 0), mean +/- sd over training "
+             "seeds 0-2 (each seed's in brackets), with D and S90 (seed means), at the paper's 40 steps and at the "
+             "training rollouts' 4; the rule in solver_rule.md. Written by results/heldout_paper_size/solver_scores.sh.",
+             "", "| scenario | split | 40 steps | D / S90 | 4 steps | D / S90 |", "|---|---|---:|---:|---:|---:|"]
+    for sc in ("friction_variation", "actuation_disturbance"):
+        for sp in splits:
+            cells = []
+            for st in (40, 4):
+                runs = [json.loads((root / "solver" / f"{m}_s{s}_{sc}_{sp}_steps{st}" / "metrics.json").read_text())
+                        ["mean"]["5s"] for s in range(3)]
+                es = [r["es_mm"] for r in runs]
+                cells += [f"{statistics.mean(es):.2f} +/- {statistics.stdev(es):.2f} ({', '.join(f'{e:.2f}' for e in es)})",
+                          f"{statistics.mean(r['spread_ratio'] for r in runs):.2f} / "
+                          f"{statistics.mean(r['s90_pct'] for r in runs):.1f} %"]
+            lines.append(f"| {sc} | {names[sp]} | " + " | ".join(cells) + " |")
+    (root / f"solver_{m}.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+PY
