@@ -1,50 +1,60 @@
 #!/usr/bin/env bash
 # The rule of results/heldout_paper_size/solver_rule.md: paper-size models (training seeds 0-2,
 # both scenarios, bags/checkpoints/seeds/<model>_s<seed>_<scenario>.pt) scored with the test
-# protocol (K = 64, mean history, evaluation seed 0, one thread) at 40 and at 4 solver steps, on
-# dev (the decision), the held-out split (generator seed 7919) and the own test split; then
-# results/heldout_paper_size/solver_<model>.md, the 5-s ES mean +/- sd over the seeds.
+# protocol (K = 64, mean history, evaluation seed 0, one thread) at each solver setting of
+# SETTINGS (default "euler:40 euler:4"), on dev (the decision), the held-out split (generator
+# seed 7919) and the own test split; then results/heldout_paper_size/solver_<model>.md, the 5-s ES
+# mean +/- sd over the seeds, one column pair per setting.
 #
 #   results/heldout_paper_size/solver_scores.sh flow_ema_from_reference [diffusion_v_ema_from_reference]
+#   SETTINGS="euler:40 euler:4 midpoint:20" results/heldout_paper_size/solver_scores.sh flow_ema_from_reference
 #
-# Two at a time. Scores in results/heldout_paper_size/solver/<model>_s<seed>_<scenario>_<split>_steps<S>/.
+# Two at a time. Scores in results/heldout_paper_size/solver/<model>_s<seed>_<scenario>_<split>_<dir>/,
+# dir steps<S> for Euler, midpoint<S> for the midpoint solver.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
 (( $# >= 1 )) || { echo "give one or more model configs" >&2; exit 2; }
 splits="dev heldout test"
-one() {  # model scenario seed split steps
+settings=${SETTINGS:-euler:40 euler:4}
+one() {  # model scenario seed split solver:steps
   source results/trained.sh
   local ckpt=bags/checkpoints/seeds/$1_s$3_$2.pt data
   case $4 in dev) data=bags/$2/dev ;; heldout) data=bags/heldout_$2/test ;; test) data=bags/$2/test ;; esac
   trained "$ckpt" || { echo "$ckpt is not trained" >&2; exit 2; }
-  score results/heldout_paper_size/solver/$1_s$3_$2_$4_steps$5 --checkpoint "$ckpt" --data "$data" --samples 64 \
-      --steps "$5" --seed 0 --threads 1 --no-figures --no-progress >/dev/null
+  local solver=${5%%:*} steps=${5##*:}
+  score results/heldout_paper_size/solver/$1_s$3_$2_$4_${solver/euler/steps}$steps --checkpoint "$ckpt" \
+      --data "$data" --samples 64 --solver "$solver" --steps "$steps" --seed 0 --threads 1 --no-figures \
+      --no-progress >/dev/null
 }
 export -f one
 for m in "$@"; do for sc in friction_variation actuation_disturbance; do for s in 0 1 2; do for sp in $splits; do
-  for st in 40 4; do echo "$m $sc $s $sp $st"; done; done; done; done; done | xargs -P 2 -n 5 bash -c 'one "$@"' _
-.venv/bin/python - "$splits" "$@" <<'PY'
+  for st in $settings; do echo "$m $sc $s $sp $st"; done; done; done; done; done | xargs -P 2 -n 5 bash -c 'one "$@"' _
+.venv/bin/python - "$splits" "$settings" "$@" <<'PY'
 import json
 import statistics
 import sys
 from pathlib import Path
 
-splits, models = sys.argv[1].split(), sys.argv[2:]
+splits, settings, models = sys.argv[1].split(), [s.split(":") for s in sys.argv[2].split()], sys.argv[3:]
 root = Path("results/heldout_paper_size")
 names = {"dev": "dev (the decision)", "heldout": "held-out (seed 7919)", "test": "own test split"}
 for m in models:
-    lines = [f"# {m}: 40 against 4 solver steps", "",
+    named = [f"{solver} {steps}" for solver, steps in settings]
+    lines = [f"# {m}: {' against '.join(named)}", "",
              "5-s ES (mm) of the test protocol (K = 64, mean history, evaluation seed 0), mean +/- sd over training "
-             "seeds 0-2 (each seed's in brackets), with D and S90 (seed means), at the paper's 40 steps and at the "
-             "training rollouts' 4; the rule in solver_rule.md. Written by results/heldout_paper_size/solver_scores.sh.",
-             "", "| scenario | split | 40 steps | D / S90 | 4 steps | D / S90 |", "|---|---|---:|---:|---:|---:|"]
+             "seeds 0-2 (each seed's in brackets), with D and S90 (seed means), at each solver setting (the paper: "
+             "euler 40; the training rollouts: euler 4); the rules in solver_rule.md. Written by "
+             "results/heldout_paper_size/solver_scores.sh.", "",
+             "| scenario | split | " + " | ".join(f"{n} | D / S90" for n in named) + " |",
+             "|---|---|" + "---:|---:|" * len(named)]
     for sc in ("friction_variation", "actuation_disturbance"):
         for sp in splits:
             cells = []
-            for st in (40, 4):
-                runs = [json.loads((root / "solver" / f"{m}_s{s}_{sc}_{sp}_steps{st}" / "metrics.json").read_text())
-                        ["mean"]["5s"] for s in range(3)]
+            for solver, st in settings:
+                folder = f"{m}_s{{}}_{sc}_{sp}_{solver.replace('euler', 'steps')}{st}"
+                runs = [json.loads((root / "solver" / folder.format(s) / "metrics.json").read_text())["mean"]["5s"]
+                        for s in range(3)]
                 es = [r["es_mm"] for r in runs]
                 cells += [f"{statistics.mean(es):.2f} +/- {statistics.stdev(es):.2f} ({', '.join(f'{e:.2f}' for e in es)})",
                           f"{statistics.mean(r['spread_ratio'] for r in runs):.2f} / "
