@@ -484,7 +484,8 @@ def recursive_forecast(forecaster: Forecaster, group: CommandGroup, horizon_step
         if initial_history == "mean":
             out = forecaster.rollout(as_t(w.q_hist), as_t(w.u_hist), as_t(w.u_future), n_samples, generator=generator)
         else:
-            own = np.stack([_history(group.q[k % n_repeats], group.u, s, length)[0] for k in range(n_samples)])
+            repeats = np.stack([_history(q, group.u, s, length)[0] for q in group.q])  # [N, L, n], once
+            own = repeats[np.arange(n_samples) % n_repeats]
             u_hist = np.broadcast_to(w.u_hist, (n_samples, *w.u_hist.shape))
             out = forecaster.rollout_each(as_t(own), as_t(u_hist), as_t(w.u_future), generator=generator)
     seconds = time.perf_counter() - tic
