@@ -2,12 +2,13 @@
 # The rule of results/heldout_paper_size/solver_rule.md: paper-size models (training seeds 0-2,
 # both scenarios, bags/checkpoints/seeds/<model>_s<seed>_<scenario>.pt) scored with the test
 # protocol (K = 64, mean history, evaluation seed 0, one thread) at each solver setting of
-# SETTINGS (default "euler:40 euler:4"), on dev (the decision), the held-out split (generator
-# seed 7919) and the own test split; then results/heldout_paper_size/solver_<model>.md, the 5-s ES
+# SETTINGS (default "euler:40 euler:4"), on the splits of SPLITS (default "dev heldout test": dev,
+# the decision; the held-out split, generator seed 7919; the own test split); then results/heldout_paper_size/solver_<model>.md, the 5-s ES
 # mean +/- sd over the seeds, one column pair per setting.
 #
 #   results/heldout_paper_size/solver_scores.sh flow_ema_from_reference [diffusion_v_ema_from_reference]
 #   SETTINGS="euler:40 euler:4 midpoint:20" results/heldout_paper_size/solver_scores.sh flow_ema_from_reference
+#   SPLITS=dev SETTINGS=euler:40 results/heldout_paper_size/solver_scores.sh flow_ema_from_reference_reach   (dev only)
 #
 # Two at a time. Scores in results/heldout_paper_size/solver/<model>_s<seed>_<scenario>_<split>_<dir>/,
 # dir steps<S> for Euler, midpoint<S> for the midpoint solver.
@@ -15,7 +16,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
 (( $# >= 1 )) || { echo "give one or more model configs" >&2; exit 2; }
-splits="dev heldout test"
+splits=${SPLITS:-dev heldout test}
 settings=${SETTINGS:-euler:40 euler:4}
 one() {  # model scenario seed split solver:steps
   source results/trained.sh
