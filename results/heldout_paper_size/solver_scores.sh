@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The rule of results/heldout_paper_size/solver_rule.md: paper-size models (training seeds 0-2,
+# The rules of results/heldout_paper_size/*_rule.md (solver, reach, select64): paper-size models (training seeds 0-2,
 # both scenarios, bags/checkpoints/seeds/<model>_s<seed>_<scenario>.pt) scored with the test
 # protocol (K = 64, mean history, evaluation seed 0, one thread) at each solver setting of
 # SETTINGS (default "euler:40 euler:4"), on the splits of SPLITS (default "dev heldout test": dev,
@@ -18,6 +18,9 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; hous
 (( $# >= 1 )) || { echo "give one or more model configs" >&2; exit 2; }
 splits=${SPLITS:-dev heldout test}
 settings=${SETTINGS:-euler:40 euler:4}
+for sp in $splits; do
+  [[ $sp == @(dev|heldout|test) ]] || { echo "unknown split '$sp' in SPLITS (dev, heldout, test)" >&2; exit 2; }
+done
 one() {  # model scenario seed split solver:steps
   source results/trained.sh
   local ckpt=bags/checkpoints/seeds/$1_s$3_$2.pt data
@@ -45,7 +48,7 @@ for m in models:
     lines = [f"# {m}: {' against '.join(named)}", "",
              "5-s ES (mm) of the test protocol (K = 64, mean history, evaluation seed 0), mean +/- sd over training "
              "seeds 0-2 (each seed's in brackets), with D and S90 (seed means), at each solver setting (the paper: "
-             "euler 40; the training rollouts: euler 4); the rules in solver_rule.md. Written by "
+             "euler 40; the training rollouts: euler 4); the decision rules in this folder's *_rule.md. Written by "
              "results/heldout_paper_size/solver_scores.sh.", "",
              "| scenario | split | " + " | ".join(f"{n} | D / S90" for n in named) + " |",
              "|---|---|" + "---:|---:|" * len(named)]
