@@ -2,16 +2,18 @@
 # The rules of results/heldout_paper_size/*_rule.md (solver, reach, select64): paper-size models (training seeds 0-2,
 # both scenarios, bags/checkpoints/seeds/<model>_s<seed>_<scenario>.pt) scored with the test
 # protocol (K = 64, mean history, evaluation seed 0, one thread) at each solver setting of
-# SETTINGS (default "euler:40 euler:4"), on the splits of SPLITS (default "dev heldout test": dev,
+# SETTINGS (default "euler:40 euler:4"; solver:steps, or solver:steps:rho with the rollout's source
+# correlated in time, --source-correlation rho), on the splits of SPLITS (default "dev heldout test": dev,
 # the decision; the held-out split, generator seed 7919; the own test split); then results/heldout_paper_size/solver_<model>.md, the 5-s ES
 # mean +/- sd over the seeds, one column pair per setting.
 #
 #   results/heldout_paper_size/solver_scores.sh flow_ema_from_reference [diffusion_v_ema_from_reference]
 #   SETTINGS="euler:40 euler:4 midpoint:20" results/heldout_paper_size/solver_scores.sh flow_ema_from_reference
 #   SPLITS=dev SETTINGS=euler:40 results/heldout_paper_size/solver_scores.sh flow_ema_from_reference_reach   (dev only)
+#   SPLITS=dev SETTINGS="euler:40 euler:40:0.3" results/heldout_paper_size/solver_scores.sh flow_ema_from_reference_select64
 #
 # Two at a time. Scores in results/heldout_paper_size/solver/<model>_s<seed>_<scenario>_<split>_<dir>/,
-# dir steps<S> for Euler, midpoint<S> for the midpoint solver.
+# dir steps<S> for Euler, midpoint<S> for the midpoint solver, with _rho<r> for a correlated source.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
@@ -26,10 +28,11 @@ one() {  # model scenario seed split solver:steps
   local ckpt=bags/checkpoints/seeds/$1_s$3_$2.pt data
   case $4 in dev) data=bags/$2/dev ;; heldout) data=bags/heldout_$2/test ;; test) data=bags/$2/test ;; esac
   trained "$ckpt" || { echo "$ckpt is not trained" >&2; exit 2; }
-  local solver=${5%%:*} steps=${5##*:}
-  score results/heldout_paper_size/solver/$1_s$3_$2_$4_${solver/euler/steps}$steps --checkpoint "$ckpt" \
-      --data "$data" --samples 64 --solver "$solver" --steps "$steps" --seed 0 --threads 1 --no-figures \
-      --no-progress >/dev/null
+  local solver steps rho
+  IFS=: read -r solver steps rho <<<"$5"
+  score results/heldout_paper_size/solver/$1_s$3_$2_$4_${solver/euler/steps}$steps${rho:+_rho$rho} --checkpoint "$ckpt" \
+      --data "$data" --samples 64 --solver "$solver" --steps "$steps" ${rho:+--source-correlation "$rho"} --seed 0 \
+      --threads 1 --no-figures --no-progress >/dev/null
 }
 export -f one
 for m in "$@"; do for sc in friction_variation actuation_disturbance; do for s in 0 1 2; do for sp in $splits; do
@@ -40,11 +43,12 @@ import statistics
 import sys
 from pathlib import Path
 
-splits, settings, models = sys.argv[1].split(), [s.split(":") for s in sys.argv[2].split()], sys.argv[3:]
+splits, models = sys.argv[1].split(), sys.argv[3:]
+settings = [(s.split(":") + [""])[:3] for s in sys.argv[2].split()]  # solver, steps, rho ("": independent)
 root = Path("results/heldout_paper_size")
 names = {"dev": "dev (the decision)", "heldout": "held-out (seed 7919)", "test": "own test split"}
 for m in models:
-    named = [f"{solver} {steps}" for solver, steps in settings]
+    named = [f"{solver} {steps}" + (f" rho {rho}" if rho else "") for solver, steps, rho in settings]
     lines = [f"# {m}: {' against '.join(named)}", "",
              "5-s ES (mm) of the test protocol (K = 64, mean history, evaluation seed 0), mean +/- sd over training "
              "seeds 0-2 (each seed's in brackets), with D and S90 (seed means), at each solver setting (the paper: "
@@ -55,8 +59,8 @@ for m in models:
     for sc in ("friction_variation", "actuation_disturbance"):
         for sp in splits:
             cells = []
-            for solver, st in settings:
-                folder = f"{m}_s{{}}_{sc}_{sp}_{solver.replace('euler', 'steps')}{st}"
+            for solver, st, rho in settings:
+                folder = f"{m}_s{{}}_{sc}_{sp}_{solver.replace('euler', 'steps')}{st}" + (f"_rho{rho}" if rho else "")
                 runs = [json.loads((root / "solver" / folder.format(s) / "metrics.json").read_text())["mean"]["5s"]
                         for s in range(3)]
                 es = [r["es_mm"] for r in runs]

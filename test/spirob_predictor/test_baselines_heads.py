@@ -119,11 +119,19 @@ def test_checkpoint_round_trip_reproduces_the_samples(kind, tmp_path):
     roll = forecaster.rollout(q0[0], u0[0], torch.ones(4, 2), 3, torch.Generator().manual_seed(9))
     assert roll.shape == (3, 4, 23) and torch.isfinite(roll).all()
     assert (roll <= torch.as_tensor(robot.upper, dtype=torch.float32) + 1e-6).all()
-    if kind != "flow":  # a correlated source is a Flow source: refused where it is set
-        with pytest.raises(ValueError, match="for Flow models"):
+    if kind == "cvae":  # its decoder adds noise of its own: no source to correlate, refused where set
+        with pytest.raises(ValueError, match="for flow and diffusion models"):
             forecaster.source_correlation = 0.5
-        with pytest.raises(ValueError, match="needs a Flow head"):
+        with pytest.raises(ValueError, match="needs a Flow or diffusion head"):
             forecaster.model.sample_next(q0, u0, u0[:, -1], q0[:, -1], source=torch.zeros(1, 23))
+    else:  # the Flow ODE and DDIM map a drawn source deterministically: the source is the sample's
+        c = torch.randn(6, model.head.cond_dim)
+        z0 = torch.randn(6, model.head.dim, generator=torch.Generator().manual_seed(3))
+        torch.testing.assert_close(model.head.integrate(z0, c, 4), model.head.sample(c, torch.Generator().manual_seed(3), 4))
+        forecaster.source_correlation = 0.9
+        correlated = forecaster.rollout(q0[0], u0[0], torch.ones(4, 2), 3, torch.Generator().manual_seed(9))
+        assert torch.isfinite(correlated).all() and not torch.equal(correlated, roll)
+        assert torch.equal(correlated[:, 0], roll[:, 0])  # the first transition takes its draw itself
 
 
 def test_cvae_kl_annealing_counts_training_steps_only():

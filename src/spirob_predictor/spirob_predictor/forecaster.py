@@ -78,7 +78,7 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
     """K = n_samples trajectories per history: q_hist [B, L, n], u_hist [B, L, 2], u_future
     [B, H, 2] -> [K, B, H, n]. Differentiable through the sampled transitions and histories
     (the trainer's stage 2); wrap in ``torch.no_grad`` for inference. ``source_correlation``:
-    the Flow source drawn as an AR(1) process over the transitions (SamplingConfig), from the
+    the head's source (Flow, diffusion) drawn as an AR(1) process over the transitions (SamplingConfig), from the
     same draws of ``generator`` as independent sources.
 
     The physics condition stays outside the autograd graph as a whole: the model sees the

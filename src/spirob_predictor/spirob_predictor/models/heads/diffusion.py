@@ -113,8 +113,13 @@ class DiffusionHead(FlowHead):
     def sample(self, c: torch.Tensor, generator: torch.Generator | None = None, steps: int = 40,
                solver: str = "euler", truncate: bool = False) -> torch.Tensor:
         """Deterministic DDIM (eta = 0) with ``steps`` network evaluations."""
+        return self.integrate(source_noise((c.shape[0], self.dim), generator, truncate, c.dtype), c, steps, solver)
+
+    def integrate(self, z: torch.Tensor, c: torch.Tensor, steps: int = 40, solver: str = "euler") -> torch.Tensor:
+        """DDIM (eta = 0) from the given z_T [B, D]: a deterministic map of the source, as the Flow
+        head's ODE is, so a caller can draw the source itself (a correlated source, SamplingConfig).
+        ``solver`` is unused (DDIM is its own update)."""
         grid = self.schedule(steps)
-        z = source_noise((c.shape[0], self.dim), generator, truncate, c.dtype)
         ab = self._alpha_bar.to(c.dtype)
         low, high = (x.to(c.dtype) for x in self.clip_range())
         c_features = self.c_in(c)
