@@ -4,13 +4,14 @@
 # protocol (K = 64, mean history, evaluation seed 0, one thread) at each solver setting of
 # SETTINGS (default "euler:40 euler:4"; solver:steps, or solver:steps:rho with the rollout's source
 # correlated in time, --source-correlation rho), on the splits of SPLITS (default "dev heldout test": dev,
-# the decision; the held-out split, generator seed 7919; the own test split); then results/heldout_paper_size/solver_<model>.md, the 5-s ES
-# mean +/- sd over the seeds, one column pair per setting.
+# the decision; the held-out split, generator seed 7919; the own test split) of the scenarios of SCENARIOS
+# (default "friction_variation actuation_disturbance"); then results/heldout_paper_size/<TABLE>_<model>.md
+# (TABLE default "solver"), the 5-s ES mean +/- sd over the seeds, one column pair per setting.
 #
 #   results/heldout_paper_size/solver_scores.sh flow_ema_from_reference [diffusion_v_ema_from_reference]
 #   SETTINGS="euler:40 euler:4 midpoint:20" results/heldout_paper_size/solver_scores.sh flow_ema_from_reference
 #   SPLITS=dev SETTINGS=euler:40 results/heldout_paper_size/solver_scores.sh flow_ema_from_reference_reach   (dev only)
-#   SPLITS=dev SETTINGS="euler:40 euler:40:0.3" results/heldout_paper_size/solver_scores.sh flow_ema_from_reference_select64
+#   TABLE=correlation_dev SPLITS=dev SETTINGS="euler:40 euler:40:0.3" results/heldout_paper_size/solver_scores.sh flow_ema_from_reference_select64
 #
 # Two at a time. Scores in results/heldout_paper_size/solver/<model>_s<seed>_<scenario>_<split>_<dir>/,
 # dir steps<S> for Euler, midpoint<S> for the midpoint solver, with _rho<r> for a correlated source.
@@ -19,6 +20,10 @@ cd "$(dirname "$0")/../.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
 (( $# >= 1 )) || { echo "give one or more model configs" >&2; exit 2; }
 splits=${SPLITS:-dev heldout test}
+scenarios=${SCENARIOS:-friction_variation actuation_disturbance}
+for sc in $scenarios; do
+  [[ $sc == @(friction_variation|actuation_disturbance) ]] || { echo "unknown scenario '$sc' in SCENARIOS" >&2; exit 2; }
+done
 settings=${SETTINGS:-euler:40 euler:4}
 for sp in $splits; do
   [[ $sp == @(dev|heldout|test) ]] || { echo "unknown split '$sp' in SPLITS (dev, heldout, test)" >&2; exit 2; }
@@ -35,15 +40,15 @@ one() {  # model scenario seed split solver:steps
       --threads 1 --no-figures --no-progress >/dev/null
 }
 export -f one
-for m in "$@"; do for sc in friction_variation actuation_disturbance; do for s in 0 1 2; do for sp in $splits; do
+for m in "$@"; do for sc in $scenarios; do for s in 0 1 2; do for sp in $splits; do
   for st in $settings; do echo "$m $sc $s $sp $st"; done; done; done; done; done | xargs -P 2 -n 5 bash -c 'one "$@"' _
-.venv/bin/python - "$splits" "$settings" "$@" <<'PY'
+.venv/bin/python - "$splits" "$settings" "$scenarios" "${TABLE:-solver}" "$@" <<'PY'
 import json
 import statistics
 import sys
 from pathlib import Path
 
-splits, models = sys.argv[1].split(), sys.argv[3:]
+splits, scenarios, table, models = sys.argv[1].split(), sys.argv[3].split(), sys.argv[4], sys.argv[5:]
 settings = [(s.split(":") + [""])[:3] for s in sys.argv[2].split()]  # solver, steps, rho ("": independent)
 root = Path("results/heldout_paper_size")
 names = {"dev": "dev (the decision)", "heldout": "held-out (seed 7919)", "test": "own test split"}
@@ -56,7 +61,7 @@ for m in models:
              "results/heldout_paper_size/solver_scores.sh.", "",
              "| scenario | split | " + " | ".join(f"{n} | D / S90" for n in named) + " |",
              "|---|---|" + "---:|---:|" * len(named)]
-    for sc in ("friction_variation", "actuation_disturbance"):
+    for sc in scenarios:
         for sp in splits:
             cells = []
             for solver, st, rho in settings:
@@ -68,6 +73,6 @@ for m in models:
                           f"{statistics.mean(r['spread_ratio'] for r in runs):.2f} / "
                           f"{statistics.mean(r['s90_pct'] for r in runs):.1f} %"]
             lines.append(f"| {sc} | {names[sp]} | " + " | ".join(cells) + " |")
-    (root / f"solver_{m}.md").write_text("\n".join(lines) + "\n")
+    (root / f"{table}_{m}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 PY
