@@ -119,19 +119,22 @@ def test_checkpoint_round_trip_reproduces_the_samples(kind, tmp_path):
     roll = forecaster.rollout(q0[0], u0[0], torch.ones(4, 2), 3, torch.Generator().manual_seed(9))
     assert roll.shape == (3, 4, 23) and torch.isfinite(roll).all()
     assert (roll <= torch.as_tensor(robot.upper, dtype=torch.float32) + 1e-6).all()
-    if kind == "cvae":  # its decoder adds noise of its own: no source to correlate, refused where set
-        with pytest.raises(ValueError, match="for flow and diffusion models"):
-            forecaster.source_correlation = 0.5
-        with pytest.raises(ValueError, match="needs a Flow or diffusion head"):
-            forecaster.model.sample_next(q0, u0, u0[:, -1], q0[:, -1], source=torch.zeros(1, 23))
-    else:  # the Flow ODE and DDIM map a drawn source deterministically: the source is the sample's
-        c = torch.randn(6, model.head.cond_dim)
-        z0 = torch.randn(6, model.head.dim, generator=torch.Generator().manual_seed(3))
-        torch.testing.assert_close(model.head.integrate(z0, c, 4), model.head.sample(c, torch.Generator().manual_seed(3), 4))
-        forecaster.source_correlation = 0.9
-        correlated = forecaster.rollout(q0[0], u0[0], torch.ones(4, 2), 3, torch.Generator().manual_seed(9))
-        assert torch.isfinite(correlated).all() and not torch.equal(correlated, roll)
-        assert torch.equal(correlated[:, 0], roll[:, 0])  # the first transition takes its draw itself
+    # Every head's draw is a deterministic map of its standard source: the same draws in give the
+    # sample back, so a rollout may draw the source itself and correlate it in time.
+    c = torch.randn(6, model.head.cond_dim)
+    source = torch.randn(6, model.head.source_dim, generator=torch.Generator().manual_seed(3))
+    if kind == "cvae":  # its sample draws the latent's noise, then the decoder's
+        assert model.head.source_dim == model.head.latent_dim + 23
+        g = torch.Generator().manual_seed(3)
+        source = torch.cat([torch.randn(6, model.head.latent_dim, generator=g), torch.randn(6, 23, generator=g)], -1)
+    torch.testing.assert_close(model.head.integrate(source, c, 4), model.head.sample(c, torch.Generator().manual_seed(3), 4))
+    with pytest.raises(ValueError, match="source is"):
+        forecaster.model.sample_next(q0, u0, u0[:, -1], q0[:, -1], source=torch.zeros(1, 5))
+    forecaster.source_correlation = 0.9
+    correlated = forecaster.rollout(q0[0], u0[0], torch.ones(4, 2), 3, torch.Generator().manual_seed(9))
+    assert torch.isfinite(correlated).all() and not torch.equal(correlated, roll)
+    if kind != "cvae":  # the first transition takes the head's own draw (the CVAE's: one [B, 39] draw, not two)
+        assert torch.equal(correlated[:, 0], roll[:, 0])
 
 
 def test_cvae_kl_annealing_counts_training_steps_only():

@@ -15,9 +15,10 @@ from typing import Any, Union, get_args, get_origin, get_type_hints
 import yaml
 
 SOLVERS = ("euler", "midpoint")
-# Model types whose head maps a drawn source deterministically (the Flow ODE, DDIM with eta = 0),
-# so that a rollout can draw the source itself (SamplingConfig.source_correlation).
-SOURCE_MAPPED = ("flow", "diffusion")
+# Model types whose head draws as a deterministic map of a standard Gaussian source (the Flow ODE,
+# DDIM with eta = 0, the CVAE's latent and decoder noises), so that a rollout can draw the source
+# itself (SamplingConfig.source_correlation); not the physics reference.
+SOURCE_MAPPED = ("flow", "cvae", "diffusion")
 FM_SOURCES = ("gaussian", "sampling")
 DIFFUSION_PREDICTIONS = ("epsilon", "v")
 INCREMENT_BASES = ("state", "reference")
@@ -175,7 +176,7 @@ class SamplingConfig:
             read measured quantities and the output layer stay float32. The torch path (training,
             CVAE, diffusion) is float32 throughout. README, "Sampling speed", has its effect on ES.
         source_correlation: rho, the correlation of one transition's source draw with the previous
-            one's in a rollout (Flow and diffusion heads, SOURCE_MAPPED: the ODE's z0, DDIM's z_T):
+            one's in a rollout (SOURCE_MAPPED: the Flow ODE's z0, DDIM's z_T, the CVAE's noises):
             the draws form a stationary AR(1) process in time,
             z_j = rho z_{j-1} + sqrt(1 - rho^2) e_j, so each is still N(0, I) but consecutive
             increments are drawn alike. 0 (the paper): independent draws. Why: the disturbances of
@@ -199,15 +200,14 @@ class SamplingConfig:
 def check_source_correlation(rho: float, truncate: bool, error: type[Exception] = ValueError,
                              model_type: str | None = None) -> None:
     """Refuse a source correlation outside (-1, 1) (NaN included), with a truncated source, or,
-    where ``model_type`` is given, for a model whose head draws no mapped source (SOURCE_MAPPED:
-    the CVAE adds decoder noise of its own)."""
+    where ``model_type`` is given, for a model with no source (SOURCE_MAPPED: the physics reference)."""
     if not (isinstance(rho, (int, float)) and -1.0 < rho < 1.0):
         raise error(f"sampling.source_correlation must lie in (-1, 1), got {rho!r}")
     if rho and truncate:
         raise error("sampling.source_correlation needs the untruncated source (truncate: an AR(1) step "
                     "would leave [-1, 1])")
     if rho and model_type is not None and model_type not in SOURCE_MAPPED:
-        raise error(f"sampling.source_correlation is for {' and '.join(SOURCE_MAPPED)} models, not {model_type}")
+        raise error(f"sampling.source_correlation is for {', '.join(SOURCE_MAPPED)} models, not {model_type}")
 
 
 @dataclass

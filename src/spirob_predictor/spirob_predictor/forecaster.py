@@ -78,7 +78,7 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
     """K = n_samples trajectories per history: q_hist [B, L, n], u_hist [B, L, 2], u_future
     [B, H, 2] -> [K, B, H, n]. Differentiable through the sampled transitions and histories
     (the trainer's stage 2); wrap in ``torch.no_grad`` for inference. ``source_correlation``:
-    the head's source (Flow, diffusion) drawn as an AR(1) process over the transitions (SamplingConfig), from the
+    the head's source drawn as an AR(1) process over the transitions (SamplingConfig), from the
     same draws of ``generator`` as independent sources.
 
     The physics condition stays outside the autograd graph as a whole: the model sees the
@@ -133,7 +133,8 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
                 condition = model.condition(qh, uh, u_now, q_phys, None if state is None else state[-1])
             condition = condition + shift
         if source_correlation:  # the head's own draw, made correlated with the previous transition's
-            source = correlated_draw(source, source_noise(qh[:, -1].shape, generator, False), source_correlation)
+            source = correlated_draw(source, source_noise((qh.shape[0], model.head.source_dim), generator, False),
+                                     source_correlation)
         q_next = model.sample_next(qh, uh, u_now, q_phys, generator, steps, solver, truncate,
                                    history=None if state is None else state[-1], condition=condition, source=source)
         if grad_block is not None:

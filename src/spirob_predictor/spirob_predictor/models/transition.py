@@ -8,7 +8,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from ..config import SOURCE_MAPPED, ModelConfig
+from ..config import ModelConfig
 from ..data.normalizer import Normalizer
 from .heads import HEADS, GenerativeHead
 from .history_encoder import ConditionEncoder, HistoryEncoder
@@ -116,16 +116,18 @@ class TransitionModel(nn.Module):
                     truncate: bool = False, history: torch.Tensor | None = None,
                     condition: torch.Tensor | None = None, source: torch.Tensor | None = None) -> torch.Tensor:
         """One draw of q_{t+1} [B, n] per row (eqs. 11-12), differentiable. ``condition``: c_t
-        where the caller has it (rows that share a history share it). ``source``: the source z0
-        [B, n] of a head that maps it deterministically (the Flow ODE, DDIM from z_T) where the
-        caller draws it (a correlated source), else the head draws its own from ``generator``."""
+        where the caller has it (rows that share a history share it). ``source``: the head's
+        standard Gaussian source [B, head.source_dim] (the Flow ODE's z0, DDIM's z_T, the CVAE's two
+        noises) where the caller draws it (a correlated source), else the head draws its own from
+        ``generator``."""
         c = self.condition(q_hist, u_hist, u_now, q_phys, history) if condition is None else condition
         if source is None:
             z = self.head.sample(c, generator, steps, solver, truncate)
-        elif self.cfg.type in SOURCE_MAPPED:
-            z = self.head.integrate(source, c, steps, solver)
+        elif source.shape != (c.shape[0], self.head.source_dim):
+            raise ValueError(f"a {type(self.head).__name__} source is [{c.shape[0]}, {self.head.source_dim}], "
+                             f"got {tuple(source.shape)}")
         else:
-            raise ValueError(f"a given source needs a Flow or diffusion head, not a {type(self.head).__name__}")
+            z = self.head.integrate(source, c, steps, solver)
         return self.z_to_next(z, q_hist[:, -1], q_phys)
 
 

@@ -74,3 +74,14 @@ class GenerativeHead(nn.Module, ABC):
                solver: str = "euler", truncate: bool = False) -> torch.Tensor:
         """One draw z [B, D] per condition row; ``steps``/``solver`` are the sampler's
         (ignored by heads that draw in one pass), ``truncate`` limits the source to [-1, 1]."""
+
+    @property
+    def source_dim(self) -> int:
+        """Width of the standard Gaussian source a draw is a deterministic map of (``integrate``)."""
+        return self.dim
+
+    @abstractmethod
+    def integrate(self, z: torch.Tensor, c: torch.Tensor, steps: int = 40, solver: str = "euler") -> torch.Tensor:
+        """The draw z [B, D] that the source [B, source_dim] maps to under c; ``sample`` is this map
+        of its own standard draws. A caller that draws the source itself can correlate it across a
+        rollout's transitions (SamplingConfig.source_correlation)."""

@@ -26,7 +26,8 @@ so the prior is fitted at full weight well before the rollout stage; free bits (
 2016) clamp each latent dimension's batch-mean KL from below so the latent stays in use.
 Sampling draws w from the prior and z from the decoder with reparameterised noise, so a draw
 is differentiable w.r.t. c (the Energy-Score rollout stage trains through it); ``steps`` and
-``solver`` do not apply (one pass), ``truncate`` limits both noises to [-1, 1].
+``solver`` do not apply (one pass), ``truncate`` limits both noises to [-1, 1]. The two noises
+together are the head's source (``integrate``), which a rollout can correlate in time.
 """
 from __future__ import annotations
 
@@ -122,3 +123,16 @@ class CVAEHead(GenerativeHead):
         w = mu_p + torch.exp(0.5 * lv_p) * source_noise(mu_p.shape, generator, truncate, c.dtype)
         mu_d, lv_d = self.decoder(torch.cat([w, c], -1))
         return mu_d + torch.exp(0.5 * lv_d) * source_noise(mu_d.shape, generator, truncate, c.dtype)
+
+    @property
+    def source_dim(self) -> int:
+        """The latent's noise and the decoder's together: all of a draw's randomness."""
+        return self.latent_dim + self.dim
+
+    def integrate(self, z: torch.Tensor, c: torch.Tensor, steps: int = 40, solver: str = "euler") -> torch.Tensor:
+        """``sample`` from the given noises z = [e_w, e_z] [B, latent_dim + D] (``steps``, ``solver``
+        unused): w = mu_p + sigma_p e_w, then mu_d + sigma_d e_z."""
+        mu_p, lv_p = self.prior(c)
+        w = mu_p + torch.exp(0.5 * lv_p) * z[:, :self.latent_dim]
+        mu_d, lv_d = self.decoder(torch.cat([w, c], -1))
+        return mu_d + torch.exp(0.5 * lv_d) * z[:, self.latent_dim:]
