@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The rules of results/heldout_paper_size/*_rule.md (solver, reach, select64): paper-size models (training seeds 0-2,
 # both scenarios, bags/checkpoints/seeds/<model>_s<seed>_<scenario>.pt) scored with the test
-# protocol (K = 64, mean history, evaluation seed 0, one thread) at each solver setting of
+# protocol (K = 64, mean history, evaluation seed EVAL_SEED, default 0, one thread) at each solver setting of
 # SETTINGS (default "euler:40 euler:4"; solver:steps, or solver:steps:rho with the rollout's source
 # correlated in time, --source-correlation rho), on the splits of SPLITS (default "dev heldout test": dev,
 # the decision; the held-out split, generator seed 7919; the own test split) of the scenarios of SCENARIOS
@@ -14,13 +14,16 @@
 #   TABLE=correlation_dev SPLITS=dev SETTINGS="euler:40 euler:40:0.3" results/heldout_paper_size/solver_scores.sh flow_ema_from_reference_select64
 #
 # Two at a time. Scores in results/heldout_paper_size/solver/<model>_s<seed>_<scenario>_<split>_<dir>/,
-# dir steps<S> for Euler, midpoint<S> for the midpoint solver, with _rho<r> for a correlated source.
+# dir steps<S> for Euler, midpoint<S> for the midpoint solver, with _rho<r> for a correlated source and
+# _eval<k> for an evaluation seed other than 0.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
 (( $# >= 1 )) || { echo "give one or more model configs" >&2; exit 2; }
 splits=${SPLITS:-dev heldout test}
 scenarios=${SCENARIOS:-friction_variation actuation_disturbance}
+export EVAL_SEED=${EVAL_SEED:-0}
+[[ $EVAL_SEED =~ ^[0-9]+$ ]] || { echo "EVAL_SEED must be a non-negative integer, got '$EVAL_SEED'" >&2; exit 2; }
 for sc in $scenarios; do
   [[ $sc == @(friction_variation|actuation_disturbance) ]] || { echo "unknown scenario '$sc' in SCENARIOS" >&2; exit 2; }
 done
@@ -35,27 +38,29 @@ one() {  # model scenario seed split solver:steps
   trained "$ckpt" || { echo "$ckpt is not trained" >&2; exit 2; }
   local solver steps rho
   IFS=: read -r solver steps rho <<<"$5"
-  score results/heldout_paper_size/solver/$1_s$3_$2_$4_${solver/euler/steps}$steps${rho:+_rho$rho} --checkpoint "$ckpt" \
-      --data "$data" --samples 64 --solver "$solver" --steps "$steps" ${rho:+--source-correlation "$rho"} --seed 0 \
+  local tag=; (( EVAL_SEED == 0 )) || tag=_eval$EVAL_SEED
+  score results/heldout_paper_size/solver/$1_s$3_$2_$4_${solver/euler/steps}$steps${rho:+_rho$rho}$tag --checkpoint "$ckpt" \
+      --data "$data" --samples 64 --solver "$solver" --steps "$steps" ${rho:+--source-correlation "$rho"} --seed "$EVAL_SEED" \
       --threads 1 --no-figures --no-progress >/dev/null
 }
 export -f one
 for m in "$@"; do for sc in $scenarios; do for s in 0 1 2; do for sp in $splits; do
   for st in $settings; do echo "$m $sc $s $sp $st"; done; done; done; done; done | xargs -P 2 -n 5 bash -c 'one "$@"' _
-.venv/bin/python - "$splits" "$settings" "$scenarios" "${TABLE:-solver}" "$@" <<'PY'
+.venv/bin/python - "$splits" "$settings" "$scenarios" "${TABLE:-solver}" "$EVAL_SEED" "$@" <<'PY'
 import json
 import statistics
 import sys
 from pathlib import Path
 
-splits, scenarios, table, models = sys.argv[1].split(), sys.argv[3].split(), sys.argv[4], sys.argv[5:]
+splits, scenarios, table, models = sys.argv[1].split(), sys.argv[3].split(), sys.argv[4], sys.argv[6:]
+eval_seed = int(sys.argv[5])
 settings = [(s.split(":") + [""])[:3] for s in sys.argv[2].split()]  # solver, steps, rho ("": independent)
 root = Path("results/heldout_paper_size")
 names = {"dev": "dev (the decision)", "heldout": "held-out (seed 7919)", "test": "own test split"}
 for m in models:
     named = [f"{solver} {steps}" + (f" rho {rho}" if rho else "") for solver, steps, rho in settings]
     lines = [f"# {m}: {' against '.join(named)}", "",
-             "5-s ES (mm) of the test protocol (K = 64, mean history, evaluation seed 0), mean +/- sd over training "
+             f"5-s ES (mm) of the test protocol (K = 64, mean history, evaluation seed {eval_seed}), mean +/- sd over training "
              "seeds 0-2 (each seed's in brackets), with D and S90 (seed means), at each solver setting (the paper: "
              "euler 40; the training rollouts: euler 4); the decision rules in this folder's *_rule.md. Written by "
              "results/heldout_paper_size/solver_scores.sh.", "",
@@ -65,7 +70,8 @@ for m in models:
         for sp in splits:
             cells = []
             for solver, st, rho in settings:
-                folder = f"{m}_s{{}}_{sc}_{sp}_{solver.replace('euler', 'steps')}{st}" + (f"_rho{rho}" if rho else "")
+                folder = (f"{m}_s{{}}_{sc}_{sp}_{solver.replace('euler', 'steps')}{st}" + (f"_rho{rho}" if rho else "")
+                          + (f"_eval{eval_seed}" if eval_seed else ""))
                 runs = [json.loads((root / "solver" / folder.format(s) / "metrics.json").read_text())["mean"]["5s"]
                         for s in range(3)]
                 es = [r["es_mm"] for r in runs]

@@ -1,0 +1,58 @@
+"""correlation_rule.md's reporting after the decisions: each model as its rules chose (and at rho 0)
+on the held-out split over evaluation seeds 0-2, from the scores solver_scores.sh cached in solver/
+(EVAL_SEED=1 and 2 runs; the commands are in correlation_rule.md). Writes correlation_eval_seeds.md.
+
+    .venv/bin/python results/heldout_paper_size/correlation_eval_seeds.py
+"""
+from __future__ import annotations
+
+import json
+import statistics
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+# (name, model, scenario, rho chosen on dev; "" = independent draws)
+CHOSEN = [("Flow", "flow_ema_from_reference_select64", "friction_variation", "0.5"),
+          ("diffusion", "diffusion_v_ema_from_reference", "friction_variation", "0.65"),
+          ("CVAE", "cvae_from_reference", "friction_variation", "0.8"),
+          ("Flow", "flow_ema_from_reference_select64", "actuation_disturbance", ""),
+          ("diffusion", "diffusion_v_ema_from_reference", "actuation_disturbance", ""),
+          ("CVAE", "cvae_from_reference", "actuation_disturbance", "0.5")]
+EVAL_SEEDS = (0, 1, 2)
+
+
+def es(model: str, scenario: str, rho: str, seed: int, eval_seed: int) -> dict:
+    folder = (f"{model}_s{seed}_{scenario}_heldout_steps40" + (f"_rho{rho}" if rho else "")
+              + (f"_eval{eval_seed}" if eval_seed else ""))
+    return json.loads((ROOT / "solver" / folder / "metrics.json").read_text())["mean"]["5s"]
+
+
+def cell(model: str, scenario: str, rho: str) -> str:
+    runs = {(s, e): es(model, scenario, rho, s, e) for s in range(3) for e in EVAL_SEEDS}
+    per_eval = [statistics.mean(runs[s, e]["es_mm"] for s in range(3)) for e in EVAL_SEEDS]
+    per_seed = [statistics.mean(runs[s, e]["es_mm"] for e in EVAL_SEEDS) for s in range(3)]
+    d = statistics.mean(r["spread_ratio"] for r in runs.values())
+    s90 = statistics.mean(r["s90_pct"] for r in runs.values())
+    return (f"{statistics.mean(per_eval):.2f} +/- {statistics.stdev(per_seed):.2f} "
+            f"({' / '.join(f'{x:.2f}' for x in per_eval)}) | {d:.2f} / {s90:.1f} %")
+
+
+def main() -> None:
+    lines = ["# Held-out 5-s ES over evaluation seeds 0-2 (correlation_rule.md, reported after the decisions)", "",
+             "K = 64, mean history, 40 steps, generator seed 7919. Each cell: mean over training seeds 0-2 and "
+             "evaluation seeds 0-2 +/- the sd over training seeds of their three-evaluation means (each "
+             "evaluation seed's three-seed mean in brackets), then D / S90 (means). Written by "
+             "correlation_eval_seeds.py.", "",
+             "| scenario | model | rho (dev's choice) | 5-s ES (mm), as chosen | D / S90 | at rho 0 | D / S90 |",
+             "|---|---|---:|---:|---:|---:|---:|"]
+    for name, model, scenario, rho in CHOSEN:
+        chosen = cell(model, scenario, rho)
+        base = cell(model, scenario, "") if rho else "(the same) | -"
+        lines.append(f"| {scenario} | {name} | {rho or '0'} | {chosen} | {base} |")
+    out = ROOT / "correlation_eval_seeds.md"
+    out.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
