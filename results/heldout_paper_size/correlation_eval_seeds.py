@@ -31,17 +31,19 @@ def cell(model: str, scenario: str, rho: str) -> str:
     runs = {(s, e): es(model, scenario, rho, s, e) for s in range(3) for e in EVAL_SEEDS}
     per_eval = [statistics.mean(runs[s, e]["es_mm"] for s in range(3)) for e in EVAL_SEEDS]
     per_seed = [statistics.mean(runs[s, e]["es_mm"] for e in EVAL_SEEDS) for s in range(3)]
+    floor = runs[0, 0]["floor_es_mm"]  # the split's, the same for every run
     d = statistics.mean(r["spread_ratio"] for r in runs.values())
     s90 = statistics.mean(r["s90_pct"] for r in runs.values())
     return (f"{statistics.mean(per_eval):.2f} +/- {statistics.stdev(per_seed):.2f} "
-            f"({' / '.join(f'{x:.2f}' for x in per_eval)}) | {d:.2f} / {s90:.1f} %")
+            f"({' / '.join(f'{x:.2f}' for x in per_eval)}; {statistics.mean(per_eval) / floor:.2f}x) | {d:.2f} / {s90:.1f} %")
 
 
 def main() -> None:
     lines = ["# Held-out 5-s ES over evaluation seeds 0-2 (correlation_rule.md, reported after the decisions)", "",
              "K = 64, mean history, 40 steps, generator seed 7919. Each cell: mean over training seeds 0-2 and "
              "evaluation seeds 0-2 +/- the sd over training seeds of their three-evaluation means (each "
-             "evaluation seed's three-seed mean in brackets), then D / S90 (means). Written by "
+             "evaluation seed's three-seed mean in brackets; the ratio to the split's floor, 12.44 mm friction and "
+             "13.48 actuation), then D / S90 (means). Written by "
              "correlation_eval_seeds.py.", "",
              "| scenario | model | rho (dev's choice) | 5-s ES (mm), as chosen | D / S90 | at rho 0 | D / S90 |",
              "|---|---|---:|---:|---:|---:|---:|"]

@@ -61,24 +61,29 @@ for m in models:
     named = [f"{solver} {steps}" + (f" rho {rho}" if rho else "") for solver, steps, rho in settings]
     lines = [f"# {m}: {' against '.join(named)}", "",
              f"5-s ES (mm) of the test protocol (K = 64, mean history, evaluation seed {eval_seed}), mean +/- sd over training "
-             "seeds 0-2 (each seed's in brackets), with D and S90 (seed means), at each solver setting (the paper: "
+             "seeds 0-2 (each seed's in brackets) and its ratio to the split's floor, with D and S90 (seed means), "
+             "at each solver setting (the paper: "
              "euler 40; the training rollouts: euler 4); the decision rules in this folder's *_rule.md. Written by "
              "results/heldout_paper_size/solver_scores.sh.", "",
-             "| scenario | split | " + " | ".join(f"{n} | D / S90" for n in named) + " |",
-             "|---|---|" + "---:|---:|" * len(named)]
+             "| scenario | split | floor (mm) | " + " | ".join(f"{n} | D / S90" for n in named) + " |",
+             "|---|---|---:|" + "---:|---:|" * len(named)]
     for sc in scenarios:
         for sp in splits:
-            cells = []
+            cells, floors = [], set()
             for solver, st, rho in settings:
                 folder = (f"{m}_s{{}}_{sc}_{sp}_{solver.replace('euler', 'steps')}{st}" + (f"_rho{rho}" if rho else "")
                           + (f"_eval{eval_seed}" if eval_seed else ""))
                 runs = [json.loads((root / "solver" / folder.format(s) / "metrics.json").read_text())["mean"]["5s"]
                         for s in range(3)]
                 es = [r["es_mm"] for r in runs]
-                cells += [f"{statistics.mean(es):.2f} +/- {statistics.stdev(es):.2f} ({', '.join(f'{e:.2f}' for e in es)})",
+                floors |= {round(r["floor_es_mm"], 6) for r in runs}  # the split's, whatever the model
+                cells += [f"{statistics.mean(es):.2f} +/- {statistics.stdev(es):.2f} ({', '.join(f'{e:.2f}' for e in es)}; "
+                          f"{statistics.mean(es) / runs[0]['floor_es_mm']:.2f}x)",
                           f"{statistics.mean(r['spread_ratio'] for r in runs):.2f} / "
                           f"{statistics.mean(r['s90_pct'] for r in runs):.1f} %"]
-            lines.append(f"| {sc} | {names[sp]} | " + " | ".join(cells) + " |")
+            if len(floors) != 1:
+                raise SystemExit(f"{m} {sc} {sp}: the runs disagree on the split's floor {sorted(floors)}")
+            lines.append(f"| {sc} | {names[sp]} | {floors.pop():.2f} | " + " | ".join(cells) + " |")
     (root / f"{table}_{m}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 PY
