@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parent
 MODELS = {"flow_ema_from_reference_select64": "Flow", "diffusion_v_ema_from_reference": "diffusion",
           "cvae_from_reference": "CVAE"}
 SCENARIOS = ("friction_variation", "actuation_disturbance")
-RHOS = ("", "0.3", "0.5", "0.65", "0.8")  # "": independent draws
+RHOS = ("-0.5", "-0.3", "", "0.3", "0.5", "0.65", "0.8")  # "": independent draws
 
 
 def seed_scores(model: str, scenario: str, rho: str, key: str) -> list[float]:
