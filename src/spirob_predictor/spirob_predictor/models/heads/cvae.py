@@ -118,11 +118,12 @@ class CVAEHead(GenerativeHead):
 
     def sample(self, c: torch.Tensor, generator: torch.Generator | None = None, steps: int = 40,
                solver: str = "euler", truncate: bool = False) -> torch.Tensor:
-        """w ~ p(w | c), z ~ p(z | w, c); one pass (``steps``, ``solver`` unused)."""
-        mu_p, lv_p = self.prior(c)
-        w = mu_p + torch.exp(0.5 * lv_p) * source_noise(mu_p.shape, generator, truncate, c.dtype)
-        mu_d, lv_d = self.decoder(torch.cat([w, c], -1))
-        return mu_d + torch.exp(0.5 * lv_d) * source_noise(mu_d.shape, generator, truncate, c.dtype)
+        """w ~ p(w | c), z ~ p(z | w, c); one pass (``steps``, ``solver`` unused): ``integrate`` of
+        the latent's noise, then the decoder's, drawn in that order."""
+        rows = c.shape[0]
+        noise = torch.cat([source_noise((rows, self.latent_dim), generator, truncate, c.dtype),
+                           source_noise((rows, self.dim), generator, truncate, c.dtype)], -1)
+        return self.integrate(noise, c)
 
     @property
     def source_dim(self) -> int:
