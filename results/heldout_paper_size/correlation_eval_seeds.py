@@ -6,9 +6,10 @@ on the held-out split over evaluation seeds 0-2, from the scores solver_scores.s
 """
 from __future__ import annotations
 
-import json
 import statistics
 from pathlib import Path
+
+from scored import five_second
 
 ROOT = Path(__file__).resolve().parent
 # (name, model, scenario, rho chosen on dev; "" = independent draws)
@@ -21,14 +22,8 @@ CHOSEN = [("Flow", "flow_ema_from_reference_select64", "friction_variation", "0.
 EVAL_SEEDS = (0, 1, 2)
 
 
-def es(model: str, scenario: str, rho: str, seed: int, eval_seed: int) -> dict:
-    folder = (f"{model}_s{seed}_{scenario}_heldout_steps40" + (f"_rho{rho}" if rho else "")
-              + (f"_eval{eval_seed}" if eval_seed else ""))
-    return json.loads((ROOT / "solver" / folder / "metrics.json").read_text())["mean"]["5s"]
-
-
 def cell(model: str, scenario: str, rho: str) -> str:
-    runs = {(s, e): es(model, scenario, rho, s, e) for s in range(3) for e in EVAL_SEEDS}
+    runs = {(s, e): five_second(model, s, scenario, "heldout", rho=rho, eval_seed=e) for s in range(3) for e in EVAL_SEEDS}
     per_eval = [statistics.mean(runs[s, e]["es_mm"] for s in range(3)) for e in EVAL_SEEDS]
     per_seed = [statistics.mean(runs[s, e]["es_mm"] for e in EVAL_SEEDS) for s in range(3)]
     floor = runs[0, 0]["floor_es_mm"]  # the split's, the same for every run

@@ -6,7 +6,6 @@ solver_scores.sh cached in solver/.
 """
 from __future__ import annotations
 
-import json
 import statistics
 from pathlib import Path
 
@@ -14,6 +13,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from scored import five_second  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent
 MODELS = {"flow_ema_from_reference_select64": "Flow", "diffusion_v_ema_from_reference": "diffusion",
@@ -23,9 +23,7 @@ RHOS = ("-0.5", "-0.3", "", "0.3", "0.5", "0.65", "0.8")  # "": independent draw
 
 
 def seed_scores(model: str, scenario: str, rho: str, key: str) -> list[float]:
-    suffix = f"_rho{rho}" if rho else ""
-    return [json.loads((ROOT / "solver" / f"{model}_s{s}_{scenario}_dev_steps40{suffix}" / "metrics.json")
-                       .read_text())["mean"]["5s"][key] for s in range(3)]
+    return [five_second(model, s, scenario, "dev", rho=rho)[key] for s in range(3)]
 
 
 def main() -> None:

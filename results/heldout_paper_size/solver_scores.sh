@@ -47,10 +47,12 @@ export -f one
 for m in "$@"; do for sc in $scenarios; do for s in 0 1 2; do for sp in $splits; do
   for st in $settings; do echo "$m $sc $s $sp $st"; done; done; done; done; done | xargs -P 2 -n 5 bash -c 'one "$@"' _
 .venv/bin/python - "$splits" "$settings" "$scenarios" "${TABLE:-solver}" "$EVAL_SEED" "$@" <<'PY'
-import json
 import statistics
 import sys
 from pathlib import Path
+
+sys.path.insert(0, "results/heldout_paper_size")
+from scored import five_second  # noqa: E402
 
 splits, scenarios, table, models = sys.argv[1].split(), sys.argv[3].split(), sys.argv[4], sys.argv[6:]
 eval_seed = int(sys.argv[5])
@@ -71,10 +73,7 @@ for m in models:
         for sp in splits:
             cells, floors = [], set()
             for solver, st, rho in settings:
-                folder = (f"{m}_s{{}}_{sc}_{sp}_{solver.replace('euler', 'steps')}{st}" + (f"_rho{rho}" if rho else "")
-                          + (f"_eval{eval_seed}" if eval_seed else ""))
-                runs = [json.loads((root / "solver" / folder.format(s) / "metrics.json").read_text())["mean"]["5s"]
-                        for s in range(3)]
+                runs = [five_second(m, s, sc, sp, solver, st, rho, eval_seed) for s in range(3)]
                 es = [r["es_mm"] for r in runs]
                 floors |= {round(r["floor_es_mm"], 6) for r in runs}  # the split's, whatever the model
                 cells += [f"{statistics.mean(es):.2f} +/- {statistics.stdev(es):.2f} ({', '.join(f'{e:.2f}' for e in es)}; "
