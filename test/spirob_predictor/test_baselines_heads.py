@@ -127,7 +127,8 @@ def test_checkpoint_round_trip_reproduces_the_samples(kind, tmp_path):
         assert model.head.source_dim == model.head.latent_dim + 23
         g = torch.Generator().manual_seed(3)
         source = torch.cat([torch.randn(6, model.head.latent_dim, generator=g), torch.randn(6, 23, generator=g)], -1)
-    torch.testing.assert_close(model.head.integrate(source, c, 4), model.head.sample(c, torch.Generator().manual_seed(3), 4))
+    torch.testing.assert_close(model.head.integrate(source, c, 4),
+                               model.head.sample(c, torch.Generator().manual_seed(3), 4))
     with pytest.raises(ValueError, match="source is"):
         forecaster.model.sample_next(q0, u0, u0[:, -1], q0[:, -1], source=torch.zeros(1, 5))
     forecaster.source_correlation = 0.9

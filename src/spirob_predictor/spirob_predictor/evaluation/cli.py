@@ -231,8 +231,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the compiled rollout's hidden-layer matmuls in bf16, or not (default: the checkpoint's "
                         "sampling.bf16; float32 where the host has no AVX512-BF16: metrics.json's precision says)")
     p.add_argument("--source-correlation", type=float, default=None, metavar="RHO",
-                   help="Flow, CVAE, diffusion: the rollout's source draws as an AR(1) process over the transitions, lag-one "
-                        "correlation RHO in (-1, 1) (default: the checkpoint's sampling.source_correlation; "
+                   help="Flow, CVAE, diffusion: the rollout's source draws as an AR(1) process over the "
+                        "transitions, lag-one correlation RHO in (-1, 1) (default: the checkpoint's sampling.source_correlation; "
                         "0: independent, the paper)")
     p.add_argument("--seed", type=int, default=0, help="sampling seed")
     p.add_argument("--horizon", type=float, default=5.0, help="recursive horizon (s), paper: 5")

@@ -178,9 +178,10 @@ class PredictorNodeConfig:
     precision: str = param("", "matmuls between the compiled rollout's hidden layers: 'bf16' (about 1.4x faster where "
                            "the CPU has AVX512-BF16, float32 elsewhere), 'fp32'; '' = the checkpoint's sampling.bf16 "
                            "(diagnostics sampling_precision: what runs)", choices=PRECISIONS, when=LIVE)
-    source_correlation: float = param(CHECKPOINT_CORRELATION, "learned rollouts (Flow, CVAE, diffusion): the correlation of each transition's "
-                                      "source draw with the previous one's (an AR(1) process in time; 0 = independent "
-                                      "draws, the paper's sampler); -1 = the checkpoint's sampling.source_correlation "
+    source_correlation: float = param(CHECKPOINT_CORRELATION, "learned rollouts (Flow, CVAE, diffusion): the "
+                                      "correlation of each transition's source draw with the previous one's (an "
+                                      "AR(1) process in time; 0 = independent draws, the paper's sampler); -1 = "
+                                      "the checkpoint's sampling.source_correlation "
                                       "(diagnostics sampling_source_correlation: what runs)", range=(-1.0, 1.0),
                                       when=LIVE)
     period: float = param(0.25, "a new ensemble every this many seconds (steady clock); where sampling takes "
