@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The rules of results/heldout_paper_size/*_rule.md (solver, reach, select64): paper-size models (training seeds 0-2,
-# both scenarios, bags/checkpoints/seeds/<model>_s<seed>_<scenario>.pt) scored with the test
+# The rules of results/heldout_paper_size/*_rule.md (solver, reach, select64, ...): paper-size models (training seeds
+# SEEDS, default "0 1 2", both scenarios, bags/checkpoints/seeds/<model>_s<seed>_<scenario>.pt; for a seed ensemble,
+# ensemble_rule.md, <seed> is the ensemble's index) scored with the test
 # protocol (K = 64, mean history, evaluation seed EVAL_SEED, default 0, one thread) at each solver setting of
 # SETTINGS (default "euler:40 euler:4"; solver:steps, or solver:steps:rho with the rollout's source
 # correlated in time, --source-correlation rho), on the splits of SPLITS (default "dev heldout test": dev,
@@ -21,6 +22,11 @@ cd "$(dirname "$0")/../.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
 (( $# >= 1 )) || { echo "give one or more model configs" >&2; exit 2; }
 splits=${SPLITS:-dev heldout test}
+seeds=${SEEDS:-0 1 2}
+for s in $seeds; do
+  [[ $s =~ ^[0-9]+$ ]] || { echo "SEEDS must be non-negative integers, got '$s'" >&2; exit 2; }
+done
+(( $(wc -w <<<"$seeds") >= 2 )) || { echo "SEEDS needs two seeds or more (a mean +/- sd), got '$seeds'" >&2; exit 2; }
 scenarios=${SCENARIOS:-friction_variation actuation_disturbance}
 export EVAL_SEED=${EVAL_SEED:-0}
 [[ $EVAL_SEED =~ ^[0-9]+$ ]] || { echo "EVAL_SEED must be a non-negative integer, got '$EVAL_SEED'" >&2; exit 2; }
@@ -44,9 +50,9 @@ one() {  # model scenario seed split solver:steps
       --threads 1 --no-figures --no-progress >/dev/null
 }
 export -f one
-for m in "$@"; do for sc in $scenarios; do for s in 0 1 2; do for sp in $splits; do
+for m in "$@"; do for sc in $scenarios; do for s in $seeds; do for sp in $splits; do
   for st in $settings; do echo "$m $sc $s $sp $st"; done; done; done; done; done | xargs -P 2 -n 5 bash -c 'one "$@"' _
-.venv/bin/python - "$splits" "$settings" "$scenarios" "${TABLE:-solver}" "$EVAL_SEED" "$@" <<'PY'
+.venv/bin/python - "$splits" "$settings" "$scenarios" "${TABLE:-solver}" "$EVAL_SEED" "$seeds" "$@" <<'PY'
 import statistics
 import sys
 from pathlib import Path
@@ -54,16 +60,34 @@ from pathlib import Path
 sys.path.insert(0, "results/heldout_paper_size")
 from scored import five_second  # noqa: E402
 
-splits, scenarios, table, models = sys.argv[1].split(), sys.argv[3].split(), sys.argv[4], sys.argv[6:]
+from spirob_predictor.checkpoint import read_checkpoint  # noqa: E402
+
+splits, scenarios, table, models = sys.argv[1].split(), sys.argv[3].split(), sys.argv[4], sys.argv[7:]
 eval_seed = int(sys.argv[5])
+seeds = [int(s) for s in sys.argv[6].split()]
 settings = [(s.split(":") + [""])[:3] for s in sys.argv[2].split()]  # solver, steps, rho ("": independent)
 root = Path("results/heldout_paper_size")
 names = {"dev": "dev (the decision)", "heldout": "held-out (seed 7919)", "test": "own test split"}
+seed_text = (f"{seeds[0]}-{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1))
+             else ", ".join(map(str, seeds)))
+
+
+def ensembles(model: str) -> bool:
+    """Whether the model's checkpoints are seed ensembles (ensemble_rule.md): their <seed> is the group's index."""
+    found = {"members" in read_checkpoint(f"bags/checkpoints/seeds/{model}_s{s}_{sc}.pt")
+             for s in seeds for sc in scenarios}
+    if len(found) != 1:
+        raise SystemExit(f"{model}: some checkpoints are seed ensembles and some are not")
+    return found.pop()
+
+
 for m in models:
+    over = (f"ensembles {seed_text} (each of three training seeds, ensemble_rule.md; each ensemble's in brackets)"
+            if ensembles(m) else f"training seeds {seed_text} (each seed's in brackets)")
     named = [f"{solver} {steps}" + (f" rho {rho}" if rho else "") for solver, steps, rho in settings]
     lines = [f"# {m}: {' against '.join(named)}", "",
-             f"5-s ES (mm) of the test protocol (K = 64, mean history, evaluation seed {eval_seed}), mean +/- sd over training "
-             "seeds 0-2 (each seed's in brackets) and its ratio to the split's floor, with D and S90 (seed means), "
+             f"5-s ES (mm) of the test protocol (K = 64, mean history, evaluation seed {eval_seed}), mean +/- sd over "
+             f"{over} and its ratio to the split's floor, with D and S90 (seed means), "
              "at each solver setting (the paper: "
              "euler 40; the training rollouts: euler 4); the decision rules in this folder's *_rule.md. Written by "
              "results/heldout_paper_size/solver_scores.sh.", "",
@@ -73,7 +97,7 @@ for m in models:
         for sp in splits:
             cells, floors = [], set()
             for solver, st, rho in settings:
-                runs = [five_second(m, s, sc, sp, solver, st, rho, eval_seed) for s in range(3)]
+                runs = [five_second(m, s, sc, sp, solver, st, rho, eval_seed) for s in seeds]
                 es = [r["es_mm"] for r in runs]
                 floors |= {round(r["floor_es_mm"], 6) for r in runs}  # the split's, whatever the model
                 cells += [f"{statistics.mean(es):.2f} +/- {statistics.stdev(es):.2f} ({', '.join(f'{e:.2f}' for e in es)}; "
