@@ -1,10 +1,13 @@
 # Sourced by the results scripts (camera_run.sh, seeds/run_seeds.sh, heldout_paper_size/run.sh and
 # those in heldout_seeds_flow_online/).
-# trained CKPT: true once spirob-train has finished CKPT (train.minutes recorded). A stopped run
-# leaves its best-so-far checkpoint, which must be trained again, not scored as a result.
+# trained CKPT: true once spirob-train has finished CKPT (train.minutes recorded), or CKPT is a seed
+# ensemble (spirob-ensemble) of finished members. A stopped run leaves its best-so-far checkpoint,
+# which must be trained again, not scored as a result.
 trained() {
   [[ -f $1 ]] && .venv/bin/python -c 'import sys; from spirob_predictor.checkpoint import read_checkpoint
-sys.exit(0 if "minutes" in read_checkpoint(sys.argv[1])["train"] else 1)' "$1"
+train = read_checkpoint(sys.argv[1])["train"]
+done = [m.get("minutes") is not None for m in train["members"]] if "members" in train else ["minutes" in train]
+sys.exit(0 if all(done) else 1)' "$1"
 }
 # score OUT ARGS...: spirob-evaluate ARGS into OUT, unless OUT already holds its metrics.json. The
 # ensembles it saves (the raw draws, not committed) are dropped.

@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# ensemble_rule.md: seed ensembles of the paper-size models on actuation_disturbance. Trains seeds
+# 3-8 of each model (seeds 0-2 are the models scored before), bundles seeds {0,1,2}, {3,4,5} and
+# {6,7,8} into bags/checkpoints/seeds/<model>_x3_s<i>_actuation_disturbance.pt (i the group, equal
+# weights, the members' own sampling), then scores with solver_scores.sh: STAGE=dev (the decision:
+# the nine single models and the three ensembles on dev) or STAGE=report (held-out over evaluation
+# seeds 0-2 and the own test split, after the decision). The CVAE at source correlation 0.5, its
+# actuation choice (correlation_rule.md), the others with independent draws.
+#
+#   STAGE=dev results/heldout_paper_size/ensembles.sh
+#   STAGE=report results/heldout_paper_size/ensembles.sh
+#
+# Two jobs at a time, one thread each (the 2-core machine).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
+source results/trained.sh
+sc=actuation_disturbance
+declare -A setting=([flow_ema_from_reference_select64]=euler:40 [diffusion_v_ema_from_reference]=euler:40
+                    [cvae_from_reference]=euler:40:0.5)
+models=(flow_ema_from_reference_select64 diffusion_v_ema_from_reference cvae_from_reference)
+stage=${STAGE:-dev}
+[[ $stage == @(dev|report) ]] || { echo "STAGE must be dev or report, got '$stage'" >&2; exit 2; }
+
+train_one() {  # model seed
+  source results/trained.sh
+  local ckpt=bags/checkpoints/seeds/$1_s$2_actuation_disturbance.pt
+  trained "$ckpt" && return 0
+  .venv/bin/spirob-train --config config/train/$1.yaml --data bags/actuation_disturbance --out "$ckpt" --seed "$2" \
+      --threads 1 --no-progress
+}
+export -f train_one
+for s in 3 4 5 6 7 8; do for m in "${models[@]}"; do echo "$m $s"; done; done |
+  xargs -P 2 -n 2 bash -c 'train_one "$@"' _
+
+for m in "${models[@]}"; do
+  for i in 0 1 2; do
+    out=bags/checkpoints/seeds/${m}_x3_s${i}_$sc.pt
+    trained "$out" && continue
+    .venv/bin/spirob-ensemble --out "$out" $(for s in $((3 * i)) $((3 * i + 1)) $((3 * i + 2)); do
+      echo bags/checkpoints/seeds/${m}_s${s}_$sc.pt; done)
+  done
+done
+
+scores() {  # each model's nine single seeds and its three ensembles (TABLE, SPLITS, EVAL_SEED from the caller)
+  local m
+  for m in "${models[@]}"; do
+    SEEDS="0 1 2 3 4 5 6 7 8" SCENARIOS=$sc SETTINGS=${setting[$m]} results/heldout_paper_size/solver_scores.sh "$m"
+    SEEDS="0 1 2" SCENARIOS=$sc SETTINGS=${setting[$m]} results/heldout_paper_size/solver_scores.sh "${m}_x3"
+  done >/dev/null
+}
+if [[ $stage == dev ]]; then
+  TABLE=ensemble_dev SPLITS=dev scores
+else
+  for e in 0 1 2; do EVAL_SEED=$e TABLE=ensemble_heldout_eval$e SPLITS=heldout scores; done
+  TABLE=ensemble_test SPLITS=test scores
+fi
+.venv/bin/python results/heldout_paper_size/ensemble_summary.py
