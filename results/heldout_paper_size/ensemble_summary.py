@@ -1,24 +1,27 @@
 """ensemble_rule.md's decision and report, from the scores ensembles.sh cached in solver/: each model
 type's nine single models (training seeds 0-8) against its three seed ensembles (seeds {0,1,2},
-{3,4,5}, {6,7,8}) on actuation_disturbance. Dev decides (evaluation seed 0); the held-out split
-(over evaluation seeds 0-2) and the own test split are reported once they are scored. Writes
-ensemble_actuation.md.
+{3,4,5}, {6,7,8}) on one scenario. Dev decides (evaluation seed 0); the held-out split (over
+evaluation seeds 0-2) and the own test split are reported once they are scored. Writes
+ensemble_<actuation|friction>.md.
 
-    .venv/bin/python results/heldout_paper_size/ensemble_summary.py
+    .venv/bin/python results/heldout_paper_size/ensemble_summary.py [actuation_disturbance | friction_variation]
 """
 from __future__ import annotations
 
 import statistics
+import sys
 from pathlib import Path
 
 from scored import folder, five_second
 
 ROOT = Path(__file__).resolve().parent
-SCENARIO = "actuation_disturbance"
-# (name, model, rho of its actuation sampling: "" = independent draws)
-MODELS = [("Flow", "flow_ema_from_reference_select64", ""),
-          ("diffusion", "diffusion_v_ema_from_reference", ""),
-          ("CVAE", "cvae_from_reference", "0.5")]
+# (name, model) and, per scenario, each model's rho as correlation_rule.md chose ("" = independent draws)
+MODELS = [("Flow", "flow_ema_from_reference_select64"), ("diffusion", "diffusion_v_ema_from_reference"),
+          ("CVAE", "cvae_from_reference")]
+RHO = {"actuation_disturbance": ("", "", "0.5"), "friction_variation": ("0.5", "0.65", "0.8")}
+SCENARIO = sys.argv[1] if len(sys.argv) > 1 else "actuation_disturbance"
+if SCENARIO not in RHO:
+    raise SystemExit(f"ensemble_summary.py: unknown scenario {SCENARIO!r} (one of {', '.join(RHO)})")
 SINGLES, GROUPS, EVAL_SEEDS = range(9), range(3), (0, 1, 2)
 
 
@@ -45,8 +48,9 @@ def mean_es(per_seed: dict) -> float:
 
 
 def main() -> None:
-    lines = ["# Seed ensembles of the paper-size models, actuation_disturbance (ensemble_rule.md)", "",
-             "5-s ES (mm), the test protocol (K = 64, mean history, 40 steps; the CVAE at source correlation 0.5): "
+    rhos = "; ".join(f"{name} at source correlation {rho}" for (name, _), rho in zip(MODELS, RHO[SCENARIO]) if rho)
+    lines = [f"# Seed ensembles of the paper-size models, {SCENARIO} (ensemble_rule.md)", "",
+             f"5-s ES (mm), the test protocol (K = 64, mean history, 40 steps; the {rhos}): "
              "mean +/- sd over the nine single models (training seeds 0-8) or over the three seed ensembles "
              "({0,1,2}, {3,4,5}, {6,7,8}), the ratio to the split's floor, then D / S90 (means). Written by "
              "ensemble_summary.py from solver/.", "",
@@ -54,7 +58,7 @@ def main() -> None:
              "| model | single models | D / S90 | ensembles | D / S90 | takes the ensemble |",
              "|---|---:|---:|---:|---:|---|"]
     chosen = {}
-    for name, model, rho in MODELS:
+    for (name, model), rho in zip(MODELS, RHO[SCENARIO]):
         single, ens = scores(model, SINGLES, "dev", rho, (0,)), scores(f"{model}_x3", GROUPS, "dev", rho, (0,))
         if single is None or ens is None:
             lines.append(f"| {name} | (not scored yet) | | | | |")
@@ -64,7 +68,7 @@ def main() -> None:
     for split, title, eval_seeds in (("heldout", "Held-out (generator seed 7919), evaluation seeds 0-2", EVAL_SEEDS),
                                      ("test", "Own test split, evaluation seed 0", (0,))):
         rows, as_chosen = [], {}
-        for name, model, rho in MODELS:
+        for (name, model), rho in zip(MODELS, RHO[SCENARIO]):
             single = scores(model, SINGLES, split, rho, eval_seeds)
             ens = scores(f"{model}_x3", GROUPS, split, rho, eval_seeds)
             if single is None or ens is None or model not in chosen:
@@ -79,7 +83,7 @@ def main() -> None:
                       "| model | single models | D / S90 | ensembles | D / S90 | as dev chose |",
                       "|---|---:|---:|---:|---:|---:|", *rows, "",
                       f"Lowest as chosen: {lowest} ({as_chosen[lowest]:.2f} mm)."]
-    out = ROOT / "ensemble_actuation.md"
+    out = ROOT / f"ensemble_{SCENARIO.split('_')[0]}.md"
     out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

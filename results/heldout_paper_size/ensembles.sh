@@ -1,32 +1,43 @@
 #!/usr/bin/env bash
-# ensemble_rule.md: seed ensembles of the paper-size models on actuation_disturbance. Trains seeds
-# 3-8 of each model (seeds 0-2 are the models scored before), bundles seeds {0,1,2}, {3,4,5} and
-# {6,7,8} into bags/checkpoints/seeds/<model>_x3_s<i>_actuation_disturbance.pt (i the group, equal
-# weights, the members' own sampling), then scores with solver_scores.sh: STAGE=dev (the decision:
-# the nine single models and the three ensembles on dev) or STAGE=report (held-out over evaluation
-# seeds 0-2 and the own test split, after the decision). The CVAE at source correlation 0.5, its
-# actuation choice (correlation_rule.md), the others with independent draws.
+# ensemble_rule.md: seed ensembles of the paper-size models on SCENARIO (default
+# actuation_disturbance, the one run). Trains seeds 3-8 of each model (seeds 0-2 are the models
+# scored before), bundles seeds {0,1,2}, {3,4,5} and {6,7,8} into
+# bags/checkpoints/seeds/<model>_x3_s<i>_<scenario>.pt (i the group, equal weights, the members' own
+# sampling), then scores with solver_scores.sh: STAGE=dev (the decision: the nine single models and
+# the three ensembles on dev) or STAGE=report (held-out over evaluation seeds 0-2 and the own test
+# split, after the decision). Each model at its source correlation for the scenario, as
+# correlation_rule.md chose (actuation: the CVAE 0.5, the others independent draws; friction: Flow
+# 0.5, diffusion 0.65, CVAE 0.8).
 #
 #   STAGE=dev results/heldout_paper_size/ensembles.sh
 #   STAGE=report results/heldout_paper_size/ensembles.sh
+#   SCENARIO=friction_variation STAGE=dev results/heldout_paper_size/ensembles.sh   (not run; needs its rule)
 #
 # Two jobs at a time, one thread each (the 2-core machine).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
 source results/trained.sh
-sc=actuation_disturbance
-declare -A setting=([flow_ema_from_reference_select64]=euler:40 [diffusion_v_ema_from_reference]=euler:40
-                    [cvae_from_reference]=euler:40:0.5)
+sc=${SCENARIO:-actuation_disturbance}
+case $sc in
+  actuation_disturbance)
+    declare -A setting=([flow_ema_from_reference_select64]=euler:40 [diffusion_v_ema_from_reference]=euler:40
+                        [cvae_from_reference]=euler:40:0.5) ;;
+  friction_variation)
+    declare -A setting=([flow_ema_from_reference_select64]=euler:40:0.5
+                        [diffusion_v_ema_from_reference]=euler:40:0.65 [cvae_from_reference]=euler:40:0.8) ;;
+  *) echo "SCENARIO must be actuation_disturbance or friction_variation, got '$sc'" >&2; exit 2 ;;
+esac
+export SCENARIO=$sc
 models=(flow_ema_from_reference_select64 diffusion_v_ema_from_reference cvae_from_reference)
 stage=${STAGE:-dev}
 [[ $stage == @(dev|report) ]] || { echo "STAGE must be dev or report, got '$stage'" >&2; exit 2; }
 
 train_one() {  # model seed
   source results/trained.sh
-  local ckpt=bags/checkpoints/seeds/$1_s$2_actuation_disturbance.pt
+  local ckpt=bags/checkpoints/seeds/$1_s$2_$SCENARIO.pt
   trained "$ckpt" && return 0
-  .venv/bin/spirob-train --config config/train/$1.yaml --data bags/actuation_disturbance --out "$ckpt" --seed "$2" \
+  .venv/bin/spirob-train --config config/train/$1.yaml --data bags/$SCENARIO --out "$ckpt" --seed "$2" \
       --threads 1 --no-progress
 }
 export -f train_one
@@ -55,4 +66,4 @@ else
   for e in 0 1 2; do EVAL_SEED=$e TABLE=ensemble_heldout_eval$e SPLITS=heldout scores; done
   TABLE=ensemble_test SPLITS=test scores
 fi
-.venv/bin/python results/heldout_paper_size/ensemble_summary.py
+.venv/bin/python results/heldout_paper_size/ensemble_summary.py "$sc"
