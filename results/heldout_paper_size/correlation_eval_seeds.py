@@ -9,28 +9,23 @@ from __future__ import annotations
 import statistics
 from pathlib import Path
 
-from scored import five_second
+from scored import CHOSEN_RHO, NAMES, five_second
 
 ROOT = Path(__file__).resolve().parent
-# (name, model, scenario, rho chosen on dev; "" = independent draws)
-CHOSEN = [("Flow", "flow_ema_from_reference_select64", "friction_variation", "0.5"),
-          ("diffusion", "diffusion_v_ema_from_reference", "friction_variation", "0.65"),
-          ("CVAE", "cvae_from_reference", "friction_variation", "0.8"),
-          ("Flow", "flow_ema_from_reference_select64", "actuation_disturbance", ""),
-          ("diffusion", "diffusion_v_ema_from_reference", "actuation_disturbance", ""),
-          ("CVAE", "cvae_from_reference", "actuation_disturbance", "0.5")]
 EVAL_SEEDS = (0, 1, 2)
 
 
 def cell(model: str, scenario: str, rho: str) -> str:
-    runs = {(s, e): five_second(model, s, scenario, "heldout", rho=rho, eval_seed=e) for s in range(3) for e in EVAL_SEEDS}
+    runs = {(s, e): five_second(model, s, scenario, "heldout", rho=rho, eval_seed=e)
+            for s in range(3) for e in EVAL_SEEDS}
     per_eval = [statistics.mean(runs[s, e]["es_mm"] for s in range(3)) for e in EVAL_SEEDS]
     per_seed = [statistics.mean(runs[s, e]["es_mm"] for e in EVAL_SEEDS) for s in range(3)]
     floor = runs[0, 0]["floor_es_mm"]  # the split's, the same for every run
     d = statistics.mean(r["spread_ratio"] for r in runs.values())
     s90 = statistics.mean(r["s90_pct"] for r in runs.values())
     return (f"{statistics.mean(per_eval):.2f} +/- {statistics.stdev(per_seed):.2f} "
-            f"({' / '.join(f'{x:.2f}' for x in per_eval)}; {statistics.mean(per_eval) / floor:.2f}x) | {d:.2f} / {s90:.1f} %")
+            f"({' / '.join(f'{x:.2f}' for x in per_eval)}; {statistics.mean(per_eval) / floor:.2f}x) | "
+            f"{d:.2f} / {s90:.1f} %")
 
 
 def main() -> None:
@@ -42,7 +37,8 @@ def main() -> None:
              "correlation_eval_seeds.py.", "",
              "| scenario | model | rho (dev's choice) | 5-s ES (mm), as chosen | D / S90 | at rho 0 | D / S90 |",
              "|---|---|---:|---:|---:|---:|---:|"]
-    for name, model, scenario, rho in CHOSEN:
+    for scenario, model, rho in ((sc, m, r) for sc, chosen in CHOSEN_RHO.items() for m, r in chosen.items()):
+        name = NAMES[model]
         chosen = cell(model, scenario, rho)
         base = cell(model, scenario, "") if rho else "(the same) | -"
         lines.append(f"| {scenario} | {name} | {rho or '0'} | {chosen} | {base} |")

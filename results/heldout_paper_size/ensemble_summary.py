@@ -12,16 +12,13 @@ import statistics
 import sys
 from pathlib import Path
 
-from scored import folder, five_second
+from scored import CHOSEN_RHO, NAMES, five_second, folder
 
 ROOT = Path(__file__).resolve().parent
-# (name, model) and, per scenario, each model's rho as correlation_rule.md chose ("" = independent draws)
-MODELS = [("Flow", "flow_ema_from_reference_select64"), ("diffusion", "diffusion_v_ema_from_reference"),
-          ("CVAE", "cvae_from_reference")]
-RHO = {"actuation_disturbance": ("", "", "0.5"), "friction_variation": ("0.5", "0.65", "0.8")}
 SCENARIO = sys.argv[1] if len(sys.argv) > 1 else "actuation_disturbance"
-if SCENARIO not in RHO:
-    raise SystemExit(f"ensemble_summary.py: unknown scenario {SCENARIO!r} (one of {', '.join(RHO)})")
+if SCENARIO not in CHOSEN_RHO:
+    raise SystemExit(f"ensemble_summary.py: unknown scenario {SCENARIO!r} (one of {', '.join(CHOSEN_RHO)})")
+RHO = CHOSEN_RHO[SCENARIO]  # each model at its source correlation for the scenario
 SINGLES, GROUPS, EVAL_SEEDS = range(9), range(3), (0, 1, 2)
 
 
@@ -48,7 +45,7 @@ def mean_es(per_seed: dict) -> float:
 
 
 def main() -> None:
-    rhos = "; ".join(f"{name} at source correlation {rho}" for (name, _), rho in zip(MODELS, RHO[SCENARIO]) if rho)
+    rhos = "; ".join(f"{NAMES[model]} at source correlation {rho}" for model, rho in RHO.items() if rho)
     lines = [f"# Seed ensembles of the paper-size models, {SCENARIO} (ensemble_rule.md)", "",
              f"5-s ES (mm), the test protocol (K = 64, mean history, 40 steps; the {rhos}): "
              "mean +/- sd over the nine single models (training seeds 0-8) or over the three seed ensembles "
@@ -58,7 +55,8 @@ def main() -> None:
              "| model | single models | D / S90 | ensembles | D / S90 | takes the ensemble |",
              "|---|---:|---:|---:|---:|---|"]
     chosen = {}
-    for (name, model), rho in zip(MODELS, RHO[SCENARIO]):
+    for model, rho in RHO.items():
+        name = NAMES[model]
         single, ens = scores(model, SINGLES, "dev", rho, (0,)), scores(f"{model}_x3", GROUPS, "dev", rho, (0,))
         if single is None or ens is None:
             lines.append(f"| {name} | (not scored yet) | | | | |")
@@ -68,7 +66,8 @@ def main() -> None:
     for split, title, eval_seeds in (("heldout", "Held-out (generator seed 7919), evaluation seeds 0-2", EVAL_SEEDS),
                                      ("test", "Own test split, evaluation seed 0", (0,))):
         rows, as_chosen = [], {}
-        for (name, model), rho in zip(MODELS, RHO[SCENARIO]):
+        for model, rho in RHO.items():
+            name = NAMES[model]
             single = scores(model, SINGLES, split, rho, eval_seeds)
             ens = scores(f"{model}_x3", GROUPS, split, rho, eval_seeds)
             if single is None or ens is None or model not in chosen:

@@ -5,7 +5,7 @@
 # bags/checkpoints/seeds/<model>_x3_s<i>_<scenario>.pt (i the group, equal weights, the members' own
 # sampling), then scores with solver_scores.sh: STAGE=dev (the decision: the nine single models and
 # the three ensembles on dev) or STAGE=report (held-out over evaluation seeds 0-2 and the own test
-# split, after the decision). Each model at its source correlation for the scenario, as
+# split, after the decision). Each model at its source correlation for the scenario (scored.py's CHOSEN_RHO), as
 # correlation_rule.md chose (actuation: the CVAE 0.5, the others independent draws; friction: Flow
 # 0.5, diffusion 0.65, CVAE 0.8).
 #
@@ -19,17 +19,18 @@ cd "$(dirname "$0")/../.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
 source results/trained.sh
 sc=${SCENARIO:-actuation_disturbance}
-case $sc in
-  actuation_disturbance)
-    declare -A setting=([flow_ema_from_reference_select64]=euler:40 [diffusion_v_ema_from_reference]=euler:40
-                        [cvae_from_reference]=euler:40:0.5) ;;
-  friction_variation)
-    declare -A setting=([flow_ema_from_reference_select64]=euler:40:0.5
-                        [diffusion_v_ema_from_reference]=euler:40:0.65 [cvae_from_reference]=euler:40:0.8) ;;
-  *) echo "SCENARIO must be actuation_disturbance or friction_variation, got '$sc'" >&2; exit 2 ;;
-esac
+[[ $sc == @(actuation_disturbance|friction_variation) ]] ||
+  { echo "SCENARIO must be actuation_disturbance or friction_variation, got '$sc'" >&2; exit 2; }
 export SCENARIO=$sc
-models=(flow_ema_from_reference_select64 diffusion_v_ema_from_reference cvae_from_reference)
+# "model solver:steps[:rho]" per line: scored.py's models at their CHOSEN_RHO for the scenario
+declare -A setting
+models=()
+while read -r m st; do models+=("$m"); setting[$m]=$st; done < <(.venv/bin/python -c 'import sys
+sys.path.insert(0, "results/heldout_paper_size")
+from scored import CHOSEN_RHO
+for m, rho in CHOSEN_RHO[sys.argv[1]].items():
+    print(m, "euler:40" + (f":{rho}" if rho else ""))' "$sc")
+(( ${#models[@]} > 0 )) || { echo "read no models from scored.py's CHOSEN_RHO" >&2; exit 2; }
 stage=${STAGE:-dev}
 [[ $stage == @(dev|report) ]] || { echo "STAGE must be dev or report, got '$stage'" >&2; exit 2; }
 

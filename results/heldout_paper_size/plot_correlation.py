@@ -13,11 +13,9 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from scored import five_second  # noqa: E402
+from scored import NAMES, five_second  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent
-MODELS = {"flow_ema_from_reference_select64": "Flow", "diffusion_v_ema_from_reference": "diffusion",
-          "cvae_from_reference": "CVAE"}
 SCENARIOS = ("friction_variation", "actuation_disturbance")
 RHOS = ("-0.5", "-0.3", "", "0.3", "0.5", "0.65", "0.8")  # "": independent draws
 
@@ -32,7 +30,7 @@ def main() -> None:
     for col, scenario in enumerate(SCENARIOS):
         for row, (key, label) in enumerate((("es_mm", "dev 5-s ES (mm)"), ("spread_ratio", "dev D"))):
             ax = axes[row, col]
-            for model, name in MODELS.items():
+            for model, name in NAMES.items():
                 runs = [seed_scores(model, scenario, r, key) for r in RHOS]
                 mean = [statistics.mean(v) for v in runs]
                 sd = [statistics.stdev(v) for v in runs]
@@ -48,7 +46,8 @@ def main() -> None:
             ax.grid(alpha=0.3)
     axes[0, 0].legend(title="star: the rule's choice")
     axes[1, 0].legend()
-    fig.suptitle("Paper-size models, dev split, K = 64, 40 steps, evaluation seed 0; mean +/- sd over training seeds 0-2")
+    fig.suptitle("Paper-size models, dev split, K = 64, 40 steps, evaluation seed 0; "
+                 "mean +/- sd over training seeds 0-2")
     fig.tight_layout()
     out = ROOT / "fig_correlation_dev.png"
     fig.savefig(out, dpi=110)

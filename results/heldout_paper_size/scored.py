@@ -1,12 +1,20 @@
 """Where solver_scores.sh caches one paper-size score, and its 5-s figures: one naming for the
 script's tables and for the figure and summaries read from them (plot_correlation.py,
-correlation_eval_seeds.py). The script's bash half writes the same names (its ``one``)."""
+correlation_eval_seeds.py, ensemble_summary.py). The script's bash half writes the same names (its
+``one``). Also the trials' models and the source correlation correlation_rule.md chose for each, which
+the summaries and ensembles.sh read from here."""
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
 SOLVER_DIR = Path(__file__).resolve().parent / "solver"
+# The three learned paper-size models of the correlated-source and ensemble trials, and their names in tables.
+NAMES = {"flow_ema_from_reference_select64": "Flow", "diffusion_v_ema_from_reference": "diffusion",
+         "cvae_from_reference": "CVAE"}
+# correlation_rule.md's dev choice of each model's source correlation, per scenario ("" = independent draws).
+CHOSEN_RHO = {"friction_variation": dict(zip(NAMES, ("0.5", "0.65", "0.8"))),
+              "actuation_disturbance": dict(zip(NAMES, ("", "", "0.5")))}
 
 
 def folder(model: str, seed: int, scenario: str, split: str, solver: str = "euler", steps: int | str = 40,
