@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# ensemble_rule.md: seed ensembles of the paper-size models on SCENARIO (default
-# actuation_disturbance, the one run). Trains seeds 3-8 of each model (seeds 0-2 are the models
+# ensemble_rule.md: seed ensembles of the paper-size models on SCENARIO (default actuation_disturbance;
+# friction_variation under the rule's addendum). Trains seeds 3-8 of each model (seeds 0-2 are the models
 # scored before), bundles seeds {0,1,2}, {3,4,5} and {6,7,8} into
 # bags/checkpoints/seeds/<model>_x3_s<i>_<scenario>.pt (i the group, equal weights, the members' own
 # sampling), then scores with solver_scores.sh: STAGE=dev (the decision: the nine single models and
@@ -11,7 +11,7 @@
 #
 #   STAGE=dev results/heldout_paper_size/ensembles.sh
 #   STAGE=report results/heldout_paper_size/ensembles.sh
-#   SCENARIO=friction_variation STAGE=dev results/heldout_paper_size/ensembles.sh   (not run; needs its rule)
+#   SCENARIO=friction_variation STAGE=dev results/heldout_paper_size/ensembles.sh   (then STAGE=report; the addendum)
 #
 # Two jobs at a time, one thread each (the 2-core machine).
 set -euo pipefail
@@ -62,9 +62,9 @@ scores() {  # each model's nine single seeds and its three ensembles (TABLE, SPL
   done >/dev/null
 }
 if [[ $stage == dev ]]; then
-  TABLE=ensemble_dev SPLITS=dev scores
+  TABLE=ensemble_${sc%%_*}_dev SPLITS=dev scores
 else
-  for e in 0 1 2; do EVAL_SEED=$e TABLE=ensemble_heldout_eval$e SPLITS=heldout scores; done
-  TABLE=ensemble_test SPLITS=test scores
+  for e in 0 1 2; do EVAL_SEED=$e TABLE=ensemble_${sc%%_*}_heldout_eval$e SPLITS=heldout scores; done
+  TABLE=ensemble_${sc%%_*}_test SPLITS=test scores
 fi
 .venv/bin/python results/heldout_paper_size/ensemble_summary.py "$sc"
