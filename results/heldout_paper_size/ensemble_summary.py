@@ -15,19 +15,15 @@ from pathlib import Path
 from scored import CHOSEN_RHO, NAMES, five_second, folder
 
 ROOT = Path(__file__).resolve().parent
-SCENARIO = sys.argv[1] if len(sys.argv) > 1 else "actuation_disturbance"
-if SCENARIO not in CHOSEN_RHO:
-    raise SystemExit(f"ensemble_summary.py: unknown scenario {SCENARIO!r} (one of {', '.join(CHOSEN_RHO)})")
-RHO = CHOSEN_RHO[SCENARIO]  # each model at its source correlation for the scenario
 SINGLES, GROUPS, EVAL_SEEDS = range(9), range(3), (0, 1, 2)
 
 
-def scores(model: str, seeds: range, split: str, rho: str, eval_seeds: tuple[int, ...]) -> dict | None:
+def scores(model: str, seeds: range, scenario: str, split: str, rho: str, eval_seeds: tuple[int, ...]) -> dict | None:
     """Per seed, its 5-s metrics averaged over ``eval_seeds``; None while any is not scored yet."""
-    if not all((folder(model, s, SCENARIO, split, rho=rho, eval_seed=e) / "metrics.json").is_file()
+    if not all((folder(model, s, scenario, split, rho=rho, eval_seed=e) / "metrics.json").is_file()
                for s in seeds for e in eval_seeds):
         return None
-    runs = {s: [five_second(model, s, SCENARIO, split, rho=rho, eval_seed=e) for e in eval_seeds] for s in seeds}
+    runs = {s: [five_second(model, s, scenario, split, rho=rho, eval_seed=e) for e in eval_seeds] for s in seeds}
     return {s: {k: statistics.mean(r[k] for r in rs) for k in ("es_mm", "spread_ratio", "s90_pct", "floor_es_mm")}
             for s, rs in runs.items()}
 
@@ -44,9 +40,12 @@ def mean_es(per_seed: dict) -> float:
     return statistics.mean(m["es_mm"] for m in per_seed.values())
 
 
-def main() -> None:
-    rhos = "; ".join(f"{NAMES[model]} at source correlation {rho}" for model, rho in RHO.items() if rho)
-    lines = [f"# Seed ensembles of the paper-size models, {SCENARIO} (ensemble_rule.md)", "",
+def main(scenario: str) -> None:
+    if scenario not in CHOSEN_RHO:
+        raise SystemExit(f"ensemble_summary.py: unknown scenario {scenario!r} (one of {', '.join(CHOSEN_RHO)})")
+    rho_of = CHOSEN_RHO[scenario]  # each model at its source correlation for the scenario
+    rhos = "; ".join(f"{NAMES[model]} at source correlation {rho}" for model, rho in rho_of.items() if rho)
+    lines = [f"# Seed ensembles of the paper-size models, {scenario} (ensemble_rule.md)", "",
              f"5-s ES (mm), the test protocol (K = 64, mean history, 40 steps; the {rhos}): "
              "mean +/- sd over the nine single models (training seeds 0-8) or over the three seed ensembles "
              "({0,1,2}, {3,4,5}, {6,7,8}), the ratio to the split's floor, then D / S90 (means). Written by "
@@ -55,9 +54,10 @@ def main() -> None:
              "| model | single models | D / S90 | ensembles | D / S90 | takes the ensemble |",
              "|---|---:|---:|---:|---:|---|"]
     chosen = {}
-    for model, rho in RHO.items():
+    for model, rho in rho_of.items():
         name = NAMES[model]
-        single, ens = scores(model, SINGLES, "dev", rho, (0,)), scores(f"{model}_x3", GROUPS, "dev", rho, (0,))
+        single, ens = (scores(model, SINGLES, scenario, "dev", rho, (0,)),
+                       scores(f"{model}_x3", GROUPS, scenario, "dev", rho, (0,)))
         if single is None or ens is None:
             lines.append(f"| {name} | (not scored yet) | | | | |")
             continue
@@ -66,10 +66,10 @@ def main() -> None:
     for split, title, eval_seeds in (("heldout", "Held-out (generator seed 7919), evaluation seeds 0-2", EVAL_SEEDS),
                                      ("test", "Own test split, evaluation seed 0", (0,))):
         rows, as_chosen = [], {}
-        for model, rho in RHO.items():
+        for model, rho in rho_of.items():
             name = NAMES[model]
-            single = scores(model, SINGLES, split, rho, eval_seeds)
-            ens = scores(f"{model}_x3", GROUPS, split, rho, eval_seeds)
+            single = scores(model, SINGLES, scenario, split, rho, eval_seeds)
+            ens = scores(f"{model}_x3", GROUPS, scenario, split, rho, eval_seeds)
             if single is None or ens is None or model not in chosen:
                 break
             as_chosen[name] = mean_es(ens if chosen[model] else single)
@@ -82,10 +82,10 @@ def main() -> None:
                       "| model | single models | D / S90 | ensembles | D / S90 | as dev chose |",
                       "|---|---:|---:|---:|---:|---:|", *rows, "",
                       f"Lowest as chosen: {lowest} ({as_chosen[lowest]:.2f} mm)."]
-    out = ROOT / f"ensemble_{SCENARIO.split('_')[0]}.md"
+    out = ROOT / f"ensemble_{scenario.split('_')[0]}.md"
     out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1] if len(sys.argv) > 1 else "actuation_disturbance")
