@@ -7,11 +7,9 @@ on the held-out split over evaluation seeds 0-2, from the scores solver_scores.s
 from __future__ import annotations
 
 import statistics
-from pathlib import Path
 
-from scored import CHOSEN_RHO, NAMES, five_second
+from scored import CHOSEN_RHO, NAMES, five_second, write_summary
 
-ROOT = Path(__file__).resolve().parent
 EVAL_SEEDS = (0, 1, 2)
 
 
@@ -42,9 +40,7 @@ def main() -> None:
         chosen = cell(model, scenario, rho)
         base = cell(model, scenario, "") if rho else "(the same) | -"
         lines.append(f"| {scenario} | {name} | {rho or '0'} | {chosen} | {base} |")
-    out = ROOT / "correlation_eval_seeds.md"
-    out.write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_summary("correlation_eval_seeds.md", lines)
 
 
 if __name__ == "__main__":

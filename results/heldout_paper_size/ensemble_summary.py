@@ -10,11 +10,9 @@ from __future__ import annotations
 
 import statistics
 import sys
-from pathlib import Path
 
-from scored import CHOSEN_RHO, NAMES, five_second, folder
+from scored import CHOSEN_RHO, NAMES, five_second, folder, write_summary
 
-ROOT = Path(__file__).resolve().parent
 SINGLES, GROUPS, EVAL_SEEDS = range(9), range(3), (0, 1, 2)
 
 
@@ -82,9 +80,7 @@ def main(scenario: str) -> None:
                       "| model | single models | D / S90 | ensembles | D / S90 | as dev chose |",
                       "|---|---:|---:|---:|---:|---:|", *rows, "",
                       f"Lowest as chosen: {lowest} ({as_chosen[lowest]:.2f} mm)."]
-    out = ROOT / f"ensemble_{scenario.split('_')[0]}.md"
-    out.write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_summary(f"ensemble_{scenario.split('_')[0]}.md", lines)
 
 
 if __name__ == "__main__":

@@ -17,10 +17,10 @@ import numpy as np
 from spirob_description import RobotDescription, forward_kinematics
 from spirob_predictor.evaluation.floor import leave_one_out_es_mm
 from spirob_predictor.evaluation.protocol import group_by_command, load_executions
+from scored import write_summary
 from tqdm import tqdm
 
-ROOT = Path(__file__).resolve().parent
-BAGS = ROOT.parents[1] / "bags"
+BAGS = Path(__file__).resolve().parents[2] / "bags"
 SCENARIOS = ("friction_variation", "actuation_disturbance")
 SPLITS = (("", "train"), ("", "dev"), ("", "test"), ("heldout_", "test"))  # (folder prefix, split)
 ROLLOUT_START_S, HORIZON = 0.5, {"5s": 300}  # the protocol's common history and 5-s window
@@ -60,9 +60,7 @@ def main() -> None:
                         for _ in range(N_SUBSETS)]
                 cell = f"{min(subs):.2f}-{max(subs):.2f} ({statistics.pstdev(subs):.2f})"
             lines.append(f"| {sc} | {name} | {label} | {len(window)} | {floor:.2f} | {cell} |")
-    out = ROOT / "floor_by_split.md"
-    out.write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_summary("floor_by_split.md", lines)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """Where solver_scores.sh caches one paper-size score, and its 5-s figures: one naming for the
 script's tables and for the figure and summaries read from them (plot_correlation.py,
-correlation_eval_seeds.py, ensemble_summary.py). The script's bash half writes the same names (its
-``one``). Also the trials' models and the source correlation correlation_rule.md chose for each, which
+correlation_eval_seeds.py, ensemble_summary.py), and where the summaries are written. The
+script's bash half writes the same names (its ``one``). Also the trials' models and the source correlation correlation_rule.md chose for each, which
 the summaries and ensembles.sh read from here."""
 from __future__ import annotations
 
@@ -28,3 +28,10 @@ def folder(model: str, seed: int, scenario: str, split: str, solver: str = "eule
 def five_second(*args, **kwargs) -> dict:
     """The mean-over-commands 5-s metrics of ``folder(*args, **kwargs)``'s metrics.json."""
     return json.loads((folder(*args, **kwargs) / "metrics.json").read_text())["mean"]["5s"]
+
+
+def write_summary(name: str, lines: list[str]) -> None:
+    """Write this folder's ``name`` (a summary table) from ``lines``, and print it."""
+    text = "\n".join(lines)
+    (SOLVER_DIR.parent / name).write_text(text + "\n")
+    print(text)
