@@ -7,15 +7,13 @@ solver_scores.sh cached in solver/.
 from __future__ import annotations
 
 import statistics
-from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from scored import NAMES, five_second  # noqa: E402
+from scored import NAMES, five_second, save_figure  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent
 SCENARIOS = ("friction_variation", "actuation_disturbance")
 RHOS = ("-0.5", "-0.3", "", "0.3", "0.5", "0.65", "0.8")  # "": independent draws
 
@@ -48,10 +46,7 @@ def main() -> None:
     axes[1, 0].legend()
     fig.suptitle("Paper-size models, dev split, K = 64, 40 steps, evaluation seed 0; "
                  "mean +/- sd over training seeds 0-2")
-    fig.tight_layout()
-    out = ROOT / "fig_correlation_dev.png"
-    fig.savefig(out, dpi=110)
-    print(out)
+    save_figure(fig, "fig_correlation_dev.png")
 
 
 if __name__ == "__main__":

@@ -7,16 +7,14 @@ the scores that ensembles.sh cached in solver/ (ensemble_summary.py's tables, dr
 from __future__ import annotations
 
 import statistics
-from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from ensemble_summary import EVAL_SEEDS, GROUPS, SINGLES, scores  # noqa: E402
-from scored import CHOSEN_RHO, NAMES  # noqa: E402
+from scored import CHOSEN_RHO, NAMES, save_figure  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent
 SPLITS = (("heldout", "held-out (seed 7919), mean over evaluation seeds 0-2", EVAL_SEEDS),
           ("test", "own test split, evaluation seed 0", (0,)))
 
@@ -50,10 +48,7 @@ def main() -> None:
             ax.legend(fontsize=7, loc="upper left")
     fig.suptitle("Paper-size models: single models against seed ensembles (K = 64, 40 steps, mean history); "
                  "bars: mean +/- sd", fontsize=10)
-    fig.tight_layout()
-    out = ROOT / "fig_ensembles.png"
-    fig.savefig(out, dpi=110)
-    print(out)
+    save_figure(fig, "fig_ensembles.png")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Where solver_scores.sh caches one paper-size score, and its 5-s figures: one naming for the
 script's tables and for the figure and summaries read from them (plot_correlation.py,
-correlation_eval_seeds.py, ensemble_summary.py), and where the summaries are written. The
+correlation_eval_seeds.py, ensemble_summary.py), and where the summaries and figures are written. The
 script's bash half writes the same names (its ``one``). Also the trials' models and the source correlation correlation_rule.md chose for each, which
 the summaries and ensembles.sh read from here."""
 from __future__ import annotations
@@ -35,3 +35,11 @@ def write_summary(name: str, lines: list[str]) -> None:
     text = "\n".join(lines)
     (SOLVER_DIR.parent / name).write_text(text + "\n")
     print(text)
+
+
+def save_figure(fig, name: str) -> None:
+    """Save a matplotlib figure as this folder's ``name`` (PNG, 110 dpi), and print where."""
+    fig.tight_layout()
+    out = SOLVER_DIR.parent / name
+    fig.savefig(out, dpi=110)
+    print(out)
