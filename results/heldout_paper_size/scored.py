@@ -1,8 +1,8 @@
 """Where solver_scores.sh caches one paper-size score, and its 5-s figures: one naming for the
 script's tables and for the figure and summaries read from them (plot_correlation.py,
-correlation_eval_seeds.py, ensemble_summary.py), and where the summaries and figures are written. The
-script's bash half writes the same names (its ``one``). Also the trials' models and the source correlation correlation_rule.md chose for each, which
-the summaries and ensembles.sh read from here."""
+correlation_eval_seeds.py, ensemble_summary.py), and where the summaries and figures are written.
+The script's bash half writes the same names (its ``one``). Also the trials' models and the source
+correlation correlation_rule.md chose for each, which the summaries and ensembles.sh read from here."""
 from __future__ import annotations
 
 import json
