@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Issue 13's "both ablations worse than full conditioning" on the held-out splits (generator seed
+# 7919), three training seeds each: the paper-size Flow (config/train/flow.yaml, full conditioning)
+# and its two ablations (flow_no_physics.yaml, flow_short_history.yaml), seeds 0-2, trained here
+# where bags/checkpoints/seeds/ lacks them (the same command as results/seeds/run_seeds.sh), scored
+# with the test protocol (K = 64, mean history, 40 Euler steps, evaluation seed 0) into
+# results/heldout_paper_size/<model>_s<seed>_<scenario>/, then summarised into ablations.md.
+#
+#   results/heldout_paper_size/ablations.sh [scenario ...]   (one scenario per process, side by side)
+#   .venv/bin/python results/heldout_paper_size/ablation_summary.py   (the summary alone)
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
+source results/trained.sh
+for sc in ${@:-friction_variation actuation_disturbance}; do
+  for seed in 0 1 2; do
+    for model in flow flow_no_physics flow_short_history; do
+      name=${model}_s${seed}_${sc}
+      ckpt=bags/checkpoints/seeds/${name}.pt
+      if ! trained "$ckpt"; then
+        .venv/bin/spirob-train --config config/train/${model}.yaml --data bags/$sc --out "$ckpt" \
+            --seed "$seed" --threads 1 --no-progress
+      fi
+      score results/heldout_paper_size/${name} --checkpoint "$ckpt" --data bags/heldout_${sc}/test \
+          --samples 64 --steps 40 --solver euler --seed 0 --threads 1 --no-figures --no-progress
+    done
+  done
+done
+.venv/bin/python results/heldout_paper_size/ablation_summary.py
