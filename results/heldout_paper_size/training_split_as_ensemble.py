@@ -22,7 +22,7 @@ import numpy as np
 from spirob_predictor.evaluation.cli import test_split_record
 from spirob_predictor.evaluation.floor import leave_one_out_floors
 from spirob_predictor.evaluation.metrics import energy_score_mm, s90_pct, spread_ratio
-from floor_by_split import BAGS, HORIZON, PROTOCOL, windows
+from floor_by_split import BAGS, HORIZON, PROTOCOL, floor_mm, windows
 from scored import write_summary
 from tqdm import tqdm
 
@@ -40,6 +40,7 @@ def scores(ensemble: np.ndarray, repeats: np.ndarray) -> tuple[float, float, flo
 
 
 def cells(es: float, d: float, s90: float, floor: float) -> str:
+    """One forecast's three table cells, its ES with the ratio to the split's floor."""
     return f"{es:.2f} ({es / floor:.2f}x) | {d:.2f} | {s90:.1f} %"
 
 
@@ -55,17 +56,25 @@ def main() -> None:
              "| scenario | test split | command | repeats | floor (mm) | split's own S90 "
              "| training split (seed 0): ES | D | S90 "
              f"| seed {REFERENCE_SEED}: ES | D | S90 |", "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    jobs = [(sc, split) for sc, splits in SPLITS.items() for split in splits]
-    for sc, split in tqdm(jobs, desc="splits"):
-        folders = [BAGS / sc / "train", BAGS / f"reference_{sc}" / "train", BAGS / split]
-        for f in folders:
+    references = {}
+    for sc in SPLITS:
+        for f in (BAGS / sc / "train", BAGS / f"reference_{sc}" / "train"):
             if not f.is_dir():
                 raise SystemExit(f"training_split_as_ensemble.py: {f} is missing (generate the datasets first)")
-        train, reference, test = (windows(f) for f in folders)
+        seed = test_split_record(BAGS / f"reference_{sc}" / "train")["generator_seed"]
+        if seed != REFERENCE_SEED:
+            raise SystemExit(f"bags/reference_{sc} has generator seed {seed}, not {REFERENCE_SEED} (regenerate it)")
+        references[sc] = windows(BAGS / sc / "train"), windows(BAGS / f"reference_{sc}" / "train")
+    jobs = [(sc, split) for sc, splits in SPLITS.items() for split in splits]
+    for sc, split in tqdm(jobs, desc="splits"):
+        folder = BAGS / split
+        if not folder.is_dir():
+            raise SystemExit(f"training_split_as_ensemble.py: {folder} is missing (generate the datasets first)")
+        (train, reference), test = references[sc], windows(folder)
         if not set(train) == set(reference) == set(test):
             raise SystemExit(f"{split}: commands {sorted(test)} differ from the references' "
                              f"{sorted(train)} / {sorted(reference)}")
-        name = f"{split.split('/')[-1]} (seed {test_split_record(folders[2])['generator_seed']})"
+        name = f"{split.split('/')[-1]} (seed {test_split_record(folder)['generator_seed']})"
         rows = {}
         for label in sorted(test):
             floor, own_s90 = leave_one_out_floors(test[label], {HORIZON: test[label].shape[1]})
@@ -76,6 +85,18 @@ def main() -> None:
             sizes = "" if label == "mean" else f"{len(train[label])}, {len(reference[label])} / {len(test[label])}"
             lines.append(f"| {sc} | {name} | {label} | {sizes} | {floor:.2f} | {own:.1f} % | "
                          f"{cells(*figures[:3], floor)} | {cells(*figures[3:], floor)} |")
+    lines += ["", "The two references against each other: each one's own floor (leave one out over its repeats) and D of "
+              f"the training split's repeats as the ensemble for the seed-{REFERENCE_SEED} ones (above 1: the training "
+              "split spreads wider than the generator).", "",
+              "| scenario | command | training split: floor (mm) | larger reference: floor (mm) | D |",
+              "|---|---|---:|---:|---:|"]
+    for sc, (train, reference) in references.items():
+        for label in sorted(train):
+            # Over unmasked repeats the leave-one-out floor is exactly half their mean pairwise distance, and
+            # D is the ratio of two such means: the larger reference's floor follows from the training
+            # split's without leave_one_out_es_mm's N^3 pairs (minutes for 256 repeats).
+            floor, d = floor_mm(train[label]), spread_ratio(train[label], reference[label])
+            lines.append(f"| {sc} | {label} | {floor:.2f} | {floor / d:.2f} | {d:.2f} |")
     write_summary("training_split_as_ensemble.md", lines)
 
 
