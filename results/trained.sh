@@ -9,6 +9,13 @@ train = read_checkpoint(sys.argv[1])["train"]
 done = [m.get("minutes") is not None for m in train["members"]] if "members" in train else ["minutes" in train]
 sys.exit(0 if all(done) else 1)' "$1"
 }
+# train_seed MODEL SEED SCENARIO: config/train/MODEL.yaml on bags/SCENARIO with training seed SEED into
+# bags/checkpoints/seeds/MODEL_sSEED_SCENARIO.pt (one thread), unless that checkpoint is trained already.
+train_seed() {
+  local ckpt=bags/checkpoints/seeds/$1_s$2_$3.pt
+  trained "$ckpt" || .venv/bin/spirob-train --config config/train/$1.yaml --data bags/$3 --out "$ckpt" \
+      --seed "$2" --threads 1 --no-progress
+}
 # score OUT ARGS...: spirob-evaluate ARGS into OUT, unless OUT already holds its metrics.json. The
 # ensembles it saves (the raw draws, not committed) are dropped.
 score() {

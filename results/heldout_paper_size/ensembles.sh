@@ -36,10 +36,7 @@ stage=${STAGE:-dev}
 
 train_one() {  # model seed
   source results/trained.sh
-  local ckpt=bags/checkpoints/seeds/$1_s$2_$SCENARIO.pt
-  trained "$ckpt" && return 0
-  .venv/bin/spirob-train --config config/train/$1.yaml --data bags/$SCENARIO --out "$ckpt" --seed "$2" \
-      --threads 1 --no-progress
+  train_seed "$1" "$2" "$SCENARIO"
 }
 export -f train_one
 for s in 3 4 5 6 7 8; do for m in "${models[@]}"; do echo "$m $s"; done; done |

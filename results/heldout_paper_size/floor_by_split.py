@@ -32,7 +32,10 @@ SUBSET, N_SUBSETS = 16, 20
 
 def windows(folder: Path) -> dict[str, np.ndarray]:
     """Per command, the scored window's positions [N, H, J, 2] (m) of its repeats: the H steps of the
-    protocol's horizon after its common history (the window floors_from_result scores)."""
+    protocol's horizon after its common history (the window floors_from_result scores). Exits with a
+    message when the split is not on disk."""
+    if not folder.is_dir():
+        raise SystemExit(f"{folder} is missing (generate the datasets first)")
     robot = RobotDescription.load_yaml(folder.parent / "robot.yaml")
     out = {}
     for group in group_by_command(load_executions(folder, robot, progress=False)):
@@ -60,8 +63,6 @@ def main() -> None:
     jobs = [(sc, prefix, split) for sc in SCENARIOS for prefix, split in SPLITS]
     for sc, prefix, split in tqdm(jobs, desc="splits"):
         folder = BAGS / f"{prefix}{sc}" / split
-        if not folder.is_dir():
-            raise SystemExit(f"floor_by_split.py: {folder} is missing (generate the datasets first)")
         name = f"{split} (seed {test_split_record(folder)['generator_seed']})"
         for label, window in windows(folder).items():
             floor = floor_mm(window)

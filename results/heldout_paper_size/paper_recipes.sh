@@ -3,7 +3,7 @@
 # issue 13's "both ablations worse than full conditioning" and "diffusion within 1.3x of Flow": the
 # paper-size Flow (config/train/flow.yaml, full conditioning), its two ablations
 # (flow_no_physics.yaml, flow_short_history.yaml) and the CVAE (cvae.yaml), seeds 0-2, trained here
-# where bags/checkpoints/seeds/ lacks them (the same command as results/seeds/run_seeds.sh), scored
+# where bags/checkpoints/seeds/ lacks them (trained.sh's train_seed, as results/seeds/run_seeds.sh), scored
 # with the test protocol (K = 64, mean history, 40 Euler steps, evaluation seed 0) into
 # results/heldout_paper_size/<model>_s<seed>_<scenario>/, then summarised into paper_recipes.md
 # with diffusion_v.yaml's seeds 0-2 (scored by run.sh).
@@ -19,13 +19,9 @@ for sc in ${@:-friction_variation actuation_disturbance}; do
   for seed in 0 1 2; do
     for model in ${MODELS:-flow flow_no_physics flow_short_history cvae}; do
       name=${model}_s${seed}_${sc}
-      ckpt=bags/checkpoints/seeds/${name}.pt
-      if ! trained "$ckpt"; then
-        .venv/bin/spirob-train --config config/train/${model}.yaml --data bags/$sc --out "$ckpt" \
-            --seed "$seed" --threads 1 --no-progress
-      fi
-      score results/heldout_paper_size/${name} --checkpoint "$ckpt" --data bags/heldout_${sc}/test \
-          --samples 64 --steps 40 --solver euler --seed 0 --threads 1 --no-figures --no-progress
+      train_seed "$model" "$seed" "$sc"
+      score results/heldout_paper_size/${name} --checkpoint bags/checkpoints/seeds/${name}.pt \
+          --data bags/heldout_${sc}/test --samples 64 --steps 40 --solver euler --seed 0 --threads 1 --no-figures --no-progress
     done
   done
 done

@@ -58,18 +58,14 @@ def main() -> None:
              f"| seed {REFERENCE_SEED}: ES | D | S90 |", "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     references = {}
     for sc in SPLITS:
-        for f in (BAGS / sc / "train", BAGS / f"reference_{sc}" / "train"):
-            if not f.is_dir():
-                raise SystemExit(f"training_split_as_ensemble.py: {f} is missing (generate the datasets first)")
-        seed = test_split_record(BAGS / f"reference_{sc}" / "train")["generator_seed"]
+        reference = BAGS / f"reference_{sc}" / "train"
+        references[sc] = windows(BAGS / sc / "train"), windows(reference)
+        seed = test_split_record(reference)["generator_seed"]
         if seed != REFERENCE_SEED:
             raise SystemExit(f"bags/reference_{sc} has generator seed {seed}, not {REFERENCE_SEED} (regenerate it)")
-        references[sc] = windows(BAGS / sc / "train"), windows(BAGS / f"reference_{sc}" / "train")
     jobs = [(sc, split) for sc, splits in SPLITS.items() for split in splits]
     for sc, split in tqdm(jobs, desc="splits"):
         folder = BAGS / split
-        if not folder.is_dir():
-            raise SystemExit(f"training_split_as_ensemble.py: {folder} is missing (generate the datasets first)")
         (train, reference), test = references[sc], windows(folder)
         if not set(train) == set(reference) == set(test):
             raise SystemExit(f"{split}: commands {sorted(test)} differ from the references' "
@@ -94,7 +90,7 @@ def main() -> None:
         for label in sorted(train):
             # Over unmasked repeats the leave-one-out floor is exactly half their mean pairwise distance, and
             # D is the ratio of two such means: the larger reference's floor follows from the training
-            # split's without leave_one_out_es_mm's N^3 pairs (minutes for 256 repeats).
+            # split's without leave_one_out_es_mm's N^3 pairs (over 10 min for 256 repeats here).
             floor, d = floor_mm(train[label]), spread_ratio(train[label], reference[label])
             lines.append(f"| {sc} | {label} | {floor:.2f} | {floor / d:.2f} | {d:.2f} |")
     write_summary("training_split_as_ensemble.md", lines)

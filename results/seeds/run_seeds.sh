@@ -19,10 +19,7 @@ for sc in ${scenarios[@]}; do
       name=${model}_s${seed}_${sc}
       ckpt=bags/checkpoints/seeds/${name}.pt
       out=results/seeds/${name}
-      if ! trained "$ckpt"; then
-        .venv/bin/spirob-train --config config/train/${model}.yaml --data bags/$sc --out "$ckpt" \
-            --seed "$seed" --threads 1 --no-progress
-      fi
+      train_seed "$model" "$seed" "$sc"
       score "$out" --checkpoint "$ckpt" --data bags/$sc/test --samples 64 --steps 40 --no-figures --no-progress
     done
   done
