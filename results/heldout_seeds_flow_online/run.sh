@@ -14,6 +14,7 @@
 #   STEPS=2 ...   (score at these Euler step counts only; default "2 40")
 #   DATA=bags/friction_variation_train256 CONFIG=flow_online_reach_w32_more_data ... friction_variation
 #       (train on another dataset folder of that scenario; the scoring splits stay the same)
+#   SCORE=0 ...   (train and record the dev selection only: no held-out scores, no table)
 #
 # Existing checkpoints and metrics are kept (delete them to redo a run).
 set -euo pipefail
@@ -39,10 +40,11 @@ rec = {"checkpoint": sys.argv[1], "sha256": hashlib.sha256(open(sys.argv[1], "rb
        "seed": int(sys.argv[2]), **{k: t.get(k) for k in keep}}
 open(sys.argv[3], "w").write(json.dumps(rec, indent=2) + "\n")' "$ckpt" "$seed" "$record"
     fi
+    [[ ${SCORE:-1} == 0 ]] && continue
     for steps in ${STEPS:-2 40}; do
       score_protocol results/heldout_seeds_flow_online/${name}_euler${steps} "$ckpt" bags/heldout_$sc/test \
           --steps "$steps"
     done
   done
 done
-.venv/bin/python results/seeds/seed_summary.py --heldout-online
+[[ ${SCORE:-1} == 0 ]] || .venv/bin/python results/seeds/seed_summary.py --heldout-online
