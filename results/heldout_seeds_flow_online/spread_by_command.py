@@ -1,0 +1,172 @@
+"""Whose spread the friction models reproduce, command by command (issue 13's unmet online friction
+goal: the file too wide on `curl`, off-centre on `curl_chirp`).
+
+For each checkpoint, its 5-s ensemble on the held-out split (the test protocol: K = 64, the
+repeats' mean history, evaluation seed 0, the checkpoint's own sampling; spirob-evaluate, kept in
+bags/spread_by_command/, not committed) beside three sets of real repeats of the same command:
+the held-out split's own (generator seed 7919), the models' training split (seed 0) and the large
+reference of generator seed 49979687 (training_split_as_ensemble.py's; 128 a command). Per command:
+
+- D against each set of repeats (spread_ratio: mean pairwise RMS body distance of the ensemble over
+  that of the repeats). D against the training split says whether a model spreads as the data it
+  learnt from; against the reference, as the generator.
+- the mean's offset (shape RMSE of the ensemble mean against the held-out repeats' mean, mm) beside
+  the same for the reference's mean: what 16 held-out repeats' own sampling noise gives.
+
+Writes spread_by_command.md and fig_spread_by_command.png (the spread and the mean's offset along
+the 5 s). Needs bags/heldout_friction_variation, bags/friction_variation and
+bags/reference_friction_variation (the commands in training_split_as_ensemble.py's docstring).
+
+    .venv/bin/python results/heldout_seeds_flow_online/spread_by_command.py
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from spirob_predictor.evaluation.metrics import shape_rmse_mm, spread_ratio  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+sys.path.insert(0, str(ROOT / "results" / "heldout_paper_size"))
+from floor_by_split import windows  # noqa: E402
+
+BAGS = ROOT / "bags"
+SPLIT = BAGS / "heldout_friction_variation" / "test"
+SEEDS = BAGS / "checkpoints" / "seeds"
+CHECKPOINTS = {  # label: (checkpoint, Euler steps), each sampled as it ships or as its trial scored it
+    "online file (shipped)": (ROOT / "src/spirob_predictor/spirob_predictor/data/flow_online_friction_variation.pt", 2),
+    "online, dev64 bundle (not shipped)":
+        (BAGS / "checkpoints/heldout_seeds/flow_online_reach_w32_geo1_dev64_best3of8_friction_variation.pt", 2),
+    "paper-size Flow (shipped, flow.yaml)": (ROOT / "src/spirob_predictor/spirob_predictor/data/flow_friction_variation.pt", 40),
+    "paper-size Flow, best trial (x3 ensemble 0)": (SEEDS / "flow_ema_from_reference_select64_x3_s0_friction_variation.pt", 40),
+    "diffusion, best trial (x3 ensemble 0)": (SEEDS / "diffusion_v_ema_from_reference_x3_s0_friction_variation.pt", 40),
+    "CVAE, best trial (x3 ensemble 0)": (SEEDS / "cvae_from_reference_x3_s0_friction_variation.pt", 40),
+}
+MM = 1e3
+LATE_S, FAR_FACTOR = 4.0, 5.0  # the settled last second; a far sample is 5x farther than any repeat
+
+
+def ensembles(ckpt: Path, steps: int) -> dict[str, np.ndarray]:
+    """Per command, the checkpoint's predicted positions [K, H, J, 2] (m) on the held-out split."""
+    out = BAGS / "spread_by_command" / ckpt.stem
+    if not (out / "metrics.json").is_file():
+        subprocess.run([str(ROOT / ".venv/bin/spirob-evaluate"), "--checkpoint", str(ckpt), "--data", str(SPLIT),
+                        "--out", str(out), "--samples", "64", "--steps", str(steps), "--seed", "0", "--threads", "1", "--no-figures",
+                        "--no-progress"], check=True, env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+    return {f.stem.removeprefix("ensembles_"): np.load(f)["predicted"] for f in sorted(out.glob("ensembles_*.npz"))}
+
+
+def spread_along(x: np.ndarray) -> np.ndarray:
+    """Mean pairwise RMS body distance (mm) at each step [H] of positions [N, H, J, 2]."""
+    n = len(x)
+    total = np.zeros(x.shape[1])
+    for i in range(n - 1):
+        total += np.sqrt(((x[i + 1:] - x[i]) ** 2).sum(-1).mean(-1)).sum(0)
+    return total * MM / (n * (n - 1) / 2)
+
+
+def rms_to(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """RMS body distance (mm) over the window of every x to every y: [len(x), len(y)]."""
+    return np.sqrt(((x[:, None] - y[None]) ** 2).sum(-1).mean((-1, -2))) * MM
+
+
+def nearest_other(y: np.ndarray) -> float:
+    """The largest distance (mm) from a repeat to its nearest other repeat."""
+    d = rms_to(y, y)
+    np.fill_diagonal(d, np.inf)
+    return float(d.min(1).max())
+
+
+def offset_along(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """RMS body distance (mm) between the two sets' means at each step [H]."""
+    return np.sqrt(((x.mean(0) - y.mean(0)) ** 2).sum(-1).mean(-1)) * MM
+
+
+def main() -> None:
+    for ckpt, _ in CHECKPOINTS.values():
+        if not ckpt.is_file():
+            raise SystemExit(f"{ckpt} is missing (its command is in the README / data/README.md)")
+    sets = {"held-out": windows(SPLIT), "training split": windows(BAGS / "friction_variation" / "train"),
+            "reference": windows(BAGS / "reference_friction_variation" / "train")}
+    models = {label: ensembles(ckpt, steps) for label, (ckpt, steps) in CHECKPOINTS.items()}
+    commands = list(sets["held-out"])
+    for label, ens in models.items():
+        if set(ens) != set(commands):
+            raise SystemExit(f"{label}: commands {sorted(ens)} against the split's {sorted(commands)}")
+    for f in sorted((BAGS / "spread_by_command" / next(iter(CHECKPOINTS.values()))[0].stem).glob("ensembles_*.npz")):
+        measured = np.load(f)["measured"]  # spirob-evaluate's scored window is the one windows() cuts
+        if not np.allclose(measured, sets["held-out"][f.stem.removeprefix("ensembles_")], atol=1e-9):
+            raise SystemExit(f"{f}: its measured window is not the held-out repeats' window")
+    lines = ["# Whose spread the friction models reproduce, command by command (spread_by_command.py)", "",
+             "Held-out friction split (generator seed 7919), 5-s window after the common 0.5-s history. Each "
+             "row's ensemble (K = 64, mean history, evaluation seed 0, its own sampling) or set of real repeats "
+             "against three sets of repeats of the same command: D (spread_ratio, mean pairwise RMS body distance "
+             "over the repeats') against the held-out repeats (the goal's D), the training split (what the models "
+             "learnt from) and the 128-repeat reference of generator seed 49979687 (the generator), then the "
+             "offset of its mean from the held-out repeats' mean (shape RMSE of the means, mm).", "",
+             "| command | ensemble or repeats | D vs held-out | D vs training split | D vs reference | mean's offset (mm) |",
+             "|---|---|---:|---:|---:|---:|"]
+    rows = {**{f"{k} repeats": v for k, v in sets.items() if k != "held-out"}, **models}
+    for cmd in commands:
+        for label, data in rows.items():
+            x = data[cmd]
+            d = [spread_ratio(x, s[cmd]) for s in sets.values()]
+            lines.append(f"| {cmd} | {label} | " + " | ".join(f"{v:.2f}" for v in d)
+                         + f" | {shape_rmse_mm(x, sets['held-out'][cmd]):.2f} |")
+    lines += ["", f"The last second ({LATE_S:g}-5 s), where the repeats have settled: the spread (mean pairwise RMS "
+              "body distance, mm) of the held-out repeats and of each ensemble, and of the ensemble without its far "
+              f"samples: those whose nearest held-out repeat is more than {FAR_FACTOR:g}x as far as any repeat's "
+              "nearest other repeat (none of the repeats is).", "",
+              "| command | ensemble | repeats' spread | ensemble's spread | far samples (of 64) | spread without them |",
+              "|---|---|---:|---:|---:|---:|"]
+    for cmd in commands:
+        late = slice(int(round(LATE_S * 60)) - 1, None)
+        rep = sets["held-out"][cmd][:, late]
+        rep_spread = spread_along(rep).mean()
+        for label, ens in models.items():
+            x = ens[cmd][:, late]
+            near = rms_to(x, rep).min(1)
+            far = near > FAR_FACTOR * nearest_other(rep)
+            lines.append(f"| {cmd} | {label} | {rep_spread:.1f} | {spread_along(x).mean():.1f} | {int(far.sum())} "
+                         f"| {spread_along(x[~far]).mean():.1f} |")
+    (HERE / "spread_by_command.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+    fig, axes = plt.subplots(2, len(commands), figsize=(6 * len(commands), 7.5), sharex=True, squeeze=False)
+    t = np.arange(1, sets["held-out"][commands[0]].shape[1] + 1) / 60.0
+    styles = {"held-out repeats": ("k", "-", 2.4), "training split repeats": ("tab:gray", "--", 2.0),
+              "reference repeats": ("tab:gray", ":", 2.0)}
+    curves = {"held-out repeats": sets["held-out"], "training split repeats": sets["training split"],
+              "reference repeats": sets["reference"], **models}
+    colors = iter(plt.cm.tab10.colors)
+    for label in models:
+        styles[label] = (next(colors), "-", 1.3)
+    for col, cmd in enumerate(commands):
+        for label, data in curves.items():
+            c, ls, lw = styles[label]
+            axes[0, col].plot(t, spread_along(data[cmd]), color=c, ls=ls, lw=lw, label=label)
+            if label != "held-out repeats":
+                axes[1, col].plot(t, offset_along(data[cmd], sets["held-out"][cmd]), color=c, ls=ls, lw=lw)
+        axes[0, col].set_title(f"{cmd}: spread (mean pairwise RMS body distance)")
+        axes[1, col].set_title(f"{cmd}: offset of the mean from the held-out repeats' mean")
+        axes[1, col].set_xlabel("time after the 0.5-s history (s)")
+        for row in range(2):
+            axes[row, col].set_ylabel("mm")
+            axes[row, col].grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8, loc="upper left")
+    fig.suptitle("Held-out friction split (seed 7919): each ensemble's spread and mean against real repeats")
+    fig.tight_layout()
+    fig.savefig(HERE / "fig_spread_by_command.png", dpi=110)
+    print(f"wrote {HERE / 'spread_by_command.md'} and fig_spread_by_command.png")
+
+
+if __name__ == "__main__":
+    main()
