@@ -14,8 +14,9 @@ reference of generator seed 49979687 (training_split_as_ensemble.py's; 128 a com
   the same for the reference's mean: what 16 held-out repeats' own sampling noise gives.
 
 Writes spread_by_command.md and fig_spread_by_command.png (the spread and the mean's offset along
-the 5 s). Needs bags/heldout_friction_variation, bags/friction_variation and
-bags/reference_friction_variation (the commands in training_split_as_ensemble.py's docstring).
+the 5 s). Needs bags/heldout_friction_variation, bags/friction_variation,
+bags/reference_friction_variation (the commands in training_split_as_ensemble.py's docstring),
+bags/select_friction_variation (seed 104729) and the dev64 trial's splits (dev64_trial.sh data).
 
     .venv/bin/python results/heldout_seeds_flow_online/spread_by_command.py
 """
@@ -137,6 +138,18 @@ def main() -> None:
             far = near > FAR_FACTOR * nearest_other(rep)
             lines.append(f"| {cmd} | {label} | {rep_spread:.1f} | {spread_along(x).mean():.1f} | {int(far.sum())} "
                          f"| {spread_along(x[~far]).mean():.1f} |")
+    others = {"third split": windows(BAGS / "select_friction_variation" / "test"),
+              "decision split": windows(BAGS / "decide_friction_variation" / "test"),
+              "dev64": windows(BAGS / "dev64_friction_variation" / "test")}
+    means = {**sets, **others}
+    lines += ["", "The mean's offset (shape RMSE of the means over the 5 s, mm) from each split's repeats' mean: "
+              "the models' rollouts start from the held-out repeats' mean history, the other splits' repeats from "
+              "their own, so a row of data reads what a split's mean moves by between generator draws.", "",
+              "| command | ensemble or repeats | " + " | ".join(means) + " |", "|---|---|" + "---:|" * len(means)]
+    for cmd in commands:
+        for label, data in {**{f"{k} repeats": v for k, v in means.items()}, **models}.items():
+            lines.append(f"| {cmd} | {label} | " + " | ".join(f"{shape_rmse_mm(data[cmd], m[cmd]):.2f}"
+                                                          for m in means.values()) + " |")
     (HERE / "spread_by_command.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
