@@ -1,11 +1,13 @@
-"""Whose spread the friction models reproduce, command by command (issue 13's unmet online friction
-goal: the file too wide on `curl`, off-centre on `curl_chirp`).
+"""Whose spread the models reproduce, command by command (issue 13's unmet goals: the online
+friction file too wide on `curl` and off-centre on `curl_chirp`; on actuation the paper-size Flow
+behind the CVAE).
 
 For each checkpoint, its 5-s ensemble on the held-out split (the test protocol: K = 64, the
 repeats' mean history, evaluation seed 0, the checkpoint's own sampling; spirob-evaluate, kept in
 bags/spread_by_command/, not committed) beside three sets of real repeats of the same command:
 the held-out split's own (generator seed 7919), the models' training split (seed 0) and the large
-reference of generator seed 49979687 (training_split_as_ensemble.py's; 128 a command). Per command:
+reference of generator seed 49979687 (training_split_as_ensemble.py's; 128 a command, 256 for
+actuation). Per command:
 
 - D against each set of repeats (spread_ratio: mean pairwise RMS body distance of the ensemble over
   that of the repeats). D against the training split says whether a model spreads as the data it
@@ -13,15 +15,17 @@ reference of generator seed 49979687 (training_split_as_ensemble.py's; 128 a com
 - the mean's offset (shape RMSE of the ensemble mean against the held-out repeats' mean, mm) beside
   the same for the reference's mean: what 16 held-out repeats' own sampling noise gives.
 
-Writes spread_by_command.md and fig_spread_by_command.png (the spread and the mean's offset along
-the 5 s). Needs bags/heldout_friction_variation, bags/friction_variation,
-bags/reference_friction_variation (the commands in training_split_as_ensemble.py's docstring),
-bags/select_friction_variation (seed 104729) and the dev64 trial's splits (dev64_trial.sh data).
+Writes spread_by_command_<scenario>.md and fig_spread_by_command_<scenario>.png (the spread and the
+mean's offset along the 5 s). Needs bags/heldout_<scenario>, bags/<scenario> and
+bags/reference_<scenario> (the commands in training_split_as_ensemble.py's docstring); the other
+test splits of the scenario on disk (friction: bags/select_friction_variation, seed 104729, and the
+dev64 trial's, dev64_trial.sh data) are read where they exist.
 
-    .venv/bin/python results/heldout_seeds_flow_online/spread_by_command.py
+    .venv/bin/python results/heldout_seeds_flow_online/spread_by_command.py --scenario friction_variation
 """
 from __future__ import annotations
 
+import argparse
 import os
 import subprocess
 import sys
@@ -40,29 +44,48 @@ sys.path.insert(0, str(ROOT / "results" / "heldout_paper_size"))
 from floor_by_split import windows  # noqa: E402
 
 BAGS = ROOT / "bags"
-SPLIT = BAGS / "heldout_friction_variation" / "test"
 SEEDS = BAGS / "checkpoints" / "seeds"
-CHECKPOINTS = {  # label: (checkpoint, Euler steps), each sampled as it ships or as its trial scored it
-    "online file (shipped)": (ROOT / "src/spirob_predictor/spirob_predictor/data/flow_online_friction_variation.pt", 2),
-    "online, dev64 bundle (not shipped)":
-        (BAGS / "checkpoints/heldout_seeds/flow_online_reach_w32_geo1_dev64_best3of8_friction_variation.pt", 2),
-    "paper-size Flow (shipped, flow.yaml)": (ROOT / "src/spirob_predictor/spirob_predictor/data/flow_friction_variation.pt", 40),
-    "paper-size Flow, best trial (x3 ensemble 0)": (SEEDS / "flow_ema_from_reference_select64_x3_s0_friction_variation.pt", 40),
-    "diffusion, best trial (x3 ensemble 0)": (SEEDS / "diffusion_v_ema_from_reference_x3_s0_friction_variation.pt", 40),
-    "CVAE, best trial (x3 ensemble 0)": (SEEDS / "cvae_from_reference_x3_s0_friction_variation.pt", 40),
-}
+DATA = ROOT / "src/spirob_predictor/spirob_predictor/data"
+RATE_HZ = 60.0  # both simulated scenarios' sample rate
+
+
+def checkpoints(scenario: str) -> dict[str, tuple[Path, int]]:
+    """label: (checkpoint, Euler steps), each sampled as it ships or as its trial scored it."""
+    trials = {f"{name}, best trial (x3 ensemble 0)": (SEEDS / f"{stem}_x3_s0_{scenario}.pt", 40)
+              for name, stem in (("paper-size Flow", "flow_ema_from_reference_select64"),
+                                 ("diffusion", "diffusion_v_ema_from_reference"), ("CVAE", "cvae_from_reference"))}
+    if scenario == "friction_variation":
+        return {"online file (shipped)": (DATA / "flow_online_friction_variation.pt", 2),
+                "online, dev64 bundle (not shipped)":
+                    (BAGS / "checkpoints/heldout_seeds/flow_online_reach_w32_geo1_dev64_best3of8_friction_variation.pt", 2),
+                "paper-size Flow (shipped, flow.yaml)": (DATA / "flow_friction_variation.pt", 40), **trials}
+    return {"online file (shipped)": (DATA / f"flow_online_{scenario}.pt", 2),
+            "paper-size Flow (flow.yaml seed 0)": (SEEDS / f"flow_s0_{scenario}.pt", 40), **trials}
+
+
+def other_splits(scenario: str) -> dict[str, Path]:
+    """The scenario's other test splits on disk (for the means' table)."""
+    named = {"third split": BAGS / f"select_{scenario}" / "test", "decision split": BAGS / f"decide_{scenario}" / "test",
+             "dev64": BAGS / f"dev64_{scenario}" / "test"}
+    return {k: v for k, v in named.items() if v.is_dir()}
+
+
 MM = 1e3
 LATE_S, FAR_FACTOR = 4.0, 5.0  # the settled last second; a far sample is 5x farther than any repeat
 
 
-def ensembles(ckpt: Path, steps: int) -> dict[str, np.ndarray]:
+def ensembles(ckpt: Path, steps: int, split: Path) -> dict[str, np.ndarray]:
     """Per command, the checkpoint's predicted positions [K, H, J, 2] (m) on the held-out split."""
-    out = BAGS / "spread_by_command" / ckpt.stem
+    out = cache(ckpt, split)
     if not (out / "metrics.json").is_file():
-        subprocess.run([str(ROOT / ".venv/bin/spirob-evaluate"), "--checkpoint", str(ckpt), "--data", str(SPLIT),
+        subprocess.run([str(ROOT / ".venv/bin/spirob-evaluate"), "--checkpoint", str(ckpt), "--data", str(split),
                         "--out", str(out), "--samples", "64", "--steps", str(steps), "--seed", "0", "--threads", "1", "--no-figures",
                         "--no-progress"], check=True, env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
     return {f.stem.removeprefix("ensembles_"): np.load(f)["predicted"] for f in sorted(out.glob("ensembles_*.npz"))}
+
+
+def cache(ckpt: Path, split: Path) -> Path:
+    return BAGS / "spread_by_command" / split.parent.name / ckpt.stem
 
 
 def spread_along(x: np.ndarray) -> np.ndarray:
@@ -91,27 +114,32 @@ def offset_along(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.sqrt(((x.mean(0) - y.mean(0)) ** 2).sum(-1).mean(-1)) * MM
 
 
-def main() -> None:
-    for ckpt, _ in CHECKPOINTS.values():
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", choices=("friction_variation", "actuation_disturbance"), default="friction_variation")
+    sc = parser.parse_args(argv).scenario
+    split = BAGS / f"heldout_{sc}" / "test"
+    chosen = checkpoints(sc)
+    for ckpt, _ in chosen.values():
         if not ckpt.is_file():
             raise SystemExit(f"{ckpt} is missing (its command is in the README / data/README.md)")
-    sets = {"held-out": windows(SPLIT), "training split": windows(BAGS / "friction_variation" / "train"),
-            "reference": windows(BAGS / "reference_friction_variation" / "train")}
-    models = {label: ensembles(ckpt, steps) for label, (ckpt, steps) in CHECKPOINTS.items()}
+    sets = {"held-out": windows(split), "training split": windows(BAGS / sc / "train"),
+            "reference": windows(BAGS / f"reference_{sc}" / "train")}
+    models = {label: ensembles(ckpt, steps, split) for label, (ckpt, steps) in chosen.items()}
     commands = list(sets["held-out"])
     for label, ens in models.items():
         if set(ens) != set(commands):
             raise SystemExit(f"{label}: commands {sorted(ens)} against the split's {sorted(commands)}")
-    for f in sorted((BAGS / "spread_by_command" / next(iter(CHECKPOINTS.values()))[0].stem).glob("ensembles_*.npz")):
+    for f in sorted(cache(next(iter(chosen.values()))[0], split).glob("ensembles_*.npz")):
         measured = np.load(f)["measured"]  # spirob-evaluate's scored window is the one windows() cuts
         if not np.allclose(measured, sets["held-out"][f.stem.removeprefix("ensembles_")], atol=1e-9):
             raise SystemExit(f"{f}: its measured window is not the held-out repeats' window")
-    lines = ["# Whose spread the friction models reproduce, command by command (spread_by_command.py)", "",
-             "Held-out friction split (generator seed 7919), 5-s window after the common 0.5-s history. Each "
+    lines = [f"# Whose spread the {sc} models reproduce, command by command (spread_by_command.py)", "",
+             f"Held-out {sc} split (generator seed 7919), 5-s window after the common 0.5-s history. Each "
              "row's ensemble (K = 64, mean history, evaluation seed 0, its own sampling) or set of real repeats "
              "against three sets of repeats of the same command: D (spread_ratio, mean pairwise RMS body distance "
              "over the repeats') against the held-out repeats (the goal's D), the training split (what the models "
-             "learnt from) and the 128-repeat reference of generator seed 49979687 (the generator), then the "
+             "learnt from) and the large reference of generator seed 49979687 (the generator), then the "
              "offset of its mean from the held-out repeats' mean (shape RMSE of the means, mm).", "",
              "| command | ensemble or repeats | D vs held-out | D vs training split | D vs reference | mean's offset (mm) |",
              "|---|---|---:|---:|---:|---:|"]
@@ -129,7 +157,7 @@ def main() -> None:
               "| command | ensemble | repeats' spread | ensemble's spread | far samples (of 64) | spread without them |",
               "|---|---|---:|---:|---:|---:|"]
     for cmd in commands:
-        late = slice(int(round(LATE_S * 60)) - 1, None)
+        late = slice(int(round(LATE_S * RATE_HZ)) - 1, None)
         rep = sets["held-out"][cmd][:, late]
         rep_spread = spread_along(rep).mean()
         for label, ens in models.items():
@@ -138,10 +166,7 @@ def main() -> None:
             far = near > FAR_FACTOR * nearest_other(rep)
             lines.append(f"| {cmd} | {label} | {rep_spread:.1f} | {spread_along(x).mean():.1f} | {int(far.sum())} "
                          f"| {spread_along(x[~far]).mean():.1f} |")
-    others = {"third split": windows(BAGS / "select_friction_variation" / "test"),
-              "decision split": windows(BAGS / "decide_friction_variation" / "test"),
-              "dev64": windows(BAGS / "dev64_friction_variation" / "test")}
-    means = {**sets, **others}
+    means = {**sets, **{k: windows(v) for k, v in other_splits(sc).items()}}
     lines += ["", "The mean's offset (shape RMSE of the means over the 5 s, mm) from each split's repeats' mean: "
               "the models' rollouts start from the held-out repeats' mean history, the other splits' repeats from "
               "their own, so a row of data reads what a split's mean moves by between generator draws.", "",
@@ -150,11 +175,12 @@ def main() -> None:
         for label, data in {**{f"{k} repeats": v for k, v in means.items()}, **models}.items():
             lines.append(f"| {cmd} | {label} | " + " | ".join(f"{shape_rmse_mm(data[cmd], m[cmd]):.2f}"
                                                           for m in means.values()) + " |")
-    (HERE / "spread_by_command.md").write_text("\n".join(lines) + "\n")
+    (HERE / f"spread_by_command_{sc}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
-    fig, axes = plt.subplots(2, len(commands), figsize=(6 * len(commands), 7.5), sharex=True, squeeze=False)
-    t = np.arange(1, sets["held-out"][commands[0]].shape[1] + 1) / 60.0
+    fig, axes = plt.subplots(2, len(commands), figsize=(max(8.0, 6.0 * len(commands)), 8.5), sharex=True,
+                             squeeze=False)
+    t = np.arange(1, sets["held-out"][commands[0]].shape[1] + 1) / RATE_HZ
     styles = {"held-out repeats": ("k", "-", 2.4), "training split repeats": ("tab:gray", "--", 2.0),
               "reference repeats": ("tab:gray", ":", 2.0)}
     curves = {"held-out repeats": sets["held-out"], "training split repeats": sets["training split"],
@@ -174,11 +200,11 @@ def main() -> None:
         for row in range(2):
             axes[row, col].set_ylabel("mm")
             axes[row, col].grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=8, loc="upper left")
-    fig.suptitle("Held-out friction split (seed 7919): each ensemble's spread and mean against real repeats")
-    fig.tight_layout()
-    fig.savefig(HERE / "fig_spread_by_command.png", dpi=110)
-    print(f"wrote {HERE / 'spread_by_command.md'} and fig_spread_by_command.png")
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="lower center", ncol=3, fontsize=8)
+    fig.suptitle(f"Held-out {sc} split (seed 7919):\neach ensemble's spread and mean against real repeats")
+    fig.tight_layout(rect=(0, 0.09, 1, 1))
+    fig.savefig(HERE / f"fig_spread_by_command_{sc}.png", dpi=110)
+    print(f"wrote {HERE / f'spread_by_command_{sc}.md'} and fig_spread_by_command_{sc}.png")
 
 
 if __name__ == "__main__":
