@@ -47,6 +47,8 @@ BAGS = ROOT / "bags"
 SEEDS = BAGS / "checkpoints" / "seeds"
 DATA = ROOT / "src/spirob_predictor/spirob_predictor/data"
 RATE_HZ = 60.0  # both simulated scenarios' sample rate
+MM = 1e3
+LATE_S, FAR_FACTOR = 4.0, 5.0  # the settled last second; a far sample is 5x farther than any repeat
 
 
 def checkpoints(scenario: str) -> dict[str, tuple[Path, int]]:
@@ -70,10 +72,6 @@ def other_splits(scenario: str) -> dict[str, Path]:
     return {k: v for k, v in named.items() if v.is_dir()}
 
 
-MM = 1e3
-LATE_S, FAR_FACTOR = 4.0, 5.0  # the settled last second; a far sample is 5x farther than any repeat
-
-
 def ensembles(ckpt: Path, steps: int, split: Path) -> dict[str, np.ndarray]:
     """Per command, the checkpoint's predicted positions [K, H, J, 2] (m) on the held-out split."""
     out = cache(ckpt, split)
@@ -85,6 +83,7 @@ def ensembles(ckpt: Path, steps: int, split: Path) -> dict[str, np.ndarray]:
 
 
 def cache(ckpt: Path, split: Path) -> Path:
+    """Where spirob-evaluate's ensembles of ckpt on split are kept (not committed)."""
     return BAGS / "spread_by_command" / split.parent.name / ckpt.stem
 
 
