@@ -36,7 +36,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from spirob_predictor.evaluation.metrics import shape_rmse_mm, spread_ratio  # noqa: E402
+from spirob_predictor.evaluation.metrics import energy_score_mm, shape_rmse_mm, spread_ratio  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
@@ -49,6 +49,7 @@ DATA = ROOT / "src/spirob_predictor/spirob_predictor/data"
 RATE_HZ = 60.0  # both simulated scenarios' sample rate
 MM = 1e3
 LATE_S, FAR_FACTOR = 4.0, 5.0  # the settled last second; a far sample is 5x farther than any repeat
+SPLIT_S = 3.0  # the ES before and after 3 s: actuation's snap-through spread has peaked and fallen by then
 
 
 def checkpoints(scenario: str) -> dict[str, tuple[Path, int]]:
@@ -165,6 +166,16 @@ def main(argv: list[str] | None = None) -> None:
             far = near > FAR_FACTOR * nearest_other(rep)
             lines.append(f"| {cmd} | {label} | {rep_spread:.1f} | {spread_along(x).mean():.1f} | {int(far.sum())} "
                          f"| {spread_along(x[~far]).mean():.1f} |")
+    split_at = int(round(SPLIT_S * RATE_HZ))
+    lines += ["", f"Where the 5-s ES is lost: each ensemble's Energy Score (mm) over the whole window, its first "
+              f"{SPLIT_S:g} s and the rest (the same ES, on that part of the window only).", "",
+              f"| command | ensemble | 0-5 s | 0-{SPLIT_S:g} s | {SPLIT_S:g}-5 s |", "|---|---|---:|---:|---:|"]
+    for cmd in commands:
+        m = sets["held-out"][cmd]
+        for label, ens in models.items():
+            p = ens[cmd]
+            lines.append(f"| {cmd} | {label} | {energy_score_mm(p, m):.2f} | {energy_score_mm(p[:, :split_at], m[:, :split_at]):.2f} "
+                         f"| {energy_score_mm(p[:, split_at:], m[:, split_at:]):.2f} |")
     means = {**sets, **{k: windows(v) for k, v in other_splits(sc).items()}}
     lines += ["", "The mean's offset (shape RMSE of the means over the 5 s, mm) from each split's repeats' mean: "
               "the models' rollouts start from the held-out repeats' mean history, the other splits' repeats from "
