@@ -22,6 +22,8 @@ test splits of the scenario on disk (friction: bags/select_friction_variation, s
 dev64 trial's, dev64_trial.sh data) are read where they exist.
 
     .venv/bin/python results/heldout_seeds_flow_online/spread_by_command.py --scenario friction_variation
+    .venv/bin/python results/heldout_seeds_flow_online/spread_by_command.py --scenario actuation_disturbance \
+        --over-trial-ensembles   (8-11 min more: the ES before and after 3 s over the trials' ensembles and seeds)
 """
 from __future__ import annotations
 
@@ -29,6 +31,7 @@ import argparse
 import os
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import matplotlib
@@ -37,11 +40,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from spirob_predictor.evaluation.metrics import energy_score_mm, shape_rmse_mm, spread_ratio  # noqa: E402
+from tqdm import tqdm  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 sys.path.insert(0, str(ROOT / "results" / "heldout_paper_size"))
 from floor_by_split import windows  # noqa: E402
+from scored import CHOSEN_RHO, NAMES  # noqa: E402  (the paper-size trials' models and their sampling)
 
 BAGS = ROOT / "bags"
 SEEDS = BAGS / "checkpoints" / "seeds"
@@ -52,18 +57,30 @@ LATE_S, FAR_FACTOR = 4.0, 5.0  # the settled last second; a far sample is 5x far
 SPLIT_S = 3.0  # the ES before and after 3 s: actuation's snap-through spread has peaked and fallen by then
 
 
-def checkpoints(scenario: str) -> dict[str, tuple[Path, int]]:
-    """label: (checkpoint, Euler steps), each sampled as it ships or as its trial scored it."""
-    trials = {f"{name}, best trial (x3 ensemble 0)": (SEEDS / f"{stem}_x3_s0_{scenario}.pt", 40)
-              for name, stem in (("paper-size Flow", "flow_ema_from_reference_select64"),
-                                 ("diffusion", "diffusion_v_ema_from_reference"), ("CVAE", "cvae_from_reference"))}
+def checkpoints(scenario: str) -> dict[str, tuple[Path, int, str]]:
+    """label: (checkpoint, Euler steps, source correlation: "" for the file's own), each sampled as it
+    ships or as its trial chose (the trials' ensembles at scored.CHOSEN_RHO, passed to spirob-evaluate
+    as heldout_paper_size/ensembles.sh does: their files record independent draws)."""
+    trials = {f"{name}, best trial (x3 ensemble 0{rho_label(stem, scenario)})": (trial_ensemble(stem, 0, scenario), 40,
+                                                                           CHOSEN_RHO[scenario][stem])
+              for stem, name in NAMES.items()}
     if scenario == "friction_variation":
-        return {"online file (shipped)": (DATA / "flow_online_friction_variation.pt", 2),
+        return {"online file (shipped)": (DATA / "flow_online_friction_variation.pt", 2, ""),
                 "online, dev64 bundle (not shipped)":
-                    (BAGS / "checkpoints/heldout_seeds/flow_online_reach_w32_geo1_dev64_best3of8_friction_variation.pt", 2),
-                "paper-size Flow (shipped, flow.yaml)": (DATA / "flow_friction_variation.pt", 40), **trials}
-    return {"online file (shipped)": (DATA / f"flow_online_{scenario}.pt", 2),
-            "paper-size Flow (flow.yaml seed 0)": (SEEDS / f"flow_s0_{scenario}.pt", 40), **trials}
+                    (BAGS / "checkpoints/heldout_seeds/flow_online_reach_w32_geo1_dev64_best3of8_friction_variation.pt", 2, ""),
+                "paper-size Flow (shipped, flow.yaml)": (DATA / "flow_friction_variation.pt", 40, ""), **trials}
+    return {"online file (shipped)": (DATA / f"flow_online_{scenario}.pt", 2, ""),
+            "paper-size Flow (flow.yaml seed 0)": (SEEDS / f"flow_s0_{scenario}.pt", 40, ""), **trials}
+
+
+def rho_label(stem: str, scenario: str) -> str:
+    rho = CHOSEN_RHO[scenario][stem]
+    return f", source correlation {rho}" if rho else ""
+
+
+def trial_ensemble(stem: str, group: int, scenario: str) -> Path:
+    """The paper-size trials' seed ensemble of seeds 3 group .. 3 group + 2 (heldout_paper_size/ensembles.sh)."""
+    return SEEDS / f"{stem}_x3_s{group}_{scenario}.pt"
 
 
 def other_splits(scenario: str) -> dict[str, Path]:
@@ -73,19 +90,45 @@ def other_splits(scenario: str) -> dict[str, Path]:
     return {k: v for k, v in named.items() if v.is_dir()}
 
 
-def ensembles(ckpt: Path, steps: int, split: Path) -> dict[str, np.ndarray]:
+def ensembles(ckpt: Path, steps: int, split: Path, rho: str = "", seed: int = 0) -> dict[str, np.ndarray]:
     """Per command, the checkpoint's predicted positions [K, H, J, 2] (m) on the held-out split."""
-    out = cache(ckpt, split)
+    out = cache(ckpt, split, rho, seed)
     if not (out / "metrics.json").is_file():
         subprocess.run([str(ROOT / ".venv/bin/spirob-evaluate"), "--checkpoint", str(ckpt), "--data", str(split),
-                        "--out", str(out), "--samples", "64", "--steps", str(steps), "--seed", "0", "--threads", "1", "--no-figures",
-                        "--no-progress"], check=True, env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+                        "--out", str(out), "--samples", "64", "--steps", str(steps), "--seed", str(seed), "--threads", "1",
+                        "--no-figures", "--no-progress", *(["--source-correlation", rho] if rho else [])], check=True,
+                       env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}, stdout=subprocess.DEVNULL)
     return {f.stem.removeprefix("ensembles_"): np.load(f)["predicted"] for f in sorted(out.glob("ensembles_*.npz"))}
 
 
-def cache(ckpt: Path, split: Path) -> Path:
+def cache(ckpt: Path, split: Path, rho: str = "", seed: int = 0) -> Path:
     """Where spirob-evaluate's ensembles of ckpt on split are kept (not committed)."""
-    return BAGS / "spread_by_command" / split.parent.name / ckpt.stem
+    return (BAGS / "spread_by_command" / split.parent.name
+            / (ckpt.stem + (f"_rho{rho}" if rho else "") + (f"_seed{seed}" if seed else "")))
+
+
+def es_parts(ens: dict[str, np.ndarray], repeats: dict[str, np.ndarray], split_at: int) -> tuple[float, float, float]:
+    """The ES (mm) over the whole window, before split_at and from it, each the mean over the commands."""
+    parts = [(energy_score_mm(p, repeats[c]), energy_score_mm(p[:, :split_at], repeats[c][:, :split_at]),
+              energy_score_mm(p[:, split_at:], repeats[c][:, split_at:])) for c, p in ens.items()]
+    return tuple(float(np.mean(v)) for v in zip(*parts))
+
+
+def trial_es_parts(sc: str, split: Path, repeats: dict[str, np.ndarray], split_at: int) -> list[str]:
+    """Table rows: each trial model's ES parts, mean +/- sd over its three ensembles x evaluation seeds 0-2."""
+    jobs = [(stem, trial_ensemble(stem, g, sc), seed) for stem in NAMES for g in range(3) for seed in range(3)]
+    for _, ckpt, _ in jobs:
+        if not ckpt.is_file():
+            raise SystemExit(f"{ckpt} is missing (heldout_paper_size/ensembles.sh)")
+    with ThreadPoolExecutor(2) as pool:  # two one-thread spirob-evaluate processes at a time
+        done = list(tqdm(pool.map(lambda j: es_parts(ensembles(j[1], 40, split, CHOSEN_RHO[sc][j[0]], j[2]), repeats,
+                                                     split_at), jobs), total=len(jobs), desc="trial ensembles"))
+    rows = []
+    for stem, name in NAMES.items():
+        v = np.array([d for (s, _, _), d in zip(jobs, done) if s == stem])
+        rows.append(f"| {name}{rho_label(stem, sc)} | "
+                    + " | ".join(f"{m:.2f} +/- {sd:.2f}" for m, sd in zip(v.mean(0), v.std(0, ddof=1))) + " |")
+    return rows
 
 
 def spread_along(x: np.ndarray) -> np.ndarray:
@@ -117,26 +160,31 @@ def offset_along(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", choices=("friction_variation", "actuation_disturbance"), default="friction_variation")
-    sc = parser.parse_args(argv).scenario
+    parser.add_argument("--over-trial-ensembles", action="store_true",
+                        help="also the ES before and after 3 s of the paper-size trials over their three seed ensembles "
+                             "and evaluation seeds 0-2 (27 more spirob-evaluate runs at 40 steps)")
+    args = parser.parse_args(argv)
+    sc = args.scenario
     split = BAGS / f"heldout_{sc}" / "test"
     chosen = checkpoints(sc)
-    for ckpt, _ in chosen.values():
+    for ckpt, _, _ in chosen.values():
         if not ckpt.is_file():
             raise SystemExit(f"{ckpt} is missing (its command is in the README / data/README.md)")
     sets = {"held-out": windows(split), "training split": windows(BAGS / sc / "train"),
             "reference": windows(BAGS / f"reference_{sc}" / "train")}
-    models = {label: ensembles(ckpt, steps, split) for label, (ckpt, steps) in chosen.items()}
+    models = {label: ensembles(ckpt, steps, split, rho) for label, (ckpt, steps, rho) in chosen.items()}
     commands = list(sets["held-out"])
     for label, ens in models.items():
         if set(ens) != set(commands):
             raise SystemExit(f"{label}: commands {sorted(ens)} against the split's {sorted(commands)}")
-    for f in sorted(cache(next(iter(chosen.values()))[0], split).glob("ensembles_*.npz")):
+    for f in sorted(cache(next(iter(chosen.values()))[0], split).glob("ensembles_*.npz")):  # the online file's
         measured = np.load(f)["measured"]  # spirob-evaluate's scored window is the one windows() cuts
         if not np.allclose(measured, sets["held-out"][f.stem.removeprefix("ensembles_")], atol=1e-9):
             raise SystemExit(f"{f}: its measured window is not the held-out repeats' window")
     lines = [f"# Whose spread the {sc} models reproduce, command by command (spread_by_command.py)", "",
              f"Held-out {sc} split (generator seed 7919), 5-s window after the common 0.5-s history. Each "
-             "row's ensemble (K = 64, mean history, evaluation seed 0, its own sampling) or set of real repeats "
+             "row's ensemble (K = 64, mean history, evaluation seed 0, its own sampling; the paper-size trials at "
+             "the source correlation each chose, heldout_paper_size/correlation_rule.md) or set of real repeats "
              "against three sets of repeats of the same command: D (spread_ratio, mean pairwise RMS body distance "
              "over the repeats') against the held-out repeats (the goal's D), the training split (what the models "
              "learnt from) and the large reference of generator seed 49979687 (the generator), then the "
@@ -153,19 +201,24 @@ def main(argv: list[str] | None = None) -> None:
     lines += ["", f"The last second ({LATE_S:g}-5 s), where the repeats have settled: the spread (mean pairwise RMS "
               "body distance, mm) of the held-out repeats and of each ensemble, and of the ensemble without its far "
               f"samples: those whose nearest held-out repeat is more than {FAR_FACTOR:g}x as far as any repeat's "
-              "nearest other repeat (none of the repeats is).", "",
-              "| command | ensemble | repeats' spread | ensemble's spread | far samples (of 64) | spread without them |",
-              "|---|---|---:|---:|---:|---:|"]
+              "nearest other repeat (none of the repeats is). First, both spreads at the step where the repeats "
+              "spread widest.", "",
+              "| command | ensemble | widest: t (s), repeats', ensemble's spread | last second: repeats' spread "
+              "| ensemble's spread | far samples (of 64) | spread without them |",
+              "|---|---|---|---:|---:|---:|---:|"]
     for cmd in commands:
         late = slice(int(round(LATE_S * RATE_HZ)) - 1, None)
+        along = spread_along(sets["held-out"][cmd])
+        widest = int(along.argmax())
         rep = sets["held-out"][cmd][:, late]
         rep_spread = spread_along(rep).mean()
         for label, ens in models.items():
             x = ens[cmd][:, late]
             near = rms_to(x, rep).min(1)
             far = near > FAR_FACTOR * nearest_other(rep)
-            lines.append(f"| {cmd} | {label} | {rep_spread:.1f} | {spread_along(x).mean():.1f} | {int(far.sum())} "
-                         f"| {spread_along(x[~far]).mean():.1f} |")
+            lines.append(f"| {cmd} | {label} | {(widest + 1) / RATE_HZ:.2f}, {along[widest]:.1f}, "
+                         f"{spread_along(ens[cmd])[widest]:.1f} | {rep_spread:.1f} | {spread_along(x).mean():.1f} "
+                         f"| {int(far.sum())} | {spread_along(x[~far]).mean():.1f} |")
     split_at = int(round(SPLIT_S * RATE_HZ))
     lines += ["", f"Where the 5-s ES is lost: each ensemble's Energy Score (mm) over the whole window, its first "
               f"{SPLIT_S:g} s and the rest (the same ES, on that part of the window only).", "",
@@ -176,6 +229,11 @@ def main(argv: list[str] | None = None) -> None:
             p = ens[cmd]
             lines.append(f"| {cmd} | {label} | {energy_score_mm(p, m):.2f} | {energy_score_mm(p[:, :split_at], m[:, :split_at]):.2f} "
                          f"| {energy_score_mm(p[:, split_at:], m[:, split_at:]):.2f} |")
+    if args.over_trial_ensembles:
+        lines += ["", f"The same over the paper-size trials' three seed ensembles each (seeds 0-2, 3-5, 6-8) x evaluation "
+                  f"seeds 0-2: mean +/- sd over the nine, each the mean over the commands.", "",
+                  f"| model | 0-5 s | 0-{SPLIT_S:g} s | {SPLIT_S:g}-5 s |", "|---|---:|---:|---:|",
+                  *trial_es_parts(sc, split, sets["held-out"], split_at)]
     means = {**sets, **{k: windows(v) for k, v in other_splits(sc).items()}}
     lines += ["", "The mean's offset (shape RMSE of the means over the 5 s, mm) from each split's repeats' mean: "
               "the models' rollouts start from the held-out repeats' mean history, the other splits' repeats from "
