@@ -124,8 +124,12 @@ def test_sim_node_tendon_1_command_curls_toward_plus_y_and_publishes_clock():
             q_start = decode_joint_state(joints[-1], ROBOT.joint_names).position
             command_pub.publish(encode_tendon_command(1.0, [4.0, PRETENSION]))
             curled = lambda: decode_joint_state(joints[-1], ROBOT.joint_names).position.sum() > q_start.sum() + 1.0
-            test.spin_until(lambda: curled() and len(clocks) >= 30, TIMEOUT_S,
-                            "the joint angles to sum > 1 rad more (curl) and 30 /clock messages", node)
+            # the command reported: at real_time_factor 0 a tick publishes 30 steps at once, and the curl can
+            # show in a joint state taken before any of that burst's tendon states (a race on a loaded host)
+            reported = lambda: any(list(m.effort) == [4.0, PRETENSION] for m in tendons)
+            test.spin_until(lambda: curled() and len(clocks) >= 30 and reported(), TIMEOUT_S,
+                            "the joint angles to sum > 1 rad more (curl), 30 /clock messages and a tendon_state "
+                            "reporting the command", node)
             assert node.stop() == 0, node.output()
     q_end = decode_joint_state(joints[-1], ROBOT.joint_names).position
     assert q_end.sum() > q_start.sum() + 1.0 and np.mean(q_end > q_start) > 0.5  # most joints bend positive
