@@ -4,7 +4,7 @@ Each seed's kept epoch and dev ES under the old dev (16 executions of generator 
 members' records) and the new one (64 of seed 86028121), then its 5-s ES on the third and the
 decision split (evaluation seed 0), which rank the members, and, where the report stage has run,
 its held-out figures are in the split_dev64_*.md tables beside this file (written by
-split_scores.sh). Run after `dev64_trial.sh decide`:
+split_scores.sh). Run after `dev64_trial.sh decide` (whose member ranking is `together` here):
 
     .venv/bin/python results/heldout_seeds_flow_online/dev64_summary.py
 """
@@ -30,6 +30,12 @@ def five_s(name: str, stem: str) -> tuple[float, float, int]:
             sum(c["n_repeats"] for c in m["commands"].values()))
 
 
+def together(stem: str) -> float:
+    """The members' ranking score (dev64_rule.md): 5-s ES on the two decision splits, weighted by execution."""
+    scores = [five_s(name, stem) for name in SPLITS.values()]
+    return sum(es * n for es, _, n in scores) / sum(n for _, _, n in scores)
+
+
 def main() -> None:
     lines = ["# The friction members selected on a fresh 64-execution dev split, seed by seed", "",
              "Written by dev64_summary.py from the trainer's records (`*_train.json`) and the members' "
@@ -42,9 +48,8 @@ def main() -> None:
         old, new = record(OLD, seed), record(NEW, seed)
         stem = f"{NEW}_s{seed}_friction_variation"
         scores = [five_s(name, stem) for name in SPLITS.values()]
-        together = sum(es * n for es, _, n in scores) / sum(n for _, _, n in scores)
         lines.append(f"| {seed} | {old['epoch']}, {old['dev_es_mm']:.2f} | {new['epoch']}, {new['dev_es_mm']:.2f} | "
-                     + " | ".join(f"{es:.2f}, {d:.2f}" for es, d, _ in scores) + f" | {together:.2f} |")
+                     + " | ".join(f"{es:.2f}, {d:.2f}" for es, d, _ in scores) + f" | {together(stem):.2f} |")
     out = HERE / "dev64_trial.md"
     out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

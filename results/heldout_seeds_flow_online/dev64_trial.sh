@@ -47,18 +47,13 @@ case ${1:?stage: data, train, decide or report} in
     NAME=dev64_members_select SPLIT=bags/select_friction_variation/test SEEDS=0 $here/split_scores.sh "${members[@]}" >/dev/null
     NAME=dev64_members_decide SPLIT=bags/decide_friction_variation/test SEEDS=0 $here/split_scores.sh "${members[@]}" >/dev/null
     mapfile -t best < <(.venv/bin/python - "${members[@]}" <<'PY'
-import json, sys
+import sys
 from pathlib import Path
-here = Path("results/heldout_seeds_flow_online")
-def es(stem, name):  # (5-s ES, executions) at evaluation seed 0
-    m = json.loads((here / f"split_{name}" / f"{stem}_seed0" / "metrics.json").read_text())
-    return m["mean"]["5s"]["es_mm"], sum(c["n_repeats"] for c in m["commands"].values())
-def together(path):
-    parts = [es(Path(path).stem, name) for name in ("dev64_members_select", "dev64_members_decide")]
-    return sum(e * n for e, n in parts) / sum(n for _, n in parts)
-ranked = sorted(sys.argv[1:], key=together)  # stable: ties to the lower seed
+sys.path.insert(0, "results/heldout_seeds_flow_online")
+from dev64_summary import together  # 5-s ES on the two decision splits, weighted by execution
+ranked = sorted(sys.argv[1:], key=lambda m: together(Path(m).stem))  # stable: ties to the lower seed
 for m in ranked:
-    print(f"{Path(m).stem}: {together(m):.2f} mm", file=sys.stderr)
+    print(f"{Path(m).stem}: {together(Path(m).stem):.2f} mm", file=sys.stderr)
 print("\n".join(sorted(ranked[:3])))
 PY
 )

@@ -206,19 +206,21 @@ def main(argv: list[str] | None = None) -> None:
               "| command | ensemble | widest: t (s), repeats', ensemble's spread | last second: repeats' spread "
               "| ensemble's spread | far samples (of 64) | spread without them |",
               "|---|---|---|---:|---:|---:|---:|"]
+    curves = {"held-out repeats": sets["held-out"], "training split repeats": sets["training split"],
+              "reference repeats": sets["reference"], **models}
+    spreads = {label: {cmd: spread_along(data[cmd]) for cmd in commands} for label, data in curves.items()}
+    late = slice(int(round(LATE_S * RATE_HZ)) - 1, None)
     for cmd in commands:
-        late = slice(int(round(LATE_S * RATE_HZ)) - 1, None)
-        along = spread_along(sets["held-out"][cmd])
+        along = spreads["held-out repeats"][cmd]
         widest = int(along.argmax())
         rep = sets["held-out"][cmd][:, late]
-        rep_spread = spread_along(rep).mean()
+        far_mm = FAR_FACTOR * nearest_other(rep)
         for label, ens in models.items():
             x = ens[cmd][:, late]
-            near = rms_to(x, rep).min(1)
-            far = near > FAR_FACTOR * nearest_other(rep)
+            far = rms_to(x, rep).min(1) > far_mm
             lines.append(f"| {cmd} | {label} | {(widest + 1) / RATE_HZ:.2f}, {along[widest]:.1f}, "
-                         f"{spread_along(ens[cmd])[widest]:.1f} | {rep_spread:.1f} | {spread_along(x).mean():.1f} "
-                         f"| {int(far.sum())} | {spread_along(x[~far]).mean():.1f} |")
+                         f"{spreads[label][cmd][widest]:.1f} | {along[late].mean():.1f} | "
+                         f"{spreads[label][cmd][late].mean():.1f} | {int(far.sum())} | {spread_along(x[~far]).mean():.1f} |")
     split_at = int(round(SPLIT_S * RATE_HZ))
     lines += ["", f"Where the 5-s ES is lost: each ensemble's Energy Score (mm) over the whole window, its first "
               f"{SPLIT_S:g} s and the rest (the same ES, on that part of the window only).", "",
@@ -251,15 +253,13 @@ def main(argv: list[str] | None = None) -> None:
     t = np.arange(1, sets["held-out"][commands[0]].shape[1] + 1) / RATE_HZ
     styles = {"held-out repeats": ("k", "-", 2.4), "training split repeats": ("tab:gray", "--", 2.0),
               "reference repeats": ("tab:gray", ":", 2.0)}
-    curves = {"held-out repeats": sets["held-out"], "training split repeats": sets["training split"],
-              "reference repeats": sets["reference"], **models}
     colors = iter(plt.cm.tab10.colors)
     for label in models:
         styles[label] = (next(colors), "-", 1.3)
     for col, cmd in enumerate(commands):
         for label, data in curves.items():
             c, ls, lw = styles[label]
-            axes[0, col].plot(t, spread_along(data[cmd]), color=c, ls=ls, lw=lw, label=label)
+            axes[0, col].plot(t, spreads[label][cmd], color=c, ls=ls, lw=lw, label=label)
             if label != "held-out repeats":
                 axes[1, col].plot(t, offset_along(data[cmd], sets["held-out"][cmd]), color=c, ls=ls, lw=lw)
         axes[0, col].set_title(f"{cmd}: spread (mean pairwise RMS body distance)")
