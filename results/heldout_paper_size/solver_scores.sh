@@ -72,6 +72,19 @@ seed_text = (f"{seeds[0]}-{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1
              else ", ".join(map(str, seeds)))
 
 
+def rollout_steps(model: str) -> str:
+    """The solver steps of the model's stage-2 training rollouts, as its checkpoints' configs hold them."""
+    found = set()
+    for s in seeds:
+        for sc in scenarios:
+            ckpt = read_checkpoint(f"bags/checkpoints/seeds/{model}_s{s}_{sc}.pt")
+            configs = [mb["config"] for mb in ckpt["members"]] if "members" in ckpt else [ckpt["config"]]
+            kind = ckpt["members"][0]["model_type"] if "members" in ckpt else ckpt["model_type"]
+            found |= ({"one decoder pass"} if kind == "cvae" else
+                      {f"{c['train']['rollout_sample_steps']} sampler steps" for c in configs})
+    return " / ".join(sorted(found))
+
+
 def ensembles(model: str) -> bool:
     """Whether the model's checkpoints are seed ensembles (ensemble_rule.md): their <seed> is the group's index."""
     found = {"members" in read_checkpoint(f"bags/checkpoints/seeds/{model}_s{s}_{sc}.pt")
@@ -89,7 +102,7 @@ for m in models:
              f"5-s ES (mm) of the test protocol (K = 64, mean history, evaluation seed {eval_seed}), mean +/- sd over "
              f"{over} and its ratio to the split's floor, with D and S90 (seed means), "
              "at each solver setting (the paper: "
-             "euler 40; the training rollouts: euler 4); the decision rules in this folder's *_rule.md. Written by "
+             f"euler 40; the training rollouts: {rollout_steps(m)}); the decision rules in this folder's *_rule.md. Written by "
              "results/heldout_paper_size/solver_scores.sh.", "",
              "| scenario | split | floor (mm) | " + " | ".join(f"{n} | D / S90" for n in named) + " |",
              "|---|---|---:|" + "---:|---:|" * len(named)]
