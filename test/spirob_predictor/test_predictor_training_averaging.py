@@ -77,3 +77,37 @@ def test_resume_continues_the_average_exactly(synthetic_dataset, tmp_path):
     b = torch.load(state_path_for(tmp_path / "part.pt"), weights_only=True)["average"]
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
     assert full.best_val == resumed.best_val
+
+
+@pytest.mark.parametrize("from_average", [False, True])
+def test_stage_two_trains_on_from_the_average_only_when_asked(synthetic_dataset, tmp_path, from_average):
+    """train.stage_from_average: the first stage-2 epoch (its lambda_geo calibration included)
+    starts from the weight average stage 1 ended with; without it, from stage 1's last iterate."""
+    cfg = _config(5.0)
+    cfg.train.stage_from_average = from_average
+    cfg.train.lambda_geo = None
+    trainer = Trainer(cfg, synthetic_dataset, tmp_path / "stage.pt", progress=False, log=lambda m: None)
+    trainer.run(max_epochs=cfg.train.stage1_epochs)
+    assert trainer.phases[trainer.epoch].kind == "rollout" and trainer.phases[trainer.epoch - 1].kind == "one_step"
+    average = {k: v.clone() for k, v in trainer.average.average.items()}
+    last = {k: v.clone() for k, v in trainer.model.state_dict().items()}
+    seen = {}
+    calibrate = trainer._calibrate_lambda
+
+    def spy(horizon):
+        seen.update({k: v.clone() for k, v in trainer.model.state_dict().items()})
+        return calibrate(horizon)
+
+    trainer._calibrate_lambda = spy
+    trainer.run(max_epochs=1)
+    expected = average if from_average else last
+    other = last if from_average else average
+    assert all(torch.equal(seen[k], expected[k]) for k in seen)
+    assert any(not torch.equal(seen[k], other[k]) for k in seen if seen[k].is_floating_point())
+
+
+def test_stage_from_average_needs_an_average():
+    cfg = ExperimentConfig.load(TINY).to_dict()
+    cfg["train"].update(stage_from_average=True, ema_epochs=0)
+    with pytest.raises(ConfigError, match="stage_from_average needs a weight average"):
+        ExperimentConfig.from_dict(cfg)

@@ -268,6 +268,12 @@ class TrainConfig:
         ema_epochs: time constant, in epochs, of an exponential moving average of the weights
             (training.averaging), restarted at each stage; the average is what is validated,
             selected and saved. 0: the last-iterate weights (the paper).
+        stage_from_average: with ema_epochs, each new stage trains on from the weight average
+            the previous stage ended with (what validation scored and selection kept), not from
+            its last iterate; the average then restarts from those weights. Why: the last iterate
+            swings from epoch to epoch, and stage 2 started from it loses stage 1's validated
+            quality (results/heldout_paper_size/stage_from_average_rule.md). False: the last
+            iterate trains on.
         val_starts, val_horizon, val_samples, val_sample_steps: the dev-split validation, which
             selects the best checkpoint: the test protocol on the dev split, i.e. per dev
             command group, val_samples rollouts of val_horizon transitions from the repeats'
@@ -309,6 +315,7 @@ class TrainConfig:
     lambda_per_window: bool = True
     calibration_batches: int = 4
     ema_epochs: float = 0.0
+    stage_from_average: bool = False
     val_starts: int = 2
     val_horizon: int = 300
     val_samples: int = 16
@@ -329,6 +336,8 @@ class TrainConfig:
         _check(self.val_samples >= 2, f"train.val_samples must be >= 2, got {self.val_samples}")
         _check(self.ema_epochs >= 0 and math.isfinite(self.ema_epochs),
                f"train.ema_epochs must be finite and >= 0, got {self.ema_epochs}")
+        _check(not self.stage_from_average or self.ema_epochs > 0,
+               "train.stage_from_average needs a weight average (train.ema_epochs > 0)")
         _check(all(int(h) >= 1 for h in self.rollout_windows),
                f"train.rollout_windows must be positive, got {self.rollout_windows}")
         _check(self.lr > 0 and self.weight_decay >= 0 and self.grad_clip > 0,

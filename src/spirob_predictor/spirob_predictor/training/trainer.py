@@ -353,6 +353,8 @@ class Trainer:
     def _run_epoch(self, epoch: int) -> dict:
         tc, phase = self.cfg.train, self.phases[epoch]
         data, noise = _generator(tc.seed, epoch), _generator(tc.seed, epoch, self.dist.rank)
+        if tc.stage_from_average and epoch > 0 and self.phases[epoch - 1].kind != phase.kind:
+            self.model.load_state_dict(self.average.average)  # before lambda_geo is calibrated on it
         samples = self.train_set.samples
         if phase.kind in ("one_step", "distill"):
             order = samples[torch.randperm(len(samples), generator=data)]
