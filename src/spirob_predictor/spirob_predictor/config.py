@@ -270,10 +270,11 @@ class TrainConfig:
             selected and saved. 0: the last-iterate weights (the paper).
         stage_from_average: with ema_epochs, each new stage trains on from the weight average
             the previous stage ended with (what validation scored and selection kept), not from
-            its last iterate; the average then restarts from those weights. Why: the last iterate
-            swings from epoch to epoch, and stage 2 started from it loses stage 1's validated
-            quality (results/heldout_paper_size/stage_from_average_rule.md). False: the last
-            iterate trains on.
+            its last iterate; the average then restarts from those weights. Why it exists: stage 2
+            started from the swinging last iterate validates worse at its first epoch; started
+            from the average it does not, but its models scored worse on the test splits
+            (results/heldout_paper_size/stage_from_average_rule.md). False (every shipped
+            config): the last iterate trains on.
         val_starts, val_horizon, val_samples, val_sample_steps: the dev-split validation, which
             selects the best checkpoint: the test protocol on the dev split, i.e. per dev
             command group, val_samples rollouts of val_horizon transitions from the repeats'
