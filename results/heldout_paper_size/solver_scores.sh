@@ -72,37 +72,39 @@ seed_text = (f"{seeds[0]}-{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1
              else ", ".join(map(str, seeds)))
 
 
-def rollout_steps(model: str) -> str:
-    """The solver steps of the model's stage-2 training rollouts, as its checkpoints' configs hold them."""
+def checkpoints(model: str) -> list[dict]:
+    """The model's checkpoints over the seeds and scenarios, each read once for the caption's facts."""
+    return [read_checkpoint(f"bags/checkpoints/seeds/{model}_s{s}_{sc}.pt") for s in seeds for sc in scenarios]
+
+
+def rollout_steps(ckpts: list[dict]) -> str:
+    """The solver steps of the models' stage-2 training rollouts, as their configs hold them."""
     found = set()
-    for s in seeds:
-        for sc in scenarios:
-            ckpt = read_checkpoint(f"bags/checkpoints/seeds/{model}_s{s}_{sc}.pt")
-            configs = [mb["config"] for mb in ckpt["members"]] if "members" in ckpt else [ckpt["config"]]
-            kind = ckpt["members"][0]["model_type"] if "members" in ckpt else ckpt["model_type"]
-            found |= ({"one decoder pass"} if kind == "cvae" else
-                      {f"{c['train']['rollout_sample_steps']} sampler steps" for c in configs})
+    for ckpt in ckpts:
+        for payload in ckpt["members"] if "members" in ckpt else [ckpt]:
+            found.add("one decoder pass" if payload["model_type"] == "cvae"
+                      else f"{payload['config']['train']['rollout_sample_steps']} sampler steps")
     return " / ".join(sorted(found))
 
 
-def ensembles(model: str) -> bool:
+def ensembles(model: str, ckpts: list[dict]) -> bool:
     """Whether the model's checkpoints are seed ensembles (ensemble_rule.md): their <seed> is the group's index."""
-    found = {"members" in read_checkpoint(f"bags/checkpoints/seeds/{model}_s{s}_{sc}.pt")
-             for s in seeds for sc in scenarios}
+    found = {"members" in ckpt for ckpt in ckpts}
     if len(found) != 1:
         raise SystemExit(f"{model}: some checkpoints are seed ensembles and some are not")
     return found.pop()
 
 
 for m in models:
+    ckpts = checkpoints(m)
     over = (f"ensembles {seed_text} (each of three training seeds, ensemble_rule.md; each ensemble's in brackets)"
-            if ensembles(m) else f"training seeds {seed_text} (each seed's in brackets)")
+            if ensembles(m, ckpts) else f"training seeds {seed_text} (each seed's in brackets)")
     named = [f"{solver} {steps}" + (f" rho {rho}" if rho else "") for solver, steps, rho in settings]
     lines = [f"# {m}: {' against '.join(named)}", "",
              f"5-s ES (mm) of the test protocol (K = 64, mean history, evaluation seed {eval_seed}), mean +/- sd over "
              f"{over} and its ratio to the split's floor, with D and S90 (seed means), "
              "at each solver setting (the paper: "
-             f"euler 40; the training rollouts: {rollout_steps(m)}); the decision rules in this folder's *_rule.md. Written by "
+             f"euler 40; the training rollouts: {rollout_steps(ckpts)}); the decision rules in this folder's *_rule.md. Written by "
              "results/heldout_paper_size/solver_scores.sh.", "",
              "| scenario | split | floor (mm) | " + " | ".join(f"{n} | D / S90" for n in named) + " |",
              "|---|---|---:|" + "---:|---:|" * len(named)]

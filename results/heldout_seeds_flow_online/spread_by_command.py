@@ -107,10 +107,15 @@ def cache(ckpt: Path, split: Path, rho: str = "", seed: int = 0) -> Path:
             / (ckpt.stem + (f"_rho{rho}" if rho else "") + (f"_seed{seed}" if seed else "")))
 
 
+def es_split(predicted: np.ndarray, measured: np.ndarray, split_at: int) -> tuple[float, float, float]:
+    """One command's ES (mm) over the whole window, before split_at and from it."""
+    return (energy_score_mm(predicted, measured), energy_score_mm(predicted[:, :split_at], measured[:, :split_at]),
+            energy_score_mm(predicted[:, split_at:], measured[:, split_at:]))
+
+
 def es_parts(ens: dict[str, np.ndarray], repeats: dict[str, np.ndarray], split_at: int) -> tuple[float, float, float]:
-    """The ES (mm) over the whole window, before split_at and from it, each the mean over the commands."""
-    parts = [(energy_score_mm(p, repeats[c]), energy_score_mm(p[:, :split_at], repeats[c][:, :split_at]),
-              energy_score_mm(p[:, split_at:], repeats[c][:, split_at:])) for c, p in ens.items()]
+    """es_split, each part the mean over the commands."""
+    parts = [es_split(p, repeats[c], split_at) for c, p in ens.items()]
     return tuple(float(np.mean(v)) for v in zip(*parts))
 
 
@@ -226,11 +231,9 @@ def main(argv: list[str] | None = None) -> None:
               f"{SPLIT_S:g} s and the rest (the same ES, on that part of the window only).", "",
               f"| command | ensemble | 0-5 s | 0-{SPLIT_S:g} s | {SPLIT_S:g}-5 s |", "|---|---|---:|---:|---:|"]
     for cmd in commands:
-        m = sets["held-out"][cmd]
         for label, ens in models.items():
-            p = ens[cmd]
-            lines.append(f"| {cmd} | {label} | {energy_score_mm(p, m):.2f} | {energy_score_mm(p[:, :split_at], m[:, :split_at]):.2f} "
-                         f"| {energy_score_mm(p[:, split_at:], m[:, split_at:]):.2f} |")
+            lines.append(f"| {cmd} | {label} | "
+                         + " | ".join(f"{v:.2f}" for v in es_split(ens[cmd], sets["held-out"][cmd], split_at)) + " |")
     if args.over_trial_ensembles:
         lines += ["", f"The same over the paper-size trials' three seed ensembles each (seeds 0-2, 3-5, 6-8) x evaluation "
                   f"seeds 0-2: mean +/- sd over the nine, each the mean over the commands.", "",

@@ -353,7 +353,8 @@ class Trainer:
     def _run_epoch(self, epoch: int) -> dict:
         tc, phase = self.cfg.train, self.phases[epoch]
         data, noise = _generator(tc.seed, epoch), _generator(tc.seed, epoch, self.dist.rank)
-        if tc.stage_from_average and epoch > 0 and self.phases[epoch - 1].kind != phase.kind:
+        new_stage = epoch == 0 or self.phases[epoch - 1].kind != phase.kind
+        if new_stage and epoch > 0 and tc.stage_from_average:
             self.model.load_state_dict(self.average.average)  # before lambda_geo is calibrated on it
         samples = self.train_set.samples
         if phase.kind in ("one_step", "distill"):
@@ -370,7 +371,7 @@ class Trainer:
                                   f"than every training execution allows")
             starts_for = {}  # burn-in -> the rows with a full history and burn-in + window recorded after them
             steps = self.cfg.train.debug_steps if self.debug else tc.rollout_steps_per_epoch
-        if self.average is not None and (epoch == 0 or self.phases[epoch - 1].kind != phase.kind):
+        if self.average is not None and new_stage:
             self.average.restart(self.model)
         decay = decay_for(tc.ema_epochs, steps)
         sums: dict[str, float] = {}
