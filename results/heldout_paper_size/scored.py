@@ -18,11 +18,12 @@ CHOSEN_RHO = {"friction_variation": dict(zip(NAMES, ("0.5", "0.65", "0.8"))),
 
 
 def folder(model: str, seed: int, scenario: str, split: str, solver: str = "euler", steps: int | str = 40,
-           rho: str = "", eval_seed: int = 0) -> Path:
-    """solver/<model>_s<seed>_<scenario>_<split>_<steps<S> | midpoint<S>>[_rho<r>][_eval<k>];
-    ``rho`` as written in SETTINGS ("" = independent draws)."""
+           rho: str = "", eval_seed: int = 0, scale: str = "") -> Path:
+    """solver/<model>_s<seed>_<scenario>_<split>_<steps<S> | midpoint<S>>[_rho<r>][_scale<s>][_eval<k>];
+    ``rho`` and ``scale`` as written in SETTINGS ("": independent draws, the trained source scale 1)."""
     name = f"{model}_s{seed}_{scenario}_{split}_{solver.replace('euler', 'steps')}{steps}"
-    return SOLVER_DIR / (name + (f"_rho{rho}" if rho else "") + (f"_eval{eval_seed}" if eval_seed else ""))
+    return SOLVER_DIR / (name + (f"_rho{rho}" if rho else "") + (f"_scale{scale}" if scale else "")
+                         + (f"_eval{eval_seed}" if eval_seed else ""))
 
 
 def five_second(*args, **kwargs) -> dict:

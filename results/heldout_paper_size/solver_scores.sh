@@ -4,7 +4,8 @@
 # ensemble_rule.md, <seed> is the ensemble's index) scored with the test
 # protocol (K = 64, mean history, evaluation seed EVAL_SEED, default 0, one thread) at each solver setting of
 # SETTINGS (default "euler:40 euler:4"; solver:steps, or solver:steps:rho with the rollout's source
-# correlated in time, --source-correlation rho), on the splits of SPLITS (default "dev heldout test": dev,
+# correlated in time, --source-correlation rho, or solver:steps:rho:scale with its draws scaled,
+# --source-scale scale, rho empty for independent draws: euler:40::1.1), on the splits of SPLITS (default "dev heldout test": dev,
 # the decision; the held-out split, generator seed 7919; the own test split) of the scenarios of SCENARIOS
 # (default "friction_variation actuation_disturbance"); then results/heldout_paper_size/<TABLE>_<model>.md
 # (TABLE default "solver"), the 5-s ES mean +/- sd over the seeds, one column pair per setting.
@@ -13,10 +14,11 @@
 #   SETTINGS="euler:40 euler:4 midpoint:20" results/heldout_paper_size/solver_scores.sh flow_ema_from_reference
 #   SPLITS=dev SETTINGS=euler:40 results/heldout_paper_size/solver_scores.sh flow_ema_from_reference_reach   (dev only)
 #   TABLE=correlation_dev SPLITS=dev SETTINGS="euler:40 euler:40:0.3" results/heldout_paper_size/solver_scores.sh flow_ema_from_reference_select64
+#   TABLE=source_scale_dev SPLITS=dev SETTINGS="euler:40 euler:40::1.1" results/heldout_paper_size/solver_scores.sh flow_ema_from_reference_select64
 #
 # Two at a time. Scores in results/heldout_paper_size/solver/<model>_s<seed>_<scenario>_<split>_<dir>/,
-# dir steps<S> for Euler, midpoint<S> for the midpoint solver, with _rho<r> for a correlated source and
-# _eval<k> for an evaluation seed other than 0.
+# dir steps<S> for Euler, midpoint<S> for the midpoint solver, with _rho<r> for a correlated source,
+# _scale<s> for a scaled one and _eval<k> for an evaluation seed other than 0 (scored.py's folder).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
@@ -42,11 +44,12 @@ one() {  # model scenario seed split solver:steps
   local ckpt=bags/checkpoints/seeds/$1_s$3_$2.pt data
   case $4 in dev) data=bags/$2/dev ;; heldout) data=bags/heldout_$2/test ;; test) data=bags/$2/test ;; esac
   trained "$ckpt" || { echo "$ckpt is not trained" >&2; exit 2; }
-  local solver steps rho
-  IFS=: read -r solver steps rho <<<"$5"
+  local solver steps rho scale
+  IFS=: read -r solver steps rho scale <<<"$5"
   local tag=; (( EVAL_SEED == 0 )) || tag=_eval$EVAL_SEED
-  score results/heldout_paper_size/solver/$1_s$3_$2_$4_${solver/euler/steps}$steps${rho:+_rho$rho}$tag --checkpoint "$ckpt" \
-      --data "$data" --samples 64 --solver "$solver" --steps "$steps" ${rho:+--source-correlation "$rho"} --seed "$EVAL_SEED" \
+  score results/heldout_paper_size/solver/$1_s$3_$2_$4_${solver/euler/steps}$steps${rho:+_rho$rho}${scale:+_scale$scale}$tag \
+      --checkpoint "$ckpt" --data "$data" --samples 64 --solver "$solver" --steps "$steps" \
+      ${rho:+--source-correlation "$rho"} ${scale:+--source-scale "$scale"} --seed "$EVAL_SEED" \
       --threads 1 --no-figures --no-progress >/dev/null
 }
 export -f one
@@ -65,7 +68,7 @@ from spirob_predictor.checkpoint import read_checkpoint  # noqa: E402
 splits, scenarios, table, models = sys.argv[1].split(), sys.argv[3].split(), sys.argv[4], sys.argv[7:]
 eval_seed = int(sys.argv[5])
 seeds = [int(s) for s in sys.argv[6].split()]
-settings = [(s.split(":") + [""])[:3] for s in sys.argv[2].split()]  # solver, steps, rho ("": independent)
+settings = [(s.split(":") + ["", ""])[:4] for s in sys.argv[2].split()]  # solver, steps, rho, scale ("": 0, 1)
 root = Path("results/heldout_paper_size")
 names = {"dev": "dev (the decision)", "heldout": "held-out (seed 7919)", "test": "own test split"}
 seed_text = (f"{seeds[0]}-{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1))
@@ -99,7 +102,8 @@ for m in models:
     ckpts = checkpoints(m)
     over = (f"ensembles {seed_text} (each of three training seeds, ensemble_rule.md; each ensemble's in brackets)"
             if ensembles(m, ckpts) else f"training seeds {seed_text} (each seed's in brackets)")
-    named = [f"{solver} {steps}" + (f" rho {rho}" if rho else "") for solver, steps, rho in settings]
+    named = [f"{solver} {steps}" + (f" rho {rho}" if rho else "") + (f" scale {scale}" if scale else "")
+             for solver, steps, rho, scale in settings]
     lines = [f"# {m}: {' against '.join(named)}", "",
              f"5-s ES (mm) of the test protocol (K = 64, mean history, evaluation seed {eval_seed}), mean +/- sd over "
              f"{over} and its ratio to the split's floor, with D and S90 (seed means), "
@@ -111,8 +115,8 @@ for m in models:
     for sc in scenarios:
         for sp in splits:
             cells, floors = [], set()
-            for solver, st, rho in settings:
-                runs = [five_second(m, s, sc, sp, solver, st, rho, eval_seed) for s in seeds]
+            for solver, st, rho, scale in settings:
+                runs = [five_second(m, s, sc, sp, solver, st, rho, eval_seed, scale) for s in seeds]
                 es = [r["es_mm"] for r in runs]
                 floors |= {round(r["floor_es_mm"], 6) for r in runs}  # the split's, whatever the model
                 cells += [f"{statistics.mean(es):.2f} +/- {statistics.stdev(es):.2f} ({', '.join(f'{e:.2f}' for e in es)}; "

@@ -11,6 +11,7 @@ from spirob_description import NominalMechanics, default_robot
 from spirob_predictor.checkpoint import load_forecaster, save_checkpoint
 from spirob_predictor.config import ExperimentConfig
 from spirob_predictor.data.normalizer import Normalizer
+from spirob_predictor.forecaster import physics_condition
 from spirob_predictor.models.heads import HEADS, CVAEHead, DiffusionHead
 from spirob_predictor.models.heads.diffusion import cosine_alpha_bar
 from spirob_predictor.models.transition import TransitionModel, count_parameters
@@ -136,6 +137,27 @@ def test_checkpoint_round_trip_reproduces_the_samples(kind, tmp_path):
     assert torch.isfinite(correlated).all() and not torch.equal(correlated, roll)
     if kind != "cvae":  # the first transition takes the head's own draw (the CVAE's: one [B, 39] draw, not two)
         assert torch.equal(correlated[:, 0], roll[:, 0])
+    # sampling.source_scale multiplies every draw: towards 0 the samples collapse onto the zero
+    # source's draw, and 1 is the head's own draws again.
+    forecaster.source_correlation = 0.0
+    with pytest.raises(ValueError, match="source_scale"):
+        forecaster.source_scale = 0.0
+    q_phys = physics_condition(forecaster.physics, q0, u0[:, -1], forecaster.dt)
+    with torch.no_grad():
+        centre = forecaster.model.sample_next(q0, u0, u0[:, -1], q_phys, steps=5,
+                                              source=torch.zeros(1, model.head.source_dim))
+    spread = {}
+    for scale in (1e-6, 1.0, 2.0):
+        forecaster.source_scale = scale
+        draws = forecaster.one_step(q0, u0, u0[:, -1], 64, torch.Generator().manual_seed(9))[:, 0]
+        spread[scale] = float(draws.std(0).mean())
+        if scale == 1e-6:
+            torch.testing.assert_close(draws, centre.expand(64, -1), rtol=0, atol=1e-5)
+    assert spread[1e-6] < 1e-4 * spread[1.0], spread
+    # wider for the two heads whose draw grows with the source (untrained DDIM clips its x0)
+    assert spread[2.0] > 1.3 * spread[1.0] if kind != "diffusion" else spread[2.0] != spread[1.0], spread
+    forecaster.source_scale = 1.0
+    assert torch.equal(forecaster.one_step(q0, u0, u0[:, -1], 5, torch.Generator().manual_seed(9)), first)
 
 
 def test_cvae_kl_annealing_counts_training_steps_only():

@@ -63,20 +63,22 @@ WIDE = {"gru_hidden": 21, "cond_hidden": 53, "head_hidden": 61}
 
 
 @pytest.mark.parametrize("widths", [{}, WIDE], ids=["narrow", "wide"])
-@pytest.mark.parametrize("encoder, use_physics, solver, steps, truncate, samples, rho, base, latent", [
-    ("window", True, "euler", 2, False, 5, 0.0, "state", 0),
-    ("window", True, "euler", 2, False, 8, 0.0, "state", 0),  # 2 x 8 rows x 23 joints: the source drawn in one call
-    ("window", True, "euler", 2, False, 8, 0.6, "state", 0),  # the same draws, correlated in time
-    ("window", True, "midpoint", 3, True, 5, 0.0, "state", 0),
-    ("stream", True, "euler", 1, False, 5, -0.4, "state", 0),
-    ("window", False, "euler", 4, False, 5, 0.0, "state", 0),
-    ("window", True, "euler", 2, False, 5, 0.0, "reference", 0),  # increments from the physics reference
-    ("stream", True, "midpoint", 2, False, 8, 0.6, "reference", 0),
-    ("window", True, "euler", 2, False, 5, 0.0, "state", 3),  # a per-rollout latent
-    ("stream", True, "midpoint", 2, False, 8, 0.6, "reference", 2),
+@pytest.mark.parametrize("encoder, use_physics, solver, steps, truncate, samples, rho, base, latent, scale", [
+    ("window", True, "euler", 2, False, 5, 0.0, "state", 0, 1.0),
+    ("window", True, "euler", 2, False, 8, 0.0, "state", 0, 1.0),  # 2 x 8 rows x 23 joints: the source in one call
+    ("window", True, "euler", 2, False, 8, 0.6, "state", 0, 1.0),  # the same draws, correlated in time
+    ("window", True, "euler", 2, False, 8, 0.6, "state", 0, 1.3),  # ... and scaled (sampling.source_scale)
+    ("window", True, "midpoint", 3, True, 5, 0.0, "state", 0, 1.0),
+    ("window", True, "midpoint", 3, True, 5, 0.0, "state", 0, 0.7),  # a truncated source, scaled
+    ("stream", True, "euler", 1, False, 5, -0.4, "state", 0, 1.0),
+    ("window", False, "euler", 4, False, 5, 0.0, "state", 0, 1.0),
+    ("window", True, "euler", 2, False, 5, 0.0, "reference", 0, 1.0),  # increments from the physics reference
+    ("stream", True, "midpoint", 2, False, 8, 0.6, "reference", 0, 1.0),
+    ("window", True, "euler", 2, False, 5, 0.0, "state", 3, 1.0),  # a per-rollout latent
+    ("stream", True, "midpoint", 2, False, 8, 0.6, "reference", 2, 1.2),
 ])
 def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver, steps, truncate, samples, rho, base,
-                                                   latent, widths):
+                                                   latent, scale, widths):
     model = _model(history_encoder=encoder, use_physics=use_physics, increment_base=base, rollout_latent_dim=latent,
                    **widths)
     if latent:
@@ -89,17 +91,17 @@ def test_compiled_rollout_equals_the_torch_rollout(encoder, use_physics, solver,
     assert runner is not None, compiled_flow.native.library_error()
     with torch.inference_mode():
         expected = recursive_rollout(model, physics, DT, q, u, u_future, samples, torch.Generator().manual_seed(7),
-                                     steps, solver, truncate, source_correlation=rho)
+                                     steps, solver, truncate, source_correlation=rho, source_scale=scale)
     got = runner.rollout(physics, DT, q, u, u_future, samples, torch.Generator().manual_seed(7), steps, solver,
-                         truncate, source_correlation=rho)
+                         truncate, source_correlation=rho, source_scale=scale)
     assert got.shape == expected.shape == (samples, 2, 12, ROBOT.n_joints)
     assert (expected - q[None, :, -1:]).abs().max() > 1e-2  # the ensemble moved
     assert torch.allclose(got, expected, rtol=0, atol=2e-5), (got - expected).abs().max()
     # Split over threads, the samples are the same (each trajectory is independent).
     threaded = runner.rollout(physics, DT, q, u, u_future, samples, torch.Generator().manual_seed(7), steps, solver,
-                              truncate, threads=2, source_correlation=rho)
+                              truncate, threads=2, source_correlation=rho, source_scale=scale)
     assert torch.equal(threaded, got)
-    if rho:  # the correlation changed the ensemble, from the same draws
+    if rho or scale != 1.0:  # the correlation or the scale changed the ensemble, from the same draws
         independent = runner.rollout(physics, DT, q, u, u_future, samples, torch.Generator().manual_seed(7), steps,
                                      solver, truncate)
         assert (independent - got).abs().max() > 1e-3

@@ -279,6 +279,31 @@ def test_the_bundle_can_sample_a_source_correlated_in_time(members, synthetic_da
     assert "--source-correlation 0" in capsys.readouterr().err
 
 
+def test_the_bundle_and_spirob_evaluate_take_a_source_scale(members, synthetic_dataset, tmp_path, capsys):
+    path = tmp_path / "ens_scale.pt"
+    assert ensemble_main(["--out", str(path), "--source-scale", "1.2", *map(str, members)]) == 0
+    assert "source scale 1.2" in capsys.readouterr().out
+    fc, plain = load_forecaster(path), load_forecaster(save_ensemble(tmp_path / "ens.pt", members))
+    assert fc.source_scale == 1.2 and all(m.source_scale == 1.2 for m in fc.members) and plain.source_scale == 1.0
+    q, u, uf = _history(fc, horizon=20)
+    scaled = fc.rollout(q, u, uf, 9, torch.Generator().manual_seed(3))
+    assert (scaled - plain.rollout(q, u, uf, 9, torch.Generator().manual_seed(3))).abs().max() > 1e-4
+    fc.source_scale = 1.0  # settable, reaching every member: then the plain bundle's draws
+    assert torch.equal(fc.rollout(q, u, uf, 9, torch.Generator().manual_seed(3)),
+                       plain.rollout(q, u, uf, 9, torch.Generator().manual_seed(3)))
+    for bad in ("0", "-1", "nan", "inf"):
+        assert ensemble_main(["--out", str(tmp_path / "bad.pt"), "--source-scale", bad, *map(str, members)]) == 2
+        assert "source_scale" in capsys.readouterr().err and not (tmp_path / "bad.pt").exists()
+    common = ["--data", str(synthetic_dataset / "test"), "--samples", "4", "--queries", "1", "--horizon", "0.3",
+              "--no-figures", "--no-progress"]
+    for flag, scale in (([], 1.2), (["--source-scale", "0.8"], 0.8)):  # the checkpoint's unless told, recorded
+        out = tmp_path / f"eval{scale}"
+        assert evaluate_main(["--checkpoint", str(path), "--out", str(out), *common, *flag]) == 0
+        assert json.loads((out / "metrics.json").read_text())["source_scale"] == scale
+    assert evaluate_main(["--checkpoint", str(path), "--out", str(tmp_path / "z"), *common, "--source-scale", "0"]) == 2
+    assert "source_scale" in capsys.readouterr().err
+
+
 def test_member_weights_set_the_members_shares_of_the_samples(members, tmp_path, capsys):
     equal = load_forecaster(save_ensemble(tmp_path / "ens.pt", members))
     assert [equal.split(k) for k in (8, 64, 3)] == [[3, 3, 2], [22, 21, 21], [1, 1, 1]]  # as before weights

@@ -287,3 +287,40 @@ def test_a_config_s_source_correlation_reaches_training_rollouts_and_the_checkpo
     assert {name for name, _ in seen} == {"recursive_rollout", "sample_rollout"}
     assert all(rho == 0.6 for _, rho in seen), seen
     assert load_forecaster(out).source_correlation == 0.6
+
+
+@pytest.mark.parametrize("scale", [0.0, -1.0, float("nan"), float("inf"), True, "1.1"])
+def test_sampling_refuses_a_source_scale_that_is_no_standard_deviation(scale):
+    with pytest.raises(ConfigError, match="source_scale"):
+        SamplingConfig(source_scale=scale)
+    assert SamplingConfig(source_scale=1.2, truncate=True).source_scale == 1.2
+
+
+def test_a_config_s_source_scale_reaches_the_dev_selection_and_the_checkpoint_not_training(synthetic_dataset,
+                                                                                          tmp_path, monkeypatch):
+    """sampling.source_scale is the test protocol's: the trainer's dev selection samples with it
+    and the checkpoint keeps it, while stage 2's rollouts (burn-in and scored windows) draw the
+    source the model is trained from (scale 1)."""
+    from spirob_predictor import forecaster
+    from spirob_predictor.checkpoint import load_forecaster
+    from spirob_predictor.training import trainer as trainer_module
+    seen: list[tuple[str, int, float]] = []
+
+    def spy(name, fn):
+        def wrapped(*args, **kwargs):
+            seen.append((name, args[6], kwargs.get("source_scale", 1.0)))  # n_samples: the dev's val_samples
+            return fn(*args, **kwargs)
+        monkeypatch.setattr(trainer_module, name, wrapped)
+
+    spy("recursive_rollout", forecaster.recursive_rollout)
+    spy("sample_rollout", forecaster.sample_rollout)
+    cfg = ExperimentConfig.load(TINY)
+    cfg = dataclasses.replace(cfg, sampling=dataclasses.replace(cfg.sampling, source_scale=1.25),
+                              train=dataclasses.replace(cfg.train, rollout_burn_in=[0, 3], val_samples=5,
+                                                        rollout_samples=3))
+    out = tmp_path / "scale.pt"
+    trainer_module.Trainer(cfg, synthetic_dataset, out, debug=True, progress=False, log=lambda _m: None).run()
+    dev = {scale for name, k, scale in seen if name == "sample_rollout" and k == 5}
+    training = {scale for name, k, scale in seen if k == 3}
+    assert dev == {1.25} and training == {1.0}, seen
+    assert load_forecaster(out).source_scale == 1.25

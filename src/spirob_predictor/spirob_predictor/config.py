@@ -183,6 +183,14 @@ class SamplingConfig:
             the robot persist over many transitions, and independent draws average their effect
             out of a 5-s rollout, which comes out too narrow (data/README.md, "Correlated source").
             Not with ``truncate`` (an AR(1) step leaves [-1, 1]).
+        source_scale: s, the source's standard deviation at inference (SOURCE_MAPPED: every draw,
+            after the AR(1) step and the truncation, is multiplied by s). 1 (the paper): the
+            source the model was trained from. s < 1 is the "temperature" of a normalizing flow:
+            it narrows the sampled ensemble, and its tails (the few far samples) most. Why: a
+            trained model's 5-s fans can be wider than the repeats (D > 1, README "Where the fans
+            go wrong"); a scale chosen on dev is a post-hoc calibration, the same knob for every
+            model (DDIM's z_T, the CVAE's two noises). Training rollouts always draw at 1: the
+            model is fit to its own source; the trainer's selection on dev samples at s.
     """
 
     steps: int = 40
@@ -190,11 +198,13 @@ class SamplingConfig:
     truncate: bool = False
     bf16: bool = False
     source_correlation: float = 0.0
+    source_scale: float = 1.0
 
     def __post_init__(self) -> None:
         _check(self.steps >= 1, f"sampling.steps must be >= 1, got {self.steps}")
         _check(self.solver in SOLVERS, f"sampling.solver must be one of {SOLVERS}, got {self.solver!r}")
         check_source_correlation(self.source_correlation, self.truncate, ConfigError)
+        check_source_scale(self.source_scale, ConfigError)
 
 
 def check_source_correlation(rho: float, truncate: bool, error: type[Exception] = ValueError,
@@ -208,6 +218,15 @@ def check_source_correlation(rho: float, truncate: bool, error: type[Exception] 
                     "would leave [-1, 1])")
     if rho and model_type is not None and model_type not in SOURCE_MAPPED:
         raise error(f"sampling.source_correlation is for {', '.join(SOURCE_MAPPED)} models, not {model_type}")
+
+
+def check_source_scale(scale: float, error: type[Exception] = ValueError, model_type: str | None = None) -> None:
+    """Refuse a source scale that is not a finite number > 0 (NaN, inf, 0, negative, a string),
+    or other than 1 for a model with no source (where ``model_type`` is given)."""
+    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0.0 < scale < math.inf:
+        raise error(f"sampling.source_scale must be a finite number > 0, got {scale!r}")
+    if scale != 1.0 and model_type is not None and model_type not in SOURCE_MAPPED:
+        raise error(f"sampling.source_scale is for {', '.join(SOURCE_MAPPED)} models, not {model_type}")
 
 
 @dataclass

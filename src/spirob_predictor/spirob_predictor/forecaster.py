@@ -16,7 +16,7 @@ import torch
 
 from spirob_description import RobotDescription
 
-from .config import SamplingConfig, check_source_correlation
+from .config import SamplingConfig, check_source_correlation, check_source_scale
 from .models import compiled_flow
 from .models.compiled_flow import RolloutJob, compiled_rollout, run_jobs
 from .models.heads.base import correlated_draw, source_noise
@@ -74,12 +74,14 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
                       u_hist: torch.Tensor, u_future: torch.Tensor, n_samples: int,
                       generator: torch.Generator | None = None, steps: int = 40, solver: str = "euler",
                       truncate: bool = False, grad_block: int | None = None,
-                      source_correlation: float = 0.0, latent: torch.Tensor | None = None) -> torch.Tensor:
+                      source_correlation: float = 0.0, latent: torch.Tensor | None = None,
+                      source_scale: float = 1.0) -> torch.Tensor:
     """K = n_samples trajectories per history: q_hist [B, L, n], u_hist [B, L, 2], u_future
     [B, H, 2] -> [K, B, H, n]. Differentiable through the sampled transitions and histories
     (the trainer's stage 2); wrap in ``torch.no_grad`` for inference. ``source_correlation``:
     the head's source drawn as an AR(1) process over the transitions (SamplingConfig), from the
-    same draws of ``generator`` as independent sources.
+    same draws of ``generator`` as independent sources; ``source_scale``: every source draw
+    multiplied by it (SamplingConfig.source_scale; 1: the head's own draws, unchanged).
 
     The physics condition stays outside the autograd graph as a whole: the model sees the
     reference increment q_phys - q_t as a constant (detaching q_phys alone would leave a
@@ -115,7 +117,8 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
         qh, uh = qh[:, -2:], uh[:, -2:]  # the encoder never re-reads the window
     q_out = qh[:, -1]  # the output chain (differs from qh[:, -1] only in its graph)
     check_source_correlation(source_correlation, truncate)
-    source = None
+    check_source_scale(source_scale)
+    draw, source = None, None
     out = []
     for j in range(horizon):
         u_now = uf[:, j]
@@ -132,9 +135,10 @@ def recursive_rollout(model: TransitionModel, physics: PhysicsReference, dt: flo
             if condition is None:
                 condition = model.condition(qh, uh, u_now, q_phys, None if state is None else state[-1])
             condition = condition + shift
-        if source_correlation:  # the head's own draw, made correlated with the previous transition's
-            source = correlated_draw(source, source_noise((qh.shape[0], model.head.source_dim), generator, False),
-                                     source_correlation)
+        if source_correlation or source_scale != 1.0:  # the head's own draw, correlated and/or scaled
+            draw = correlated_draw(draw, source_noise((qh.shape[0], model.head.source_dim), generator, truncate),
+                                   source_correlation)
+            source = draw if source_scale == 1.0 else draw * source_scale
         q_next = model.sample_next(qh, uh, u_now, q_phys, generator, steps, solver, truncate,
                                    history=None if state is None else state[-1], condition=condition, source=source)
         if grad_block is not None:
@@ -157,22 +161,25 @@ def sample_rollout(model: TransitionModel, physics: PhysicsReference, dt: float,
                    u_hist: torch.Tensor, u_future: torch.Tensor, n_samples: int,
                    generator: torch.Generator | None = None, steps: int = 40, solver: str = "euler",
                    truncate: bool = False, compiled: bool = True, bf16: bool = False,
-                   source_correlation: float = 0.0, latent: torch.Tensor | None = None) -> torch.Tensor:
+                   source_correlation: float = 0.0, latent: torch.Tensor | None = None,
+                   source_scale: float = 1.0) -> torch.Tensor:
     """``recursive_rollout`` for inference, no autograd: [K, B, H, n], a tensor the caller owns.
 
     With ``compiled`` (and the physics kernel on, ``physics.fast``), a model the compiled rollout
     runs (models/compiled_flow.py: Flow heads) takes it: the same draws from ``generator``, the
     same ensemble to float32 rounding (the node's default 64 x 300: 1.13 -> 0.45 s on one thread,
     README "Sampling speed"); ``bf16``: its hidden-layer matmuls in bf16 (SamplingConfig.bf16).
-    Anything else runs the torch path (float32). ``latent``: a per-rollout latent model's w
-    (recursive_rollout)."""
+    Anything else runs the torch path (float32). ``latent``: a per-rollout latent model's w,
+    ``source_scale``: the source's standard deviation (recursive_rollout)."""
     runner = compiled_rollout(model) if compiled and physics.fast else None
     if runner is not None:
         return runner.rollout(physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate,
-                              bf16=bf16, source_correlation=source_correlation, latent=latent)
+                              bf16=bf16, source_correlation=source_correlation, latent=latent,
+                              source_scale=source_scale)
     with torch.inference_mode():
         out = recursive_rollout(model, physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver,
-                                truncate, source_correlation=source_correlation, latent=latent)
+                                truncate, source_correlation=source_correlation, latent=latent,
+                                source_scale=source_scale)
     return out.clone()
 
 
@@ -209,7 +216,8 @@ class GenerativeForecaster(_SampledForecaster):
     may be changed on the object or per call (the speed benchmark sweeps them). ``compiled``
     (default True) samples Flow models through the compiled rollout (``sample_rollout``), with
     its hidden-layer matmuls in bf16 where ``bf16`` (default: the checkpoint's sampling config);
-    ``source_correlation`` (the same default) draws rollout sources as an AR(1) process.
+    ``source_correlation`` (the same default) draws rollout sources as an AR(1) process,
+    ``source_scale`` (the same default) scales them (SamplingConfig).
     """
 
     def __init__(self, model: TransitionModel, physics: PhysicsReference, dt: float, history_length: int,
@@ -224,6 +232,21 @@ class GenerativeForecaster(_SampledForecaster):
         self.steps, self.solver, self.truncate = sampling.steps, sampling.solver, sampling.truncate
         self.compiled, self.bf16 = True, sampling.bf16
         self.source_correlation = sampling.source_correlation
+        self.source_scale = sampling.source_scale
+
+    @property
+    def source_scale(self) -> float:
+        return self._source_scale
+
+    @source_scale.setter
+    def source_scale(self, scale: float) -> None:
+        """Checked here, as the source correlation is."""
+        self.validate_source_scale(scale)
+        self._source_scale = float(scale)
+
+    def validate_source_scale(self, scale: float) -> None:
+        """Raises ValueError where ``scale`` cannot be this model's source scale."""
+        check_source_scale(scale, model_type=self.model_type)
 
     @property
     def source_correlation(self) -> float:
@@ -248,7 +271,8 @@ class GenerativeForecaster(_SampledForecaster):
         """``sample_rollout``: no autograd bookkeeping, and a result callers may write to."""
         steps, solver, truncate = self._sampling(steps, solver, truncate)
         return sample_rollout(self.model, self.physics, self.dt, q_hist, u_hist, u_future, n_samples, generator, steps,
-                              solver, truncate, self.compiled, self.bf16, self.source_correlation)
+                              solver, truncate, self.compiled, self.bf16, self.source_correlation,
+                              source_scale=self.source_scale)
 
     def _runner(self):
         """The compiled rollout this forecaster samples with, or None (see sample_rollout)."""
@@ -276,7 +300,8 @@ class GenerativeForecaster(_SampledForecaster):
             return None
         steps, solver, truncate = self._sampling(steps, solver, truncate)
         return runner.prepare(self.physics, self.dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver,
-                              truncate, bf16=self.bf16, source_correlation=self.source_correlation)
+                              truncate, bf16=self.bf16, source_correlation=self.source_correlation,
+                              source_scale=self.source_scale)
 
 
 class PhysicsForecaster:
@@ -368,6 +393,7 @@ class EnsembleForecaster(_SampledForecaster):
     bf16 = property(lambda self: self.members[0].bf16, lambda self, v: self._set("bf16", v))
     source_correlation = property(lambda self: self.members[0].source_correlation,
                                   lambda self, v: self._set("source_correlation", v))
+    source_scale = property(lambda self: self.members[0].source_scale, lambda self, v: self._set("source_scale", v))
     precision = property(lambda self: self.members[0].precision)
 
     def _set(self, name: str, value) -> None:
@@ -377,6 +403,10 @@ class EnsembleForecaster(_SampledForecaster):
     def validate_source_correlation(self, rho: float) -> None:
         """The members' check (one config: member 0 speaks for all)."""
         self.members[0].validate_source_correlation(rho)
+
+    def validate_source_scale(self, scale: float) -> None:
+        """The members' check (member 0 speaks for all)."""
+        self.members[0].validate_source_scale(scale)
 
     def n_parameters(self) -> int:
         return sum(p.numel() for m in self.members for p in m.model.parameters())

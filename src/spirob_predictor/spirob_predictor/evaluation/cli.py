@@ -46,7 +46,7 @@ class UsageError(Exception):
 def _default_loader(checkpoint: str, physics: bool, sampling: dict, data: Path) -> Forecaster:
     """Load a forecaster through ``spirob_predictor.checkpoint.load_forecaster``.
 
-    Sampling options (steps, solver, truncate, bf16, source_correlation) go to ``load_forecaster``
+    Sampling options (steps, solver, truncate, bf16, source_correlation, source_scale) go to ``load_forecaster``
     where it accepts them, else onto the forecaster's attributes of the same names. ``physics`` wraps the
     checkpoint's fitted physics reference in a deterministic ``PhysicsForecaster``. The
     checkpoint's robot must match the data's robot.yaml (``data`` is the split folder).
@@ -167,6 +167,7 @@ def _metrics_json(args, forecaster: Forecaster, results: list[GroupEvaluation], 
         "n_samples": config.n_samples, "steps": args.steps, "solver": args.solver, "truncate": bool(args.truncate),
         "precision": getattr(forecaster, "precision", "fp32"),
         "source_correlation": float(getattr(forecaster, "source_correlation", 0.0)),
+        "source_scale": float(getattr(forecaster, "source_scale", 1.0)),
         "seed": config.seed, "dt": float(forecaster.dt), "history_length": int(forecaster.history_length),
         "cov_reg_mm": config.cov_reg_mm, "rmse_per_repeat": config.rmse_per_repeat,
         "observations": config.observations, "initial_history": config.initial_history,
@@ -234,6 +235,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Flow, CVAE, diffusion: the rollout's source draws as an AR(1) process over the "
                         "transitions, lag-one correlation RHO in (-1, 1) (default: the checkpoint's sampling.source_correlation; "
                         "0: independent, the paper)")
+    p.add_argument("--source-scale", type=float, default=None, metavar="S",
+                   help="Flow, CVAE, diffusion: every source draw multiplied by S > 0, the source's standard "
+                        "deviation (default: the checkpoint's sampling.source_scale; 1: the trained source, the paper)")
     p.add_argument("--seed", type=int, default=0, help="sampling seed")
     p.add_argument("--horizon", type=float, default=5.0, help="recursive horizon (s), paper: 5")
     p.add_argument("--queries", type=int, default=20, help="one-step query times per command")
@@ -292,6 +296,8 @@ def run(argv: Sequence[str] | None = None,
             sampling["bf16"] = args.bf16
         if args.source_correlation is not None:
             sampling["source_correlation"] = args.source_correlation
+        if args.source_scale is not None:
+            sampling["source_scale"] = args.source_scale
         checkpoint_sha256 = file_sha256(args.checkpoint)  # of what is loaded now, not of a later retrain
         forecaster = loader(args.checkpoint, args.physics, sampling, data)
         robot_yaml = data.parent / "robot.yaml"

@@ -23,7 +23,7 @@ import torch
 from torch import nn
 
 from .. import native
-from ..config import check_source_correlation
+from ..config import check_source_correlation, check_source_scale
 from ..physics.reference import PhysicsReference
 from .heads.base import correlate_in_time, source_noise
 from .heads.flow import FlowHead
@@ -239,14 +239,14 @@ class CompiledFlowRollout:
                 u_future: torch.Tensor, n_samples: int, generator: torch.Generator | None = None, steps: int = 40,
                 solver: str = "euler", truncate: bool = False, parts: np.ndarray | None = None,
                 threads: int | None = None, bf16: bool = False, source_correlation: float = 0.0,
-                latent: torch.Tensor | None = None) -> torch.Tensor:
+                latent: torch.Tensor | None = None, source_scale: float = 1.0) -> torch.Tensor:
         """q_hist [B, L, n], u_hist [B, L, 2], u_future [B, H, 2] -> [K, B, H, n], as recursive_rollout.
         ``parts``: float64 [5], seconds of each of PARTS added to it (the speed bench's breakdown;
         one thread). ``threads`` (default: torch's intra-op thread count): the K samples are split
         into that many blocks, each one C call on its own thread (ctypes releases the GIL); the
         trajectories are independent, so the result does not depend on it."""
         job = self.prepare(physics, dt, q_hist, u_hist, u_future, n_samples, generator, steps, solver, truncate,
-                           parts, bf16, source_correlation, latent)
+                           parts, bf16, source_correlation, latent, source_scale)
         run_jobs([job], 1 if parts is not None else threads)
         return job.result()
 
@@ -254,15 +254,17 @@ class CompiledFlowRollout:
                 u_future: torch.Tensor, n_samples: int, generator: torch.Generator | None = None, steps: int = 40,
                 solver: str = "euler", truncate: bool = False, parts: np.ndarray | None = None,
                 bf16: bool = False, source_correlation: float = 0.0,
-                latent: torch.Tensor | None = None) -> "RolloutJob":
+                latent: torch.Tensor | None = None, source_scale: float = 1.0) -> "RolloutJob":
         """The rollout's inputs and source draws, ready to run in blocks of samples (``run_jobs``);
         ``bf16``: the hidden-layer matmuls in bf16 where the host has AVX512-BF16 (FlowNet.bf16),
         else float32 with a warning, once; ``source_correlation``: the draws made an AR(1)
         process over the transitions, as recursive_rollout makes them; ``latent``: a per-rollout
-        latent model's w [K * B, d], else drawn from ``generator`` first, as recursive_rollout."""
+        latent model's w [K * B, d], else drawn from ``generator`` first, as recursive_rollout;
+        ``source_scale``: the draws multiplied by it, as recursive_rollout."""
         if parts is not None and (parts.dtype != np.float64 or parts.shape != (len(PARTS),)):
             raise ValueError(f"parts must be float64 [{len(PARTS)}]")
         check_source_correlation(source_correlation, truncate)
+        check_source_scale(source_scale)
         self._set_sampler(steps, solver)
         k, (b, length, n), horizon = n_samples, q_hist.shape, u_future.shape[1]
         rows = k * b  # row r = sample r // B of history r % B, as recursive_rollout
@@ -276,6 +278,8 @@ class CompiledFlowRollout:
             for j in range(horizon):  # the torch path's draws, in its order
                 noise[j] = source_noise((rows, n), generator, truncate, torch.float32)
         noise = correlate_in_time(noise, source_correlation)
+        if source_scale != 1.0:
+            noise.mul_(source_scale)
         net = _FlowNet.from_buffer_copy(self._net)  # its own copy: jobs of one model may run at once
         if bf16 and not self._bf16:
             _warn_no_bf16()

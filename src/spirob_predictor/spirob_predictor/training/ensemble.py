@@ -40,6 +40,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--source-correlation", type=float, default=None, metavar="RHO",
                         help="sample with sampling.source_correlation RHO: each rollout transition's source "
                              "correlated RHO with the previous one's (an AR(1) process in time)")
+    parser.add_argument("--source-scale", type=float, default=None, metavar="S",
+                        help="sample with sampling.source_scale S: every source draw multiplied by S > 0")
     parser.add_argument("--weights", type=_weights, default=None, metavar="W,W,...",
                         help="the members' shares of the K samples, one positive number per member, in member "
                              "order, e.g. 2,2,1 (default: equal)")
@@ -51,11 +53,12 @@ def main(argv: list[str] | None = None) -> int:
                              "checkpoint of its own")
     args = parser.parse_args(argv)
     if args.member is not None and (len(args.members) != 1 or args.bf16 or args.source_correlation is not None
-                                    or args.weights or args.across_configs):
+                                    or args.source_scale is not None or args.weights or args.across_configs):
         print("spirob-ensemble: error: --member takes one ensemble file and no other option", file=sys.stderr)
         return 2
     sampling = {**({"bf16": True} if args.bf16 else {}),
-                **({} if args.source_correlation is None else {"source_correlation": args.source_correlation})}
+                **({} if args.source_correlation is None else {"source_correlation": args.source_correlation}),
+                **({} if args.source_scale is None else {"source_scale": args.source_scale})}
     try:
         if args.member is not None:
             extract_member(args.out, args.members[0], args.member)
@@ -68,7 +71,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     said = [*(["bf16 sampling"] if args.bf16 else []), *(["across configs"] if args.across_configs else []),
             *([f"weights {' '.join(f'{w:g}' for w in args.weights)}"] if args.weights else []),
-            *([f"source correlation {args.source_correlation:g}"] if args.source_correlation is not None else [])]
+            *([f"source correlation {args.source_correlation:g}"] if args.source_correlation is not None else []),
+            *([f"source scale {args.source_scale:g}"] if args.source_scale is not None else [])]
     print(f"spirob-ensemble: {n_members} members -> {args.out}" + (f" ({', '.join(said)})" if said else ""))
     return 0
 

@@ -439,7 +439,8 @@ class Trainer:
             q_pred = sample_rollout(self.model, self.physics, self.dt, stack("q_hist"), stack("u_hist"),
                                     stack("u_future"), tc.val_samples, _generator(tc.seed, 424242),
                                     tc.val_sample_steps, self.cfg.sampling.solver, self.cfg.sampling.truncate,
-                                    source_correlation=self.cfg.sampling.source_correlation)
+                                    source_correlation=self.cfg.sampling.source_correlation,
+                                    source_scale=self.cfg.sampling.source_scale)  # the test protocol's sampling
             horizons = {key: steps * self.dt for steps, key in
                         ((round(1.0 / self.dt), "es_1s_mm"), (round(2.0 / self.dt), "es_2s_mm"), (h, "es_mm"))
                         if steps <= h}
