@@ -247,7 +247,8 @@ def test_missing_or_corrupt_checkpoint_is_a_clear_error_and_exit_code_2(tmp_path
                                              ({"solver": "rk4"}, "'rk4'"),
                                              ({"marker_times_s": [1.0, -2.0]}, "marker_times_s must be finite and > 0"),
                                              ({"source_correlation": 1.0}, "source_correlation must lie in (-1, 1)"),
-                                             ({"source_correlation": -1.5}, "source_correlation out of range")])
+                                             ({"source_correlation": -1.5}, "source_correlation out of range"),
+                                             ({"source_scale": -0.5}, "source_scale out of range")])
 def test_bad_parameters_are_a_clear_error(tiny_checkpoint, params, message):
     code, output = run_node("predictor_node", {"checkpoint": str(tiny_checkpoint), **params}, timeout_s=30.0)
     assert code == 2 and message in output and "Traceback" not in output
@@ -259,12 +260,15 @@ def test_sampling_parameters_are_refused_for_the_physics_model_unless_left_at_th
     own = PredictorNodeConfig()
     assert own.source_correlation == CHECKPOINT_CORRELATION
     physics_refusal("physics.pt", own, set(SAMPLING_PARAMETERS))  # all at 'the checkpoint's': nothing to refuse
-    for name, value in (("steps", 4), ("solver", "midpoint"), ("precision", "fp32"), ("source_correlation", 0.0)):
+    for name, value in (("steps", 4), ("solver", "midpoint"), ("precision", "fp32"), ("source_correlation", 0.0),
+                        ("source_scale", 1.0)):
         with pytest.raises(ValueError, match=f"physics model: {name} does not apply"):
             physics_refusal("physics.pt", replace(own, **{name: value}), set(SAMPLING_PARAMETERS))
         physics_refusal("physics.pt", replace(own, **{name: value}), {"K"})  # not among the names changed
     with pytest.raises(ValueError, match="steps, source_correlation do not apply"):
         physics_refusal("physics.pt", replace(own, steps=2, source_correlation=0.5), set(SAMPLING_PARAMETERS))
+    with pytest.raises(ValueError, match="source_scale must be > 0"):
+        replace(own, source_scale=float("nan"))
 
 
 def test_diagnostics_say_when_sampling_is_slower_than_the_period():

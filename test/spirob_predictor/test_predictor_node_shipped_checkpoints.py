@@ -2,8 +2,8 @@
 the package (spirob_predictor/data/<name>.pt); '' is the friction_variation default:
 
 - a shipped name (flow_online_actuation_disturbance) configures that checkpoint, sampling
-  with its own `config["sampling"]` (diagnostics: checkpoint, sampling_steps/solver); precision
-  and source_correlation change it live, and -1 / '' return to the file's;
+  with its own `config["sampling"]` (diagnostics: checkpoint, sampling_steps/solver); precision,
+  source_correlation and source_scale change it live, and -1 / 0 / '' return to the file's;
 - neither a file nor a shipped name: configure FAILS, and the reason (log and diagnostics)
   names the shipped checkpoints; with autostart it is a clear message and exit code 2;
 - the resolution itself (runtime.nodes.predictor_node.resolve_checkpoint): '', names with and
@@ -97,6 +97,14 @@ def test_a_shipped_name_configures_that_checkpoint_and_an_unknown_one_fails_nami
         [refused] = test.set_parameters(NODE, {"source_correlation": 1.0}, node)
         assert not refused.successful and "(-1, 1)" in refused.reason, refused.reason
         assert loaded()["sampling_source_correlation"] == f"{sampling['source_correlation']:g}"
+        # source_scale live: 1.2 scales the draws, 0 = the file's again (1 where it says none)
+        own_scale = sampling.get("source_scale", 1.0)
+        assert loaded()["sampling_source_scale"] == f"{own_scale:g}"
+        for value, expected in ((1.2, 1.2), (0.0, own_scale)):
+            [ok] = test.set_parameters(NODE, {"source_scale": value}, node)
+            assert ok.successful, ok.reason
+            test.spin_until(lambda: loaded().get("sampling_source_scale") == f"{expected:g}", 10.0,
+                            f"source scale {expected:g} in diagnostics", node)
         assert node.stop() == 0, node.output()
 
 

@@ -10,6 +10,7 @@
     solver: ""                 # euler | midpoint; "" = the checkpoint's (shipped: euler)
     precision: ""              # bf16 | fp32: the compiled rollout's hidden-layer matmuls; "" = the checkpoint's (shipped: bf16, fp32 on CPUs without AVX512-BF16)
     source_correlation: -1.0   # Flow rollouts' source draws correlated in time (AR(1)); 0 = independent (the paper); -1 = the checkpoint's (shipped: friction 0, actuation 0.3)
+    source_scale: 0.0          # every source draw multiplied by this (1 = the trained source, the paper); 0 = the checkpoint's (shipped: 1)
     period: 0.25               # a new ensemble every period s (steady clock); slower if sampling takes longer
     seed: 0                    # sampling noise seed
     threads: 1                 # torch intra-op threads (1 is fastest on a busy 2-core machine)

@@ -31,7 +31,7 @@ command_out_of_range (outside 0 to the description's tension_max_n, 40 N),
 command_out_of_order; tendon_command_plan: bad_plan, plan_out_of_range, plan_out_of_order.
 
 Parameters (PredictorNodeConfig; `ros2 param describe` lists them): period, K, steps, solver,
-precision, source_correlation, marker_times_s, marker_paths and frame_id change live (at the next
+precision, source_correlation, source_scale, marker_times_s, marker_paths and frame_id change live (at the next
 sampling cycle); the others are read at configure or once. A refused value is reported with its reason.
 Diagnostics on /diagnostics: lifecycle state, latency (receipt of the newest joint state ->
 ensemble published), publish rate, rejected inputs by reason, history state, resets,
@@ -78,6 +78,7 @@ from ..online import MarkerSpec, OnlineConfig, OnlinePredictor, PredictionError,
 SHIPPED_CHECKPOINT = "flow_online_friction_variation.pt"
 PRECISIONS = ("", "fp32", "bf16")  # the precision parameter: "" = the checkpoint's sampling.bf16
 CHECKPOINT_CORRELATION = -1.0  # the source_correlation parameter: the checkpoint's (outside the valid (-1, 1))
+CHECKPOINT_SCALE = 0.0  # the source_scale parameter: the checkpoint's (a scale is > 0)
 
 
 def shipped_checkpoints() -> dict[str, str]:
@@ -144,7 +145,8 @@ def to_marker_array(specs: list[MarkerSpec], stamp_s: float, frame_id: str) -> M
 
 
 #: The sampling parameters and their "the checkpoint's" values.
-SAMPLING_PARAMETERS = {"steps": 0, "solver": "", "precision": "", "source_correlation": CHECKPOINT_CORRELATION}
+SAMPLING_PARAMETERS = {"steps": 0, "solver": "", "precision": "", "source_correlation": CHECKPOINT_CORRELATION,
+                       "source_scale": CHECKPOINT_SCALE}
 
 
 def physics_refusal(checkpoint: str, cfg: "PredictorNodeConfig", names: set[str]) -> None:
@@ -154,7 +156,7 @@ def physics_refusal(checkpoint: str, cfg: "PredictorNodeConfig", names: set[str]
     if set_:
         raise ValueError(f"{checkpoint} is the deterministic physics model: {', '.join(set_)} "
                          f"{'does' if len(set_) == 1 else 'do'} not apply (leave steps 0, solver and precision '', "
-                         "source_correlation -1)")
+                         "source_correlation -1, source_scale 0)")
 
 
 @dataclass
@@ -184,6 +186,10 @@ class PredictorNodeConfig:
                                       "the checkpoint's sampling.source_correlation "
                                       "(diagnostics sampling_source_correlation: what runs)", range=(-1.0, 1.0),
                                       when=LIVE)
+    source_scale: float = param(CHECKPOINT_SCALE, "learned rollouts: every source draw multiplied by this (the "
+                                "source's standard deviation; 1 = the trained source, the paper); 0 = the "
+                                "checkpoint's sampling.source_scale (diagnostics sampling_source_scale: what runs)",
+                                range=(0.0, 10.0), when=LIVE)
     period: float = param(0.25, "a new ensemble every this many seconds (steady clock); where sampling takes "
                           "longer, one as soon as the last is out (diagnostics say so)", range=(0.01, 3600.0), when=LIVE)
     seed: int = param(0, "seed of the sampling noise (same inputs and seed -> same ensembles); reset at configure",
@@ -203,6 +209,8 @@ class PredictorNodeConfig:
         if self.source_correlation != CHECKPOINT_CORRELATION and not -1.0 < self.source_correlation < 1.0:
             raise ValueError(f"source_correlation must lie in (-1, 1), or be -1 for the checkpoint's; "
                              f"got {self.source_correlation!r}")
+        if not (self.source_scale == CHECKPOINT_SCALE or 0.0 < self.source_scale < math.inf):
+            raise ValueError(f"source_scale must be > 0, or 0 for the checkpoint's; got {self.source_scale!r}")
         if not all(math.isfinite(t) and t > 0 for t in self.marker_times_s):
             raise ValueError(f"marker_times_s must be finite and > 0, got {self.marker_times_s}")
 
@@ -257,9 +265,11 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
         handed to the sampling thread, which takes it at its next cycle."""
         if self.core is not None and not self.core.sampling:
             physics_refusal(self.checkpoint, new, changed)
-        elif self.core is not None and "source_correlation" in changed \
-                and new.source_correlation != CHECKPOINT_CORRELATION:
-            self.forecaster.validate_source_correlation(new.source_correlation)
+        elif self.core is not None:
+            if "source_correlation" in changed and new.source_correlation != CHECKPOINT_CORRELATION:
+                self.forecaster.validate_source_correlation(new.source_correlation)
+            if "source_scale" in changed and new.source_scale != CHECKPOINT_SCALE:
+                self.forecaster.validate_source_scale(new.source_scale)
         with self.lock:
             self.pending = new
         self.wake.set()
@@ -280,12 +290,14 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
                 self.apply_sampling(new)
 
     def apply_sampling(self, cfg: PredictorNodeConfig) -> None:
-        """The precision and source_correlation parameters onto the forecaster ('' and -1: the
-        checkpoint's sampling.bf16 and sampling.source_correlation)."""
+        """The precision, source_correlation and source_scale parameters onto the forecaster ('', -1
+        and 0: the checkpoint's sampling.bf16, sampling.source_correlation and sampling.source_scale)."""
         self.forecaster.bf16 = cfg.precision == "bf16" if cfg.precision else self.checkpoint_sampling["bf16"]
         self.forecaster.source_correlation = (self.checkpoint_sampling["source_correlation"]
                                               if cfg.source_correlation == CHECKPOINT_CORRELATION
                                               else cfg.source_correlation)
+        self.forecaster.source_scale = (self.checkpoint_sampling["source_scale"]
+                                        if cfg.source_scale == CHECKPOINT_SCALE else cfg.source_scale)
 
     # ------------------------------------------------------------------ lifecycle
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -301,7 +313,8 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
             self.forecaster = forecaster
             if core.sampling:
                 self.checkpoint_sampling = {"bf16": forecaster.bf16,
-                                            "source_correlation": forecaster.source_correlation}
+                                            "source_correlation": forecaster.source_correlation,
+                                            "source_scale": forecaster.source_scale}
                 self.apply_sampling(cfg)  # refuses a correlation the model has no source for (CVAE, diffusion)
             else:
                 physics_refusal(path, cfg, set(SAMPLING_PARAMETERS))
@@ -323,7 +336,8 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
             self.create_subscription(JointState, topics.TENDON_COMMAND, self.on_command, command_qos()),
             self.create_subscription(JointTrajectory, topics.TENDON_COMMAND_PLAN, self.on_plan, command_qos())]
         sampling = ({**core.sampling, "precision": forecaster.precision,
-                     "source_correlation": forecaster.source_correlation} if core.sampling
+                     "source_correlation": forecaster.source_correlation,
+                     "source_scale": forecaster.source_scale} if core.sampling
                     else {"model": "physics (deterministic)"})
         self.get_logger().info(f"{path}: dt {core.dt * 1e3:.2f} ms, L {forecaster.history_length}, "
                                f"K {cfg.K}, H {core.horizon_steps} ({cfg.horizon_s:g} s), "
@@ -481,6 +495,7 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
         if core.sampling:
             values["sampling_precision"] = self.forecaster.precision
             values["sampling_source_correlation"] = f"{self.forecaster.source_correlation:g}"
+            values["sampling_source_scale"] = f"{self.forecaster.source_scale:g}"
         for name, series in (("latency", self.latencies_s), ("compute", self.compute_s)):
             if series:
                 values[f"{name}_ms_last"] = f"{series[-1] * 1e3:.1f}"
