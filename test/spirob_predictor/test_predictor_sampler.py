@@ -262,30 +262,34 @@ def test_sampling_refuses_a_source_correlation_it_cannot_draw(bad, match):
     assert SamplingConfig(source_correlation=-0.99).source_correlation == -0.99
 
 
+def _train_spying_rollouts(dataset, out: Path, monkeypatch, sampling: dict, train: dict) -> list[tuple[str, int, dict]]:
+    """Train flow_tiny.yaml with ``sampling`` and ``train`` changes into ``out``, recording each of
+    the trainer's rollout calls as (function, n_samples, keyword arguments)."""
+    from spirob_predictor import forecaster
+    from spirob_predictor.training import trainer as trainer_module
+    seen: list[tuple[str, int, dict]] = []
+    for name in ("recursive_rollout", "sample_rollout"):
+        def wrapped(*args, _fn=getattr(forecaster, name), _name=name, **kwargs):
+            seen.append((_name, args[6], kwargs))
+            return _fn(*args, **kwargs)
+        monkeypatch.setattr(trainer_module, name, wrapped)
+    cfg = ExperimentConfig.load(TINY)
+    cfg = dataclasses.replace(cfg, sampling=dataclasses.replace(cfg.sampling, **sampling),
+                              train=dataclasses.replace(cfg.train, **train))
+    trainer_module.Trainer(cfg, dataset, out, debug=True, progress=False, log=lambda _m: None).run()
+    return seen
+
+
 def test_a_config_s_source_correlation_reaches_training_rollouts_and_the_checkpoint(synthetic_dataset, tmp_path,
                                                                                    monkeypatch):
     """The rollout solver is the inference solver: stage 2's burn-in and scored windows and the
     dev selection sample with sampling.source_correlation, and the checkpoint samples with it."""
-    from spirob_predictor import forecaster
     from spirob_predictor.checkpoint import load_forecaster
-    from spirob_predictor.training import trainer as trainer_module
-    seen: list[tuple[str, float]] = []
-
-    def spy(name, fn):
-        def wrapped(*args, **kwargs):
-            seen.append((name, kwargs.get("source_correlation", 0.0)))
-            return fn(*args, **kwargs)
-        monkeypatch.setattr(trainer_module, name, wrapped)
-
-    spy("recursive_rollout", forecaster.recursive_rollout)
-    spy("sample_rollout", forecaster.sample_rollout)
-    cfg = ExperimentConfig.load(TINY)
-    cfg = dataclasses.replace(cfg, sampling=dataclasses.replace(cfg.sampling, source_correlation=0.6),
-                              train=dataclasses.replace(cfg.train, rollout_burn_in=[0, 3]))
     out = tmp_path / "rho.pt"
-    trainer_module.Trainer(cfg, synthetic_dataset, out, debug=True, progress=False, log=lambda _m: None).run()
-    assert {name for name, _ in seen} == {"recursive_rollout", "sample_rollout"}
-    assert all(rho == 0.6 for _, rho in seen), seen
+    seen = _train_spying_rollouts(synthetic_dataset, out, monkeypatch, {"source_correlation": 0.6},
+                                  {"rollout_burn_in": [0, 3]})
+    assert {name for name, _, _ in seen} == {"recursive_rollout", "sample_rollout"}
+    assert all(kw.get("source_correlation", 0.0) == 0.6 for _, _, kw in seen), seen
     assert load_forecaster(out).source_correlation == 0.6
 
 
@@ -301,26 +305,12 @@ def test_a_config_s_source_scale_reaches_the_dev_selection_and_the_checkpoint_no
     """sampling.source_scale is the test protocol's: the trainer's dev selection samples with it
     and the checkpoint keeps it, while stage 2's rollouts (burn-in and scored windows) draw the
     source the model is trained from (scale 1)."""
-    from spirob_predictor import forecaster
     from spirob_predictor.checkpoint import load_forecaster
-    from spirob_predictor.training import trainer as trainer_module
-    seen: list[tuple[str, int, float]] = []
-
-    def spy(name, fn):
-        def wrapped(*args, **kwargs):
-            seen.append((name, args[6], kwargs.get("source_scale", 1.0)))  # n_samples: the dev's val_samples
-            return fn(*args, **kwargs)
-        monkeypatch.setattr(trainer_module, name, wrapped)
-
-    spy("recursive_rollout", forecaster.recursive_rollout)
-    spy("sample_rollout", forecaster.sample_rollout)
-    cfg = ExperimentConfig.load(TINY)
-    cfg = dataclasses.replace(cfg, sampling=dataclasses.replace(cfg.sampling, source_scale=1.25),
-                              train=dataclasses.replace(cfg.train, rollout_burn_in=[0, 3], val_samples=5,
-                                                        rollout_samples=3))
     out = tmp_path / "scale.pt"
-    trainer_module.Trainer(cfg, synthetic_dataset, out, debug=True, progress=False, log=lambda _m: None).run()
-    dev = {scale for name, k, scale in seen if name == "sample_rollout" and k == 5}
-    training = {scale for name, k, scale in seen if k == 3}
+    seen = _train_spying_rollouts(synthetic_dataset, out, monkeypatch, {"source_scale": 1.25},
+                                  {"rollout_burn_in": [0, 3], "val_samples": 5, "rollout_samples": 3})
+    scale = lambda kw: kw.get("source_scale", 1.0)  # noqa: E731
+    dev = {scale(kw) for name, k, kw in seen if name == "sample_rollout" and k == 5}  # val_samples: the selection
+    training = {scale(kw) for name, k, kw in seen if not (name == "sample_rollout" and k == 5)}
     assert dev == {1.25} and training == {1.0}, seen
     assert load_forecaster(out).source_scale == 1.25
