@@ -2,7 +2,8 @@
 script's tables and for the figure and summaries read from them (plot_correlation.py,
 correlation_eval_seeds.py, ensemble_summary.py), and where the summaries and figures are written.
 The script's bash half writes the same names (its ``one``). Also the trials' models and the source
-correlation correlation_rule.md chose for each, which the summaries and ensembles.sh read from here."""
+correlation correlation_rule.md chose for each, which the summaries and ensembles.sh read from here, and
+the source scale source_scale_rule.md chose."""
 from __future__ import annotations
 
 import json
@@ -15,6 +16,8 @@ NAMES = {"flow_ema_from_reference_select64": "Flow", "diffusion_v_ema_from_refer
 # correlation_rule.md's dev choice of each model's source correlation, per scenario ("" = independent draws).
 CHOSEN_RHO = {"friction_variation": dict(zip(NAMES, ("0.5", "0.65", "0.8"))),
               "actuation_disturbance": dict(zip(NAMES, ("", "", "0.5")))}
+# source_scale_rule.md's dev choice of each model's source scale on actuation (each at its CHOSEN_RHO).
+CHOSEN_SCALE = {"actuation_disturbance": dict(zip(NAMES, ("1.1", "1.2", "1.1")))}
 
 
 def folder(model: str, seed: int, scenario: str, split: str, solver: str = "euler", steps: int | str = 40,
