@@ -6,7 +6,8 @@
 # SETTINGS (default "euler:40 euler:4"; solver:steps, or solver:steps:rho with the rollout's source
 # correlated in time, --source-correlation rho, or solver:steps:rho:scale with its draws scaled,
 # --source-scale scale, rho empty for independent draws: euler:40::1.1), on the splits of SPLITS (default "dev heldout test": dev,
-# the decision; the held-out split, generator seed 7919; the own test split) of the scenarios of SCENARIOS
+# the decision; the held-out split, generator seed 7919; the own test split; or select, the third split
+# bags/select_<scenario>/test, generator seed 104729, which no paper-size choice read) of the scenarios of SCENARIOS
 # (default "friction_variation actuation_disturbance"); then results/heldout_paper_size/<TABLE>_<model>.md
 # (TABLE default "solver"), the 5-s ES mean +/- sd over the seeds, one column pair per setting.
 #
@@ -37,12 +38,13 @@ for sc in $scenarios; do
 done
 settings=${SETTINGS:-euler:40 euler:4}
 for sp in $splits; do
-  [[ $sp == @(dev|heldout|test) ]] || { echo "unknown split '$sp' in SPLITS (dev, heldout, test)" >&2; exit 2; }
+  [[ $sp == @(dev|heldout|test|select) ]] || { echo "unknown split '$sp' in SPLITS (dev, heldout, test, select)" >&2; exit 2; }
 done
 one() {  # model scenario seed split solver:steps
   source results/trained.sh
   local ckpt=bags/checkpoints/seeds/$1_s$3_$2.pt data
-  case $4 in dev) data=bags/$2/dev ;; heldout) data=bags/heldout_$2/test ;; test) data=bags/$2/test ;; esac
+  case $4 in dev) data=bags/$2/dev ;; heldout) data=bags/heldout_$2/test ;; test) data=bags/$2/test ;;
+    select) data=bags/select_$2/test ;; esac
   trained "$ckpt" || { echo "$ckpt is not trained" >&2; exit 2; }
   local solver steps rho scale
   IFS=: read -r solver steps rho scale <<<"$5"
@@ -70,7 +72,8 @@ eval_seed = int(sys.argv[5])
 seeds = [int(s) for s in sys.argv[6].split()]
 settings = [(s.split(":") + ["", ""])[:4] for s in sys.argv[2].split()]  # solver, steps, rho, scale ("": 0, 1)
 root = Path("results/heldout_paper_size")
-names = {"dev": "dev (the decision)", "heldout": "held-out (seed 7919)", "test": "own test split"}
+names = {"dev": "dev (the decision)", "heldout": "held-out (seed 7919)", "test": "own test split",
+         "select": "third split (seed 104729)"}
 seed_text = (f"{seeds[0]}-{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1))
              else ", ".join(map(str, seeds)))
 
