@@ -185,12 +185,13 @@ class SamplingConfig:
             Not with ``truncate`` (an AR(1) step leaves [-1, 1]).
         source_scale: s, the source's standard deviation at inference (SOURCE_MAPPED: every draw,
             after the AR(1) step and the truncation, is multiplied by s). 1 (the paper): the
-            source the model was trained from. s < 1 is the "temperature" of a normalizing flow:
-            it narrows the sampled ensemble, and its tails (the few far samples) most. Why: a
-            trained model's 5-s fans can be wider than the repeats (D > 1, README "Where the fans
-            go wrong"); a scale chosen on dev is a post-hoc calibration, the same knob for every
-            model (DDIM's z_T, the CVAE's two noises). Training rollouts always draw at 1: the
-            model is fit to its own source; the trainer's selection on dev samples at s.
+            source the model was trained from. One transition's draw narrows with s < 1 (a
+            flow's "temperature"), but a 5-s rollout need not: the paper-size Flow's too-wide
+            actuation fans are rollouts that do not snap through, and s 1.1 takes them through
+            (D 1.34 -> 1.11 held-out), while s 0.9 widens them (README, "The source's scale"). A
+            post-hoc calibration chosen on dev, the same knob for every model (DDIM's z_T, the
+            CVAE's two noises). Training rollouts always draw at 1: the model is fit to its own
+            source; the trainer's selection on dev samples at s.
     """
 
     steps: int = 40
