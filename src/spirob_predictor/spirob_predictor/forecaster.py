@@ -209,6 +209,21 @@ class _SampledForecaster:
         return self._sample(q_hist, u_hist, u_future, 1, generator, steps, solver, truncate)[0]
 
 
+class _CheckedSampling:
+    """A float sampling attribute of a GenerativeForecaster, checked by its ``validate_<name>``
+    when set, so a wrong value is refused then, not at the first rollout."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name, self.stored = name, "_" + name
+
+    def __get__(self, obj, owner=None):
+        return self if obj is None else getattr(obj, self.stored)
+
+    def __set__(self, obj, value: float) -> None:
+        getattr(obj, f"validate_{self.name}")(value)
+        setattr(obj, self.stored, float(value))
+
+
 class GenerativeForecaster(_SampledForecaster):
     """A trained transition model (Flow, CVAE or diffusion) as a Forecaster.
 
@@ -234,29 +249,12 @@ class GenerativeForecaster(_SampledForecaster):
         self.source_correlation = sampling.source_correlation
         self.source_scale = sampling.source_scale
 
-    @property
-    def source_scale(self) -> float:
-        return self._source_scale
-
-    @source_scale.setter
-    def source_scale(self, scale: float) -> None:
-        """Checked here, as the source correlation is."""
-        self.validate_source_scale(scale)
-        self._source_scale = float(scale)
+    source_correlation = _CheckedSampling()
+    source_scale = _CheckedSampling()
 
     def validate_source_scale(self, scale: float) -> None:
         """Raises ValueError where ``scale`` cannot be this model's source scale."""
         check_source_scale(scale, model_type=self.model_type)
-
-    @property
-    def source_correlation(self) -> float:
-        return self._source_correlation
-
-    @source_correlation.setter
-    def source_correlation(self, rho: float) -> None:
-        """Checked here, so a wrong value is refused when it is set, not at the first rollout."""
-        self.validate_source_correlation(rho)
-        self._source_correlation = float(rho)
 
     def validate_source_correlation(self, rho: float) -> None:
         """Raises ValueError where ``rho`` cannot be this model's source correlation (the node
