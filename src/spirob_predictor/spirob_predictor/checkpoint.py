@@ -24,7 +24,7 @@ import torch
 
 from spirob_description import NominalMechanics, RobotDescription
 
-from .config import ConfigError, ExperimentConfig, SamplingConfig, check_source_correlation, check_source_scale
+from .config import ConfigError, ExperimentConfig, SamplingConfig, check_source_correlation
 from .data.normalizer import Normalizer
 from .forecaster import EnsembleForecaster, GenerativeForecaster, PhysicsForecaster, check_member_weights
 from .models.transition import TransitionModel
@@ -172,7 +172,6 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
         except (TypeError, ValueError) as err:
             raise CheckpointError(f"sampling {sampling}: {err}") from None
         check_source_correlation(merged.source_correlation, merged.truncate, CheckpointError, first["model_type"])
-        check_source_scale(merged.source_scale, CheckpointError, first["model_type"])
         for data in payloads:
             data["config"] = {**data["config"], "sampling": dataclasses.asdict(merged)}
     try:

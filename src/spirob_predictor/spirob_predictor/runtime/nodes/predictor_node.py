@@ -145,8 +145,9 @@ def to_marker_array(specs: list[MarkerSpec], stamp_s: float, frame_id: str) -> M
 
 
 #: The sampling parameters and their "the checkpoint's" values.
-SAMPLING_PARAMETERS = {"steps": 0, "solver": "", "precision": "", "source_correlation": CHECKPOINT_CORRELATION,
-                       "source_scale": CHECKPOINT_SCALE}
+#: The source parameters: each applied onto the forecaster and checked by its validate_<name>.
+SOURCE_PARAMETERS = {"source_correlation": CHECKPOINT_CORRELATION, "source_scale": CHECKPOINT_SCALE}
+SAMPLING_PARAMETERS = {"steps": 0, "solver": "", "precision": "", **SOURCE_PARAMETERS}
 
 
 def physics_refusal(checkpoint: str, cfg: "PredictorNodeConfig", names: set[str]) -> None:
@@ -266,10 +267,9 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
         if self.core is not None and not self.core.sampling:
             physics_refusal(self.checkpoint, new, changed)
         elif self.core is not None:
-            if "source_correlation" in changed and new.source_correlation != CHECKPOINT_CORRELATION:
-                self.forecaster.validate_source_correlation(new.source_correlation)
-            if "source_scale" in changed and new.source_scale != CHECKPOINT_SCALE:
-                self.forecaster.validate_source_scale(new.source_scale)
+            for name, own in SOURCE_PARAMETERS.items():
+                if name in changed and getattr(new, name) != own:
+                    getattr(self.forecaster, f"validate_{name}")(getattr(new, name))
         with self.lock:
             self.pending = new
         self.wake.set()
@@ -293,11 +293,9 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
         """The precision, source_correlation and source_scale parameters onto the forecaster ('', -1
         and 0: the checkpoint's sampling.bf16, sampling.source_correlation and sampling.source_scale)."""
         self.forecaster.bf16 = cfg.precision == "bf16" if cfg.precision else self.checkpoint_sampling["bf16"]
-        self.forecaster.source_correlation = (self.checkpoint_sampling["source_correlation"]
-                                              if cfg.source_correlation == CHECKPOINT_CORRELATION
-                                              else cfg.source_correlation)
-        self.forecaster.source_scale = (self.checkpoint_sampling["source_scale"]
-                                        if cfg.source_scale == CHECKPOINT_SCALE else cfg.source_scale)
+        for name, own in SOURCE_PARAMETERS.items():
+            value = getattr(cfg, name)
+            setattr(self.forecaster, name, self.checkpoint_sampling[name] if value == own else value)
 
     # ------------------------------------------------------------------ lifecycle
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -313,8 +311,7 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
             self.forecaster = forecaster
             if core.sampling:
                 self.checkpoint_sampling = {"bf16": forecaster.bf16,
-                                            "source_correlation": forecaster.source_correlation,
-                                            "source_scale": forecaster.source_scale}
+                                            **{name: getattr(forecaster, name) for name in SOURCE_PARAMETERS}}
                 self.apply_sampling(cfg)  # refuses a correlation the model has no source for (CVAE, diffusion)
             else:
                 physics_refusal(path, cfg, set(SAMPLING_PARAMETERS))
@@ -336,8 +333,7 @@ class PredictorNode(ReleasingTransitions, LifecycleNode):
             self.create_subscription(JointState, topics.TENDON_COMMAND, self.on_command, command_qos()),
             self.create_subscription(JointTrajectory, topics.TENDON_COMMAND_PLAN, self.on_plan, command_qos())]
         sampling = ({**core.sampling, "precision": forecaster.precision,
-                     "source_correlation": forecaster.source_correlation,
-                     "source_scale": forecaster.source_scale} if core.sampling
+                     **{name: getattr(forecaster, name) for name in SOURCE_PARAMETERS}} if core.sampling
                     else {"model": "physics (deterministic)"})
         self.get_logger().info(f"{path}: dt {core.dt * 1e3:.2f} ms, L {forecaster.history_length}, "
                                f"K {cfg.K}, H {core.horizon_steps} ({cfg.horizon_s:g} s), "
