@@ -144,9 +144,9 @@ def to_marker_array(specs: list[MarkerSpec], stamp_s: float, frame_id: str) -> M
     return MarkerArray(markers=markers)
 
 
-#: The sampling parameters and their "the checkpoint's" values.
 #: The source parameters: each applied onto the forecaster and checked by its validate_<name>.
 SOURCE_PARAMETERS = {"source_correlation": CHECKPOINT_CORRELATION, "source_scale": CHECKPOINT_SCALE}
+#: The sampling parameters and their "the checkpoint's" values.
 SAMPLING_PARAMETERS = {"steps": 0, "solver": "", "precision": "", **SOURCE_PARAMETERS}
 
 
