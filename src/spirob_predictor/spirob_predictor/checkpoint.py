@@ -27,7 +27,7 @@ from spirob_description import NominalMechanics, RobotDescription
 from .config import ConfigError, ExperimentConfig, SamplingConfig, check_source_correlation
 from .data.normalizer import Normalizer
 from .forecaster import EnsembleForecaster, GenerativeForecaster, PhysicsForecaster, check_member_weights
-from .models.transition import TransitionModel
+from .models.transition import TransitionModel, limits_covering
 from .physics.reference import PhysicsParams, PhysicsReference
 
 FORMAT = "spirob_predictor.checkpoint/1"
@@ -185,6 +185,28 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
                          **({"rebundled_from": rebundled} if rebundled else {})},
                "members": payloads}
     return write_checkpoint(payload, path)
+
+
+def with_data_limits(payload: dict, q_train) -> dict:
+    """A checkpoint payload (read_checkpoint's) whose eq.-12 projection covers q_train [T, n], the
+    joint range of its training split (model.projection_limits "data", what the trainer stores for
+    it), nothing else changed; an ensemble's members alike. Refuses a physics checkpoint and one
+    whose limits are not the nominal ones."""
+    if payload["model_type"] == "physics":
+        raise CheckpointError("a physics checkpoint has no projection of its own")
+    if payload["model_type"] == "ensemble":
+        members = [with_data_limits(m, q_train) for m in payload["members"]]
+        return {**payload, "members": members, "config": members[0]["config"]}
+    model = payload["config"]["model"]
+    if model.get("projection_limits", "nominal") != "nominal":
+        raise CheckpointError(f"checkpoint already projects onto {model['projection_limits']!r} limits")
+    robot = RobotDescription.from_dict(payload["robot"])
+    try:
+        lower, upper = limits_covering(torch.as_tensor(robot.lower), torch.as_tensor(robot.upper), q_train)
+    except (ValueError, RuntimeError) as err:
+        raise CheckpointError(f"joint limits from data: {err}") from None
+    return {**payload, "state_dict": {**payload["state_dict"], "lower": lower, "upper": upper},
+            "config": {**payload["config"], "model": {**model, "projection_limits": "data"}}}
 
 
 def extract_member(path: str | Path, bundle: str | Path, index: int) -> Path:

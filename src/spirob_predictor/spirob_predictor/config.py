@@ -22,6 +22,7 @@ SOURCE_MAPPED = ("flow", "cvae", "diffusion")
 FM_SOURCES = ("gaussian", "sampling")
 DIFFUSION_PREDICTIONS = ("epsilon", "v")
 INCREMENT_BASES = ("state", "reference")
+PROJECTION_LIMITS = ("nominal", "data")
 DISTANCES = ("body", "ee", "terminal", "motion")
 
 
@@ -129,6 +130,12 @@ class ModelConfig:
             moves a whole trajectory one way, which independent per-transition sources average out;
             w gives the model one draw that lasts the rollout. The one-step loss sees w = 0, so only
             the rollout Energy Score (stage 2) teaches A. Not in the paper.
+        projection_limits: the joint limits of eq. 12's projection Pi: "nominal" (the robot's,
+            the paper's) or "data" (the nominal limits widened to the training split's per-joint
+            extremes). The simulated robot's limits are soft: a loaded joint sits past its nominal
+            limit (by up to 0.2 mrad curled on tendon 1, 2.7 mrad on tendon 2), and clipping it
+            there moves a resting robot off its limits at the first transition, which the history
+            then shows as a release (results/heldout_paper_size/projection_limits_rule.md).
     """
 
     type: str = "flow"
@@ -145,6 +152,7 @@ class ModelConfig:
     diffusion_prediction: str = "epsilon"
     increment_base: str = "state"
     rollout_latent_dim: int = 0
+    projection_limits: str = "nominal"
 
     def __post_init__(self) -> None:
         _check(self.diffusion_prediction in DIFFUSION_PREDICTIONS,
@@ -160,6 +168,8 @@ class ModelConfig:
                f"model.history_encoder must be 'window' or 'stream', got {self.history_encoder!r}")
         _check(self.increment_base in INCREMENT_BASES,
                f"model.increment_base must be one of {INCREMENT_BASES}, got {self.increment_base!r}")
+        _check(self.projection_limits in PROJECTION_LIMITS,
+               f"model.projection_limits must be one of {PROJECTION_LIMITS}, got {self.projection_limits!r}")
         _check(self.increment_base != "reference" or self.use_physics,
                "model.increment_base 'reference' measures increments from the physics reference: it needs use_physics")
 

@@ -20,6 +20,16 @@ def build_head(cfg: ModelConfig, dim: int) -> GenerativeHead:
     return HEADS[cfg.type](cfg, dim)
 
 
+def limits_covering(lower: torch.Tensor, upper: torch.Tensor, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The joint limits ``lower``/``upper`` [n] widened to cover every configuration of q [..., n]
+    (model.projection_limits "data": the range a soft-limited robot really holds)."""
+    q = torch.as_tensor(q, dtype=torch.float32).reshape(-1, lower.shape[0])
+    if q.shape[0] == 0 or not torch.isfinite(q).all():
+        raise ValueError("joint limits from data need finite configurations, got none or a non-finite one")
+    lower, upper = torch.as_tensor(lower, dtype=torch.float32), torch.as_tensor(upper, dtype=torch.float32)
+    return torch.minimum(lower, q.min(0).values), torch.maximum(upper, q.max(0).values)
+
+
 class TransitionModel(nn.Module):
     """Shapes as in history_encoder.py; ``lower``/``upper`` [n] are the joint limits of eq. 12."""
 

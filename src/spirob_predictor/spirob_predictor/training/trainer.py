@@ -30,7 +30,7 @@ from ..data.normalizer import Normalizer
 from ..evaluation import protocol
 from ..forecaster import recursive_rollout, sample_rollout
 from ..models.heads.base import source_noise
-from ..models.transition import TransitionModel, count_parameters
+from ..models.transition import TransitionModel, count_parameters, limits_covering
 from ..physics.fit import fit_physics, rollout_rmse_mm
 from ..physics.reference import PhysicsParams, PhysicsReference, physics_identity
 from .averaging import WeightAverage, decay_for
@@ -96,8 +96,10 @@ class Trainer:
             return
         self.q_phys_train = self._physics_condition(self.train_set) if cfg.model.use_physics else None
         torch.manual_seed(tc.seed)
-        self.model = TransitionModel(cfg.model, self._fit_normalizer(), torch.as_tensor(self.robot.lower),
-                                     torch.as_tensor(self.robot.upper))
+        lower, upper = torch.as_tensor(self.robot.lower), torch.as_tensor(self.robot.upper)
+        if cfg.model.projection_limits == "data":
+            lower, upper = limits_covering(lower, upper, self.train_set.q)
+        self.model = TransitionModel(cfg.model, self._fit_normalizer(), lower, upper)
         self.dist.broadcast_parameters(self.model)
         self.n_parameters = count_parameters(self.model)
         self.log(f"model {cfg.model.type}: {self.n_parameters:,} parameters ({self.n_parameters / 1e6:.2f} M)")
