@@ -7,11 +7,8 @@ the limits the trainer would have stored; ``spirob_predictor.checkpoint.with_dat
 
 reads bags/checkpoints/seeds/<model>_s<seed>_<scenario>.pt (seeds 0-2) and bags/<scenario>/train,
 writes bags/checkpoints/seeds/<model>_datalimits_s<seed>_<scenario>.pt, which solver_scores.sh
-scores as the model <model>_datalimits. One file (a shipped online bundle, its members alike):
-
-    .venv/bin/python results/heldout_paper_size/projection_limits.py friction_variation \
-        --checkpoint src/spirob_predictor/spirob_predictor/data/flow_online_friction_variation.pt \
-        --out bags/checkpoints/datalimits/flow_online_friction_variation.pt
+scores as the model <model>_datalimits. A bundle (a shipped online file) gets them from
+`spirob-ensemble --data-limits` (projection_limits_online.sh).
 """
 from __future__ import annotations
 
@@ -30,25 +27,19 @@ ROOT = Path(__file__).resolve().parents[2]
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenario", choices=("friction_variation", "actuation_disturbance"))
-    ap.add_argument("models", nargs="*")
+    ap.add_argument("models", nargs="+")
     ap.add_argument("--seeds", default="0,1,2")
-    ap.add_argument("--checkpoint", type=Path, help="one checkpoint file instead of the models' seeds")
-    ap.add_argument("--out", type=Path, help="where --checkpoint's copy goes")
     args = ap.parse_args()
-    if bool(args.checkpoint) == bool(args.models) or bool(args.checkpoint) != bool(args.out):
-        ap.error("give model names, or --checkpoint with --out")
     train = load_dataset(ROOT / "bags" / args.scenario, splits=("train",)).splits["train"]
     q_train = torch.cat([torch.as_tensor(e.q, dtype=torch.float32) for e in train])
-    pairs = [(args.checkpoint, args.out)] if args.checkpoint else [
-        (src, src.with_name(f"{model}_datalimits_s{seed}_{args.scenario}.pt"))
-        for model in args.models for seed in (int(s) for s in args.seeds.split(","))
-        for src in [ROOT / "bags/checkpoints/seeds" / f"{model}_s{seed}_{args.scenario}.pt"]]
-    for src, dst in pairs:
-        ckpt = with_data_limits(read_checkpoint(src), q_train)
-        write_checkpoint(ckpt, dst)
-        state = ckpt["state_dict"] or ckpt["members"][0]["state_dict"]
-        moved = state["upper"] - torch.as_tensor(RobotDescription.from_dict(ckpt["robot"]).upper)
-        print(f"{dst}: upper limits raised by up to {moved.max() * 1e3:.2f} mrad")
+    for model in args.models:
+        for seed in (int(s) for s in args.seeds.split(",")):
+            src = ROOT / "bags/checkpoints/seeds" / f"{model}_s{seed}_{args.scenario}.pt"
+            dst = src.with_name(f"{model}_datalimits_s{seed}_{args.scenario}.pt")
+            ckpt = with_data_limits(read_checkpoint(src), q_train)
+            write_checkpoint(ckpt, dst)
+            moved = ckpt["state_dict"]["upper"] - torch.as_tensor(RobotDescription.from_dict(ckpt["robot"]).upper)
+            print(f"{dst.relative_to(ROOT)}: upper limits raised by up to {moved.max() * 1e3:.2f} mrad")
 
 
 if __name__ == "__main__":

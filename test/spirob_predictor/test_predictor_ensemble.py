@@ -378,3 +378,29 @@ def test_an_edited_checkpoint_written_back_loads_with_the_edit(members, tmp_path
     assert again["train"]["edited"] is True
     torch.testing.assert_close(again["state_dict"][key], 2.0 * read_checkpoint(members[0])["state_dict"][key])
     assert load_forecaster(path) is not None
+
+
+def test_the_bundle_can_project_onto_its_training_splits_joint_range(members, synthetic_dataset, tmp_path, capsys):
+    """--data-limits: every member's projection covers the dataset's training configurations (the
+    synthetic bags sit a little past the nominal limits: their measurement noise); a missing dataset
+    is refused without writing; a limited bundle is not limited again."""
+    from spirob_predictor.data.dataset import load_dataset
+    from spirob_predictor.models.transition import limits_covering
+
+    path = tmp_path / "limited.pt"
+    assert ensemble_main(["--out", str(path), "--data-limits", str(synthetic_dataset), *map(str, members)]) == 0
+    assert f"projection limits of {synthetic_dataset}" in capsys.readouterr().out
+    q = torch.cat([torch.as_tensor(e.q, dtype=torch.float32)
+                   for e in load_dataset(synthetic_dataset, ("train",)).splits["train"]])
+    fc, plain = load_forecaster(path), load_forecaster(save_ensemble(tmp_path / "plain.pt", members))
+    lower, upper = limits_covering(plain.members[0].model.lower, plain.members[0].model.upper, q)
+    assert (upper > plain.members[0].model.upper).any()  # the test data reaches past a limit
+    assert all(torch.equal(m.model.upper, upper) and torch.equal(m.model.lower, lower) for m in fc.members)
+    assert read_checkpoint(path)["train"]["projection_limits_from"] == str(synthetic_dataset)
+    assert ensemble_main(["--out", str(tmp_path / "again.pt"), "--data-limits", str(synthetic_dataset), str(path)]) == 2
+    assert "already" in capsys.readouterr().err and not (tmp_path / "again.pt").exists()
+    assert ensemble_main(["--out", str(tmp_path / "bad.pt"), "--data-limits", str(tmp_path / "nowhere"),
+                          *map(str, members)]) == 2
+    assert "nowhere" in capsys.readouterr().err and not (tmp_path / "bad.pt").exists()
+    assert ensemble_main(["--member", "0", "--data-limits", str(synthetic_dataset), "--out", str(tmp_path / "m.pt"),
+                          str(path)]) == 2

@@ -25,6 +25,7 @@ import torch
 from spirob_description import NominalMechanics, RobotDescription
 
 from .config import ConfigError, ExperimentConfig, SamplingConfig, check_source_correlation
+from .data.dataset import DatasetError, load_dataset
 from .data.normalizer import Normalizer
 from .forecaster import EnsembleForecaster, GenerativeForecaster, PhysicsForecaster, check_member_weights
 from .models.transition import TransitionModel, limits_covering
@@ -117,7 +118,8 @@ def _without_seed(config: dict) -> dict:
 
 
 def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | None = None,
-                  weights: list[float] | None = None, across_configs: bool = False) -> Path:
+                  weights: list[float] | None = None, across_configs: bool = False,
+                  limits_from: str | Path | None = None) -> Path:
     """One checkpoint holding ``members`` (checkpoint files of one config and one dataset,
     trained from different seeds) as an EnsembleForecaster; refuses anything else. With
     ``across_configs`` the members may come from different training configs (a mixture of two
@@ -130,7 +132,8 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
     (member_weights; None: equal). One ensemble file as ``members``: its members re-bundled
     with ``sampling`` and ``weights`` (a shipped bundle given other default sampling without its
     member files; their record, and their weights unless given, are kept, and
-    train["rebundled_from"] names the file)."""
+    train["rebundled_from"] names the file). ``limits_from``: a dataset folder whose training split's
+    joint range the members' projection is widened to (``with_data_limits``)."""
     rebundled = None
     if len(members) == 1 and Path(members[0]).is_file():
         data = read_checkpoint(members[0])
@@ -184,7 +187,23 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
                          **({"across_configs": True} if across_configs else {}),
                          **({"rebundled_from": rebundled} if rebundled else {})},
                "members": payloads}
+    if limits_from is not None:
+        robot = RobotDescription.from_dict(first["robot"])
+        payload = with_data_limits(payload, _training_configurations(limits_from, robot))
+        payload["train"]["projection_limits_from"] = str(limits_from)
     return write_checkpoint(payload, path)
+
+
+def _training_configurations(dataset: str | Path, robot: RobotDescription) -> torch.Tensor:
+    """Every joint configuration [T, n] of ``dataset``'s training split, refused for another robot."""
+    try:
+        check_robot(robot, dataset, f"dataset {dataset}")
+        train = load_dataset(dataset, ("train",)).splits["train"]
+    except CheckpointError:
+        raise
+    except (DatasetError, FileNotFoundError, ValueError) as err:
+        raise CheckpointError(f"joint limits from {dataset}: {err}") from None
+    return torch.cat([torch.as_tensor(e.q, dtype=torch.float32) for e in train])
 
 
 def with_data_limits(payload: dict, q_train) -> dict:
