@@ -19,7 +19,7 @@ OUT = HERE / "projection_limits"
 
 
 def main() -> None:
-    sc = sys.argv[1]
+    sc, tag = sys.argv[1], (sys.argv[2] if len(sys.argv) > 2 else "")  # tag "_fp32": the float32 held-out report
     lines = [f"# The shipped online file for {sc}: nominal against data projection limits (projection_limits_rule.md)", "",
              "Selection splits (dev and the third split, execution-weighted), K = 64, mean history, Euler 2, the "
              "file's sampling; mean over evaluation seeds 0-2 (each seed's figure in brackets).", "",
@@ -30,10 +30,11 @@ def main() -> None:
         each = ", ".join(f"{r['es']:.2f}" for r in rows)
         lines.append(f"| {limits} | {m['es']:.2f} ({each}) | {m['dev_es']:.2f} | "
                      f"{m['select_es']:.2f} | {m['dev_d']:.2f} | {m['select_d']:.2f} |")
-    held = {limits: [OUT / f"{sc}_{limits}_eval{k}_heldout_euler2" / "metrics.json" for k in range(6)]
+    held = {limits: [OUT / f"{sc}_{limits}_eval{k}_heldout_euler2{tag}" / "metrics.json" for k in range(6)]
             for limits in ("nominal", "data")}
     if all(p.is_file() for paths in held.values() for p in paths):
-        lines += ["", "Held-out (generator seed 7919), evaluation seeds 0-5, reported after the decision:", "",
+        precision = "float32" if tag else "bf16 where the host has it"
+        lines += ["", f"Held-out (generator seed 7919), evaluation seeds 0-5, {precision}, reported after the decision:", "",
                   "| limits | 5-s ES | ES / floor | D | S90 |", "|---|---:|---:|---:|---:|"]
         for limits, paths in held.items():
             five = [json.loads(p.read_text())["mean"]["5s"] for p in paths]
@@ -41,7 +42,7 @@ def main() -> None:
             lines.append(f"| {limits} | {mean('es_mm'):.2f} | {mean('es_mm') / mean('floor_es_mm'):.3f} | "
                          f"{mean('spread_ratio'):.2f} | {mean('s90_pct'):.1f} % |")
     text = "\n".join(lines)
-    (HERE / f"projection_limits_online_{sc}.md").write_text(text + "\n")
+    (HERE / f"projection_limits_online_{sc}{tag}.md").write_text(text + "\n")
     print(text)
 
 
