@@ -59,11 +59,11 @@ def past_the_limit(tmp_path_factory) -> Path:
     return root
 
 
-def _train(data: Path, out: Path, limits: str) -> Path:
+def _train(data: Path, out: Path, limits: str, logs: list | None = None) -> Path:
     cfg = ExperimentConfig.load(TINY)
     cfg.model.projection_limits = limits
     cfg.train.stage1_epochs, cfg.train.rollout_windows, cfg.train.val_every = 1, [2], 5
-    Trainer(cfg, data, out, progress=False, log=lambda _: None).run()
+    Trainer(cfg, data, out, progress=False, log=(logs if logs is not None else []).append).run()
     return out
 
 
@@ -78,7 +78,10 @@ def _train_q(data: Path) -> np.ndarray:
 
 @pytest.mark.parametrize("limits", ["nominal", "data"])
 def test_trainer_stores_the_limits_the_config_asks_for(past_the_limit, nominal_checkpoint, tmp_path, limits):
-    out = nominal_checkpoint if limits == "nominal" else _train(past_the_limit, tmp_path / "flow.pt", limits)
+    logs: list[str] = []
+    out = nominal_checkpoint if limits == "nominal" else _train(past_the_limit, tmp_path / "flow.pt", limits, logs)
+    if limits == "data":  # the log says how far past the nominal limits the training split goes
+        assert any(m.startswith("projection limits: the training split's joint range, up to 2.00 mrad") for m in logs)
     robot = default_robot()
     fc = load_forecaster(out)
     nominal_upper = np.asarray(robot.upper, dtype=np.float32)

@@ -98,7 +98,10 @@ class Trainer:
         torch.manual_seed(tc.seed)
         lower, upper = torch.as_tensor(self.robot.lower), torch.as_tensor(self.robot.upper)
         if cfg.model.projection_limits == "data":
+            nominal = (lower, upper)
             lower, upper = limits_covering(lower, upper, self.train_set.q)
+            past = max(float((nominal[0] - lower).max()), float((upper - nominal[1]).max()))
+            self.log(f"projection limits: the training split's joint range, up to {past * 1e3:.2f} mrad past the nominal")
         self.model = TransitionModel(cfg.model, self._fit_normalizer(), lower, upper)
         self.dist.broadcast_parameters(self.model)
         self.n_parameters = count_parameters(self.model)
