@@ -1,7 +1,8 @@
 """projection_limits_rule.md's tables: each model type's three-seed mean 5-s ES (+/- sd over the
 training seeds, D, the 1-s ES) with the nominal and the data limits, side by side, per split; the
-held-out split averaged over evaluation seeds 0-2 where scored. Reads the solver_scores.sh folders
-(scored.py) of <model> and <model>_datalimits at the model's chosen sampling.
+held-out split averaged over evaluation seeds 0-2, the third split (select) at evaluation seed 0,
+where scored. Reads the solver_scores.sh folders (scored.py) of <model> and <model>_datalimits at
+the model's chosen sampling.
 
     .venv/bin/python results/heldout_paper_size/projection_limits_summary.py actuation_disturbance
 """
@@ -40,10 +41,11 @@ def main() -> None:
     scenario = sys.argv[1]
     lines = [f"# Projection limits, {scenario}: nominal against data (projection_limits_rule.md)", "",
              "Three-seed mean 5-s ES (mm) +/- sd over training seeds (each seed's figure), D, and the 1-s ES; "
-             "K = 64, mean history, 40 steps, each model at its chosen sampling. Held-out: evaluation seeds 0-2.", "",
+             "K = 64, mean history, 40 steps, each model at its chosen sampling. Held-out: evaluation seeds 0-2; "
+             "the third split (select): seed 0.", "",
              "| model | split | nominal: 5-s ES | D | 1-s ES | data: 5-s ES | D | 1-s ES |", "|---|---|---|---:|---:|---|---:|---:|"]
     for model, name in NAMES.items():
-        for split, evals in (("dev", (0,)), ("test", (0,)), ("heldout", (0, 1, 2))):
+        for split, evals in (("dev", (0,)), ("test", (0,)), ("heldout", (0, 1, 2)), ("select", (0,))):
             a, b = figures(model, scenario, split, evals), figures(model + "_datalimits", scenario, split, evals)
             if a is None or b is None:
                 continue
