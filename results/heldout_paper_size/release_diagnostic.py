@@ -39,6 +39,7 @@ def main() -> None:
     ap.add_argument("checkpoint", type=Path)
     ap.add_argument("split", type=Path)
     ap.add_argument("--scales", default="1,0.5", help="source scales, comma-separated")
+    ap.add_argument("--steps", type=int, default=None, help="solver steps per transition (default: the checkpoint's)")
     ap.add_argument("--out", help="write the table as this folder's OUT too")
     args = ap.parse_args()
     torch.set_num_threads(1)
@@ -47,7 +48,8 @@ def main() -> None:
     groups = group_by_command(load_executions(args.split, probe.robot, progress=False))
     horizon = int(round(TIMES_S[-1] / probe.dt))
     steps = [int(round(t / probe.dt)) - 1 for t in TIMES_S]
-    lines = [f"# Summed joint angle (rad) of {args.checkpoint.name} on {args.split}", "",
+    solver = f", {args.steps} solver steps" if args.steps else ""
+    lines = [f"# Summed joint angle (rad) of {args.checkpoint.name} on {args.split}{solver}", "",
              f"Onset: when the mean summed angle first moves {RELEASE_RAD} rad from its start (s after the rollout "
              "start). Then the samples' mean / 5th percentile at each time, beside the repeats' mean / minimum (K = 64, "
              "mean history, evaluation seed 0; release_diagnostic.py).", "",
@@ -64,7 +66,7 @@ def main() -> None:
             with torch.no_grad():
                 out = fc.rollout(*(torch.as_tensor(np.ascontiguousarray(a), dtype=torch.float32)
                                    for a in (w.q_hist, w.u_hist, w.u_future)), 64,
-                                 generator=torch.Generator().manual_seed(0)).numpy().sum(-1)  # [K, H]
+                                 generator=torch.Generator().manual_seed(0), steps=args.steps).numpy().sum(-1)  # [K, H]
             lines.append(f"| {g.label} | {scale:g} | {onset_s(out, probe.dt)} | " + " | ".join(
                 f"{out[:, s].mean():.2f} / {np.percentile(out[:, s], 5):.2f}" for s in steps) + " |")
     text = "\n".join(lines)
