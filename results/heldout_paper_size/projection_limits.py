@@ -18,8 +18,7 @@ from pathlib import Path
 import torch
 
 from spirob_description import RobotDescription
-from spirob_predictor.checkpoint import read_checkpoint, with_data_limits, write_checkpoint
-from spirob_predictor.data.dataset import load_dataset
+from spirob_predictor.checkpoint import read_checkpoint, training_configurations, with_data_limits, write_checkpoint
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -30,13 +29,15 @@ def main() -> None:
     ap.add_argument("models", nargs="+")
     ap.add_argument("--seeds", default="0,1,2")
     args = ap.parse_args()
-    train = load_dataset(ROOT / "bags" / args.scenario, splits=("train",)).splits["train"]
-    q_train = torch.cat([torch.as_tensor(e.q, dtype=torch.float32) for e in train])
+    q_train = None  # the scenario's training configurations, read with the first checkpoint's robot
     for model in args.models:
         for seed in (int(s) for s in args.seeds.split(",")):
             src = ROOT / "bags/checkpoints/seeds" / f"{model}_s{seed}_{args.scenario}.pt"
             dst = src.with_name(f"{model}_datalimits_s{seed}_{args.scenario}.pt")
-            ckpt = with_data_limits(read_checkpoint(src), q_train)
+            ckpt = read_checkpoint(src)
+            if q_train is None:
+                q_train = training_configurations(ROOT / "bags" / args.scenario, RobotDescription.from_dict(ckpt["robot"]))
+            ckpt = with_data_limits(ckpt, q_train)
             write_checkpoint(ckpt, dst)
             moved = ckpt["state_dict"]["upper"] - torch.as_tensor(RobotDescription.from_dict(ckpt["robot"]).upper)
             print(f"{dst.relative_to(ROOT)}: upper limits raised by up to {moved.max() * 1e3:.2f} mrad")

@@ -189,12 +189,12 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
                "members": payloads}
     if limits_from is not None:
         robot = RobotDescription.from_dict(first["robot"])
-        payload = with_data_limits(payload, _training_configurations(limits_from, robot))
+        payload = with_data_limits(payload, training_configurations(limits_from, robot))
         payload["train"]["projection_limits_from"] = str(limits_from)
     return write_checkpoint(payload, path)
 
 
-def _training_configurations(dataset: str | Path, robot: RobotDescription) -> torch.Tensor:
+def training_configurations(dataset: str | Path, robot: RobotDescription) -> torch.Tensor:
     """Every joint configuration [T, n] of ``dataset``'s training split, refused for another robot."""
     try:
         check_robot(robot, dataset, f"dataset {dataset}")

@@ -72,9 +72,8 @@ def main(argv: list[str] | None = None) -> int:
             extract_member(args.out, args.members[0], args.member)
             print(f"spirob-ensemble: member {args.member} of {args.members[0]} -> {args.out}")
             return 0
-        bundle = read_checkpoint(save_ensemble(args.out, args.members, sampling or None, args.weights,
-                                               args.across_configs, limits_from=args.data_limits))
-        n_members = len(bundle["members"])
+        n_members = len(read_checkpoint(save_ensemble(args.out, args.members, sampling or None, args.weights,
+                                                      args.across_configs, limits_from=args.data_limits))["members"])
     except CheckpointError as err:
         print(f"spirob-ensemble: error: {err}", file=sys.stderr)
         return 2
