@@ -7,12 +7,10 @@ the held-out split over evaluation seeds 0-5 (5-s ES, its ratio to the floor, D,
 """
 from __future__ import annotations
 
-import json
-import statistics
 import sys
 from pathlib import Path
 
-from selection_es import selection_scores
+from selection_es import heldout_mean, seed_mean
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "projection_limits"
@@ -25,22 +23,17 @@ def main() -> None:
              "file's sampling; mean over evaluation seeds 0-2 (each seed's figure in brackets).", "",
              "| limits | 5-s ES, selection splits | dev | third split | dev D | third-split D |", "|---|---|---:|---:|---:|---:|"]
     for limits in ("nominal", "data"):
-        rows = [selection_scores(OUT / f"{sc}_{limits}_eval{k}") for k in range(3)]
-        m = {key: statistics.fmean(r[key] for r in rows) for key in rows[0]}
-        each = ", ".join(f"{r['es']:.2f}" for r in rows)
-        lines.append(f"| {limits} | {m['es']:.2f} ({each}) | {m['dev_es']:.2f} | "
+        m, each = seed_mean([OUT / f"{sc}_{limits}_eval{k}" for k in range(3)])
+        lines.append(f"| {limits} | {m['es']:.2f} ({', '.join(f'{e:.2f}' for e in each)}) | {m['dev_es']:.2f} | "
                      f"{m['select_es']:.2f} | {m['dev_d']:.2f} | {m['select_d']:.2f} |")
-    held = {limits: [OUT / f"{sc}_{limits}_eval{k}_heldout_euler2{tag}" / "metrics.json" for k in range(6)]
+    held = {limits: heldout_mean([OUT / f"{sc}_{limits}_eval{k}_heldout_euler2{tag}" / "metrics.json" for k in range(6)])
             for limits in ("nominal", "data")}
-    if all(p.is_file() for paths in held.values() for p in paths):
+    if all(held.values()):
         precision = "float32" if tag else "bf16 where the host has it"
         lines += ["", f"Held-out (generator seed 7919), evaluation seeds 0-5, {precision}, reported after the decision:", "",
                   "| limits | 5-s ES | ES / floor | D | S90 |", "|---|---:|---:|---:|---:|"]
-        for limits, paths in held.items():
-            five = [json.loads(p.read_text())["mean"]["5s"] for p in paths]
-            mean = lambda key: statistics.fmean(f[key] for f in five)  # noqa: E731
-            lines.append(f"| {limits} | {mean('es_mm'):.2f} | {mean('es_mm') / mean('floor_es_mm'):.3f} | "
-                         f"{mean('spread_ratio'):.2f} | {mean('s90_pct'):.1f} % |")
+        for limits, h in held.items():
+            lines.append(f"| {limits} | {h['es_mm']:.2f} | {h['ratio']:.3f} | {h['spread_ratio']:.2f} | {h['s90_pct']:.1f} % |")
     text = "\n".join(lines)
     (HERE / f"projection_limits_online_{sc}{tag}.md").write_text(text + "\n")
     print(text)

@@ -6,6 +6,7 @@ Reads `<stem>_dev_euler2/metrics.json` and `<stem>_select_euler2/metrics.json` (
 from __future__ import annotations
 
 import json
+import statistics
 import sys
 from pathlib import Path
 
@@ -26,4 +27,21 @@ def selection_scores(stem: str | Path) -> dict:
     out.update({f"{split}_d": m["mean"]["5s"]["spread_ratio"] for split, m in scores.items()})
     out.update({f"{split}_s90": m["mean"]["5s"]["s90_pct"] for split, m in scores.items()})
     out["es"] = sum(n[split] * out[f"{split}_es"] for split in SPLITS) / sum(n.values())
+    return out
+
+
+def seed_mean(stems: list[str | Path]) -> tuple[dict, list[float]]:
+    """The selection scores of one setting over evaluation seeds: their means and each seed's 'es'."""
+    rows = [selection_scores(stem) for stem in stems]
+    return {key: statistics.fmean(r[key] for r in rows) for key in rows[0]}, [r["es"] for r in rows]
+
+
+def heldout_mean(paths: list[Path]) -> dict | None:
+    """Mean 5-s figures ('es_mm', 'ratio', 'spread_ratio', 's90_pct') of metrics.json files over
+    evaluation seeds; None while any is missing."""
+    if not all(p.is_file() for p in paths):
+        return None
+    five = [json.loads(p.read_text())["mean"]["5s"] for p in paths]
+    out = {key: statistics.fmean(f[key] for f in five) for key in ("es_mm", "floor_es_mm", "spread_ratio", "s90_pct")}
+    out["ratio"] = out["es_mm"] / out["floor_es_mm"]
     return out
