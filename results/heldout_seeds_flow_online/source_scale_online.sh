@@ -3,7 +3,8 @@
 # (spirob-evaluate --source-scale), scored with the selection protocol (score_selection: dev and the
 # third split, Euler 2, the file's own sampling otherwise) at evaluation seeds 0-2, then the decision
 # table (source_scale_online.py). s = 1 is the shipped file as scored by projection_limits_online.sh.
-# SPLITS=heldout SCALE=s scores the held-out split at scale s, evaluation seeds 0-5 (the report).
+# SPLITS=heldout SCALE=s scores the held-out split at scale s, evaluation seeds 0-5 (the report); FP32=1
+# with it samples in float32 (--no-bf16, as a host without AVX512-BF16 does), folders *_fp32.
 #   results/heldout_seeds_flow_online/source_scale_online.sh friction_variation
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -14,9 +15,11 @@ file=src/spirob_predictor/spirob_predictor/data/flow_online_$sc.pt
 out=results/heldout_seeds_flow_online/source_scale
 mkdir -p $out
 jobs=()
+fp32=() tag=
+[[ -z ${FP32:-} ]] || { fp32=(--no-bf16); tag=_fp32; }
 if [[ ${SPLITS:-select} == heldout ]]; then
   for k in 0 1 2 3 4 5; do
-    score_protocol $out/${sc}_scale${SCALE}_eval${k}_heldout_euler2 "$file" bags/heldout_$sc/test --seed $k --source-scale "$SCALE" &
+    score_protocol $out/${sc}_scale${SCALE}_eval${k}_heldout_euler2$tag "$file" bags/heldout_$sc/test --seed $k --source-scale "$SCALE" "${fp32[@]}" &
     jobs+=($!); (( ${#jobs[@]} % 2 )) || wait
   done
 else
@@ -26,4 +29,4 @@ else
   done; done
 fi
 wait
-.venv/bin/python results/heldout_seeds_flow_online/source_scale_online.py "$sc"
+.venv/bin/python results/heldout_seeds_flow_online/source_scale_online.py "$sc" $tag

@@ -397,6 +397,15 @@ def test_the_bundle_can_project_onto_its_training_splits_joint_range(members, sy
     assert (upper > plain.members[0].model.upper).any()  # the test data reaches past a limit
     assert all(torch.equal(m.model.upper, upper) and torch.equal(m.model.lower, lower) for m in fc.members)
     assert read_checkpoint(path)["train"]["projection_limits_from"] == str(synthetic_dataset)
+    rescaled = tmp_path / "rescaled.pt"  # a re-bundle with other sampling keeps the limits and their record
+    assert ensemble_main(["--out", str(rescaled), "--source-scale", "0.8", str(path)]) == 0
+    again = read_checkpoint(rescaled)["train"]
+    assert again["projection_limits_from"] == str(synthetic_dataset)
+    assert again["rebundled_from"]["checkpoint"] == str(path) and "rebundled_from" not in again["rebundled_from"]
+    assert all(torch.equal(m.model.upper, upper) for m in load_forecaster(rescaled).members)
+    twice = tmp_path / "twice.pt"
+    assert ensemble_main(["--out", str(twice), "--bf16", str(rescaled)]) == 0
+    assert read_checkpoint(twice)["train"]["rebundled_from"]["rebundled_from"]["checkpoint"] == str(path)
     assert ensemble_main(["--out", str(tmp_path / "again.pt"), "--data-limits", str(synthetic_dataset), str(path)]) == 2
     assert "already" in capsys.readouterr().err and not (tmp_path / "again.pt").exists()
     assert ensemble_main(["--out", str(tmp_path / "bad.pt"), "--data-limits", str(tmp_path / "nowhere"),

@@ -132,14 +132,18 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
     (member_weights; None: equal). One ensemble file as ``members``: its members re-bundled
     with ``sampling`` and ``weights`` (a shipped bundle given other default sampling without its
     member files; their record, and their weights unless given, are kept, and
-    train["rebundled_from"] names the file). ``limits_from``: a dataset folder whose training split's
+    train["rebundled_from"] names the file, and that file's own rebundled_from within it; a
+    projection_limits_from of the file is kept with the limits). ``limits_from``: a dataset folder whose training split's
     joint range the members' projection is widened to (``with_data_limits``)."""
-    rebundled = None
+    rebundled, carried = None, {}
     if len(members) == 1 and Path(members[0]).is_file():
         data = read_checkpoint(members[0])
         if data["model_type"] == "ensemble":
+            earlier = data["train"]
             rebundled = {"checkpoint": str(members[0]),
-                         "sha256": hashlib.sha256(Path(members[0]).read_bytes()).hexdigest()[:16]}
+                         "sha256": hashlib.sha256(Path(members[0]).read_bytes()).hexdigest()[:16],
+                         **({"rebundled_from": earlier["rebundled_from"]} if "rebundled_from" in earlier else {})}
+            carried = {k: earlier[k] for k in ("projection_limits_from",) if k in earlier}
             sampling = {**data["train"].get("sampling", {}), **(sampling or {})}
             names = [f"{members[0]} member {i}" for i in range(len(data["members"]))]
             payloads, sources = data["members"], data["train"]["members"]
@@ -185,7 +189,7 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
                **({"member_weights": weights} if weights is not None else {}),
                "train": {"members": sources, **({"sampling": dict(sampling)} if sampling else {}),
                          **({"across_configs": True} if across_configs else {}),
-                         **({"rebundled_from": rebundled} if rebundled else {})},
+                         **({"rebundled_from": rebundled} if rebundled else {}), **carried},
                "members": payloads}
     if limits_from is not None:
         robot = RobotDescription.from_dict(first["robot"])
