@@ -2,9 +2,12 @@
 training seeds, D, the 1-s ES) with the nominal and the data limits, side by side, per split; the
 held-out split averaged over evaluation seeds 0-2, the third split (select) at evaluation seed 0,
 where scored. Reads the solver_scores.sh folders (scored.py) of <model> and <model>_datalimits at
-the model's chosen sampling.
+the model's chosen sampling. With two variant names after the scenario, those two side by side
+instead: "trained" is trained_data_limits_rule.md's models (<model>_trained_data_limits), "data" the
+limits given after training, "nominal" the nominal limits.
 
     .venv/bin/python results/heldout_paper_size/projection_limits_summary.py actuation_disturbance
+    .venv/bin/python results/heldout_paper_size/projection_limits_summary.py actuation_disturbance data trained
 """
 from __future__ import annotations
 
@@ -15,12 +18,13 @@ import sys
 from scored import CHOSEN_RHO, CHOSEN_SCALE, NAMES, folder, write_summary
 
 SEEDS = (0, 1, 2)
+VARIANTS = {"nominal": "", "data": "_datalimits", "trained": "_trained_data_limits"}  # checkpoint name suffixes
 
 
 def figures(model: str, scenario: str, split: str, eval_seeds: tuple[int, ...]) -> dict | None:
     """Three-seed mean (and sd) of the 5-s ES, D and the 1-s ES, each seed's figure first averaged over
     ``eval_seeds``; None where a folder is missing."""
-    base = model.removesuffix("_datalimits")
+    base = next(model.removesuffix(v) for v in sorted(VARIANTS.values(), key=len, reverse=True) if model.endswith(v))
     rho, scale = CHOSEN_RHO[scenario][base], CHOSEN_SCALE.get(scenario, {}).get(base, "")
     per_seed = []
     for seed in SEEDS:
@@ -38,21 +42,26 @@ def figures(model: str, scenario: str, split: str, eval_seeds: tuple[int, ...]) 
 
 
 def main() -> None:
-    scenario = sys.argv[1]
-    lines = [f"# Projection limits, {scenario}: nominal against data (projection_limits_rule.md)", "",
+    scenario, (first, second) = sys.argv[1], (sys.argv[2:4] if len(sys.argv) > 2 else ("nominal", "data"))
+    if first not in VARIANTS or second not in VARIANTS:
+        sys.exit(f"variants are {', '.join(VARIANTS)}; got {first}, {second}")
+    default = (first, second) == ("nominal", "data")
+    rule = "projection_limits_rule.md" if default else "trained_data_limits_rule.md"
+    lines = [f"# Projection limits, {scenario}: {first} against {second} ({rule})", "",
              "Three-seed mean 5-s ES (mm) +/- sd over training seeds (each seed's figure), D, and the 1-s ES; "
              "K = 64, mean history, 40 steps, each model at its chosen sampling. Held-out: evaluation seeds 0-2; "
              "the third split (select): seed 0.", "",
-             "| model | split | nominal: 5-s ES | D | 1-s ES | data: 5-s ES | D | 1-s ES |", "|---|---|---|---:|---:|---|---:|---:|"]
+             f"| model | split | {first}: 5-s ES | D | 1-s ES | {second}: 5-s ES | D | 1-s ES |", "|---|---|---|---:|---:|---|---:|---:|"]
     for model, name in NAMES.items():
         for split, evals in (("dev", (0,)), ("test", (0,)), ("heldout", (0, 1, 2)), ("select", (0,))):
-            a, b = figures(model, scenario, split, evals), figures(model + "_datalimits", scenario, split, evals)
+            a, b = (figures(model + VARIANTS[v], scenario, split, evals) for v in (first, second))
             if a is None or b is None:
                 continue
             cell = lambda f: (f"{f['es']:.2f} +/- {f['sd']:.2f} ({', '.join(f'{x:.2f}' for x in f['seeds'])}) | "  # noqa: E731
                               f"{f['d']:.2f} | {f['es1']:.2f}")
             lines.append(f"| {name} | {split} | {cell(a)} | {cell(b)} |")
-    write_summary(f"projection_limits_{scenario.split('_')[0]}.md", lines)
+    stem = "projection_limits" if default else f"projection_limits_{first}_{second}"
+    write_summary(f"{stem}_{scenario.split('_')[0]}.md", lines)
 
 
 if __name__ == "__main__":
