@@ -18,6 +18,7 @@ jobs=()
 fp32=() tag=
 [[ -z ${FP32:-} ]] || { fp32=(--no-bf16); tag=_fp32; }
 if [[ ${SPLITS:-select} == heldout ]]; then
+  : "${SCALE:?SPLITS=heldout needs SCALE=<the scale to report>}"
   for k in 0 1 2 3 4 5; do
     score_protocol $out/${sc}_scale${SCALE}_eval${k}_heldout_euler2$tag "$file" bags/heldout_$sc/test --seed $k --source-scale "$SCALE" "${fp32[@]}" &
     jobs+=($!); (( ${#jobs[@]} % 2 )) || wait

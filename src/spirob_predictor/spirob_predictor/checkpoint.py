@@ -144,9 +144,9 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
                          "sha256": hashlib.sha256(Path(members[0]).read_bytes()).hexdigest()[:16],
                          **({"rebundled_from": earlier["rebundled_from"]} if "rebundled_from" in earlier else {})}
             carried = {k: earlier[k] for k in ("projection_limits_from",) if k in earlier}
-            sampling = {**data["train"].get("sampling", {}), **(sampling or {})}
+            sampling = {**earlier.get("sampling", {}), **(sampling or {})}
             names = [f"{members[0]} member {i}" for i in range(len(data["members"]))]
-            payloads, sources = data["members"], data["train"]["members"]
+            payloads, sources = data["members"], earlier["members"]
             weights = data.get("member_weights") if weights is None else weights
             across_configs = across_configs or bool(data["train"].get("across_configs"))
     if rebundled is None:
