@@ -3,8 +3,9 @@ training seeds, D, the 1-s ES) with the nominal and the data limits, side by sid
 held-out split averaged over evaluation seeds 0-2, the third split (select) at evaluation seed 0,
 where scored. Reads the solver_scores.sh folders (scored.py) of <model> and <model>_datalimits at
 the model's chosen sampling. With two variant names after the scenario, those two side by side
-instead: "trained" is trained_data_limits_rule.md's models (<model>_trained_data_limits), "data" the
-limits given after training, "nominal" the nominal limits.
+instead: "trained" is trained_data_limits_rule.md's models (<model>_trained_data_limits), "reach"
+reach_trained_data_limits_rule.md's, "data" the limits given after training, "nominal" the nominal
+limits.
 
     .venv/bin/python results/heldout_paper_size/projection_limits_summary.py actuation_disturbance
     .venv/bin/python results/heldout_paper_size/projection_limits_summary.py actuation_disturbance data trained
@@ -18,7 +19,8 @@ import sys
 from scored import CHOSEN_RHO, CHOSEN_SCALE, NAMES, folder, write_summary
 
 SEEDS = (0, 1, 2)
-VARIANTS = {"nominal": "", "data": "_datalimits", "trained": "_trained_data_limits"}  # checkpoint name suffixes
+VARIANTS = {"nominal": "", "data": "_datalimits", "trained": "_trained_data_limits",
+            "reach": "_reach_trained_data_limits"}  # checkpoint name suffixes
 
 
 def figures(model: str, scenario: str, split: str, eval_seeds: tuple[int, ...]) -> dict | None:
@@ -46,7 +48,8 @@ def main() -> None:
     if first not in VARIANTS or second not in VARIANTS:
         sys.exit(f"variants are {', '.join(VARIANTS)}; got {first}, {second}")
     default = (first, second) == ("nominal", "data")
-    rule = "projection_limits_rule.md" if default else "trained_data_limits_rule.md"
+    rule = ("projection_limits_rule.md" if default else
+            f"{'reach_' if 'reach' in (first, second) else ''}trained_data_limits_rule.md")
     lines = [f"# Projection limits, {scenario}: {first} against {second} ({rule})", "",
              "Three-seed mean 5-s ES (mm) +/- sd over training seeds (each seed's figure), D, and the 1-s ES; "
              "K = 64, mean history, 40 steps, each model at its chosen sampling. Held-out: evaluation seeds 0-2; "
