@@ -19,15 +19,18 @@ import sys
 from scored import CHOSEN_RHO, CHOSEN_SCALE, NAMES, folder, write_summary
 
 SEEDS = (0, 1, 2)
-VARIANTS = {"nominal": "", "data": "_datalimits", "trained": "_trained_data_limits",
-            "reach": "_reach_trained_data_limits"}  # checkpoint name suffixes
+# variant: (checkpoint name suffix, the rule that decides it)
+VARIANTS = {"nominal": ("", "projection_limits_rule.md"), "data": ("_datalimits", "projection_limits_rule.md"),
+            "trained": ("_trained_data_limits", "trained_data_limits_rule.md"),
+            "reach": ("_reach_trained_data_limits", "reach_trained_data_limits_rule.md")}
 
 
-def figures(model: str, scenario: str, split: str, eval_seeds: tuple[int, ...]) -> dict | None:
-    """Three-seed mean (and sd) of the 5-s ES, D and the 1-s ES, each seed's figure first averaged over
-    ``eval_seeds``; None where a folder is missing."""
-    base = next(model.removesuffix(v) for v in sorted(VARIANTS.values(), key=len, reverse=True) if model.endswith(v))
-    rho, scale = CHOSEN_RHO[scenario][base], CHOSEN_SCALE.get(scenario, {}).get(base, "")
+def figures(model: str, variant: str, scenario: str, split: str, eval_seeds: tuple[int, ...]) -> dict | None:
+    """Three-seed mean (and sd) of the 5-s ES, D and the 1-s ES of ``model``'s ``variant``, each seed's
+    figure first averaged over ``eval_seeds``, at the sampling chosen for ``model``; None where a folder
+    is missing."""
+    rho, scale = CHOSEN_RHO[scenario][model], CHOSEN_SCALE.get(scenario, {}).get(model, "")
+    model += VARIANTS[variant][0]
     per_seed = []
     for seed in SEEDS:
         rows = []
@@ -48,16 +51,14 @@ def main() -> None:
     if first not in VARIANTS or second not in VARIANTS:
         sys.exit(f"variants are {', '.join(VARIANTS)}; got {first}, {second}")
     default = (first, second) == ("nominal", "data")
-    rule = ("projection_limits_rule.md" if default else
-            f"{'reach_' if 'reach' in (first, second) else ''}trained_data_limits_rule.md")
-    lines = [f"# Projection limits, {scenario}: {first} against {second} ({rule})", "",
+    lines = [f"# Projection limits, {scenario}: {first} against {second} ({VARIANTS[second][1]})", "",
              "Three-seed mean 5-s ES (mm) +/- sd over training seeds (each seed's figure), D, and the 1-s ES; "
              "K = 64, mean history, 40 steps, each model at its chosen sampling. Held-out: evaluation seeds 0-2; "
              "the third split (select): seed 0.", "",
              f"| model | split | {first}: 5-s ES | D | 1-s ES | {second}: 5-s ES | D | 1-s ES |", "|---|---|---|---:|---:|---|---:|---:|"]
     for model, name in NAMES.items():
         for split, evals in (("dev", (0,)), ("test", (0,)), ("heldout", (0, 1, 2)), ("select", (0,))):
-            a, b = (figures(model + VARIANTS[v], scenario, split, evals) for v in (first, second))
+            a, b = (figures(model, v, scenario, split, evals) for v in (first, second))
             if a is None or b is None:
                 continue
             cell = lambda f: (f"{f['es']:.2f} +/- {f['sd']:.2f} ({', '.join(f'{x:.2f}' for x in f['seeds'])}) | "  # noqa: E731

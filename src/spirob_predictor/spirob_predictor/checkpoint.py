@@ -148,7 +148,7 @@ def save_ensemble(path: str | Path, members: list[str | Path], sampling: dict | 
             names = [f"{members[0]} member {i}" for i in range(len(data["members"]))]
             payloads, sources = data["members"], earlier["members"]
             weights = data.get("member_weights") if weights is None else weights
-            across_configs = across_configs or bool(data["train"].get("across_configs"))
+            across_configs = across_configs or bool(earlier.get("across_configs"))
     if rebundled is None:
         if len(members) < 2:
             raise CheckpointError(f"an ensemble needs at least 2 member checkpoints, got {len(members)}")
