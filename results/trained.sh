@@ -48,3 +48,37 @@ score_selection() {
     score_protocol ${stem}_${split}_euler2 "$ckpt" "$data" "$@"
   done
 }
+# score_variants OUT SC VARIANT...: sampling variants of shipped files on scenario SC, two runs at a
+# time. Each VARIANT is one string "NAME CKPT [ARGS...]" (ARGS to spirob-evaluate, e.g. --source-scale
+# 0.8). By default the selection protocol (score_selection) at evaluation seeds 0-2 into
+# OUT/SC_NAME_eval<k>; with SPLITS=heldout the held-out split bags/heldout_SC/test at seeds 0-5 into
+# OUT/SC_NAME_eval<k>_heldout_euler2 (the report, read after the decision), where FP32=1 samples in
+# float32 (--no-bf16, as a host without AVX512-BF16 does) into folders ending _fp32. selection_es.py's
+# variant_table reads both.
+score_variants() {
+  local out=$1 sc=$2 variant name ckpt k n=0 tag=${FP32:+_fp32}
+  local -a words args fp32=(${FP32:+--no-bf16})
+  shift 2
+  if [[ -n ${FP32:-} && ${SPLITS:-select} != heldout ]]; then
+    echo "score_variants: FP32=1 is for the held-out report (SPLITS=heldout); selection scores use the files' own precision" >&2
+    return 2
+  fi
+  mkdir -p "$out"
+  for variant in "$@"; do
+    read -ra words <<< "$variant"
+    name=${words[0]} ckpt=${words[1]} args=("${words[@]:2}")
+    if [[ ${SPLITS:-select} == heldout ]]; then
+      for k in 0 1 2 3 4 5; do
+        score_protocol "$out/${sc}_${name}_eval${k}_heldout_euler2$tag" "$ckpt" "bags/heldout_$sc/test" --seed $k \
+            "${args[@]}" "${fp32[@]}" &
+        (( ++n % 2 )) || wait
+      done
+    else
+      for k in 0 1 2; do
+        score_selection "$out/${sc}_${name}_eval${k}" "$ckpt" "$sc" --seed $k "${args[@]}" &
+        (( ++n % 2 )) || wait
+      done
+    fi
+  done
+  wait
+}

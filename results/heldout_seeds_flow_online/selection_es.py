@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import statistics
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 SPLITS = ("dev", "select")
@@ -45,3 +46,30 @@ def heldout_mean(paths: list[Path]) -> dict | None:
     out = {key: statistics.fmean(f[key] for f in five) for key in ("es_mm", "floor_es_mm", "spread_ratio", "s90_pct")}
     out["ratio"] = out["es_mm"] / out["floor_es_mm"]
     return out
+
+
+def variant_table(title: str, label: str, stems: dict[str, Callable[[int], Path]], sampling: str, tag: str = "") -> str:
+    """The decision table of a sampling-variant rule (projection_limits_online.py, source_scale_online.py):
+    each variant's selection scores over evaluation seeds 0-2, then, for the variants whose held-out
+    report exists (`<stem>_heldout_euler2<tag>`, seeds 0-5; score_variants SPLITS=heldout), the
+    held-out 5-s ES, its ratio to the floor, D and S90. stems maps a variant to its stem at seed k;
+    tag "_fp32" reads the float32 held-out report."""
+    lines = [title, "",
+             "Selection splits (dev and the third split, execution-weighted), K = 64, mean history, Euler 2, "
+             f"{sampling}; mean over evaluation seeds 0-2 (each seed's figure in brackets).", "",
+             f"| {label} | 5-s ES, selection splits | dev | third split | dev D | third-split D | dev S90 | third-split S90 |",
+             "|---|---|---:|---:|---:|---:|---:|---:|"]
+    for name, stem in stems.items():
+        m, each = seed_mean([stem(k) for k in range(3)])
+        lines.append(f"| {name} | {m['es']:.2f} ({', '.join(f'{e:.2f}' for e in each)}) | {m['dev_es']:.2f} | "
+                     f"{m['select_es']:.2f} | {m['dev_d']:.2f} | {m['select_d']:.2f} | {m['dev_s90']:.1f} % | "
+                     f"{m['select_s90']:.1f} % |")
+    held = {name: heldout_mean([Path(f"{stem(k)}_heldout_euler2{tag}") / "metrics.json" for k in range(6)])
+            for name, stem in stems.items()}
+    if any(held.values()):
+        precision = "float32" if tag else "bf16 where the host has it"
+        lines += ["", f"Held-out (generator seed 7919), evaluation seeds 0-5, {precision}, reported after the decision:", "",
+                  f"| {label} | 5-s ES | ES / floor | D | S90 |", "|---|---:|---:|---:|---:|"]
+        lines += [f"| {name} | {h['es_mm']:.2f} | {h['ratio']:.3f} | {h['spread_ratio']:.2f} | {h['s90_pct']:.1f} % |"
+                  for name, h in held.items() if h]
+    return "\n".join(lines)

@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # source_scale_online_rule.md: the shipped online file of SCENARIO sampled at source scales 0.8-1.3
-# (spirob-evaluate --source-scale), scored with the selection protocol (score_selection: dev and the
-# third split, Euler 2, the file's own sampling otherwise) at evaluation seeds 0-2, then the decision
-# table (source_scale_online.py). s = 1 is the shipped file as scored by projection_limits_online.sh.
-# SPLITS=heldout SCALE=s scores the held-out split at scale s, evaluation seeds 0-5 (the report); FP32=1
-# with it samples in float32 (--no-bf16, as a host without AVX512-BF16 does), folders *_fp32.
+# (spirob-evaluate --source-scale), scored with the selection protocol (score_variants in
+# results/trained.sh: dev and the third split, Euler 2, the file's own sampling otherwise) at evaluation
+# seeds 0-2, then the decision table (source_scale_online.py). s = 1 is the shipped file as scored by
+# projection_limits_online.sh. SPLITS=heldout SCALE=s scores the held-out split at scale s, evaluation
+# seeds 0-5 (the report); FP32=1 with it samples in float32 (--no-bf16, as a host without AVX512-BF16
+# does), folders *_fp32.
 #   results/heldout_seeds_flow_online/source_scale_online.sh friction_variation
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -12,22 +13,12 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; hous
 source results/trained.sh
 sc=$1
 file=src/spirob_predictor/spirob_predictor/data/flow_online_$sc.pt
-out=results/heldout_seeds_flow_online/source_scale
-mkdir -p $out
-jobs=()
-fp32=() tag=
-[[ -z ${FP32:-} ]] || { fp32=(--no-bf16); tag=_fp32; }
 if [[ ${SPLITS:-select} == heldout ]]; then
-  : "${SCALE:?SPLITS=heldout needs SCALE=<the scale to report>}"
-  for k in 0 1 2 3 4 5; do
-    score_protocol $out/${sc}_scale${SCALE}_eval${k}_heldout_euler2$tag "$file" bags/heldout_$sc/test --seed $k --source-scale "$SCALE" "${fp32[@]}" &
-    jobs+=($!); (( ${#jobs[@]} % 2 )) || wait
-  done
+  scales=("${SCALE:?SPLITS=heldout needs SCALE=<the scale to report>}")
 else
-  for s in 0.8 0.9 1.1 1.2 1.3; do for k in 0 1 2; do
-    score_selection $out/${sc}_scale${s}_eval${k} "$file" "$sc" --seed $k --source-scale $s &
-    jobs+=($!); (( ${#jobs[@]} % 2 )) || wait
-  done; done
+  scales=(0.8 0.9 1.1 1.2 1.3)
 fi
-wait
-.venv/bin/python results/heldout_seeds_flow_online/source_scale_online.py "$sc" $tag
+variants=()
+for s in "${scales[@]}"; do variants+=("scale$s $file --source-scale $s"); done
+score_variants results/heldout_seeds_flow_online/source_scale "$sc" "${variants[@]}"
+.venv/bin/python results/heldout_seeds_flow_online/source_scale_online.py "$sc" ${FP32:+_fp32}
