@@ -278,6 +278,15 @@ class TrainConfig:
             source drifts whole rollouts (slow or fast ones, not jitter), so the windows start
             more often from states off the record that the model must learn to leave: stalled
             curls the independent draws reach in a few of 256 samples.
+        history_jitter_rad: sd (rad) of the steps of a random walk added, joint by joint, to the
+            configurations of every flow-matching history before q_t (q_t itself exact, so the
+            target increment is the recorded one; the physics condition is recomputed from the
+            jittered q_{t-1}). A rollout's history holds its own draws' jitter, which no
+            recorded history shows: a resting arm's models read it as the onset of motion and
+            release early (results/heldout_paper_size/history_jitter_rule.md). With it the
+            one-step loss sees such histories with the recorded next configuration. 0: off (the
+            paper). Not with model.history_encoder "stream" (its code is of the recorded
+            samples).
         geo_weights: w_r for body, ee, terminal, motion (eq. 16).
         lambda_geo: fixed weight of L_geo; None: calibrated from training-set gradient norms
             so that lambda_geo |grad L_geo| = geo_grad_ratio |grad L_FM|.
@@ -336,6 +345,7 @@ class TrainConfig:
     rollout_burn_in: list[int] = field(default_factory=list)
     rollout_burn_in_source_correlation: float | None = None
     stream_history_steps: int = 300
+    history_jitter_rad: float = 0.0
     distill_epochs: int = 0
     distill_weight: float = 0.0
     distill_teacher_steps: int = 40
@@ -363,6 +373,9 @@ class TrainConfig:
         _check(self.stage1_epochs >= 0 and self.rollout_epochs >= 0,
                f"train epochs must be >= 0, got stage1 {self.stage1_epochs}, rollout {self.rollout_epochs}")
         _check(self.fm_source in FM_SOURCES, f"train.fm_source must be one of {FM_SOURCES}, got {self.fm_source!r}")
+        _check(isinstance(self.history_jitter_rad, (int, float)) and not isinstance(self.history_jitter_rad, bool)
+               and 0.0 <= self.history_jitter_rad < math.inf,
+               f"train.history_jitter_rad must be a finite number >= 0 (rad), got {self.history_jitter_rad!r}")
         _check(self.rollout_samples >= 2, f"train.rollout_samples (K) must be >= 2, got {self.rollout_samples}")
         _check(self.val_samples >= 2, f"train.val_samples must be >= 2, got {self.val_samples}")
         _check(self.ema_epochs >= 0 and math.isfinite(self.ema_epochs),
@@ -413,6 +426,9 @@ class ExperimentConfig:
         if self.train.rollout_burn_in_source_correlation:
             _check(not self.sampling.truncate, "train.rollout_burn_in_source_correlation needs the untruncated "
                                                "source (sampling.truncate: an AR(1) step would leave [-1, 1])")
+        _check(not (self.train.history_jitter_rad > 0 and self.model.history_encoder == "stream"),
+               "train.history_jitter_rad jitters windowed histories; model.history_encoder 'stream' codes the recorded "
+               "samples (use 'window' or history_jitter_rad 0)")
 
     def to_dict(self) -> dict:
         return asdict(self)

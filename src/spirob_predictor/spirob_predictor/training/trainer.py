@@ -248,8 +248,21 @@ class Trainer:
             rows, history = self._streamed_rows(rows, noise)
         q_hist, u_hist, u_now, q_next = self.train_set.one_step(rows)
         q_phys = None if self.q_phys_train is None else self.q_phys_train[rows]
+        if self.cfg.train.history_jitter_rad > 0:
+            q_hist, q_phys = self._jittered(q_hist, u_now, q_phys, noise)
         truncate = self.cfg.train.fm_source == "sampling" and self.cfg.sampling.truncate
         return self.model.loss(q_hist, u_hist, u_now, q_phys, q_next, noise, history, truncate)
+
+    def _jittered(self, q_hist: torch.Tensor, u_now: torch.Tensor, q_phys: torch.Tensor | None,
+                  noise: torch.Generator) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """q_hist [B, L, n] with train.history_jitter_rad's random walk run backwards from q_t
+        (q_t exact, q_{t-j} off by the sum of j steps), and the physics condition of it."""
+        steps = torch.randn(q_hist.shape[0], q_hist.shape[1] - 1, q_hist.shape[2], generator=noise,
+                            dtype=q_hist.dtype) * self.cfg.train.history_jitter_rad
+        q_hist = torch.cat([q_hist[:, :-1] + steps.flip(1).cumsum(1).flip(1), q_hist[:, -1:]], dim=1)
+        if q_phys is not None:
+            q_phys = self.physics.next_configuration(q_hist[:, -1], q_hist[:, -2], u_now, self.dt)
+        return q_hist, q_phys
 
     def _distill_loss(self, rows: torch.Tensor, noise: torch.Generator) -> torch.Tensor:
         """Few-step distillation (train.distill_*): the shipped sampler (sampling.steps,

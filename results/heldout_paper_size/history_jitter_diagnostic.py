@@ -1,0 +1,86 @@
+"""Does a model read jitter in its history as motion? (history_jitter_rule.md.) On the recorded rest
+of the actuation split (0.5-0.75 s after each execution's start, 15 rows of each of its first 16
+executions: the arm curled and holding), three figures per checkpoint:
+
+- its one-step draws (K = 64, its own sampling): the per-joint sd of the sampled increment (mrad),
+  the jitter its rollouts put into their own histories;
+- the mean summed increment (mrad per transition; < 0 releases) from the recorded histories and from
+  the same histories with a random walk of sd SIGMA per step added before q_t (q_t exact), beside the
+  record's: a model that reads the walk as motion releases faster the larger it is;
+- the mean summed-angle change (mrad) 5, 15 and 30 transitions into rollouts (K = 32) from the dev
+  split's first 8 executions at the same start, beside the record's.
+
+    .venv/bin/python results/heldout_paper_size/history_jitter_diagnostic.py <checkpoint>... [--out NAME.md]
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import torch
+
+from spirob_predictor.checkpoint import load_forecaster
+from spirob_predictor.data.dataset import TransitionSet, load_dataset
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+SIGMAS_MRAD = (0.0, 0.035, 0.1, 0.3)
+REST = range(30, 45)  # transitions after the execution's start: 0.5-0.75 s at 60 Hz
+DRIFT_AT = (5, 15, 30)
+
+
+def backward_walk(q_hist: torch.Tensor, sigma: float, generator: torch.Generator) -> torch.Tensor:
+    steps = torch.randn(q_hist.shape[0], q_hist.shape[1] - 1, q_hist.shape[2], generator=generator,
+                        dtype=q_hist.dtype) * sigma
+    return torch.cat([q_hist[:, :-1] + steps.flip(1).cumsum(1).flip(1), q_hist[:, -1:]], dim=1)
+
+
+def rows_at_rest(ts: TransitionSet, executions: int) -> torch.Tensor:
+    rows = torch.cat([int(s) + torch.as_tensor(list(REST)) for s in ts.starts[:executions]])
+    return rows[torch.isin(rows, ts.samples)]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("checkpoints", nargs="+")
+    ap.add_argument("--data", default=str(ROOT / "bags/actuation_disturbance"))
+    ap.add_argument("--out", help="a table in this folder (default: printed only)")
+    args = ap.parse_args()
+    data = load_dataset(args.data, ("train", "dev"))
+    lines = ["# Jitter in the history at rest (history_jitter_diagnostic.py)", "",
+             f"`{Path(args.data).name}`: train rows 0.5-0.75 s into its first 16 executions; rollouts from dev's first 8.", "",
+             "| checkpoint | one-step sd (mrad) | mean summed increment (mrad), walk sd "
+             + " / ".join(f"{s:g}" for s in SIGMAS_MRAD) + " mrad | record | rollout summed change at "
+             + " / ".join(str(h) for h in DRIFT_AT) + " transitions (mrad) | record |", "|---|---:|---|---:|---|---|"]
+    for path in args.checkpoints:
+        f = load_forecaster(path)
+        train = TransitionSet(data.splits["train"], f.history_length, "train")
+        q_hist, u_hist, u_now, q_next = train.one_step(rows_at_rest(train, 16))
+        record = float((q_next - q_hist[:, -1]).sum(-1).mean()) * 1e3
+        means, sd = [], None
+        with torch.no_grad():
+            for sigma in SIGMAS_MRAD:
+                qh = backward_walk(q_hist, sigma * 1e-3, torch.Generator().manual_seed(1))
+                inc = f.one_step(qh, u_hist, u_now, 64, generator=torch.Generator().manual_seed(0)) - qh[:, -1][None]
+                sd = float(inc.std(0).mean()) * 1e3 if sigma == 0 else sd
+                means.append(float(inc.sum(-1).mean()) * 1e3)
+            dev = TransitionSet(data.splits["dev"], f.history_length, "dev")
+            model, true = [], []
+            for s in dev.starts[:8]:
+                qh, uh, uf, qf = dev.window(torch.tensor([int(s) + REST.start]), max(DRIFT_AT))
+                draws = f.rollout(qh[0], uh[0], uf[0], 32, generator=torch.Generator().manual_seed(0))
+                model.append((draws.sum(-1) - qh[0, -1].sum()).mean(0))
+                true.append(qf[0].sum(-1) - qh[0, -1].sum())
+        m, t = torch.stack(model).mean(0) * 1e3, torch.stack(true).mean(0) * 1e3
+        lines.append(f"| {Path(path).stem} | {sd:.4f} | " + " / ".join(f"{v:+.3f}" for v in means) + f" | {record:+.3f} | "
+                     + " / ".join(f"{float(m[h - 1]):+.1f}" for h in DRIFT_AT) + " | "
+                     + " / ".join(f"{float(t[h - 1]):+.1f}" for h in DRIFT_AT) + " |")
+        print(lines[-1], flush=True)
+    text = "\n".join(lines) + "\n"
+    if args.out:
+        (HERE / args.out).write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
