@@ -4,11 +4,13 @@ held-out split averaged over evaluation seeds 0-2, the third split (select) at e
 where scored. Reads the solver_scores.sh folders (scored.py) of <model> and <model>_datalimits at
 the model's chosen sampling. With two variant names after the scenario, those two side by side
 instead: "trained" is trained_data_limits_rule.md's models (<model>_trained_data_limits), "reach"
-reach_trained_data_limits_rule.md's, "data" the limits given after training, "nominal" the nominal
-limits.
+reach_trained_data_limits_rule.md's, "jitter" history_jitter_rule.md's (trained with jittered
+histories, the data limits given after training), "data" the limits given after training, "nominal"
+the nominal limits.
 
     .venv/bin/python results/heldout_paper_size/projection_limits_summary.py actuation_disturbance
     .venv/bin/python results/heldout_paper_size/projection_limits_summary.py actuation_disturbance data trained
+    .venv/bin/python results/heldout_paper_size/projection_limits_summary.py actuation_disturbance data jitter
 """
 from __future__ import annotations
 
@@ -22,7 +24,8 @@ SEEDS = (0, 1, 2)
 # variant: (checkpoint name suffix, the rule that decides it)
 VARIANTS = {"nominal": ("", "projection_limits_rule.md"), "data": ("_datalimits", "projection_limits_rule.md"),
             "trained": ("_trained_data_limits", "trained_data_limits_rule.md"),
-            "reach": ("_reach_trained_data_limits", "reach_trained_data_limits_rule.md")}
+            "reach": ("_reach_trained_data_limits", "reach_trained_data_limits_rule.md"),
+            "jitter": ("_history_jitter_datalimits", "history_jitter_rule.md")}
 
 
 def figures(model: str, variant: str, scenario: str, split: str, eval_seeds: tuple[int, ...]) -> dict | None:
