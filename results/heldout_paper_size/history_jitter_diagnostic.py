@@ -7,6 +7,11 @@ executions: the arm curled and holding), three figures per checkpoint:
 - the mean summed increment (mrad per transition; < 0 releases) from the recorded histories and from
   the same histories with a random walk of sd SIGMA per step added before q_t (q_t exact), beside the
   record's: a model that reads the walk as motion releases faster the larger it is;
+- the mean summed increment from the same histories with a coherent ramp instead, the record's mean
+  release direction (its increments 1-1.5 s in) at a summed slope of RAMP mrad a transition before q_t:
+  the gain with which a model carries a drift that looks like a release under way on (its summed
+  increment beyond the one from the unramped history, over the slope; 1: it goes on as it was; above 1:
+  it speeds up, so a drift of its own grows from one transition to the next);
 - the mean summed-angle change (mrad) 5, 15 and 30 transitions into rollouts (K = 32) from the dev
   split's first 8 executions at the same start, beside the record's.
 
@@ -25,6 +30,7 @@ from spirob_predictor.data.dataset import TransitionSet, load_dataset
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 SIGMAS_MRAD = (0.0, 0.035, 0.1, 0.3)
+RAMPS_MRAD = (0.1, 0.5, 1.0)  # summed slope, mrad a transition, in the release direction
 REST = range(30, 45)  # transitions after the execution's start: 0.5-0.75 s at 60 Hz
 DRIFT_AT = (5, 15, 30)
 
@@ -35,9 +41,17 @@ def backward_walk(q_hist: torch.Tensor, sigma: float, generator: torch.Generator
     return torch.cat([q_hist[:, :-1] + steps.flip(1).cumsum(1).flip(1), q_hist[:, -1:]], dim=1)
 
 
-def rows_at_rest(ts: TransitionSet, executions: int) -> torch.Tensor:
-    rows = torch.cat([int(s) + torch.as_tensor(list(REST)) for s in ts.starts[:executions]])
+def rows_in(ts: TransitionSet, executions: int, span: range = REST) -> torch.Tensor:
+    rows = torch.cat([int(s) + torch.as_tensor(list(span)) for s in ts.starts[:executions]])
     return rows[torch.isin(rows, ts.samples)]
+
+
+def release_direction(ts: TransitionSet) -> torch.Tensor:
+    """The record's mean increment over 1-1.5 s of its first 16 executions (the release), scaled to a
+    summed increment of -1."""
+    rows = rows_in(ts, 16, range(60, 90))
+    d = (ts.q[rows + 1] - ts.q[rows]).mean(0)
+    return d / d.sum().abs()
 
 
 def main() -> None:
@@ -50,12 +64,15 @@ def main() -> None:
     lines = ["# Jitter in the history at rest (history_jitter_diagnostic.py)", "",
              f"`{Path(args.data).name}`: train rows 0.5-0.75 s into its first 16 executions; rollouts from dev's first 8.", "",
              "| checkpoint | one-step sd (mrad) | mean summed increment (mrad), walk sd "
-             + " / ".join(f"{s:g}" for s in SIGMAS_MRAD) + " mrad | record | rollout summed change at "
-             + " / ".join(str(h) for h in DRIFT_AT) + " transitions (mrad) | record |", "|---|---:|---|---:|---|---|"]
+             + " / ".join(f"{s:g}" for s in SIGMAS_MRAD) + " mrad | record | ramp gain at "
+             + " / ".join(f"{r:g}" for r in RAMPS_MRAD) + " mrad a transition | rollout summed change at "
+             + " / ".join(str(h) for h in DRIFT_AT) + " transitions (mrad) | record |", "|---|---:|---|---:|---|---|---|"]
     for path in args.checkpoints:
         f = load_forecaster(path)
         train = TransitionSet(data.splits["train"], f.history_length, "train")
-        q_hist, u_hist, u_now, q_next = train.one_step(rows_at_rest(train, 16))
+        q_hist, u_hist, u_now, q_next = train.one_step(rows_in(train, 16))
+        back = torch.arange(q_hist.shape[1] - 1, -1, -1, dtype=q_hist.dtype)[None, :, None]  # j before t
+        direction = release_direction(train)[None, None]
         record = float((q_next - q_hist[:, -1]).sum(-1).mean()) * 1e3
         means, sd = [], None
         with torch.no_grad():
@@ -64,6 +81,11 @@ def main() -> None:
                 inc = f.one_step(qh, u_hist, u_now, 64, generator=torch.Generator().manual_seed(0)) - qh[:, -1][None]
                 sd = float(inc.std(0).mean()) * 1e3 if sigma == 0 else sd
                 means.append(float(inc.sum(-1).mean()) * 1e3)
+            gains = []
+            for ramp in RAMPS_MRAD:  # q_{t-j} = q_t - j * slope * direction: the sum falling towards t
+                qh = q_hist - back * (ramp * 1e-3) * direction
+                inc = f.one_step(qh, u_hist, u_now, 64, generator=torch.Generator().manual_seed(0)) - qh[:, -1][None]
+                gains.append(-(float(inc.sum(-1).mean()) * 1e3 - means[0]) / ramp)  # beyond its increment without
             dev = TransitionSet(data.splits["dev"], f.history_length, "dev")
             model, true = [], []
             for s in dev.starts[:8]:
@@ -73,7 +95,7 @@ def main() -> None:
                 true.append(qf[0].sum(-1) - qh[0, -1].sum())
         m, t = torch.stack(model).mean(0) * 1e3, torch.stack(true).mean(0) * 1e3
         lines.append(f"| {Path(path).stem} | {sd:.4f} | " + " / ".join(f"{v:+.3f}" for v in means) + f" | {record:+.3f} | "
-                     + " / ".join(f"{float(m[h - 1]):+.1f}" for h in DRIFT_AT) + " | "
+                     + " / ".join(f"{g:.2f}" for g in gains) + " | " + " / ".join(f"{float(m[h - 1]):+.1f}" for h in DRIFT_AT) + " | "
                      + " / ".join(f"{float(t[h - 1]):+.1f}" for h in DRIFT_AT) + " |")
         print(lines[-1], flush=True)
     text = "\n".join(lines) + "\n"
