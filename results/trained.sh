@@ -22,7 +22,7 @@ score() {
   local out=$1
   shift
   if [[ ! -f $out/metrics.json ]]; then
-    .venv/bin/spirob-evaluate --out "$out" "$@"
+    .venv/bin/spirob-evaluate --out "$out" "$@" || return  # its status, with or without set -e
     rm -f "$out"/ensembles_*.npz
   fi
 }
@@ -45,7 +45,7 @@ score_selection() {
   for split in dev select; do
     if [[ $split == dev ]]; then data=bags/$sc/dev; else data=bags/select_$sc/test; fi
     [[ -d $data ]] || continue
-    score_protocol ${stem}_${split}_euler2 "$ckpt" "$data" "$@"
+    score_protocol ${stem}_${split}_euler2 "$ckpt" "$data" "$@" || return
   done
 }
 # score_variants OUT SC VARIANT...: sampling variants of shipped files on scenario SC, two runs at a
@@ -56,8 +56,8 @@ score_selection() {
 # float32 (--no-bf16, as a host without AVX512-BF16 does) into folders ending _fp32. selection_es.py's
 # variant_table reads both.
 score_variants() {
-  local out=$1 sc=$2 variant name ckpt k n=0 tag=${FP32:+_fp32}
-  local -a words args fp32=(${FP32:+--no-bf16})
+  local out=$1 sc=$2 variant name ckpt k pid rc=0 tag=${FP32:+_fp32}
+  local -a words args pids=() fp32=(${FP32:+--no-bf16})
   shift 2
   if [[ -n ${FP32:-} && ${SPLITS:-select} != heldout ]]; then
     echo "score_variants: FP32=1 is for the held-out report (SPLITS=heldout); selection scores use the files' own precision" >&2
@@ -71,14 +71,16 @@ score_variants() {
       for k in 0 1 2 3 4 5; do
         score_protocol "$out/${sc}_${name}_eval${k}_heldout_euler2$tag" "$ckpt" "bags/heldout_$sc/test" --seed $k \
             "${args[@]}" "${fp32[@]}" &
-        (( ++n % 2 )) || wait
+        pids+=($!); (( ${#pids[@]} % 2 )) || for pid in "${pids[@]: -2}"; do wait "$pid" || rc=1; done
       done
     else
       for k in 0 1 2; do
         score_selection "$out/${sc}_${name}_eval${k}" "$ckpt" "$sc" --seed $k "${args[@]}" &
-        (( ++n % 2 )) || wait
+        pids+=($!); (( ${#pids[@]} % 2 )) || for pid in "${pids[@]: -2}"; do wait "$pid" || rc=1; done
       done
     fi
   done
-  wait
+  (( ${#pids[@]} % 2 == 0 )) || wait "${pids[-1]}" || rc=1
+  (( rc == 0 )) || echo "score_variants: a score failed (its message above); no table from a partial grid" >&2
+  return $rc
 }
