@@ -16,6 +16,11 @@ executions: the arm curled and holding), three figures per checkpoint:
   split's first 8 executions at the same start, beside the record's.
 
     .venv/bin/python results/heldout_paper_size/history_jitter_diagnostic.py <checkpoint>... [--out NAME.md]
+        [--sampling STEPS:RHO:SCALE ...]
+
+(``--sampling``: each checkpoint once per setting, its sampler steps, source correlation and source
+scale set as spirob-evaluate sets them, on the forecaster; "" or none: the checkpoint's own sampling.
+online_sampling_rule.md's rows: ``--sampling 40:0:1.1 40:0:1 2:0:1 4:0:1 40:0.3:0.8 2:0.3:0.8``.)
 """
 from __future__ import annotations
 
@@ -59,7 +64,20 @@ def main() -> None:
     ap.add_argument("checkpoints", nargs="+")
     ap.add_argument("--data", default=str(ROOT / "bags/actuation_disturbance"))
     ap.add_argument("--out", help="a table in this folder (default: printed only)")
+    ap.add_argument("--sampling", nargs="+", default=[""], metavar="STEPS:RHO:SCALE",
+                    help="sampling settings to override (default: the checkpoint's own)")
     args = ap.parse_args()
+    runs = []
+    for path in args.checkpoints:
+        for setting in args.sampling:
+            try:
+                override = dict(zip(("steps", "source_correlation", "source_scale"),
+                                    (int(setting.split(":")[0]), *map(float, setting.split(":")[1:])))) if setting else {}
+            except ValueError:
+                ap.error(f"--sampling takes STEPS:RHO:SCALE (e.g. 2:0.3:0.8), got {setting!r}")
+            if setting and len(override) != 3:
+                ap.error(f"--sampling takes STEPS:RHO:SCALE (e.g. 2:0.3:0.8), got {setting!r}")
+            runs.append((path, override))
     data = load_dataset(args.data, ("train", "dev"))
     lines = ["# Jitter in the history at rest (history_jitter_diagnostic.py)", "",
              f"`{Path(args.data).name}`: train rows 0.5-0.75 s into its first 16 executions; rollouts from dev's first 8.", "",
@@ -67,8 +85,12 @@ def main() -> None:
              + " / ".join(f"{s:g}" for s in SIGMAS_MRAD) + " mrad | record | ramp gain at "
              + " / ".join(f"{r:g}" for r in RAMPS_MRAD) + " mrad a transition | rollout summed change at "
              + " / ".join(str(h) for h in DRIFT_AT) + " transitions (mrad) | record |", "|---|---:|---|---:|---|---|---|"]
-    for path in args.checkpoints:
+    for path, override in runs:
         f = load_forecaster(path)
+        for name, value in override.items():
+            setattr(f, name, value)
+        label = Path(path).stem + (" (steps {steps}, correlation {source_correlation:g}, scale {source_scale:g})"
+                                   .format(**override) if override else "")
         train = TransitionSet(data.splits["train"], f.history_length, "train")
         q_hist, u_hist, u_now, q_next = train.one_step(rows_in(train, 16))
         back = torch.arange(q_hist.shape[1] - 1, -1, -1, dtype=q_hist.dtype)[None, :, None]  # j before t
@@ -94,7 +116,7 @@ def main() -> None:
                 model.append((draws.sum(-1) - qh[0, -1].sum()).mean(0))
                 true.append(qf[0].sum(-1) - qh[0, -1].sum())
         m, t = torch.stack(model).mean(0) * 1e3, torch.stack(true).mean(0) * 1e3
-        lines.append(f"| {Path(path).stem} | {sd:.4f} | " + " / ".join(f"{v:+.3f}" for v in means) + f" | {record:+.3f} | "
+        lines.append(f"| {label} | {sd:.4f} | " + " / ".join(f"{v:+.3f}" for v in means) + f" | {record:+.3f} | "
                      + " / ".join(f"{g:.2f}" for g in gains) + " | " + " / ".join(f"{float(m[h - 1]):+.1f}" for h in DRIFT_AT) + " | "
                      + " / ".join(f"{float(t[h - 1]):+.1f}" for h in DRIFT_AT) + " |")
         print(lines[-1], flush=True)
