@@ -31,6 +31,7 @@ import torch
 
 from spirob_predictor.checkpoint import load_forecaster
 from spirob_predictor.data.dataset import TransitionSet, load_dataset
+from spirob_predictor.training.trainer import backward_walk
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
@@ -38,12 +39,6 @@ SIGMAS_MRAD = (0.0, 0.035, 0.1, 0.3)
 RAMPS_MRAD = (0.1, 0.5, 1.0)  # summed slope, mrad a transition, in the release direction
 REST = range(30, 45)  # transitions after the execution's start: 0.5-0.75 s at 60 Hz
 DRIFT_AT = (5, 15, 30)
-
-
-def backward_walk(q_hist: torch.Tensor, sigma: float, generator: torch.Generator) -> torch.Tensor:
-    steps = torch.randn(q_hist.shape[0], q_hist.shape[1] - 1, q_hist.shape[2], generator=generator,
-                        dtype=q_hist.dtype) * sigma
-    return torch.cat([q_hist[:, :-1] + steps.flip(1).cumsum(1).flip(1), q_hist[:, -1:]], dim=1)
 
 
 def rows_in(ts: TransitionSet, executions: int, span: range = REST) -> torch.Tensor:

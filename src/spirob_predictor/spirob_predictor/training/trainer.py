@@ -56,6 +56,14 @@ def _generator(*parts: int) -> torch.Generator:
     return torch.Generator().manual_seed(_seed(*parts))
 
 
+def backward_walk(q_hist: torch.Tensor, sigma: float, generator: torch.Generator) -> torch.Tensor:
+    """q_hist [B, L, n] plus, joint by joint, a random walk of N(0, sigma^2) steps run backwards from
+    the last sample, which stays exact (train.history_jitter_rad; history_jitter_diagnostic.py)."""
+    steps = torch.randn(q_hist.shape[0], q_hist.shape[1] - 1, q_hist.shape[2], generator=generator,
+                        dtype=q_hist.dtype) * sigma
+    return torch.cat([q_hist[:, :-1] + steps.flip(1).cumsum(1).flip(1), q_hist[:, -1:]], dim=1)
+
+
 def state_path_for(out: Path) -> Path:
     return out.with_name(out.stem + ".state.pt")
 
@@ -257,9 +265,7 @@ class Trainer:
                   noise: torch.Generator) -> tuple[torch.Tensor, torch.Tensor | None]:
         """q_hist [B, L, n] with train.history_jitter_rad's random walk run backwards from q_t
         (q_t exact, q_{t-j} off by the sum of j steps), and the physics condition of it."""
-        steps = torch.randn(q_hist.shape[0], q_hist.shape[1] - 1, q_hist.shape[2], generator=noise,
-                            dtype=q_hist.dtype) * self.cfg.train.history_jitter_rad
-        q_hist = torch.cat([q_hist[:, :-1] + steps.flip(1).cumsum(1).flip(1), q_hist[:, -1:]], dim=1)
+        q_hist = backward_walk(q_hist, self.cfg.train.history_jitter_rad, noise)
         if q_phys is not None:
             q_phys = self.physics.next_configuration(q_hist[:, -1], q_hist[:, -2], u_now, self.dt)
         return q_hist, q_phys
