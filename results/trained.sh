@@ -64,21 +64,20 @@ score_variants() {
     return 2
   fi
   mkdir -p "$out"
+  local -a seeds=(0 1 2)
+  [[ ${SPLITS:-select} != heldout ]] || seeds=(0 1 2 3 4 5)
   for variant in "$@"; do
     read -ra words <<< "$variant"
     name=${words[0]} ckpt=${words[1]} args=("${words[@]:2}")
-    if [[ ${SPLITS:-select} == heldout ]]; then
-      for k in 0 1 2 3 4 5; do
+    for k in "${seeds[@]}"; do
+      if [[ ${SPLITS:-select} == heldout ]]; then
         score_protocol "$out/${sc}_${name}_eval${k}_heldout_euler2$tag" "$ckpt" "bags/heldout_$sc/test" --seed $k \
             "${args[@]}" "${fp32[@]}" &
-        pids+=($!); (( ${#pids[@]} % 2 )) || for pid in "${pids[@]: -2}"; do wait "$pid" || rc=1; done
-      done
-    else
-      for k in 0 1 2; do
+      else
         score_selection "$out/${sc}_${name}_eval${k}" "$ckpt" "$sc" --seed $k "${args[@]}" &
-        pids+=($!); (( ${#pids[@]} % 2 )) || for pid in "${pids[@]: -2}"; do wait "$pid" || rc=1; done
-      done
-    fi
+      fi
+      pids+=($!); (( ${#pids[@]} % 2 )) || for pid in "${pids[@]: -2}"; do wait "$pid" || rc=1; done
+    done
   done
   (( ${#pids[@]} % 2 == 0 )) || wait "${pids[-1]}" || rc=1
   (( rc == 0 )) || echo "score_variants: a score failed (its message above); no table from a partial grid" >&2

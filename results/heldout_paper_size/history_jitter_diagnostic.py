@@ -54,6 +54,19 @@ def release_direction(ts: TransitionSet) -> torch.Tensor:
     return d / d.sum().abs()
 
 
+def sampling_override(setting: str, ap: argparse.ArgumentParser) -> dict:
+    """--sampling's STEPS:RHO:SCALE as the forecaster attributes it sets; "" -> {} (the checkpoint's own)."""
+    if not setting:
+        return {}
+    parts = setting.split(":")
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        return {"steps": int(parts[0]), "source_correlation": float(parts[1]), "source_scale": float(parts[2])}
+    except ValueError:
+        ap.error(f"--sampling takes STEPS:RHO:SCALE (e.g. 2:0.3:0.8), got {setting!r}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("checkpoints", nargs="+")
@@ -62,17 +75,8 @@ def main() -> None:
     ap.add_argument("--sampling", nargs="+", default=[""], metavar="STEPS:RHO:SCALE",
                     help="sampling settings to override (default: the checkpoint's own)")
     args = ap.parse_args()
-    runs = []
-    for path in args.checkpoints:
-        for setting in args.sampling:
-            try:
-                override = dict(zip(("steps", "source_correlation", "source_scale"),
-                                    (int(setting.split(":")[0]), *map(float, setting.split(":")[1:])))) if setting else {}
-            except ValueError:
-                ap.error(f"--sampling takes STEPS:RHO:SCALE (e.g. 2:0.3:0.8), got {setting!r}")
-            if setting and len(override) != 3:
-                ap.error(f"--sampling takes STEPS:RHO:SCALE (e.g. 2:0.3:0.8), got {setting!r}")
-            runs.append((path, override))
+    overrides = [sampling_override(setting, ap) for setting in args.sampling]
+    runs = [(path, override) for path in args.checkpoints for override in overrides]
     data = load_dataset(args.data, ("train", "dev"))
     lines = ["# Jitter in the history at rest (history_jitter_diagnostic.py)", "",
              f"`{Path(args.data).name}`: train rows 0.5-0.75 s into its first 16 executions; rollouts from dev's first 8.", "",

@@ -28,7 +28,7 @@ from ..config import ConfigError, ExperimentConfig
 from ..data.dataset import TransitionSet, load_dataset
 from ..data.normalizer import Normalizer
 from ..evaluation import protocol
-from ..forecaster import recursive_rollout, sample_rollout
+from ..forecaster import physics_condition, recursive_rollout, sample_rollout
 from ..models.heads.base import source_noise
 from ..models.transition import TransitionModel, count_parameters, limits_covering
 from ..physics.fit import fit_physics, rollout_rmse_mm
@@ -267,7 +267,7 @@ class Trainer:
         (q_t exact, q_{t-j} off by the sum of j steps), and the physics condition of it."""
         q_hist = backward_walk(q_hist, self.cfg.train.history_jitter_rad, noise)
         if q_phys is not None:
-            q_phys = self.physics.next_configuration(q_hist[:, -1], q_hist[:, -2], u_now, self.dt)
+            q_phys = physics_condition(self.physics, q_hist, u_now, self.dt)
         return q_hist, q_phys
 
     def _distill_loss(self, rows: torch.Tensor, noise: torch.Generator) -> torch.Tensor:
