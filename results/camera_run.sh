@@ -71,4 +71,4 @@ for seed in ${SEEDS:-0}; do
   ckpt=bags/checkpoints/camera/camera_flow${suffix}.pt
   [[ ! -f $ckpt ]] || evaluate results/camera_physics${suffix} "$ckpt" --physics
 done
-.venv/bin/spirob-tables --results results --out results/README-tables.md
+.venv/bin/spirob-tables --results results results/seeds --heldout-tables results/heldout_tables.yaml

@@ -100,14 +100,14 @@ def test_tables_put_ours_next_to_the_papers(split, tmp_path):
     out = tables.write_tables(results, results / "README-tables.md")
     text = out.read_text()
     flow = json.loads((results / "flow_actuation_disturbance" / "metrics.json").read_text())["mean"]
-    assert f"| Actuation disturbances | Flow | ours | {flow['one_step']['shape_mm']:.3f} |" in text
-    assert "|  |  | paper | 0.103 | 0.068 |" in text  # Table II, Flow, actuation
-    assert "|  |  | paper | 8.785 | 13.438 | 9.290 |  |  | 1.119 | 70.3 | 79.0 |" in text  # Table III
+    assert f"| Actuation disturbances | Flow | ours | 1 (0) | {flow['one_step']['shape_mm']:.3f} |" in text
+    assert "|  |  | paper |  | 0.103 | 0.068 |" in text  # Table II, Flow, actuation
+    assert "|  |  | paper |  | 8.785 | 13.438 | 9.290 |  |  | 1.119 | 70.3 | 79.0 |" in text  # Table III
     five = flow["5s"]  # Table III: the floor and the ratio beside the model's ES
-    assert (f"| Actuation disturbances | Flow | ours | {five['shape_mm']:.3f} | {five['ee_mm']:.3f} | "
+    assert (f"| Actuation disturbances | Flow | ours | 1 (0) | {five['shape_mm']:.3f} | {five['ee_mm']:.3f} | "
             f"{five['es_mm']:.3f} | {five['floor_es_mm']:.3f} | {five['es_to_floor']:.2f} |") in text
     assert "| Shape (mm) | ES (mm) | Floor (mm) | ES / floor | D | S90 (%) |" in text  # Table IV
-    assert "| Internal friction variation | Flow | ours | not run |" in text
+    assert "| Internal friction variation | Flow | ours |  | not run |" in text
     assert "| Actuation disturbances | Without physics | ours |" in text  # Table IV
     assert "|  | CVAE | ours (this machine) | 2.21 | 17.50 | 12.250 | 1.500 |" not in text  # friction only
     assert "|  |  | paper (M4 Max) | ≈ 2.2 | 30.94 | 21.600 | 4.940 |" in text
@@ -118,6 +118,82 @@ def test_tables_put_ours_next_to_the_papers(split, tmp_path):
     assert summary["cvae_actuation_disturbance"]["timing"]["training_min"] == 17.5
     assert tables.main(["--results", str(results), "--out", str(tmp_path / "t.md"), "--no-figure"]) == 0
     assert tables.main(["--results", str(tmp_path / "missing")]) == 2
+
+
+def test_training_seeds_of_one_cell_are_averaged_with_their_sd(split, tmp_path):
+    """flow_<scenario>/ (seed 0) in one folder and flow_s1_/flow_s2_ in another are one Table III
+    cell: their mean +/- sample sd; the split's floor, the same for all, stays one value."""
+    own, seeds = tmp_path / "results", tmp_path / "results" / "seeds"
+    assert _evaluate(split, own / "flow_friction_variation", "--no-figures", sigma_scale=1.0) == 0
+    for seed, scale in ((1, 2.0), (2, 4.0)):
+        assert _evaluate(split, seeds / f"flow_s{seed}_friction_variation", "--no-figures", sigma_scale=scale) == 0
+    found = tables.collect_results([own, seeds])
+    rep = found[("flow", "friction_variation")]
+    assert rep.seeds == [0, 1, 2]
+    es = [json.loads((f / "metrics.json").read_text())["mean"]["5s"] for f in
+          (own / "flow_friction_variation", seeds / "flow_s1_friction_variation", seeds / "flow_s2_friction_variation")]
+    values = [m["es_mm"] for m in es]
+    assert len(set(values)) == 3  # the sigma scales make the seeds differ
+    text = tables.write_tables([own, seeds], own / "README-tables.md", figure=False).read_text()
+    cell = f"{np.mean(values):.3f} ± {np.std(values, ddof=1):.3f}"
+    assert f"| Internal friction variation | Flow | ours | 3 (0, 1, 2) |" in text and cell in text
+    assert f"| {es[0]['floor_es_mm']:.3f} |" in text  # one floor, no "± 0.000"
+    assert json.loads((own / "tables.json").read_text())["flow_friction_variation"]["seeds"] == [0, 1, 2]
+    # the same seed twice, or a seed scored on another split, is an error naming both folders
+    assert _evaluate(split, own / "flow_s1_friction_variation", "--no-figures") == 0
+    with pytest.raises(ValueError, match="both training seed 1"):
+        tables.collect_results([own, seeds])
+    (own / "flow_s1_friction_variation" / "metrics.json").unlink()
+    other = write_split(tmp_path / "other" / "test", repeats=3, steps=120, seed=5)
+    assert cli.run(["--checkpoint", "c", "--data", str(other), "--out", str(seeds / "flow_s3_friction_variation"),
+                    "--samples", "16", "--queries", "4", "--no-progress", "--no-figures"], loader=_loader()) == 0
+    with pytest.raises(ValueError, match="different test splits"):
+        tables.collect_results([own, seeds])
+    assert tables.main(["--results", str(own), str(seeds), "--out", str(tmp_path / "t.md"), "--no-figure"]) == 2
+
+
+def test_split_training_seed_only_strips_a_seed_suffix():
+    assert tables.split_training_seed("flow_s12_actuation_disturbance") == ("flow_actuation_disturbance", 12)
+    assert tables.split_training_seed("flow_short_history_s2_friction_variation") == (
+        "flow_short_history_friction_variation", 2)
+    assert tables.split_training_seed("camera_cvae_s1") == ("camera_cvae", 1)
+    assert tables.split_training_seed("flow_friction_variation") == ("flow_friction_variation", 0)
+    assert tables.split_training_seed("mystery_s1_friction_variation") == ("mystery_s1_friction_variation", 0)
+
+
+def test_heldout_tables_file_averages_evaluation_then_training_seeds(split, tmp_path):
+    results = tmp_path / "results"
+    figures = {}
+    for seed, scale in ((0, 1.0), (1, 3.0)):
+        for ev in (0, 1):
+            out = results / "held" / f"flow_s{seed}_friction_variation_eval{ev}"
+            assert _evaluate(split, out, "--no-figures", "--seed", str(ev), sigma_scale=scale) == 0
+            figures[seed, ev] = json.loads((out / "metrics.json").read_text())["mean"]["5s"]["es_mm"]
+    spec = results / "heldout_tables.yaml"
+    spec.write_text("tables:\n  - title: Trial\n    note: two seeds\n    rows:\n"
+                    "      - label: Flow trial\n        folders: {friction_variation: 'held/flow_s{seed}_{scenario}_eval*'}\n"
+                    "        seeds: [0, 1]\n        eval_seeds: [0, 1]\n")
+    text, numbers = tables.heldout_tables_markdown(spec)
+    per_seed = [np.mean([figures[s, 0], figures[s, 1]]) for s in (0, 1)]
+    assert numbers[0]["per_seed"]["es_mm"] == pytest.approx(per_seed)
+    assert f"| Flow trial | 2 (0, 1) | 0, 1 | 40 | {np.mean(per_seed):.2f} ± {np.std(per_seed, ddof=1):.2f} |" in text
+    assert "Internal friction variation (test split generator seed unrecorded, the split's own S90" in text
+    assert "Actuation disturbances" not in text  # the row names friction only
+    assert tables.main(["--results", str(results), "--heldout-tables", str(spec), "--out",
+                        str(tmp_path / "t.md"), "--no-figure"]) == 0
+    assert "### Trial" in (tmp_path / "t.md").read_text()
+    both = spec.read_text()
+    spec.write_text(both.replace("{friction_variation: 'held/flow_s{seed}_{scenario}_eval*'}",
+                                 "held/flow_s{seed}_{scenario}_eval*"))  # one glob: every scenario
+    with pytest.raises(ValueError, match="on actuation_disturbance.* holds evaluation seeds \\[\\]"):
+        tables.heldout_tables_markdown(spec)
+    spec.write_text(both.replace("eval_seeds: [0, 1]", "eval_seeds: [0, 1, 2]"))
+    with pytest.raises(ValueError, match=r"holds evaluation seeds \[0, 1\].*the table says \[0, 1, 2\]"):
+        tables.heldout_tables_markdown(spec)
+    spec.write_text("tables:\n  - title: T\n    rows:\n      - label: x\n        folder: typo\n")
+    with pytest.raises(ValueError, match="needs label and folders"):
+        tables.load_heldout_tables(spec)
+    assert tables.main(["--results", str(results), "--heldout-tables", str(tmp_path / "missing.yaml")]) == 2
 
 
 def test_result_names_parse_into_variant_and_scenario():
@@ -154,9 +230,9 @@ def test_real_tiny_checkpoint_end_to_end(tmp_path):
     assert flow["timing"]["training_min"] >= 0
     assert physics["model"] == "physics" and physics["mean"]["2s"]["spread_ratio"] == 0.0  # deterministic
     text = tables.write_tables(results, results / "README-tables.md", figure=False).read_text()
-    assert f"| Internal friction variation | Flow | ours | {flow['mean']['one_step']['shape_mm']:.3f} |" in text
+    assert f"| Internal friction variation | Flow | ours | 1 (0) | {flow['mean']['one_step']['shape_mm']:.3f} |" in text
     # A 2-s evaluation fills no 5-s table cell: they say n/a rather than another horizon's value.
-    assert "| Internal friction variation | Physics reference (deterministic) | ours | n/a | n/a |" in text
+    assert "| Internal friction variation | Physics reference (deterministic) | ours | 1 (0) | n/a | n/a |" in text
 
 
 def test_evaluate_from_each_repeats_own_history_records_it(split, tmp_path):

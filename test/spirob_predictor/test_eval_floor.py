@@ -169,7 +169,7 @@ def test_heldout_results_get_their_own_table_with_seed_floor_and_ratio(split, tm
     assert set(own) == {("flow", "friction_variation")} and set(held) == {("flow_online", "friction_variation")}
     text = tables.write_tables(results, results / "README-tables.md", figure=False).read_text()
     m = held[("flow_online", "friction_variation")].metrics["mean"]["5s"]
-    assert (f"| Internal friction variation | Online Flow (shipped, its own sampling) | 7919 | 40 | "
+    assert (f"| Internal friction variation | Online Flow (shipped, its own sampling) | 7919 | 40 | 1 (0) | "
             f"{m['shape_mm']:.3f} | {m['ee_mm']:.3f} | {m['es_mm']:.3f} | {m['floor_es_mm']:.3f} | "
             f"{m['es_to_floor']:.2f} |") in text
     table_iii = text.split("## Table III")[1].split("## Table IV")[0]

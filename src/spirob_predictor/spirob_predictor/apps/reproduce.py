@@ -14,7 +14,8 @@ unless ``--test-data SCENARIO=SPLIT_FOLDER`` names another.
 Per model and scenario: train (``spirob-train``'s Trainer, config ``config/train/<base>.yaml``;
 the ablations are the Flow config with one override each, so nothing else can differ), then
 evaluate (``spirob-evaluate``) into ``results/<model>_<scenario>/``, measure Table V's timings
-into its ``timing.json`` and finally regenerate the tables (``spirob-tables``' code) into
+into its ``timing.json`` and finally regenerate the tables (``spirob-tables``' code, with
+``results/seeds`` and ``results/heldout_tables.yaml`` where present) into
 ``results/README-tables.md``. A model whose checkpoint, training record, metrics and timing
 exist for the same effective config is skipped, so training can be spread over sessions; an
 interrupted training resumes from its state file. Every trained configuration is appended to
@@ -452,7 +453,10 @@ def reproduce(settings: Settings, log: Callable[[str], None] = print) -> dict[st
         test = ensure_test_split(settings, scenario, data, log)
         for model in settings.models:
             done[f"{model}_{scenario}"] = run_one(settings, model, scenario, data, test, log)
-    tables = write_tables(settings.results, settings.results / "README-tables.md")
+    seeds, heldout = settings.results / "seeds", settings.results / "heldout_tables.yaml"
+    tables = write_tables([settings.results, *([seeds] if seeds.is_dir() else [])],
+                          settings.results / "README-tables.md",
+                          heldout_tables=heldout if heldout.is_file() else None)
     log(f"tables -> {tables}")
     return done
 

@@ -10,18 +10,28 @@ its own table), holds the ``metrics.json`` that
 measured itself (``metrics.json["timing"]``). A folder may override its parsed name with
 ``"variant"`` / ``"scenario"`` keys in metrics.json.
 
+A folder ``<variant>_s<seed>_<scenario>`` (``camera_<variant>_s<seed>``) is training seed
+<seed> of that cell, one without the suffix seed 0; the seeds of a cell may lie in several
+results folders (``results`` and ``results/seeds``) and must share one test split and protocol.
+A cell of several seeds is their mean +/- sample sd (issue 13: three training seeds per model
+in every table); one seed's number alone is one draw of initialisation, data order and selection.
+
 Every table with a recursive horizon has the split's floor (``evaluation.floor``: the ES
 of the test repeats scored against each other) and each model's ES over it; the one-step table
-has none (the floor is not defined for one-step queries).
+has none (the floor is not defined for one-step queries). The held-out tables, the final
+numbers, come from a YAML file that names each row's result folders (``load_heldout_tables``):
+their recipes are trials whose folders follow no registry name.
 
-``spirob-tables --results results --out results/README-tables.md`` writes the Markdown
-tables, ``tables.json`` (the same numbers) and ``fig_fans_side_by_side.png``.
+``spirob-tables --results results results/seeds --heldout-tables results/heldout_tables.yaml``
+writes results/README-tables.md, ``tables.json`` (the same numbers, per seed) and
+``fig_fans_side_by_side.png``.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import math
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -104,52 +114,157 @@ def parse_result_name(name: str) -> tuple[str, str] | None:
 
 @dataclass
 class Result:
-    """One evaluated variant on one scenario."""
+    """One evaluated variant on one scenario, one training seed."""
 
     variant: str
     scenario: str
     folder: Path
     metrics: dict
     timing: dict = field(default_factory=dict)
+    seed: int = 0
 
     def horizon(self, key: str) -> dict:
         return self.metrics.get("mean", {}).get(key, {})
 
 
-def collect_results(results_dir: str | Path, heldout: bool = False) -> dict[tuple[str, str], Result]:
-    """Every <variant>_<scenario>/metrics.json under results_dir (``heldout``: every
-    heldout_<variant>_<scenario>/), keyed (variant, scenario)."""
-    root = Path(results_dir)
-    if not root.is_dir():
-        raise FileNotFoundError(f"results folder {root} does not exist")
-    found: dict[tuple[str, str], Result] = {}
-    for metrics_path in sorted(root.glob("*/metrics.json")):
-        if metrics_path.parent.name.startswith(HELDOUT_PREFIX) != heldout:
-            continue
-        try:
-            metrics = json.loads(metrics_path.read_text())
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{metrics_path} is not valid JSON: {exc}") from exc
-        parsed = parse_result_name(metrics_path.parent.name)
-        variant = metrics.get("variant", parsed[0] if parsed else None)
-        scenario = metrics.get("scenario", parsed[1] if parsed else None)
-        if variant not in VARIANTS or scenario not in SCENARIOS:
-            continue  # not a table entry (another naming scheme); left alone
-        timing = dict(metrics.get("timing", {}))
-        timing_path = metrics_path.parent / "timing.json"
-        if timing_path.is_file():
-            try:
-                timing.update(json.loads(timing_path.read_text()))
-            except json.JSONDecodeError as exc:
-                raise ValueError(f"{timing_path} is not valid JSON: {exc}") from exc
-        found[(variant, scenario)] = Result(variant, scenario, metrics_path.parent, metrics, timing)
-    return found
+#: A training-seed suffix of a result folder's variant: ``flow_s1_friction_variation``, ``camera_cvae_s2``.
+SEED_SUFFIX = re.compile(r"_s(\d+)(?=_|$)")
+
+
+def split_training_seed(name: str) -> tuple[str, int]:
+    """'flow_s1_friction_variation' -> ('flow_friction_variation', 1); a name without a parsable
+    ``_s<seed>`` suffix is training seed 0 (make reproduce's folders)."""
+    for match in SEED_SUFFIX.finditer(name):
+        stripped = name[: match.start()] + name[match.end():]
+        if parse_result_name(stripped) is not None:
+            return stripped, int(match.group(1))
+    return name, 0
+
+
+@dataclass
+class Replicates:
+    """The training seeds of one variant on one scenario: a table cell is their mean +/- sd.
+
+    All members were scored on one test split with one protocol (``collect_results`` checks)."""
+
+    variant: str
+    scenario: str
+    members: list[Result]
+
+    @property
+    def seeds(self) -> list[int]:
+        return [r.seed for r in self.members]
+
+    @property
+    def metrics(self) -> dict:
+        """The first seed's metrics.json: what all seeds share (split, protocol, commands)."""
+        return self.members[0].metrics
+
+    @property
+    def timing(self) -> dict:
+        return self.members[0].timing
+
+    @property
+    def folder(self) -> Path:
+        return self.members[0].folder
+
+    def values(self, horizon: str, key: str) -> list:
+        return [r.horizon(horizon).get(key) for r in self.members]
+
+    def command_values(self, command: str, horizon: str, key: str) -> list:
+        return [r.metrics["commands"].get(command, {}).get("metrics", {}).get(horizon, {}).get(key)
+                for r in self.members]
+
+
+#: metrics.json keys that must agree across the seeds of one table cell.
+PROTOCOL_KEYS = ("n_samples", "steps", "solver", "initial_history", "observations")
+
+
+def _split_of(metrics: dict) -> tuple:
+    split = metrics.get("test_split") or {}
+    return str(split.get("folder", metrics.get("data"))), split.get("generator_seed")
+
+
+def _check_replicates(rep: Replicates) -> None:
+    first = rep.members[0]
+    for other in rep.members[1:]:
+        if _split_of(other.metrics) != _split_of(first.metrics):
+            raise ValueError(f"{first.folder} and {other.folder} (training seeds of {rep.variant} on {rep.scenario}) "
+                             f"were scored on different test splits: {_split_of(first.metrics)} against "
+                             f"{_split_of(other.metrics)}")
+        for key in PROTOCOL_KEYS:
+            if other.metrics.get(key) != first.metrics.get(key):
+                raise ValueError(f"{first.folder} and {other.folder} (training seeds of {rep.variant} on "
+                                 f"{rep.scenario}) differ in {key}: {first.metrics.get(key)!r} against "
+                                 f"{other.metrics.get(key)!r}")
+
+
+def _read_json(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path} is not valid JSON: {exc}") from exc
+
+
+def collect_results(results_dirs: str | Path | Sequence[str | Path],
+                    heldout: bool = False) -> dict[tuple[str, str], Replicates]:
+    """Every <variant>[_s<seed>]_<scenario>/metrics.json under the results folders (``heldout``:
+    every heldout_<variant>[_s<seed>]_<scenario>/), keyed (variant, scenario), each key's
+    training seeds together (a folder without ``_s<seed>`` is seed 0)."""
+    roots = [Path(results_dirs)] if isinstance(results_dirs, (str, Path)) else [Path(d) for d in results_dirs]
+    found: dict[tuple[str, str], dict[int, Result]] = {}
+    for root in roots:
+        if not root.is_dir():
+            raise FileNotFoundError(f"results folder {root} does not exist")
+        for metrics_path in sorted(root.glob("*/metrics.json")):
+            if metrics_path.parent.name.startswith(HELDOUT_PREFIX) != heldout:
+                continue
+            metrics = _read_json(metrics_path)
+            name, seed = split_training_seed(metrics_path.parent.name)
+            parsed = parse_result_name(name)
+            variant = metrics.get("variant", parsed[0] if parsed else None)
+            scenario = metrics.get("scenario", parsed[1] if parsed else None)
+            if variant not in VARIANTS or scenario not in SCENARIOS:
+                continue  # not a table entry (another naming scheme); left alone
+            timing = dict(metrics.get("timing", {}))
+            timing_path = metrics_path.parent / "timing.json"
+            if timing_path.is_file():
+                timing.update(_read_json(timing_path))
+            seeds = found.setdefault((variant, scenario), {})
+            if seed in seeds:
+                raise ValueError(f"{seeds[seed].folder} and {metrics_path.parent} are both training seed {seed} of "
+                                 f"{variant} on {scenario}")
+            seeds[seed] = Result(variant, scenario, metrics_path.parent, metrics, timing, seed)
+    out = {}
+    for key, seeds in found.items():
+        out[key] = Replicates(*key, [seeds[s] for s in sorted(seeds)])
+        _check_replicates(out[key])
+    return out
+
+
+def _finite(value) -> bool:
+    return value is not None and not (isinstance(value, float) and not math.isfinite(value))
 
 
 def _fmt(value, digits: int) -> str:
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+    return f"{value:.{digits}f}" if _finite(value) else "n/a"
+
+
+def mean_sd(values: Sequence) -> tuple[float, float] | None:
+    """Mean and sample sd (ddof 1; 0 for one value) over training seeds; None if any seed lacks the
+    value (a mean over the seeds that have it would hide the missing ones)."""
+    if not values or not all(_finite(v) for v in values):
+        return None
+    x = np.asarray(values, dtype=float)
+    return float(x.mean()), float(x.std(ddof=1)) if len(x) > 1 else 0.0
+
+
+def _stat(values: Sequence, digits: int) -> str:
+    """One seed, or seeds that agree exactly (a split's floor): the value; several: mean +/- sd."""
+    stats = mean_sd(values)
+    if stats is None:
         return "n/a"
-    return f"{value:.{digits}f}"
+    return _fmt(stats[0], digits) if stats[1] == 0 else f"{stats[0]:.{digits}f} ± {stats[1]:.{digits}f}"
 
 
 def _row(cells: Sequence[str]) -> str:
@@ -173,18 +288,28 @@ def _paper_cells(paper: Sequence[float], keys: Sequence[str], digits: Sequence[i
     return ["" if k in ("floor_es_mm", "es_to_floor") else _fmt(next(values), d) for k, d in zip(keys, digits)]
 
 
+def _seeds(rep: Replicates) -> str:
+    """The Seeds column: how many training seeds a cell averages, and which."""
+    return f"{len(rep.seeds)} ({', '.join(map(str, rep.seeds))})"
+
+
+def _cells(rep: Replicates | None, horizon: str, keys: Sequence[str], digits: Sequence[int]) -> list[str]:
+    """A row's Seeds column and metric cells (mean +/- sd over the seeds), or "not run"."""
+    if rep is None:
+        return ["", "not run", *[""] * (len(keys) - 1)]
+    return [_seeds(rep), *[_stat(rep.values(horizon, k), d) for k, d in zip(keys, digits)]]
+
+
 def table_one_step(results: dict) -> str:
     """Table II: one-step Shape and ES per model and scenario."""
     rows = []
     for scenario in ("friction_variation", "actuation_disturbance"):
         for variant in MODELS:
-            ours = results.get((variant, scenario))
-            m = ours.horizon("one_step") if ours else {}
             rows.append([SCENARIOS[scenario], VARIANTS[variant], "ours",
-                         _fmt(m.get("shape_mm"), 3) if ours else "not run", _fmt(m.get("es_mm"), 3) if ours else ""])
+                         *_cells(results.get((variant, scenario)), "one_step", ("shape_mm", "es_mm"), (3, 3))])
             paper = PAPER_ONE_STEP[scenario][variant]
-            rows.append(["", "", "paper", _fmt(paper[0], 3), _fmt(paper[1], 3)])
-    return _table(["Scenario", "Model", "Source", "Shape (mm)", "ES (mm)"], rows)
+            rows.append(["", "", "paper", "", _fmt(paper[0], 3), _fmt(paper[1], 3)])
+    return _table(["Scenario", "Model", "Source", "Seeds", "Shape (mm)", "ES (mm)"], rows)
 
 
 def table_five_s(results: dict, horizon: str = "5s") -> str:
@@ -192,15 +317,12 @@ def table_five_s(results: dict, horizon: str = "5s") -> str:
     rows = []
     for scenario in ("friction_variation", "actuation_disturbance"):
         for variant in (*MODELS, "physics"):
-            ours = results.get((variant, scenario))
-            m = ours.horizon(horizon) if ours else {}
-            cells = [_fmt(m.get(k), d) for k, d in zip(FIVE_S_KEYS, FIVE_S_DIGITS)] if ours else \
-                ["not run", *[""] * (len(FIVE_S_KEYS) - 1)]
-            rows.append([SCENARIOS[scenario], VARIANTS[variant], "ours", *cells])
+            rows.append([SCENARIOS[scenario], VARIANTS[variant], "ours",
+                         *_cells(results.get((variant, scenario)), horizon, FIVE_S_KEYS, FIVE_S_DIGITS)])
             paper = PAPER_FIVE_S[scenario].get(variant)
             if paper:
-                rows.append(["", "", "paper", *_paper_cells(paper, FIVE_S_KEYS, FIVE_S_DIGITS)])
-    return _table(["Scenario", "Model", "Source", *FIVE_S_HEADER], rows)
+                rows.append(["", "", "paper", "", *_paper_cells(paper, FIVE_S_KEYS, FIVE_S_DIGITS)])
+    return _table(["Scenario", "Model", "Source", "Seeds", *FIVE_S_HEADER], rows)
 
 
 def table_heldout(results: dict, horizon: str = "5s") -> str:
@@ -212,13 +334,12 @@ def table_heldout(results: dict, horizon: str = "5s") -> str:
             if ours is None:
                 continue
             split = ours.metrics.get("test_split") or {}
-            m = ours.horizon(horizon)
             steps = ours.metrics.get("steps") if variant != "physics" else "-"
             rows.append([SCENARIOS[scenario], VARIANTS[variant], f"{split.get('generator_seed', 'n/a')}",
-                         f"{steps}", *[_fmt(m.get(k), d) for k, d in zip(FIVE_S_KEYS, FIVE_S_DIGITS)]])
+                         f"{steps}", *_cells(ours, horizon, FIVE_S_KEYS, FIVE_S_DIGITS)])
     if not rows:
         return "No held-out results (results/heldout_<variant>_<scenario>/) found."
-    return _table(["Scenario", "Model", "Test generator seed", "Euler steps", *FIVE_S_HEADER], rows)
+    return _table(["Scenario", "Model", "Test generator seed", "Euler steps", "Seeds", *FIVE_S_HEADER], rows)
 
 
 def table_ablations(results: dict) -> str:
@@ -227,19 +348,18 @@ def table_ablations(results: dict) -> str:
     rows = []
     for scenario in ("friction_variation", "actuation_disturbance"):
         for variant in ABLATIONS:
-            ours = results.get((variant, scenario))
-            m = ours.horizon("5s") if ours else {}
             label = "Full conditioning" if variant == "flow" else VARIANTS[variant]
-            cells = [_fmt(m.get(k), d) for k, d in zip(keys, digits)] if ours else ["not run", *[""] * (len(keys) - 1)]
-            rows.append([SCENARIOS[scenario], label, "ours", *cells])
+            rows.append([SCENARIOS[scenario], label, "ours", *_cells(results.get((variant, scenario)), "5s", keys,
+                                                                     digits)])
             paper = PAPER_ABLATIONS[scenario][variant]
-            rows.append(["", "", "paper", *_paper_cells(paper, keys, digits)])
-    return _table(["Scenario", "Variant", "Source", "Shape (mm)", "ES (mm)", "Floor (mm)", "ES / floor", "D",
+            rows.append(["", "", "paper", "", *_paper_cells(paper, keys, digits)])
+    return _table(["Scenario", "Variant", "Source", "Seeds", "Shape (mm)", "ES (mm)", "Floor (mm)", "ES / floor", "D",
                    "S90 (%)"], rows)
 
 
 def table_timing(results: dict, scenario: str = "friction_variation") -> str:
-    """Table V: parameters, training minutes, next-step ms (64 states), 5-s seconds (64 x 300)."""
+    """Table V: parameters, training minutes, next-step ms (64 states), 5-s seconds (64 x 300); the
+    first training seed's run (the seeds share the architecture; their minutes are one machine's)."""
     rows = []
     for variant in MODELS:
         ours = results.get((variant, scenario))
@@ -263,14 +383,140 @@ def table_physical(results: dict) -> str:
         for variant in MODELS:
             ours = results.get((variant, "physical"))
             commands = sorted(ours.metrics.get("commands", {})) if ours else []
-            m = ours.metrics["commands"][commands[number - 1]]["metrics"].get("5s", {}) \
-                if len(commands) >= number else {}
-            cells = [_fmt(m.get(k), d) for k, d in zip(keys, digits)] if m else ["not run", *[""] * (len(keys) - 1)]
-            label = f"{number} ({commands[number - 1]})" if len(commands) >= number else str(number)
+            for member in ours.members if ours else []:  # inputs are matched by position across seeds
+                if sorted(member.metrics.get("commands", {})) != commands:
+                    raise ValueError(f"{ours.folder} and {member.folder} (training seeds of {variant}) were scored "
+                                     f"on different test inputs: {commands} against "
+                                     f"{sorted(member.metrics.get('commands', {}))}")
+            if len(commands) >= number:
+                command = commands[number - 1]
+                label = f"{number} ({command})"
+                cells = [_seeds(ours), *[_stat(ours.command_values(command, "5s", k), d) for k, d in zip(keys, digits)]]
+            else:
+                label, cells = str(number), ["", "not run", *[""] * (len(keys) - 1)]
             rows.append([label, VARIANTS[variant], "ours", *cells])
-            rows.append(["", "", "paper", *_paper_cells(PAPER_PHYSICAL[number][variant], keys, digits)])
-    return _table(["Input", "Model", "Source", "RMSE (mm)", "ES (mm)", "Floor (mm)", "ES / floor", "D", "M90 (%)",
-                   "S90 (%)"], rows)
+            rows.append(["", "", "paper", "", *_paper_cells(PAPER_PHYSICAL[number][variant], keys, digits)])
+    return _table(["Input", "Model", "Source", "Seeds", "RMSE (mm)", "ES (mm)", "Floor (mm)", "ES / floor", "D",
+                   "M90 (%)", "S90 (%)"], rows)
+
+
+@dataclass
+class ManifestRow:
+    """One row of a held-out table (``--heldout-tables`` YAML): a label and, per scenario, a glob
+    pattern of result folders relative to the YAML file, with ``{scenario}`` and ``{seed}``
+    (each of ``seeds``; none: one trained file, one member). The folders one seed matches are
+    its evaluation seeds, and must be exactly ``eval_seeds``: their mean is that seed's figure."""
+
+    label: str
+    folders: dict[str, str]
+    seeds: list[int] | None = None
+    eval_seeds: list[int] = field(default_factory=lambda: [0])
+
+    def members(self, root: Path, scenario: str) -> list[list[dict]]:
+        """Per training seed, the metrics.json of each of its evaluation seeds (checked)."""
+        pattern = self.folders[scenario]
+        out = []
+        for seed in self.seeds if self.seeds is not None else [None]:
+            glob = pattern.format(scenario=scenario, seed=seed)
+            paths = sorted(p / "metrics.json" for p in root.glob(glob) if (p / "metrics.json").is_file())
+            metrics = [_read_json(p) for p in paths]
+            recorded = sorted(m.get("seed") for m in metrics)
+            if recorded != sorted(self.eval_seeds):
+                raise ValueError(f"{self.label!r} on {scenario}: {root / glob} holds evaluation seeds {recorded} "
+                                 f"({len(paths)} results), the table says {sorted(self.eval_seeds)}")
+            splits = {_split_of(m) for m in metrics}
+            if len(splits) != 1:
+                raise ValueError(f"{self.label!r} on {scenario}: {root / glob} spans test splits {sorted(splits)}")
+            out.append(metrics)
+        return out
+
+
+@dataclass
+class HeldoutTable:
+    title: str
+    note: str
+    rows: list[ManifestRow]
+
+
+HELDOUT_KEYS = ("es_mm", "floor_es_mm", "es_to_floor", "spread_ratio", "s90_pct")
+HELDOUT_DIGITS = (2, 2, 2, 2, 1)
+HELDOUT_HEADER = ("ES ↓ (mm)", "Floor (mm)", "ES / floor → 1", "D → 1", "S90 → 90 %")
+
+
+def load_heldout_tables(path: str | Path) -> list[HeldoutTable]:
+    """The held-out tables' YAML: ``tables: [{title, note, rows: [{label, folders, seeds,
+    eval_seeds}]}]``; ``folders`` is one pattern with ``{scenario}`` or a scenario -> pattern map."""
+    import yaml
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"held-out tables file {path} does not exist")
+    data = yaml.safe_load(path.read_text()) or {}
+    tables = []
+    for t in data.get("tables", []):
+        rows = []
+        for r in t.get("rows", []):
+            unknown = set(r) - {"label", "folders", "seeds", "eval_seeds"}
+            if unknown or "label" not in r or "folders" not in r:
+                raise ValueError(f"{path}: a row needs label and folders (and may give seeds, eval_seeds); got "
+                                 f"{sorted(r)}")
+            folders = r["folders"]
+            folders = {s: folders for s in SCENARIOS if s != "physical"} if isinstance(folders, str) else dict(folders)
+            bad = set(folders) - set(SCENARIOS)
+            if bad:
+                raise ValueError(f"{path}: row {r['label']!r} names unknown scenarios {sorted(bad)}")
+            rows.append(ManifestRow(r["label"], folders, r.get("seeds"), r.get("eval_seeds", [0])))
+        tables.append(HeldoutTable(t.get("title", "Held-out"), t.get("note", ""), rows))
+    return tables
+
+
+def _heldout_row(row: ManifestRow, root: Path, scenario: str) -> tuple[list[str], dict]:
+    """A row's cells (seeds, evaluation seeds, steps, the metrics as mean +/- sd over training
+    seeds of each seed's mean over its evaluation seeds, per-seed ES) and its numbers."""
+    members = row.members(root, scenario)
+    per_seed = {k: [float(np.mean([m["mean"]["5s"][k] for m in evals])) if all(
+        _finite(m["mean"]["5s"].get(k)) for m in evals) else None for evals in members] for k in HELDOUT_KEYS}
+    steps = sorted({str(m.get("steps")) if m.get("model") != "physics" else "-" for evals in members for m in evals})
+    seeds = "file" if row.seeds is None else f"{len(row.seeds)} ({', '.join(map(str, row.seeds))})"
+    evals = ", ".join(map(str, sorted(row.eval_seeds)))
+    each = " / ".join(_fmt(v, 2) for v in per_seed["es_mm"]) if row.seeds is not None and len(row.seeds) > 1 else ""
+    cells = [row.label, seeds, evals, "/".join(steps), *[_stat(per_seed[k], d) for k, d in
+                                                           zip(HELDOUT_KEYS, HELDOUT_DIGITS)], each]
+    split = _split_of(members[0][0])
+    own_s90 = {round(m["mean"]["5s"]["floor_s90_pct"], 6) for evals in members for m in evals
+               if _finite(m["mean"]["5s"].get("floor_s90_pct"))}
+    return cells, {"floor_s90_pct": own_s90, "label": row.label, "scenario": scenario, "seeds": row.seeds, "eval_seeds": row.eval_seeds,
+                   "test_split": {"folder": split[0], "generator_seed": split[1]}, "per_seed": per_seed,
+                   "folders": [m.get("name") for evals in members for m in evals]}
+
+
+def heldout_tables_markdown(path: str | Path) -> tuple[str, list[dict]]:
+    """The held-out tables of a YAML file (``load_heldout_tables``), one per table and scenario."""
+    root = Path(path).parent
+    parts, numbers = [], []
+    for table in load_heldout_tables(path):
+        parts += [f"### {table.title}", "", table.note, ""] if table.note else [f"### {table.title}", ""]
+        for scenario, label in SCENARIOS.items():
+            rows = []
+            for row in table.rows:
+                if scenario in row.folders:
+                    cells, nums = _heldout_row(row, root, scenario)
+                    rows.append(cells)
+                    numbers.append(dict(nums, table=table.title))
+            if rows:
+                here = [n for n in numbers if n["table"] == table.title and n["scenario"] == scenario]
+                seeds = sorted({"unrecorded" if n["test_split"]["generator_seed"] is None else
+                                str(n["test_split"]["generator_seed"]) for n in here})
+                own_s90 = sorted(set().union(*(n.pop("floor_s90_pct") for n in here)))
+                own = f", the split's own S90 {own_s90[0]:.1f} %" if len(own_s90) == 1 else ""
+                ranked = sorted((mean_sd(n["per_seed"]["es_mm"])[0], n["label"]) for n in here
+                                if n["seeds"] is not None and mean_sd(n["per_seed"]["es_mm"]) is not None)
+                lowest = (f"Lowest mean ES of the trained rows: {ranked[0][1]}, {ranked[0][0]:.2f} mm; next "
+                          f"{ranked[1][1]}, {ranked[1][0]:.2f} mm.") if len(ranked) > 1 else ""
+                parts += [f"{label} (test split generator seed {', '.join(seeds)}{own}):", "",
+                          _table(["Model", "Training seeds", "Evaluation seeds", "Steps", *HELDOUT_HEADER,
+                                  "ES per training seed"], rows), "", *([lowest, ""] if lowest else [])]
+    return "\n".join(parts), numbers
 
 
 def single_result_markdown(metrics: dict, variant: str | None = None, scenario: str | None = None) -> str:
@@ -341,16 +587,31 @@ def test_splits_line(results: dict) -> str:
     return "Test splits: " + ("; ".join(parts) if parts else "none") + "."
 
 
-def write_tables(results_dir: str | Path, out_path: str | Path, figure: bool = True) -> Path:
-    """All tables into one Markdown file (+ tables.json beside it and the side-by-side figure)."""
-    results = collect_results(results_dir)
-    heldout = collect_results(results_dir, heldout=True)
+def _summary(rep: Replicates) -> dict:
+    return {"seeds": rep.seeds, "folders": [str(r.folder) for r in rep.members],
+            "mean": rep.members[0].metrics.get("mean", {}) if len(rep.members) == 1 else
+            {h: {k: mean_sd(rep.values(h, k))[0] for k in rep.members[0].horizon(h)
+                 if mean_sd(rep.values(h, k)) is not None} for h in rep.members[0].metrics.get("mean", {})},
+            "per_seed": [r.metrics.get("mean", {}) for r in rep.members]}
+
+
+def write_tables(results_dirs: str | Path | Sequence[str | Path], out_path: str | Path, figure: bool = True,
+                 heldout_tables: str | Path | None = None) -> Path:
+    """All tables into one Markdown file (+ tables.json beside it and the side-by-side figure).
+
+    ``results_dirs``: folders of <variant>[_s<seed>]_<scenario>/ results (a cell is the mean +/- sd
+    of its training seeds); ``heldout_tables``: the YAML of the held-out tables
+    (``load_heldout_tables``), which then replace the table of heldout_<variant>_<scenario>/ folders."""
+    results = collect_results(results_dirs)
+    heldout = collect_results(results_dirs, heldout=True)
     out = Path(out_path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    found = ", ".join(f"{v}_{s}" for v, s in sorted(results)) or "none"
+    found = ", ".join(f"{v}_{s} (seeds {', '.join(map(str, r.seeds))})" for (v, s), r in sorted(results.items())) \
+        or "none"
     parts = ["# The paper's tables, reproduced", "",
-             "Generated by `spirob-tables`; every row marked **ours** comes from `results/<variant>_<scenario>/"
-             "metrics.json` (spirob-evaluate), every row marked **paper** is copied from the paper. "
+             "Generated by `spirob-tables`; every row marked **ours** comes from `<variant>[_s<seed>]_<scenario>/"
+             "metrics.json` (spirob-evaluate) in the results folders, every row marked **paper** is copied from the "
+             "paper. A cell of several training seeds (column Seeds) is their mean ± sd (sample sd). "
              f"Results found: {found}.", "",
              "## Table II: one-step prediction from measured histories", "", table_one_step(results), "",
              "## Table III: five-second recursive prediction", "", table_five_s(results), "",
@@ -364,9 +625,18 @@ def write_tables(results_dir: str | Path, out_path: str | Path, figure: bool = T
              "Ours: `timing.json` (training, bench) or, where absent, the timings spirob-evaluate measured.", ""]
     if any(s == "physical" for _, s in results):
         parts += ["## Table VI: physical motion prediction (5 s)", "", table_physical(results), ""]
-    if heldout:
+    heldout_numbers: list[dict] = []
+    if heldout_tables is not None:
+        text, heldout_numbers = heldout_tables_markdown(heldout_tables)
         parts += ["## Held-out test splits: five-second recursive prediction", "",
-                  "`results/heldout_<variant>_<scenario>/`: each scenario's test split from a generator seed that "
+                  f"From `{heldout_tables}`: each scenario's test split from a generator seed that training and "
+                  "selection never saw. A row's figure per training seed is its mean over the evaluation seeds "
+                  "(sampling seeds) named; the cell is the mean ± sd over training seeds (\"file\": one shipped "
+                  "checkpoint). The split's own S90: each test repeat inside the other repeats' ellipse, what a "
+                  "perfect model's S90 is near.", "", text]
+    elif heldout:
+        parts += ["## Held-out test splits: five-second recursive prediction", "",
+                  "`heldout_<variant>_<scenario>/`: each scenario's test split from a generator seed that "
                   "training and dev selection never saw (column 3).", "", table_heldout(heldout), "",
                   test_splits_line(heldout), ""]
     if figure:
@@ -379,23 +649,28 @@ def write_tables(results_dir: str | Path, out_path: str | Path, figure: bool = T
                       "Drawn by the run that had the ensembles (`ensembles_*.npz` are not in the repository); "
                       "not redrawn here.", "", f"![fans]({fig_path.name})", ""]
     out.write_text("\n".join(parts))
-    summary = {f"{v}_{s}": {"mean": r.metrics.get("mean", {}), "timing": r.timing} for (v, s), r in results.items()}
-    summary.update({f"{HELDOUT_PREFIX}{v}_{s}": {"mean": r.metrics.get("mean", {}),
-                                                "test_split": r.metrics.get("test_split")}
+    summary = {f"{v}_{s}": dict(_summary(r), timing=r.timing) for (v, s), r in results.items()}
+    summary.update({f"{HELDOUT_PREFIX}{v}_{s}": dict(_summary(r), test_split=r.metrics.get("test_split"))
                     for (v, s), r in heldout.items()})
+    if heldout_numbers:
+        summary["heldout_tables"] = heldout_numbers
     (out.parent / "tables.json").write_text(json.dumps(summary, indent=2, sort_keys=True))
     return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="spirob-tables", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--results", default="results", help="folder of <variant>_<scenario>/ results")
-    parser.add_argument("--out", default=None, help="Markdown file (default: <results>/README-tables.md)")
+    parser.add_argument("--results", nargs="+", default=["results"],
+                        help="folders of <variant>[_s<seed>]_<scenario>/ results (e.g. results results/seeds)")
+    parser.add_argument("--heldout-tables", default=None,
+                        help="YAML of the held-out tables (e.g. results/heldout_tables.yaml)")
+    parser.add_argument("--out", default=None, help="Markdown file (default: <first results>/README-tables.md)")
     parser.add_argument("--no-figure", action="store_true", help="skip the side-by-side fan figure")
     args = parser.parse_args(argv)
     try:
-        out = write_tables(args.results, args.out or Path(args.results) / "README-tables.md", not args.no_figure)
-    except (FileNotFoundError, ValueError) as exc:
+        out = write_tables(args.results, args.out or Path(args.results[0]) / "README-tables.md", not args.no_figure,
+                           args.heldout_tables)
+    except (FileNotFoundError, ValueError, KeyError) as exc:
         print(f"spirob-tables: error: {exc}", file=sys.stderr)
         return 2
     print(f"wrote {out}")
