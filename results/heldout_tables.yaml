@@ -71,3 +71,37 @@ tables:
           friction_variation: heldout_seeds_flow_online/projection_limits/friction_variation_nominal_eval[0-5]_heldout_euler2
           actuation_disturbance: heldout_seeds_flow_online/source_scale/actuation_disturbance_scale0.8_eval[0-5]_heldout_euler2
         eval_seeds: [0, 1, 2, 3, 4, 5]
+
+  - title: Table VI's models through the camera pipeline, three training seeds
+    note: >-
+      The physical protocol on the simulated robot seen through rendered frames (results/camera_run.sh):
+      trained on lab_session data under hw_train_1..3, scored on 54 test repeats under the two held-out
+      profiles hw_test_1..2 (generator seed 21) on valid markers, (0.556 mm)^2 covariance regularisation,
+      RMSE per repeat, K = 64, 40 solver steps, evaluation seed 0; the Shape column is the marker RMSE.
+      The paper's rows are Table VI above. The Flow samples its source truncated to [-1, 1] as the paper
+      does; "untruncated" rows sample the same checkpoints from the whole Gaussian (not the paper's protocol).
+    rows:
+      - label: Flow (camera_flow.yaml)
+        folders: {physical: "camera_flow{seed_suffix}"}
+        seeds: [0, 1, 2]
+      - label: Flow trained on the truncated source (camera_flow_fm_truncated.yaml)
+        folders: {physical: "camera_flow_fm_truncated{seed_suffix}"}
+        seeds: [0, 1, 2]
+      - label: Flow, untruncated source
+        folders: {physical: "camera_flow_untruncated{seed_suffix}"}
+        seeds: [0, 1, 2]
+      - label: Flow, reach (camera_flow_reach.yaml), untruncated source
+        folders: {physical: "camera_flow_reach_untruncated{seed_suffix}"}
+        seeds: [0, 1, 2]
+      - label: CVAE (camera_cvae.yaml)
+        folders: {physical: "camera_cvae{seed_suffix}"}
+        seeds: [0, 1, 2]
+      - label: Diffusion, epsilon prediction (camera_diffusion.yaml)
+        folders: {physical: "camera_diffusion{seed_suffix}"}
+        seeds: [0, 1, 2]
+      - label: Diffusion, v-prediction (camera_diffusion_v.yaml)
+        folders: {physical: "camera_diffusion_v{seed_suffix}"}
+        seeds: [0, 1, 2]
+      - label: Physics reference (each Flow checkpoint's fit; seed 0's run predates the inputs' profile labels)
+        folders: {physical: "camera_physics{seed_suffix}"}
+        seeds: [1, 2]

@@ -152,6 +152,23 @@ def test_training_seeds_of_one_cell_are_averaged_with_their_sd(split, tmp_path):
     assert tables.main(["--results", str(own), str(seeds), "--out", str(tmp_path / "t.md"), "--no-figure"]) == 2
 
 
+def test_heldout_tables_file_gives_table_vi_one_table_per_test_input(split, tmp_path):
+    results = tmp_path / "results"
+    curl = []
+    for seed, name in ((0, "camera_x"), (1, "camera_x_s1")):  # camera_run.sh's names: seed 0 unsuffixed
+        assert _evaluate(split, results / name, "--no-figures", sigma_scale=1.0 + 2 * seed) == 0
+        curl.append(json.loads((results / name / "metrics.json").read_text())["commands"]["curl"]["metrics"]["5s"])
+    spec = results / "heldout_tables.yaml"
+    spec.write_text("tables:\n  - title: Camera\n    rows:\n      - label: X\n"
+                    "        folders: {physical: 'camera_x{seed_suffix}'}\n        seeds: [0, 1]\n")
+    text, numbers = tables.heldout_tables_markdown(spec)
+    assert "Test input 1 (chirp)" in text and "Test input 2 (curl)" in text
+    values = [c["es_mm"] for c in curl]
+    assert [n["command"] for n in numbers] == ["chirp", "curl"]
+    assert numbers[1]["per_seed"]["es_mm"] == pytest.approx(values)
+    assert f"{np.mean(values):.2f} ± {np.std(values, ddof=1):.2f}" in text.split("Test input 2")[1]
+
+
 def test_split_training_seed_only_strips_a_seed_suffix():
     assert tables.split_training_seed("flow_s12_actuation_disturbance") == ("flow_actuation_disturbance", 12)
     assert tables.split_training_seed("flow_short_history_s2_friction_variation") == (
@@ -176,7 +193,9 @@ def test_heldout_tables_file_averages_evaluation_then_training_seeds(split, tmp_
     text, numbers = tables.heldout_tables_markdown(spec)
     per_seed = [np.mean([figures[s, 0], figures[s, 1]]) for s in (0, 1)]
     assert numbers[0]["per_seed"]["es_mm"] == pytest.approx(per_seed)
-    assert f"| Flow trial | 2 (0, 1) | 0, 1 | 40 | {np.mean(per_seed):.2f} ± {np.std(per_seed, ddof=1):.2f} |" in text
+    row = next(line for line in text.splitlines() if line.startswith("| Flow trial |"))
+    assert row.startswith("| Flow trial | 2 (0, 1) | 0, 1 | 40 | ")
+    assert f"| {np.mean(per_seed):.2f} ± {np.std(per_seed, ddof=1):.2f} |" in row
     assert "Internal friction variation (test split generator seed unrecorded, the split's own S90" in text
     assert "Actuation disturbances" not in text  # the row names friction only
     assert tables.main(["--results", str(results), "--heldout-tables", str(spec), "--out",

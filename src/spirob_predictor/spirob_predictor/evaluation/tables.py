@@ -47,6 +47,8 @@ SCENARIOS: dict[str, str] = {
     "actuation_disturbance": "Actuation disturbances",
     "physical": "Physical robot",
 }
+#: The simulated scenarios (a held-out table row's one folder pattern serves both).
+SIMULATED = ("friction_variation", "actuation_disturbance")
 #: Variant folder prefixes and their table labels (spirob_predictor.variants).
 VARIANTS: dict[str, str] = LABELS
 #: Folder prefix of results on a held-out test split.
@@ -403,9 +405,10 @@ def table_physical(results: dict) -> str:
 @dataclass
 class ManifestRow:
     """One row of a held-out table (``--heldout-tables`` YAML): a label and, per scenario, a glob
-    pattern of result folders relative to the YAML file, with ``{scenario}`` and ``{seed}``
-    (each of ``seeds``; none: one trained file, one member). The folders one seed matches are
-    its evaluation seeds, and must be exactly ``eval_seeds``: their mean is that seed's figure."""
+    pattern of result folders relative to the YAML file, with ``{scenario}``, ``{seed}`` (each of
+    ``seeds``; none: one trained file, one member) and ``{seed_suffix}`` ("" for seed 0, else
+    "_s<seed>": camera_run.sh's names). The folders one seed matches are its evaluation seeds,
+    and must be exactly ``eval_seeds``: their mean is that seed's figure."""
 
     label: str
     folders: dict[str, str]
@@ -417,7 +420,7 @@ class ManifestRow:
         pattern = self.folders[scenario]
         out = []
         for seed in self.seeds if self.seeds is not None else [None]:
-            glob = pattern.format(scenario=scenario, seed=seed)
+            glob = pattern.format(scenario=scenario, seed=seed, seed_suffix=f"_s{seed}" if seed else "")
             paths = sorted(p / "metrics.json" for p in root.glob(glob) if (p / "metrics.json").is_file())
             metrics = [_read_json(p) for p in paths]
             recorded = sorted(m.get("seed") for m in metrics)
@@ -438,9 +441,9 @@ class HeldoutTable:
     rows: list[ManifestRow]
 
 
-HELDOUT_KEYS = ("es_mm", "floor_es_mm", "es_to_floor", "spread_ratio", "s90_pct")
-HELDOUT_DIGITS = (2, 2, 2, 2, 1)
-HELDOUT_HEADER = ("ES ↓ (mm)", "Floor (mm)", "ES / floor → 1", "D → 1", "S90 → 90 %")
+HELDOUT_KEYS = ("shape_mm", "es_mm", "floor_es_mm", "es_to_floor", "spread_ratio", "s90_pct")
+HELDOUT_DIGITS = (2, 2, 2, 2, 2, 1)
+HELDOUT_HEADER = ("Shape RMSE (mm)", "ES ↓ (mm)", "Floor (mm)", "ES / floor → 1", "D → 1", "S90 → 90 %")
 
 
 def load_heldout_tables(path: str | Path) -> list[HeldoutTable]:
@@ -461,7 +464,7 @@ def load_heldout_tables(path: str | Path) -> list[HeldoutTable]:
                 raise ValueError(f"{path}: a row needs label and folders (and may give seeds, eval_seeds); got "
                                  f"{sorted(r)}")
             folders = r["folders"]
-            folders = {s: folders for s in SCENARIOS if s != "physical"} if isinstance(folders, str) else dict(folders)
+            folders = {s: folders for s in SIMULATED} if isinstance(folders, str) else dict(folders)
             bad = set(folders) - set(SCENARIOS)
             if bad:
                 raise ValueError(f"{path}: row {r['label']!r} names unknown scenarios {sorted(bad)}")
@@ -470,12 +473,22 @@ def load_heldout_tables(path: str | Path) -> list[HeldoutTable]:
     return tables
 
 
-def _heldout_row(row: ManifestRow, root: Path, scenario: str) -> tuple[list[str], dict]:
+def _five_s(metrics: dict, command: str | None) -> dict:
+    """One result's 5-s metrics: the mean over its commands, or one command's (Table VI's inputs)."""
+    if command is None:
+        return metrics["mean"]["5s"]
+    if command not in metrics.get("commands", {}):
+        raise ValueError(f"{metrics.get('name')}: no test input {command!r} (it has {sorted(metrics.get('commands', {}))})")
+    return metrics["commands"][command]["metrics"]["5s"]
+
+
+def _heldout_row(row: ManifestRow, root: Path, scenario: str, command: str | None = None) -> tuple[list[str], dict]:
     """A row's cells (seeds, evaluation seeds, steps, the metrics as mean +/- sd over training
     seeds of each seed's mean over its evaluation seeds, per-seed ES) and its numbers."""
     members = row.members(root, scenario)
-    per_seed = {k: [float(np.mean([m["mean"]["5s"][k] for m in evals])) if all(
-        _finite(m["mean"]["5s"].get(k)) for m in evals) else None for evals in members] for k in HELDOUT_KEYS}
+    blocks = [[_five_s(m, command) for m in evals] for evals in members]
+    per_seed = {k: [float(np.mean([b[k] for b in evals])) if all(_finite(b.get(k)) for b in evals) else None
+                    for evals in blocks] for k in HELDOUT_KEYS}
     steps = sorted({str(m.get("steps")) if m.get("model") != "physics" else "-" for evals in members for m in evals})
     seeds = "file" if row.seeds is None else f"{len(row.seeds)} ({', '.join(map(str, row.seeds))})"
     evals = ", ".join(map(str, sorted(row.eval_seeds)))
@@ -483,9 +496,9 @@ def _heldout_row(row: ManifestRow, root: Path, scenario: str) -> tuple[list[str]
     cells = [row.label, seeds, evals, "/".join(steps), *[_stat(per_seed[k], d) for k, d in
                                                            zip(HELDOUT_KEYS, HELDOUT_DIGITS)], each]
     split = _split_of(members[0][0])
-    own_s90 = {round(m["mean"]["5s"]["floor_s90_pct"], 6) for evals in members for m in evals
-               if _finite(m["mean"]["5s"].get("floor_s90_pct"))}
-    return cells, {"floor_s90_pct": own_s90, "label": row.label, "scenario": scenario, "seeds": row.seeds, "eval_seeds": row.eval_seeds,
+    own_s90 = {round(b["floor_s90_pct"], 6) for evals in blocks for b in evals if _finite(b.get("floor_s90_pct"))}
+    return cells, {"floor_s90_pct": own_s90, "label": row.label, "scenario": scenario, "command": command,
+                   "seeds": row.seeds, "eval_seeds": row.eval_seeds,
                    "test_split": {"folder": split[0], "generator_seed": split[1]}, "per_seed": per_seed,
                    "folders": [m.get("name") for evals in members for m in evals]}
 
@@ -497,14 +510,20 @@ def heldout_tables_markdown(path: str | Path) -> tuple[str, list[dict]]:
     for table in load_heldout_tables(path):
         parts += [f"### {table.title}", "", table.note, ""] if table.note else [f"### {table.title}", ""]
         for scenario, label in SCENARIOS.items():
-            rows = []
-            for row in table.rows:
-                if scenario in row.folders:
-                    cells, nums = _heldout_row(row, root, scenario)
+            rows_here = [row for row in table.rows if scenario in row.folders]
+            if not rows_here:
+                continue
+            commands: list[str | None] = [None]
+            if scenario == "physical":  # Table VI: one table per test input, in label order
+                commands = sorted(rows_here[0].members(root, scenario)[0][0].get("commands", {}))
+            for number, command in enumerate(commands, 1):
+                heading = label if command is None else f"Test input {number} ({command})"
+                rows, here = [], []
+                for row in rows_here:
+                    cells, nums = _heldout_row(row, root, scenario, command)
                     rows.append(cells)
-                    numbers.append(dict(nums, table=table.title))
-            if rows:
-                here = [n for n in numbers if n["table"] == table.title and n["scenario"] == scenario]
+                    here.append(dict(nums, table=table.title))
+                numbers += here
                 seeds = sorted({"unrecorded" if n["test_split"]["generator_seed"] is None else
                                 str(n["test_split"]["generator_seed"]) for n in here})
                 own_s90 = sorted(set().union(*(n.pop("floor_s90_pct") for n in here)))
@@ -513,7 +532,7 @@ def heldout_tables_markdown(path: str | Path) -> tuple[str, list[dict]]:
                                 if n["seeds"] is not None and mean_sd(n["per_seed"]["es_mm"]) is not None)
                 lowest = (f"Lowest mean ES of the trained rows: {ranked[0][1]}, {ranked[0][0]:.2f} mm; next "
                           f"{ranked[1][1]}, {ranked[1][0]:.2f} mm.") if len(ranked) > 1 else ""
-                parts += [f"{label} (test split generator seed {', '.join(seeds)}{own}):", "",
+                parts += [f"{heading} (test split generator seed {', '.join(seeds)}{own}):", "",
                           _table(["Model", "Training seeds", "Evaluation seeds", "Steps", *HELDOUT_HEADER,
                                   "ES per training seed"], rows), "", *([lowest, ""] if lowest else [])]
     return "\n".join(parts), numbers
@@ -628,9 +647,9 @@ def write_tables(results_dirs: str | Path | Sequence[str | Path], out_path: str 
     heldout_numbers: list[dict] = []
     if heldout_tables is not None:
         text, heldout_numbers = heldout_tables_markdown(heldout_tables)
-        parts += ["## Held-out test splits: five-second recursive prediction", "",
+        parts += ["## Final numbers: held-out test splits, five-second recursive prediction", "",
                   f"From `{heldout_tables}`: each scenario's test split from a generator seed that training and "
-                  "selection never saw. A row's figure per training seed is its mean over the evaluation seeds "
+                  "selection never saw (Table VI's: command profiles never trained on). A row's figure per training seed is its mean over the evaluation seeds "
                   "(sampling seeds) named; the cell is the mean ± sd over training seeds (\"file\": one shipped "
                   "checkpoint). The split's own S90: each test repeat inside the other repeats' ellipse, what a "
                   "perfect model's S90 is near.", "", text]
