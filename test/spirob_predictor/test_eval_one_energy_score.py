@@ -8,14 +8,13 @@ import torch
 
 from spirob_description import default_robot
 from spirob_msgs_py.bags import write_execution_bag
-from spirob_predictor.config import ExperimentConfig, SamplingConfig
+from spirob_predictor.config import SamplingConfig
 from spirob_predictor.evaluation import protocol
 from spirob_predictor.forecaster import GenerativeForecaster
-from spirob_predictor.training.trainer import Trainer, _seed
+from spirob_predictor.training.trainer import _seed
 
 from conftest import synthetic_execution
-
-TINY = Path(__file__).resolve().parents[2] / "config" / "train" / "flow_tiny.yaml"
+from training_support import quiet_trainer, tiny_config
 
 
 def _dataset(root: Path) -> Path:
@@ -32,9 +31,8 @@ def _dataset(root: Path) -> Path:
 
 def test_dev_selection_scores_what_spirob_evaluate_scores(tmp_path):
     data = _dataset(tmp_path / "data")
-    cfg = ExperimentConfig.load(TINY)
-    cfg.train.val_horizon, cfg.train.val_starts, cfg.train.val_samples = 40, 1, 8
-    trainer = Trainer(cfg, data, tmp_path / "flow.pt", progress=False, log=lambda m: None)
+    cfg = tiny_config(train={"val_horizon": 40, "val_starts": 1, "val_samples": 8})
+    trainer = quiet_trainer(cfg, data, tmp_path / "flow.pt")
     assert [(g.label, len(g.executions)) for g in trainer.dev_groups] == [("cmd", 3)]  # protocol's grouping
     trainer.model.eval()
     dev = trainer.validate()
@@ -72,10 +70,10 @@ def test_dev_repeats_of_a_recorded_session_are_grouped_as_spirob_evaluate_groups
         n = len(t) - offset
         write_execution_bag(root / f"dev/cmd_r{r}", t[:n], q[offset:] + rng.normal(0, 5e-4, (n, q.shape[1])),
                             u[offset:])
-    cfg = ExperimentConfig.load(TINY)
-    assert len(Trainer(cfg, root, tmp_path / "a.pt", progress=False, log=lambda m: None).dev_groups) == 3
+    cfg = tiny_config()
+    assert len(quiet_trainer(cfg, root, tmp_path / "a.pt").dev_groups) == 3
     cfg.data.align_commands_n = 0.05
-    trainer = Trainer(cfg, root, tmp_path / "b.pt", progress=False, log=lambda m: None)
+    trainer = quiet_trainer(cfg, root, tmp_path / "b.pt")
     evaluated = protocol.group_by_command(protocol.load_executions(root / "dev", default_robot(), progress=False),
                                           align_onset_n=0.05)
     assert [(g.label, len(g.executions)) for g in trainer.dev_groups] == [("cmd", 3)]

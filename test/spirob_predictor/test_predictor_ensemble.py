@@ -17,8 +17,7 @@ from spirob_predictor.models.compiled_flow import bf16_supported, run_jobs
 from spirob_predictor.runtime.online import OnlineConfig, OnlinePredictor
 from spirob_predictor.training.cli import main as train_main
 from spirob_predictor.training.ensemble import main as ensemble_main
-
-TINY = Path(__file__).resolve().parents[2] / "config" / "train" / "flow_tiny.yaml"
+from training_support import TINY
 
 
 @pytest.fixture(scope="module")

@@ -12,15 +12,13 @@ from spirob_description import default_robot
 from spirob_msgs_py.bags import write_execution_bag
 from spirob_predictor.checkpoint import (CheckpointError, load_forecaster, read_checkpoint, save_ensemble,
                                          with_data_limits, write_checkpoint)
-from spirob_predictor.config import ConfigError, ExperimentConfig, ModelConfig
+from spirob_predictor.config import ConfigError, ModelConfig
 from spirob_predictor.data.dataset import load_dataset
 from spirob_predictor.models.transition import limits_covering
-from spirob_predictor.training.trainer import Trainer
 
 from conftest import synthetic_execution
+from training_support import quiet_trainer, tiny_config
 
-ROOT = Path(__file__).resolve().parents[2]
-TINY = ROOT / "config" / "train" / "flow_tiny.yaml"
 PAST = 2e-3  # rad past the upper limit of joint JOINT in one training execution
 JOINT = 5
 
@@ -60,10 +58,9 @@ def past_the_limit(tmp_path_factory) -> Path:
 
 
 def _train(data: Path, out: Path, limits: str, logs: list | None = None) -> Path:
-    cfg = ExperimentConfig.load(TINY)
-    cfg.model.projection_limits = limits
-    cfg.train.stage1_epochs, cfg.train.rollout_windows, cfg.train.val_every = 1, [2], 5
-    Trainer(cfg, data, out, progress=False, log=(logs if logs is not None else []).append).run()
+    cfg = tiny_config(model={"projection_limits": limits},
+                      train={"stage1_epochs": 1, "rollout_windows": [2], "val_every": 5})
+    quiet_trainer(cfg, data, out, log=(logs if logs is not None else []).append).run()
     return out
 
 

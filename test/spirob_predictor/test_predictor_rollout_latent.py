@@ -3,9 +3,6 @@ transition's condition, kept when a rollout is continued (the trainer's burn-in,
 The compiled rollout against the torch path with a latent: test_predictor_compiled_flow.py."""
 from __future__ import annotations
 
-import dataclasses
-from pathlib import Path
-
 import pytest
 import torch
 
@@ -16,11 +13,8 @@ from spirob_predictor.models import compiled_flow
 from spirob_predictor.models.transition import TransitionModel
 from spirob_predictor.physics.reference import PhysicsReference
 from spirob_predictor.training import trainer as trainer_module
-from spirob_predictor.training.trainer import Trainer
 from test_predictor_sampler import _model as tiny_model
-
-ROOT = Path(__file__).resolve().parents[2]
-TINY = ROOT / "config" / "train" / "flow_tiny.yaml"
+from training_support import TINY, quiet_trainer, tiny_config
 ROBOT = default_robot()
 DT = 1 / 60
 
@@ -116,10 +110,8 @@ def test_only_the_rollout_loss_trains_the_latent():
 
 def test_the_trainer_keeps_each_rollouts_latent_from_burn_in_through_the_window(synthetic_dataset, tmp_path,
                                                                                monkeypatch):
-    cfg = ExperimentConfig.load(TINY)
-    cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, rollout_latent_dim=2),
-                              train=dataclasses.replace(cfg.train, stage1_epochs=1, rollout_burn_in=[0, 4]))
-    trainer = Trainer(cfg, synthetic_dataset, tmp_path / "flow.pt", progress=False, log=lambda m: None)
+    cfg = tiny_config(model={"rollout_latent_dim": 2}, train={"stage1_epochs": 1, "rollout_burn_in": [0, 4]})
+    trainer = quiet_trainer(cfg, synthetic_dataset, tmp_path / "flow.pt")
     seen = {}
     for name in ("sample_rollout", "recursive_rollout"):
         real = getattr(trainer_module, name)

@@ -4,7 +4,6 @@ a few-step sampler's Energy Score against the 40-step sampler's, and the source 
 time (sampling.source_correlation)."""
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -12,21 +11,20 @@ import pytest
 import torch
 
 from spirob_description import default_robot
-from spirob_predictor.config import ConfigError, ExperimentConfig, SamplingConfig
+from spirob_predictor.config import ConfigError, SamplingConfig
 from spirob_predictor.data.normalizer import Normalizer
 from spirob_predictor.forecaster import physics_condition, recursive_rollout
 from spirob_predictor.models.heads.base import correlate_in_time
 from spirob_predictor.models.transition import TransitionModel
 from spirob_predictor.physics.reference import PhysicsReference
+from training_support import quiet_trainer, tiny_config
 
-ROOT = Path(__file__).resolve().parents[2]
-TINY = ROOT / "config" / "train" / "flow_tiny.yaml"
 ROBOT = default_robot()
 
 
 def _model(history_encoder: str = "window", seed: int = 0, **changes) -> TransitionModel:
     """flow_tiny.yaml's model with ``changes`` to its ModelConfig (test_predictor_rollout_latent.py too)."""
-    cfg = dataclasses.replace(ExperimentConfig.load(TINY).model, history_encoder=history_encoder, **changes)
+    cfg = tiny_config(model={"history_encoder": history_encoder, **changes}).model
     torch.manual_seed(seed)
     norm = Normalizer(ROBOT.n_joints)
     norm.delta_std.fill_(2e-3)
@@ -92,11 +90,8 @@ def test_streamed_rollout_equals_reencoding_the_whole_history_each_transition():
 def test_stage_one_trains_the_stream_on_rollout_length_histories(synthetic_dataset, tmp_path):
     """Each row's code is the GRU over the L + j samples ending at its t (j <= stream_history_steps,
     inside its execution), and j varies between rows."""
-    from spirob_predictor.training.trainer import Trainer
-    cfg = ExperimentConfig.load(TINY)
-    cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, history_encoder="stream"),
-                              train=dataclasses.replace(cfg.train, stream_history_steps=12))
-    trainer = Trainer(cfg, synthetic_dataset, tmp_path / "s.pt", debug=True, progress=False, log=lambda _m: None)
+    cfg = tiny_config(model={"history_encoder": "stream"}, train={"stream_history_steps": 12})
+    trainer = quiet_trainer(cfg, synthetic_dataset, tmp_path / "s.pt", debug=True)
     ts, length, model = trainer.train_set, trainer.history_length, trainer.model
     rows = ts.samples[torch.randperm(len(ts.samples), generator=torch.Generator().manual_seed(0))[:64]]
     with torch.no_grad():
@@ -201,12 +196,9 @@ def test_flow_trained_from_the_truncated_source_keeps_the_targets_spread():
 
 def test_fm_source_is_refused_for_heads_without_a_flow_source(synthetic_dataset, tmp_path):
     from spirob_predictor.config import ConfigError
-    from spirob_predictor.training.trainer import Trainer
-    cfg = ExperimentConfig.load(TINY)
-    cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, type="cvae"),
-                              train=dataclasses.replace(cfg.train, fm_source="sampling"))
+    cfg = tiny_config(model={"type": "cvae"}, train={"fm_source": "sampling"})
     with pytest.raises(ConfigError, match="fm_source"):
-        Trainer(cfg, synthetic_dataset, tmp_path / "c.pt", debug=True, progress=False, log=lambda _m: None)
+        quiet_trainer(cfg, synthetic_dataset, tmp_path / "c.pt", debug=True)
     from spirob_predictor.models.heads import HEADS
     for kind in ("cvae", "diffusion"):  # the heads themselves refuse it too
         head = HEADS[kind](cfg.model, 23)
@@ -217,13 +209,11 @@ def test_fm_source_is_refused_for_heads_without_a_flow_source(synthetic_dataset,
 def test_trainer_distils_after_stage_one_and_resumes_with_its_teacher(synthetic_dataset, tmp_path):
     """A distill phase follows stage 1; the teacher is the stage-1 model, frozen, and a resumed
     run gets the same teacher back from the state file."""
-    from spirob_predictor.training.trainer import Trainer
-    cfg = ExperimentConfig.load(TINY)
-    cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, history_encoder="stream"),
-                              train=dataclasses.replace(cfg.train, stream_history_steps=12, distill_epochs=1,
-                                                        distill_weight=1.0, distill_teacher_steps=8))
+    cfg = tiny_config(model={"history_encoder": "stream"},
+                      train={"stream_history_steps": 12, "distill_epochs": 1, "distill_weight": 1.0,
+                             "distill_teacher_steps": 8})
     out = tmp_path / "d.pt"
-    trainer = Trainer(cfg, synthetic_dataset, out, debug=True, progress=False, log=lambda _m: None)
+    trainer = quiet_trainer(cfg, synthetic_dataset, out, debug=True)
     assert [p.kind for p in trainer.phases] == ["one_step", "distill", "rollout"]
     trainer.run(max_epochs=1)
     stage1 = {k: v.clone() for k, v in trainer.model.state_dict().items()}
@@ -231,7 +221,7 @@ def test_trainer_distils_after_stage_one_and_resumes_with_its_teacher(synthetic_
     assert trainer.history[-1]["phase"] == "distill" and np.isfinite(trainer.history[-1]["distill"])
     assert all(torch.equal(v, stage1[k]) for k, v in trainer.teacher.state_dict().items())
     assert not all(torch.equal(v, stage1[k]) for k, v in trainer.model.state_dict().items())
-    resumed = Trainer(cfg, synthetic_dataset, out, debug=True, resume=True, progress=False, log=lambda _m: None)
+    resumed = quiet_trainer(cfg, synthetic_dataset, out, debug=True, resume=True)
     assert all(torch.equal(v, stage1[k]) for k, v in resumed.teacher.state_dict().items())
     resumed.run()
     assert np.isfinite(resumed.history[-1]["distill"]) and out.is_file()
@@ -273,10 +263,7 @@ def _train_spying_rollouts(dataset, out: Path, monkeypatch, sampling: dict, trai
             seen.append((_name, args[6], kwargs))
             return _fn(*args, **kwargs)
         monkeypatch.setattr(trainer_module, name, wrapped)
-    cfg = ExperimentConfig.load(TINY)
-    cfg = dataclasses.replace(cfg, sampling=dataclasses.replace(cfg.sampling, **sampling),
-                              train=dataclasses.replace(cfg.train, **train))
-    trainer_module.Trainer(cfg, dataset, out, debug=True, progress=False, log=lambda _m: None).run()
+    quiet_trainer(tiny_config(sampling=sampling, train=train), dataset, out, debug=True).run()
     return seen
 
 

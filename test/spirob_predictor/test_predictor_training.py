@@ -21,12 +21,10 @@ from spirob_predictor.config import ExperimentConfig
 from spirob_predictor.data.dataset import DatasetError, TransitionSet, load_dataset, load_split
 from spirob_predictor.forecaster import Forecaster, GenerativeForecaster, PhysicsForecaster
 from spirob_predictor.training.cli import main as train_main
-from spirob_predictor.training.trainer import Trainer, state_path_for
+from spirob_predictor.training.trainer import state_path_for
 
 from conftest import synthetic_execution
-
-ROOT = Path(__file__).resolve().parents[2]
-TINY = ROOT / "config" / "train" / "flow_tiny.yaml"
+from training_support import TINY, quiet_trainer, tiny_config
 
 
 @pytest.fixture(scope="module")
@@ -136,13 +134,13 @@ def _weights(path: Path) -> dict:
 
 
 def test_fixed_seed_reproduces_and_resume_continues_exactly(synthetic_dataset, tmp_path):
-    cfg = ExperimentConfig.load(TINY)
-    full = Trainer(cfg, synthetic_dataset, tmp_path / "full.pt", progress=False, log=lambda m: None)
+    cfg = tiny_config()
+    full = quiet_trainer(cfg, synthetic_dataset, tmp_path / "full.pt")
     full.run()
-    first = Trainer(cfg, synthetic_dataset, tmp_path / "part.pt", progress=False, log=lambda m: None)
+    first = quiet_trainer(cfg, synthetic_dataset, tmp_path / "part.pt")
     first.run(max_epochs=3)  # stops inside stage 2, after lambda_geo calibration
     assert not (tmp_path / "part.pt").is_file() or read_checkpoint(tmp_path / "part.pt")["train"].get("epoch", 0) <= 3
-    resumed = Trainer(cfg, synthetic_dataset, tmp_path / "part.pt", resume=True, progress=False, log=lambda m: None)
+    resumed = quiet_trainer(cfg, synthetic_dataset, tmp_path / "part.pt", resume=True)
     assert resumed.epoch == 3
     resumed.run()
     a, b = _weights(state_path_for(tmp_path / "full.pt")), _weights(state_path_for(tmp_path / "part.pt"))
@@ -158,11 +156,11 @@ def test_fixed_seed_reproduces_and_resume_continues_exactly(synthetic_dataset, t
     torch.save(state, state_path_for(tmp_path / "moved.pt"))
     other = ExperimentConfig.from_dict(state["config"])
     with pytest.raises(ValueError, match="other nominal mechanics"):
-        Trainer(other, synthetic_dataset, tmp_path / "moved.pt", resume=True, progress=False, log=lambda m: None)
+        quiet_trainer(other, synthetic_dataset, tmp_path / "moved.pt", resume=True)
     # ... and a state written under another config.
     cfg.train.lr *= 2
     with pytest.raises(ValueError, match="another config"):
-        Trainer(cfg, synthetic_dataset, tmp_path / "part.pt", resume=True, progress=False, log=lambda m: None)
+        quiet_trainer(cfg, synthetic_dataset, tmp_path / "part.pt", resume=True)
 
 
 DDP_SCRIPT = """
@@ -274,9 +272,8 @@ def _repeat_dataset(root: Path) -> Path:
 
 def test_validation_is_the_test_protocol_on_dev(tmp_path):
     data = _repeat_dataset(tmp_path / "repeats")
-    cfg = ExperimentConfig.load(TINY)
-    cfg.train.val_horizon, cfg.train.val_starts = 40, 2
-    trainer = Trainer(cfg, data, tmp_path / "flow.pt", progress=False, log=lambda m: None)
+    cfg = tiny_config(train={"val_horizon": 40, "val_starts": 2})
+    trainer = quiet_trainer(cfg, data, tmp_path / "flow.pt")
     assert [tuple(g.q.shape[:2]) for g in trainer.dev_groups] == [(2, 60)]
     trainer.model.eval()
     dev = trainer.validate()
@@ -284,14 +281,13 @@ def test_validation_is_the_test_protocol_on_dev(tmp_path):
     assert np.isfinite(dev["es_mm"]) and dev["es_mm"] > 0 and dev["spread_ratio"] > 0
     assert trainer.validate() == dev  # fixed noise: the selection metric is deterministic
     cfg.train.val_horizon = 1000  # longer than the executions: clipped to what the data hold
-    assert np.isfinite(Trainer(cfg, data, tmp_path / "f2.pt", progress=False, log=lambda m: None).validate()["es_mm"])
+    assert np.isfinite(quiet_trainer(cfg, data, tmp_path / "f2.pt").validate()["es_mm"])
 
 
 def test_lambda_geo_is_recalibrated_per_window(synthetic_dataset, tmp_path):
     logs = []
-    cfg = ExperimentConfig.load(TINY)
-    cfg.train.stage1_epochs, cfg.train.val_every = 1, 5
-    trainer = Trainer(cfg, synthetic_dataset, tmp_path / "flow.pt", progress=False, log=logs.append)
+    cfg = tiny_config(train={"stage1_epochs": 1, "val_every": 5})
+    trainer = quiet_trainer(cfg, synthetic_dataset, tmp_path / "flow.pt", log=logs.append)
     trainer.run()
     calibrations = [m for m in logs if m.startswith("lambda_geo calibrated")]
     assert [m.split(":")[0] for m in calibrations] == [f"lambda_geo calibrated at H={h}" for h in cfg.train.rollout_windows]

@@ -2,8 +2,6 @@
 the average, keeps training the last iterate, and resumes it exactly."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 import torch
 from torch import nn
@@ -11,9 +9,8 @@ from torch import nn
 from spirob_predictor.checkpoint import read_checkpoint
 from spirob_predictor.config import ConfigError, ExperimentConfig
 from spirob_predictor.training.averaging import WeightAverage, decay_for
-from spirob_predictor.training.trainer import Trainer, state_path_for
-
-TINY = Path(__file__).resolve().parents[2] / "config" / "train" / "flow_tiny.yaml"
+from spirob_predictor.training.trainer import state_path_for
+from training_support import TINY, quiet_trainer, tiny_config
 
 
 def test_average_update_restart_and_decay():
@@ -42,14 +39,11 @@ def test_ema_epochs_is_checked():
 
 
 def _config(ema_epochs: float) -> ExperimentConfig:
-    cfg = ExperimentConfig.load(TINY)
-    cfg.train.ema_epochs = ema_epochs
-    cfg.train.val_every = 1
-    return cfg
+    return tiny_config(train={"ema_epochs": ema_epochs, "val_every": 1})
 
 
 def test_trainer_validates_and_saves_the_average_and_trains_the_last_iterate(synthetic_dataset, tmp_path):
-    trainer = Trainer(_config(5.0), synthetic_dataset, tmp_path / "ema.pt", progress=False, log=lambda m: None)
+    trainer = quiet_trainer(_config(5.0), synthetic_dataset, tmp_path / "ema.pt")
     trainer.run(max_epochs=1)
     saved = read_checkpoint(tmp_path / "ema.pt")["state_dict"]
     average, last = trainer.average.average, trainer.model.state_dict()
@@ -68,10 +62,10 @@ def test_trainer_validates_and_saves_the_average_and_trains_the_last_iterate(syn
 
 def test_resume_continues_the_average_exactly(synthetic_dataset, tmp_path):
     cfg = _config(1.0)
-    full = Trainer(cfg, synthetic_dataset, tmp_path / "full.pt", progress=False, log=lambda m: None)
+    full = quiet_trainer(cfg, synthetic_dataset, tmp_path / "full.pt")
     full.run()
-    Trainer(cfg, synthetic_dataset, tmp_path / "part.pt", progress=False, log=lambda m: None).run(max_epochs=3)
-    resumed = Trainer(cfg, synthetic_dataset, tmp_path / "part.pt", resume=True, progress=False, log=lambda m: None)
+    quiet_trainer(cfg, synthetic_dataset, tmp_path / "part.pt").run(max_epochs=3)
+    resumed = quiet_trainer(cfg, synthetic_dataset, tmp_path / "part.pt", resume=True)
     resumed.run()
     a = torch.load(state_path_for(tmp_path / "full.pt"), weights_only=True)["average"]
     b = torch.load(state_path_for(tmp_path / "part.pt"), weights_only=True)["average"]
@@ -86,7 +80,7 @@ def test_stage_two_trains_on_from_the_average_only_when_asked(synthetic_dataset,
     cfg = _config(5.0)
     cfg.train.stage_from_average = from_average
     cfg.train.lambda_geo = None
-    trainer = Trainer(cfg, synthetic_dataset, tmp_path / "stage.pt", progress=False, log=lambda m: None)
+    trainer = quiet_trainer(cfg, synthetic_dataset, tmp_path / "stage.pt")
     trainer.run(max_epochs=cfg.train.stage1_epochs)
     assert trainer.phases[trainer.epoch].kind == "rollout" and trainer.phases[trainer.epoch - 1].kind == "one_step"
     average = {k: v.clone() for k, v in trainer.average.average.items()}

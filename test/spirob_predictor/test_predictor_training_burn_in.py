@@ -12,15 +12,12 @@ from spirob_description import forward_kinematics
 from spirob_predictor.config import ConfigError, ExperimentConfig
 from spirob_predictor.training import trainer as trainer_module
 from spirob_predictor.training.trainer import Trainer
-
-TINY = Path(__file__).resolve().parents[2] / "config" / "train" / "flow_tiny.yaml"
+from training_support import TINY, quiet_trainer, tiny_config
 
 
 def _trainer(data: Path, out: Path, burn_in: list[int]) -> Trainer:
-    cfg = ExperimentConfig.load(TINY)
-    cfg.train.stage1_epochs, cfg.train.val_every = 1, 5
-    cfg.train.rollout_burn_in = burn_in
-    return Trainer(cfg, data, out, progress=False, log=lambda m: None)
+    cfg = tiny_config(train={"stage1_epochs": 1, "val_every": 5, "rollout_burn_in": burn_in})
+    return quiet_trainer(cfg, data, out)
 
 
 def test_burned_in_window_continues_each_rollout_against_the_later_record(synthetic_dataset, tmp_path, monkeypatch):

@@ -9,14 +9,12 @@ import torch
 
 from spirob_predictor.config import ConfigError, ExperimentConfig
 from spirob_predictor.training.trainer import Trainer
-
-TINY = Path(__file__).resolve().parents[2] / "config" / "train" / "flow_tiny.yaml"
+from training_support import TINY, quiet_trainer, tiny_config
 
 
 def _trainer(data: Path, out: Path, sigma: float) -> Trainer:
-    cfg = ExperimentConfig.load(TINY)
-    cfg.train.stage1_epochs, cfg.train.val_every, cfg.train.history_jitter_rad = 1, 5, sigma
-    return Trainer(cfg, data, out, progress=False, log=lambda m: None)
+    cfg = tiny_config(train={"stage1_epochs": 1, "val_every": 5, "history_jitter_rad": sigma})
+    return quiet_trainer(cfg, data, out)
 
 
 def test_jitter_is_a_backward_walk_from_the_exact_current_configuration(synthetic_dataset, tmp_path):
