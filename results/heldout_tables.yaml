@@ -5,7 +5,7 @@
 # one training seed matches must hold exactly the evaluation (sampling) seeds of `eval_seeds`;
 # their mean is that seed's figure, and the cell is the mean +/- sd over training seeds.
 # The commands that wrote the folders are each folder's command.txt; where a row's recipe was
-# chosen, and by which rule, is in results/README.md and README.md ("Results so far").
+# chosen, and by which rule, is in results/README.md ("Issue 13: the trials behind the final numbers").
 tables:
   - title: The paper's recipes, three training seeds
     note: >-
