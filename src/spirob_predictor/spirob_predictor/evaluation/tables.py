@@ -607,10 +607,11 @@ def test_splits_line(results: dict) -> str:
 
 
 def _summary(rep: Replicates) -> dict:
-    return {"seeds": rep.seeds, "folders": [str(r.folder) for r in rep.members],
-            "mean": rep.members[0].metrics.get("mean", {}) if len(rep.members) == 1 else
-            {h: {k: mean_sd(rep.values(h, k))[0] for k in rep.members[0].horizon(h)
-                 if mean_sd(rep.values(h, k)) is not None} for h in rep.members[0].metrics.get("mean", {})},
+    """tables.json's entry of one cell: its seeds and folders, the mean over seeds, each seed's."""
+    first = rep.members[0]
+    mean = {h: {k: stats[0] for k in first.horizon(h) if (stats := mean_sd(rep.values(h, k))) is not None}
+            for h in first.metrics.get("mean", {})}
+    return {"seeds": rep.seeds, "folders": [str(r.folder) for r in rep.members], "mean": mean,
             "per_seed": [r.metrics.get("mean", {}) for r in rep.members]}
 
 
