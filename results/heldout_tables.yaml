@@ -37,12 +37,13 @@ tables:
       Increments generated from the physics reference, weight average, selection on dev with the test
       protocol (Flow), each type sampled with the source correlation and scale its rule chose on dev,
       projected onto the training split's joint range where its rule took it (the Flow and diffusion on
-      both scenarios, the CVAE on actuation only); 40 solver steps, evaluation seeds 0-2
+      both scenarios, the CVAE on actuation only); 40 velocity evaluations a transition (Euler 40, DDIM 40;
+      the Flow on friction the midpoint solver at 20 steps, midpoint_rule.md), evaluation seeds 0-2
       (results/heldout_paper_size/solver_scores.sh, projection_limits.py).
     rows:
-      - label: Flow (flow_ema_from_reference_select64.yaml, data limits)
+      - label: Flow (flow_ema_from_reference_select64.yaml, data limits; friction at midpoint 20)
         folders:
-          friction_variation: heldout_paper_size/solver/flow_ema_from_reference_select64_datalimits_s{seed}_friction_variation_heldout_steps40_rho0.5*
+          friction_variation: heldout_paper_size/solver/flow_ema_from_reference_select64_datalimits_s{seed}_friction_variation_heldout_midpoint20_rho0.5*
           actuation_disturbance: heldout_paper_size/solver/flow_ema_from_reference_select64_datalimits_s{seed}_actuation_disturbance_heldout_steps40_scale1.1*
         seeds: [0, 1, 2]
         eval_seeds: [0, 1, 2]

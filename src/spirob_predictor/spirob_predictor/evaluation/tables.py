@@ -473,6 +473,15 @@ def load_heldout_tables(path: str | Path) -> list[HeldoutTable]:
     return tables
 
 
+def _steps(metrics: dict) -> str:
+    """The Steps column: the sampler's steps, with the solver where it is not Euler (DDIM for diffusion)."""
+    if metrics.get("model") == "physics":
+        return "-"
+    solver = metrics.get("solver")
+    steps = str(metrics.get("steps"))
+    return steps if solver in (None, "euler") or metrics.get("model") == "diffusion" else f"{solver} {steps}"
+
+
 def _five_s(metrics: dict, command: str | None) -> dict:
     """One result's 5-s metrics: the mean over its commands, or one command's (Table VI's inputs)."""
     if command is None:
@@ -489,7 +498,7 @@ def _heldout_row(row: ManifestRow, root: Path, scenario: str, command: str | Non
     blocks = [[_five_s(m, command) for m in evals] for evals in members]
     per_seed = {k: [float(np.mean([b[k] for b in evals])) if all(_finite(b.get(k)) for b in evals) else None
                     for evals in blocks] for k in HELDOUT_KEYS}
-    steps = sorted({str(m.get("steps")) if m.get("model") != "physics" else "-" for evals in members for m in evals})
+    steps = sorted({_steps(m) for evals in members for m in evals})
     seeds = "file" if row.seeds is None else f"{len(row.seeds)} ({', '.join(map(str, row.seeds))})"
     evals = ", ".join(map(str, sorted(row.eval_seeds)))
     each = " / ".join(_fmt(v, 2) for v in per_seed["es_mm"]) if row.seeds is not None and len(row.seeds) > 1 else ""
