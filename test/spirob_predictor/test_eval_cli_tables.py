@@ -169,6 +169,20 @@ def test_heldout_tables_file_gives_table_vi_one_table_per_test_input(split, tmp_
     assert f"{np.mean(values):.2f} ± {np.std(values, ddof=1):.2f}" in text.split("Test input 2")[1]
 
 
+def test_seeds_scored_from_another_start_are_refused_and_an_unwritten_key_reads_as_its_old_default(split, tmp_path):
+    results = tmp_path / "results"
+    for name in ("flow_friction_variation", "flow_s1_friction_variation"):
+        assert _evaluate(split, results / name, "--no-figures") == 0
+    old = results / "flow_friction_variation" / "metrics.json"  # an older spirob-evaluate wrote no initial_history
+    metrics = json.loads(old.read_text())
+    assert metrics.pop("initial_history") == "mean"
+    old.write_text(json.dumps(metrics))
+    assert tables.collect_results(results)[("flow", "friction_variation")].seeds == [0, 1]
+    old.write_text(json.dumps(dict(metrics, initial_history="own")))
+    with pytest.raises(ValueError, match="differ in initial_history: 'own' against 'mean'"):
+        tables.collect_results(results)
+
+
 def test_split_training_seed_only_strips_a_seed_suffix():
     assert tables.split_training_seed("flow_s12_actuation_disturbance") == ("flow_actuation_disturbance", 12)
     assert tables.split_training_seed("flow_short_history_s2_friction_variation") == (

@@ -178,8 +178,10 @@ class Replicates:
                 for r in self.members]
 
 
-#: metrics.json keys that must agree across the seeds of one table cell.
-PROTOCOL_KEYS = ("n_samples", "steps", "solver", "initial_history", "observations")
+#: metrics.json keys that must agree across the seeds of one table cell, with the value a
+#: spirob-evaluate older than the key used (it did not write it).
+PROTOCOL_KEYS = {"n_samples": None, "steps": None, "solver": "euler", "initial_history": "mean",
+                 "observations": "links"}
 
 
 def _split_of(metrics: dict) -> tuple:
@@ -194,11 +196,11 @@ def _check_replicates(rep: Replicates) -> None:
             raise ValueError(f"{first.folder} and {other.folder} (training seeds of {rep.variant} on {rep.scenario}) "
                              f"were scored on different test splits: {_split_of(first.metrics)} against "
                              f"{_split_of(other.metrics)}")
-        for key in PROTOCOL_KEYS:
-            if other.metrics.get(key) != first.metrics.get(key):
+        for key, default in PROTOCOL_KEYS.items():
+            mine, theirs = first.metrics.get(key, default), other.metrics.get(key, default)
+            if mine != theirs:
                 raise ValueError(f"{first.folder} and {other.folder} (training seeds of {rep.variant} on "
-                                 f"{rep.scenario}) differ in {key}: {first.metrics.get(key)!r} against "
-                                 f"{other.metrics.get(key)!r}")
+                                 f"{rep.scenario}) differ in {key}: {mine!r} against {theirs!r}")
 
 
 def _read_json(path: Path) -> dict:
