@@ -493,9 +493,11 @@ def _five_s(metrics: dict, command: str | None) -> dict:
     return metrics["commands"][command]["metrics"]["5s"]
 
 
-def _heldout_row(row: ManifestRow, root: Path, scenario: str, command: str | None = None) -> tuple[list[str], dict]:
+def _heldout_row(row: ManifestRow, root: Path, scenario: str,
+                 command: str | None = None) -> tuple[list[str], dict, set[float]]:
     """A row's cells (seeds, evaluation seeds, steps, the metrics as mean +/- sd over training
-    seeds of each seed's mean over its evaluation seeds, per-seed ES) and its numbers."""
+    seeds of each seed's mean over its evaluation seeds, per-seed ES), its numbers, and the split's
+    own S90 as its results recorded it."""
     members = row.members(root, scenario)
     blocks = [[_five_s(m, command) for m in evals] for evals in members]
     per_seed = {k: [float(np.mean([b[k] for b in evals])) if all(_finite(b.get(k)) for b in evals) else None
@@ -508,10 +510,10 @@ def _heldout_row(row: ManifestRow, root: Path, scenario: str, command: str | Non
                                                            zip(HELDOUT_KEYS, HELDOUT_DIGITS)], each]
     split = _split_of(members[0][0])
     own_s90 = {round(b["floor_s90_pct"], 6) for evals in blocks for b in evals if _finite(b.get("floor_s90_pct"))}
-    return cells, {"floor_s90_pct": own_s90, "label": row.label, "scenario": scenario, "command": command,
+    return cells, {"label": row.label, "scenario": scenario, "command": command,
                    "seeds": row.seeds, "eval_seeds": row.eval_seeds,
                    "test_split": {"folder": split[0], "generator_seed": split[1]}, "per_seed": per_seed,
-                   "folders": [m.get("name") for evals in members for m in evals]}
+                   "folders": [m.get("name") for evals in members for m in evals]}, own_s90
 
 
 def heldout_tables_markdown(path: str | Path) -> tuple[str, list[dict]]:
@@ -529,16 +531,16 @@ def heldout_tables_markdown(path: str | Path) -> tuple[str, list[dict]]:
                 commands = sorted(rows_here[0].members(root, scenario)[0][0].get("commands", {}))
             for number, command in enumerate(commands, 1):
                 heading = label if command is None else f"Test input {number} ({command})"
-                rows, here = [], []
+                rows, here, own_s90 = [], [], set()
                 for row in rows_here:
-                    cells, nums = _heldout_row(row, root, scenario, command)
+                    cells, nums, row_s90 = _heldout_row(row, root, scenario, command)
                     rows.append(cells)
                     here.append(dict(nums, table=table.title))
+                    own_s90 |= row_s90
                 numbers += here
                 seeds = sorted({"unrecorded" if n["test_split"]["generator_seed"] is None else
                                 str(n["test_split"]["generator_seed"]) for n in here})
-                own_s90 = sorted(set().union(*(n.pop("floor_s90_pct") for n in here)))
-                own = f", the split's own S90 {own_s90[0]:.1f} %" if len(own_s90) == 1 else ""
+                own = f", the split's own S90 {min(own_s90):.1f} %" if len(own_s90) == 1 else ""
                 ranked = sorted((mean_sd(n["per_seed"]["es_mm"])[0], n["label"]) for n in here
                                 if n["seeds"] is not None and mean_sd(n["per_seed"]["es_mm"]) is not None)
                 lowest = (f"Lowest mean ES of the trained rows: {ranked[0][1]}, {ranked[0][0]:.2f} mm; next "
