@@ -184,9 +184,15 @@ PROTOCOL_KEYS = {"n_samples": None, "steps": None, "solver": "euler", "initial_h
                  "observations": "links"}
 
 
-def _split_of(metrics: dict) -> tuple:
-    split = metrics.get("test_split") or {}
-    return str(split.get("folder", metrics.get("data"))), split.get("generator_seed")
+def _split_of(metrics: dict) -> tuple[str, int | None]:
+    """(test split folder, generator seed) a result was scored on; results older than the
+    test_split record give their data folder and no seed."""
+    split = metrics.get("test_split") or {"folder": metrics.get("data", "?"), "generator_seed": None}
+    return str(split.get("folder")), split.get("generator_seed")
+
+
+def _seed_label(seed: int | None) -> str:
+    return "unrecorded" if seed is None else str(seed)
 
 
 def _check_replicates(rep: Replicates) -> None:
@@ -493,12 +499,11 @@ def _five_s(metrics: dict, command: str | None) -> dict:
     return metrics["commands"][command]["metrics"]["5s"]
 
 
-def _heldout_row(row: ManifestRow, root: Path, scenario: str,
+def _heldout_row(row: ManifestRow, members: list[list[dict]], scenario: str,
                  command: str | None = None) -> tuple[list[str], dict, set[float]]:
     """A row's cells (seeds, evaluation seeds, steps, the metrics as mean +/- sd over training
     seeds of each seed's mean over its evaluation seeds, per-seed ES), its numbers, and the split's
-    own S90 as its results recorded it."""
-    members = row.members(root, scenario)
+    own S90 as its results recorded it; ``members``: ``row.members`` of the scenario."""
     blocks = [[_five_s(m, command) for m in evals] for evals in members]
     per_seed = {k: [float(np.mean([b[k] for b in evals])) if all(_finite(b.get(k)) for b in evals) else None
                     for evals in blocks] for k in HELDOUT_KEYS}
@@ -526,23 +531,23 @@ def heldout_tables_markdown(path: str | Path) -> tuple[str, list[dict]]:
             rows_here = [row for row in table.rows if scenario in row.folders]
             if not rows_here:
                 continue
+            loaded = [row.members(root, scenario) for row in rows_here]
             commands: list[str | None] = [None]
             if scenario == "physical":  # Table VI: one table per test input, in label order
-                commands = sorted(rows_here[0].members(root, scenario)[0][0].get("commands", {}))
+                commands = sorted(loaded[0][0][0].get("commands", {}))
             for number, command in enumerate(commands, 1):
                 heading = label if command is None else f"Test input {number} ({command})"
                 rows, here, own_s90 = [], [], set()
-                for row in rows_here:
-                    cells, nums, row_s90 = _heldout_row(row, root, scenario, command)
+                for row, members in zip(rows_here, loaded):
+                    cells, nums, row_s90 = _heldout_row(row, members, scenario, command)
                     rows.append(cells)
                     here.append(dict(nums, table=table.title))
                     own_s90 |= row_s90
                 numbers += here
-                seeds = sorted({"unrecorded" if n["test_split"]["generator_seed"] is None else
-                                str(n["test_split"]["generator_seed"]) for n in here})
+                seeds = sorted({_seed_label(n["test_split"]["generator_seed"]) for n in here})
                 own = f", the split's own S90 {min(own_s90):.1f} %" if len(own_s90) == 1 else ""
-                ranked = sorted((mean_sd(n["per_seed"]["es_mm"])[0], n["label"]) for n in here
-                                if n["seeds"] is not None and mean_sd(n["per_seed"]["es_mm"]) is not None)
+                ranked = sorted((stats[0], n["label"]) for n in here
+                                if n["seeds"] is not None and (stats := mean_sd(n["per_seed"]["es_mm"])) is not None)
                 lowest = (f"Lowest mean ES of the trained rows: {ranked[0][1]}, {ranked[0][0]:.2f} mm; next "
                           f"{ranked[1][1]}, {ranked[1][0]:.2f} mm.") if len(ranked) > 1 else ""
                 parts += [f"{heading} (test split generator seed {', '.join(seeds)}{own}):", "",
@@ -611,10 +616,9 @@ def test_splits_line(results: dict) -> str:
     """Which test splits (and generator seeds) the results were scored on, from metrics.json."""
     seen: dict[str, set] = {}
     for r in results.values():
-        split = r.metrics.get("test_split") or {"folder": r.metrics.get("data", "?"), "generator_seed": None}
-        seen.setdefault(str(split.get("folder")), set()).add(split.get("generator_seed"))
-    name = lambda seed: "unrecorded" if seed is None else str(seed)  # noqa: E731
-    parts = [f"`{folder}` (generator seed {', '.join(name(x) for x in sorted(seeds, key=str))})"
+        folder, seed = _split_of(r.metrics)
+        seen.setdefault(folder, set()).add(seed)
+    parts = [f"`{folder}` (generator seed {', '.join(_seed_label(x) for x in sorted(seeds, key=str))})"
              for folder, seeds in sorted(seen.items())]
     return "Test splits: " + ("; ".join(parts) if parts else "none") + "."
 
