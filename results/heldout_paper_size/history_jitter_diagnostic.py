@@ -54,6 +54,20 @@ def release_direction(ts: TransitionSet) -> torch.Tensor:
     return d / d.sum().abs()
 
 
+def ramp_gains(f, q_hist: torch.Tensor, u_hist: torch.Tensor, u_now: torch.Tensor, direction: torch.Tensor,
+               base_mrad: float, n_samples: int) -> list[float]:
+    """Per slope of RAMPS_MRAD: the forecaster's mean summed increment from q_hist with a coherent ramp
+    in ``direction`` before q_t (q_{t-j} = q_t - j * slope * direction), beyond ``base_mrad`` (its increment
+    without the ramp), over the slope. Also reference_ramp_gain.py's, for the reference alone."""
+    back = torch.arange(q_hist.shape[1] - 1, -1, -1, dtype=q_hist.dtype)[None, :, None]  # j before t
+    gains = []
+    for ramp in RAMPS_MRAD:
+        qh = q_hist - back * (ramp * 1e-3) * direction
+        inc = f.one_step(qh, u_hist, u_now, n_samples, generator=torch.Generator().manual_seed(0)) - qh[:, -1][None]
+        gains.append(-(float(inc.sum(-1).mean()) * 1e3 - base_mrad) / ramp)
+    return gains
+
+
 def sampling_override(setting: str, ap: argparse.ArgumentParser) -> dict:
     """--sampling's STEPS:RHO:SCALE as the forecaster attributes it sets; "" -> {} (the checkpoint's own)."""
     if not setting:
@@ -92,7 +106,6 @@ def main() -> None:
                                    .format(**override) if override else "")
         train = TransitionSet(data.splits["train"], f.history_length, "train")
         q_hist, u_hist, u_now, q_next = train.one_step(rows_in(train, 16))
-        back = torch.arange(q_hist.shape[1] - 1, -1, -1, dtype=q_hist.dtype)[None, :, None]  # j before t
         direction = release_direction(train)[None, None]
         record = float((q_next - q_hist[:, -1]).sum(-1).mean()) * 1e3
         means, sd = [], None
@@ -102,11 +115,7 @@ def main() -> None:
                 inc = f.one_step(qh, u_hist, u_now, 64, generator=torch.Generator().manual_seed(0)) - qh[:, -1][None]
                 sd = float(inc.std(0).mean()) * 1e3 if sigma == 0 else sd
                 means.append(float(inc.sum(-1).mean()) * 1e3)
-            gains = []
-            for ramp in RAMPS_MRAD:  # q_{t-j} = q_t - j * slope * direction: the sum falling towards t
-                qh = q_hist - back * (ramp * 1e-3) * direction
-                inc = f.one_step(qh, u_hist, u_now, 64, generator=torch.Generator().manual_seed(0)) - qh[:, -1][None]
-                gains.append(-(float(inc.sum(-1).mean()) * 1e3 - means[0]) / ramp)  # beyond its increment without
+            gains = ramp_gains(f, q_hist, u_hist, u_now, direction, means[0], 64)
             dev = TransitionSet(data.splits["dev"], f.history_length, "dev")
             model, true = [], []
             for s in dev.starts[:8]:

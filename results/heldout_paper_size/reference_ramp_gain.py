@@ -10,8 +10,6 @@ import argparse
 import sys
 from pathlib import Path
 
-import torch
-
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import history_jitter_diagnostic as H  # noqa: E402
 from spirob_predictor.checkpoint import load_forecaster  # noqa: E402
@@ -39,14 +37,9 @@ def main() -> None:
             g = PhysicsForecaster(physics, f.dt, f.history_length, f.robot)
             train = TransitionSet(data.splits["train"], g.history_length, "train")
             q_hist, u_hist, u_now, _ = train.one_step(H.rows_in(train, 16))
-            back = torch.arange(q_hist.shape[1] - 1, -1, -1, dtype=q_hist.dtype)[None, :, None]
             direction = H.release_direction(train)[None, None]
             base = float((g.one_step(q_hist, u_hist, u_now, 1) - q_hist[:, -1][None]).sum(-1).mean()) * 1e3
-            gains = []
-            for ramp in H.RAMPS_MRAD:
-                qh = q_hist - back * (ramp * 1e-3) * direction
-                inc = g.one_step(qh, u_hist, u_now, 1) - qh[:, -1][None]
-                gains.append(-(float(inc.sum(-1).mean()) * 1e3 - base) / ramp)
+            gains = H.ramp_gains(g, q_hist, u_hist, u_now, direction, base, 1)
             lines.append(f"| {Path(path).stem} | {f.physics.substeps} | {substeps} | {base:+.3f} | "
                          + " / ".join(f"{x:.2f}" for x in gains) + " |")
     text = "\n".join(lines) + "\n"
