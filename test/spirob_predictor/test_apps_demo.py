@@ -19,3 +19,25 @@ def test_a_folder_that_is_not_a_bag_is_never_removed(tmp_path):
     (bag / "notes").mkdir(parents=True)
     (bag / "bag.mcap").write_bytes(b"x")
     assert "more than a bag" in clear_bag(bag, replace=True) and (bag / "notes").is_dir()
+
+
+def test_restarts_of_a_looped_profile_are_found_and_the_chirp_is_not_one():
+    import numpy as np
+
+    from spirob_description import get_profile
+    from spirob_predictor.apps.demo import InstantScore, command_restarts, restart_summary
+
+    profile = get_profile("curl_chirp")
+    t = np.arange(0.0, 20.0, 1 / 60)
+    start = 1.0  # the demo's start_delay_s: the first value holds, then the profile loops
+    u = profile(np.mod(np.maximum(t - start, 0.0), profile.duration_s))
+    restarts = command_restarts(t + 100.0, u, profile)  # any clock
+    assert np.allclose(restarts - 100.0, start + profile.duration_s * np.arange(1, 4), atol=1 / 60 + 1e-9)
+    assert command_restarts(t[:300], u[:300], profile).size == 0  # one run, chirp included: none
+
+    inside = InstantScore(1.0, 10.0, 0.9, "a.png")
+    crossing = InstantScore(2.0, 30.0, 0.5, "b.png", after_restart_s=0.5)
+    after = InstantScore(3.0, 20.0, 0.7, "c.png", restart_in_history=True)
+    summary = restart_summary([inside, crossing, after])
+    assert summary["no_restart"] == {"instants": 1, "mean_es_mm": 10.0, "mean_tip_coverage": 0.9}
+    assert summary["sees_restart"]["instants"] == 2 and summary["sees_restart"]["mean_es_mm"] == 25.0

@@ -10,7 +10,11 @@ last, so the bag is complete), also on error or Ctrl-C. Then, from the recorded 
 every ensemble whose 5-s horizon the recording covers: one PNG with the predicted fan (tip
 paths and bodies at a few times) against what the simulated robot then did, and the online
 5-s Energy Score (eq. 13, mm) and tip coverage (fraction of the actual tip positions inside
-the predicted Gaussian 90 % ellipse) per instant and averaged (also in metrics.json).
+the predicted Gaussian 90 % ellipse) per instant and averaged (also in metrics.json), and
+`es_over_time.png`: both against time, with the looped profile's restarts marked. A restart
+drops the tensions of a curled arm back to the profile's start at once, which no training
+execution (each one run of the profile from rest) holds, so the instants that see one (in
+the checkpoint's history or in their horizon) are summarised apart from those inside one run.
 The predictor's own latency and publish rate come from its diagnostics.
 """
 from __future__ import annotations
@@ -78,6 +82,63 @@ class InstantScore:
     es_mm: float
     tip_coverage: float  # fraction of the H actual tip positions inside the 90 % ellipse
     png: str
+    after_restart_s: float = 0.0  # how much of the horizon lies after a restart of the looped profile
+    restart_in_history: bool = False  # a restart inside the history the prediction was conditioned on
+
+    @property
+    def sees_restart(self) -> bool:
+        return self.restart_in_history or self.after_restart_s > 0
+
+
+def command_restarts(t: np.ndarray, u: np.ndarray, profile) -> np.ndarray:
+    """Times (the bag's clock) at which the recorded command steps by more than twice the largest
+    change the profile itself makes between two samples at the same rate: where a looped profile
+    starts again. ``u`` [T, 2] is the command held at the stamps ``t`` [T]."""
+    dt = float(np.median(np.diff(t)))
+    own = np.abs(np.diff(profile(np.arange(0.0, profile.duration_s + dt, dt)), axis=0)).max()
+    steps = np.abs(np.diff(u, axis=0)).max(axis=1)
+    return t[1:][steps > 2.0 * own]
+
+
+def restart_summary(scores: Sequence[InstantScore]) -> dict[str, dict[str, float | int | None]]:
+    """Mean ES and tip coverage of the instants that see a restart (``InstantScore.sees_restart``)
+    and of the others."""
+    out = {}
+    for key, flag in (("sees_restart", True), ("no_restart", False)):
+        group = [s for s in scores if s.sees_restart == flag]
+        out[key] = {"instants": len(group),
+                    "mean_es_mm": float(np.mean([s.es_mm for s in group])) if group else None,
+                    "mean_tip_coverage": float(np.mean([s.tip_coverage for s in group])) if group else None}
+    return out
+
+
+def plot_over_time(scores: Sequence[InstantScore], restarts_s: Sequence[float], path: Path) -> None:
+    """ES and tip coverage per instant against time, the restarts as dashed lines."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = np.array([s.stamp_s for s in scores])
+    crossing = np.array([s.sees_restart for s in scores])
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    for ax, values, label in ((axes[0], [s.es_mm for s in scores], "5-s ES (mm)"),
+                              (axes[1], [100 * s.tip_coverage for s in scores], "tip inside 90 % region (%)")):
+        values = np.asarray(values)
+        ax.plot(t, values, color="0.6", lw=0.8, zorder=1)
+        ax.scatter(t[crossing], values[crossing], s=12, color="tab:red", zorder=2,
+                   label="a restart in the history or the horizon")
+        ax.scatter(t[~crossing], values[~crossing], s=12, color="tab:blue", zorder=2,
+                   label="history and horizon inside one run of the profile")
+        for r in restarts_s:
+            ax.axvline(r, color="k", ls="--", lw=0.7)
+        ax.set_ylabel(label)
+    axes[0].legend(loc="upper right", fontsize=7)
+    axes[1].set_xlabel("prediction instant (s after the first joint state; dashed: the profile restarts)")
+    fig.suptitle("online demo: each ensemble against what the simulated robot then did", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
 def read_ensembles(bag: Path):
@@ -95,8 +156,10 @@ def read_ensembles(bag: Path):
             yield decode_ensemble(ROSBAGS.deserialize(data, connection.msgtype))
 
 
-def score(out: Path, robot=None) -> list[InstantScore]:
-    """Fan PNG, ES and tip coverage for every ensemble whose horizon the bag covers."""
+def score(out: Path, profile, history_s: float, robot=None) -> tuple[list[InstantScore], list[float]]:
+    """Fan PNG, ES and tip coverage for every ensemble whose horizon the bag covers, and the
+    restarts of the looped ``profile`` (s after the first joint state); ``history_s``: the
+    checkpoint's history."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -112,6 +175,7 @@ def score(out: Path, robot=None) -> list[InstantScore]:
     robot = robot or default_robot()
     actual = read_bag_arrays(out / "bag", drop_before_first_command=True)
     t0 = float(actual.t[0])
+    restarts = command_restarts(actual.t, actual.u, profile)
     scores = []
     for ensemble in tqdm(list(read_ensembles(out / "bag")), desc="scoring", unit="ensemble"):
         i = int(np.argmin(np.abs(actual.t - ensemble.stamp_s)))
@@ -139,8 +203,12 @@ def score(out: Path, robot=None) -> list[InstantScore]:
         fig.tight_layout()
         fig.savefig(png, dpi=90)
         plt.close(fig)
-        scores.append(InstantScore(rel, es, coverage, png.name))
-    return scores
+        end = ensemble.stamp_s + ensemble.times[-1]
+        ahead = restarts[(restarts > ensemble.stamp_s) & (restarts <= end)]
+        after = float(end - ahead.min()) if ahead.size else 0.0
+        before = bool(((restarts > ensemble.stamp_s - history_s) & (restarts <= ensemble.stamp_s)).any())
+        scores.append(InstantScore(rel, es, coverage, png.name, after, before))
+    return scores, [float(r - t0) for r in restarts]
 
 
 def clear_bag(bag: Path, replace: bool) -> str | None:
@@ -180,10 +248,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.duration <= args.horizon or args.K < 2 or args.period <= 0 or not 0 <= args.domain_id <= 232:
         parser.error(f"need --duration > --horizon, --K >= 2, --period > 0, 0 <= --domain-id <= 232; got "
                      f"{args.duration}, {args.horizon}, {args.K}, {args.period}, {args.domain_id}")
+    from spirob_description import get_profile
+
     from ..checkpoint import CheckpointError, read_checkpoint
 
     try:
-        read_checkpoint(args.checkpoint)
+        profile = get_profile(args.profile)
+    except KeyError as err:
+        parser.error(str(err.args[0]))
+
+    try:
+        checkpoint = read_checkpoint(args.checkpoint)
     except CheckpointError as err:
         print(f"demo: {err}", file=sys.stderr)
         return 2
@@ -198,7 +273,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     start = time.monotonic()
     try:
         diagnostics = run_nodes(args, args.out)
-        scores = score(args.out)
+        history_s = float(checkpoint["history_length"]) * float(checkpoint["dt"])
+        scores, restarts_s = score(args.out, profile, history_s)
     except (DemoError, KeyboardInterrupt) as err:
         print(f"demo: {err or 'interrupted'}", file=sys.stderr)
         return 1
@@ -211,6 +287,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     mean_es = float(np.mean([s.es_mm for s in scores]))
     mean_cov = float(np.mean([s.tip_coverage for s in scores]))
     print(f"{'mean':>7} {mean_es:12.2f} {100 * mean_cov:12.1f}%  ({len(scores)} instants)")
+    by_restart = restart_summary(scores)
+    for key, text in (("no_restart", "that see no restart of the looped profile"),
+                      ("sees_restart", "with one in their history or horizon; es_over_time.png")):
+        group = by_restart[key]
+        if group["instants"]:
+            print(f"{'':>7} {group['mean_es_mm']:12.2f} {100 * group['mean_tip_coverage']:12.1f}%  "
+                  f"({group['instants']} instants {text})")
+    plot_over_time(scores, restarts_s, args.out / "es_over_time.png")
     node_stats = {k: diagnostics.get(k) for k in ("latency_ms_p50", "latency_ms_max", "compute_ms_p50",
                                                    "publish_rate_hz", "ensembles_published", "sampling_steps",
                                                    "sampling_solver")}
@@ -220,7 +304,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"demo took {wall:.0f} s; figures, bag and logs in {args.out}")
     (args.out / "metrics.json").write_text(json.dumps(
         {"checkpoint": str(args.checkpoint), "profile": args.profile, "duration_s": args.duration,
-         "mean_es_mm": mean_es, "mean_tip_coverage": mean_cov, "instants": [asdict(s) for s in scores],
+         "mean_es_mm": mean_es, "mean_tip_coverage": mean_cov, "restarts_s": restarts_s,
+         "by_restart": by_restart, "instants": [asdict(s) for s in scores],
          "predictor": node_stats, "wall_s": wall}, indent=2))
     return 0
 
