@@ -62,6 +62,27 @@ def test_disturbance_is_not_in_the_bag(tmp_path):
     assert np.abs(execution.applied - nominal).max() > 0.01  # ... while the cables pulled something else
 
 
+def test_a_looped_scenario_plays_its_profile_again_at_each_end():
+    import dataclasses
+
+    scenario = load_scenario("friction_variation_looped")
+    profile = get_profile("curl")
+    assert scenario.loop_profile and scenario.duration_s == 2 * profile.duration_s
+    spec = next(s for s in plan_executions(scenario, 1, 1, 1, seed=4) if s.profile == "curl")
+    # Two samples either side of the restart at 6 s: the command drops back to the profile's start.
+    short = dataclasses.replace(scenario, duration_s=6.05)
+    u = simulate_execution(short, spec).u
+    k = round(profile.duration_s * scenario.sample_rate_hz)
+    np.testing.assert_array_equal(u[k], profile(np.zeros(1))[0])
+    np.testing.assert_allclose(u[k - 1], profile(np.array([profile.duration_s - 1 / 60]))[0])
+    assert u[k - 1, 0] - u[k, 0] > 1.0
+    unlooped = simulate_execution(dataclasses.replace(short, loop_profile=False), spec).u
+    np.testing.assert_array_equal(unlooped[:k], u[:k])
+    np.testing.assert_array_equal(unlooped[k], profile(np.array([profile.duration_s]))[0])  # holds its end
+    with pytest.raises(ValueError, match="loop_profile"):
+        dataclasses.replace(scenario, loop_profile="yes")
+
+
 @pytest.mark.parametrize("args, message", [
     (["--scenario", "no_such_scenario"], "unknown scenario"),
     (["--scenario", "friction_variation", "--train", "0"], "positive integer"),

@@ -82,10 +82,12 @@ def plan_executions(scenario: ScenarioConfig, n_train: int, n_dev: int, n_test: 
 
 
 def simulate_execution(scenario: ScenarioConfig, spec: ExecutionSpec) -> Execution:
-    """Run one execution: q_k is measured at t_k = k dt, then u_k = profile(t_k) is held."""
+    """Run one execution: q_k is measured at t_k = k dt, then u_k = profile(t_k) is held (t_k
+    wrapped at the profile's end when the scenario loops it)."""
     sim = Simulator(scenario, spec.seed)
     t = np.arange(scenario.n_samples) * scenario.dt_s
-    u = get_profile(spec.profile)(t)
+    profile = get_profile(spec.profile)
+    u = profile(scenario.profile_time(t, profile.duration_s))
     sim.reset(settle_tensions=u[0])
     n = sim.robot.n_joints
     q, qdot, applied = np.empty((len(t), n)), np.empty((len(t), n)), np.empty((len(t), 2))

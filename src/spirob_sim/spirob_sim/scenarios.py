@@ -84,6 +84,10 @@ class ScenarioConfig:
             starts (it lands on the floor; a long settle gives the curled start).
         friction: per-execution mechanics variation (None: nominal mechanics).
         disturbance: unrecorded tension disturbance (None: none).
+        loop_profile: play the profile again from its start at each of its ends, as command_player's
+            ``loop`` does, so an execution longer than its profile holds the restarts a lab
+            session (and the online demo) puts the robot through: the tensions of a curled arm
+            back to their start at once.
         description: what it is, for humans.
     """
 
@@ -96,6 +100,7 @@ class ScenarioConfig:
     settle_s: float = 0.25
     friction: FrictionVariation | None = None
     disturbance: Disturbance | None = None
+    loop_profile: bool = False
     description: str = ""
 
     def __post_init__(self) -> None:
@@ -111,6 +116,8 @@ class ScenarioConfig:
             raise ValueError(f"scenario {self.name}: substeps must be a positive integer, got {self.substeps}")
         if self.settle_s < 0:
             raise ValueError(f"scenario {self.name}: settle_s must be >= 0, got {self.settle_s}")
+        if not isinstance(self.loop_profile, bool):
+            raise ValueError(f"scenario {self.name}: loop_profile must be true or false, got {self.loop_profile!r}")
         if isinstance(self.friction, dict):
             object.__setattr__(self, "friction", FrictionVariation(**self.friction))
         if isinstance(self.disturbance, dict):
@@ -142,6 +149,10 @@ class ScenarioConfig:
         return HiddenParameters(joint_frictionloss_nm=joint_friction, joint_damping_nms_per_rad=joint_damping,
                                 tendon_frictionloss_n=tendon_friction, disturbance_sigma_n=dist.sigma_n,
                                 disturbance_correlation_time_s=dist.correlation_time_s)
+
+    def profile_time(self, t: np.ndarray, profile_duration_s: float) -> np.ndarray:
+        """Execution time -> the profile's own time (wrapped at its end when ``loop_profile``)."""
+        return np.mod(t, profile_duration_s) if self.loop_profile else t
 
     def to_dict(self) -> dict:
         return asdict(self) | {"profiles": list(self.profiles)}
