@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-FOLDER = re.compile(r"(?P<label>.+?)_(?P<split>looped_dev|looped_heldout|select)_start(?P<start>\d+)_eval(?P<seed>\d+)$")
+FOLDER = re.compile(r"(?P<label>.+?)_(?P<split>looped_dev|looped_heldout|select)"
+                    r"_start(?P<start>\d+)_eval(?P<seed>\d+)$")
 SPLITS = {"looped_dev": "looped dev (16)", "select": "third split (32)", "looped_heldout": "held-out looped (32)"}
 
 
@@ -34,11 +35,13 @@ def main() -> None:
              "into the horizon), 390 = 6.5 s (the restart in the history, the horizon the second run).", "",
              "| split | start | checkpoint | evaluation seeds | 5-s ES (mm) | floor (mm) | ES / floor | D | S90 |",
              "|---|---:|---|---|---:|---:|---:|---:|---:|"]
-    for (split, start, label), rows in sorted(cells.items(), key=lambda kv: (list(SPLITS).index(kv[0][0]), kv[0][1], kv[0][2])):
+    order = list(SPLITS)
+    for (split, start, label), rows in sorted(cells.items(), key=lambda kv: (order.index(kv[0][0]), *kv[0][1:])):
         mean = {k: float(np.mean([r[k] for r in rows])) for k in ("es_mm", "floor_es_mm", "spread_ratio", "s90_pct")}
         seeds = ",".join(str(s) for s in sorted(r["seed"] for r in rows))
-        lines.append(f"| {SPLITS[split]} | {start} | {label} | {seeds} | {mean['es_mm']:.2f} | {mean['floor_es_mm']:.2f} | "
-                     f"{mean['es_mm'] / mean['floor_es_mm']:.2f} | {mean['spread_ratio']:.2f} | {mean['s90_pct']:.1f} % |")
+        lines.append(f"| {SPLITS[split]} | {start} | {label} | {seeds} | {mean['es_mm']:.2f} | "
+                     f"{mean['floor_es_mm']:.2f} | {mean['es_mm'] / mean['floor_es_mm']:.2f} | "
+                     f"{mean['spread_ratio']:.2f} | {mean['s90_pct']:.1f} % |")
     (HERE / "summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

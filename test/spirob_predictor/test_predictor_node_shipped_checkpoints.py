@@ -24,7 +24,8 @@ from spirob_predictor.runtime.nodes.predictor_node import (CHECKPOINT_CORRELATIO
 
 NODE = "/spirob/predictor_node"
 PARAMS = {"K": 4, "horizon_s": 0.5, "period": 0.2, "diagnostics_period_s": 0.2, "threads": 1, "autostart": False}
-ONLINE = ("flow_online_friction_variation", "flow_online_actuation_disturbance")
+ONLINE = ("flow_online_friction_variation", "flow_online_actuation_disturbance",
+          "flow_online_friction_variation_looped")
 
 
 def predictor_status(diagnostics: list) -> DiagnosticStatus | None:
@@ -35,7 +36,7 @@ def predictor_status(diagnostics: list) -> DiagnosticStatus | None:
     return None
 
 
-def test_both_online_checkpoints_are_shipped_and_resolve_by_name(tmp_path):
+def test_the_online_checkpoints_are_shipped_and_resolve_by_name(tmp_path):
     shipped = shipped_checkpoints()
     assert set(ONLINE) <= set(shipped), shipped
     assert resolve_checkpoint("") == shipped_checkpoint() == shipped[SHIPPED_CHECKPOINT.removesuffix(".pt")]
