@@ -34,6 +34,11 @@ def test_restarts_of_a_looped_profile_are_found_and_the_chirp_is_not_one():
     restarts = command_restarts(t + 100.0, u, profile)  # any clock
     assert np.allclose(restarts - 100.0, start + profile.duration_s * np.arange(1, 4), atol=1 / 60 + 1e-9)
     assert command_restarts(t[:300], u[:300], profile).size == 0  # one run, chirp included: none
+    late = u.copy()
+    late[176:181] = late[175]  # five commands lost in the chirp, then the player's next: a step, not a restart
+    own = np.abs(np.diff(profile(np.arange(0.0, profile.duration_s + 1 / 60, 1 / 60)), axis=0)).max()
+    assert np.abs(late[181] - late[180]).max() > 2 * own  # as large a step as a restart's
+    np.testing.assert_array_equal(command_restarts(t, late, profile), command_restarts(t, u, profile))
 
     inside = InstantScore(1.0, 10.0, 0.9, "a.png")
     crossing = InstantScore(2.0, 30.0, 0.5, "b.png", after_restart_s=0.5)

@@ -91,13 +91,16 @@ class InstantScore:
 
 
 def command_restarts(t: np.ndarray, u: np.ndarray, profile) -> np.ndarray:
-    """Times (the bag's clock) at which the recorded command steps by more than twice the largest
-    change the profile itself makes between two samples at the same rate: where a looped profile
-    starts again. ``u`` [T, 2] is the command held at the stamps ``t`` [T]."""
+    """Times (the bag's clock) at which a looped profile starts again: the recorded command steps by
+    more than twice the largest change the profile itself makes between two samples at the same
+    rate, and lands within one such change of the profile's first value. (A command that arrived
+    late steps too, but to where the profile was going.) ``u`` [T, 2] is the command held at the
+    stamps ``t`` [T]."""
     dt = float(np.median(np.diff(t)))
     own = np.abs(np.diff(profile(np.arange(0.0, profile.duration_s + dt, dt)), axis=0)).max()
     steps = np.abs(np.diff(u, axis=0)).max(axis=1)
-    return t[1:][steps > 2.0 * own]
+    at_start = np.abs(u[1:] - profile(np.zeros(1))[0]).max(axis=1) <= own
+    return t[1:][(steps > 2.0 * own) & at_start]
 
 
 def restart_summary(scores: Sequence[InstantScore]) -> dict[str, dict[str, float | int | None]]:
