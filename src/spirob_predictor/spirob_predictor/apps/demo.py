@@ -233,7 +233,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("demo_out"), help="output folder (bag, PNGs, logs)")
     parser.add_argument("--duration", type=float, default=30.0, help="robot time to run (s)")
-    parser.add_argument("--checkpoint", default=shipped_checkpoint(), help="predictor checkpoint (default: shipped)")
+    parser.add_argument("--checkpoint", default=shipped_checkpoint(),
+                        help="predictor checkpoint: a file or a shipped name (flow_online_friction_variation_looped); "
+                             "default: the node's")
     parser.add_argument("--profile", default="curl_chirp", help="command profile (one the checkpoint was trained on)")
     parser.add_argument("--K", type=int, default=64, help="samples per ensemble")
     parser.add_argument("--horizon", type=float, default=5.0, help="prediction horizon (s)")
@@ -254,13 +256,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     from spirob_description import get_profile
 
     from ..checkpoint import CheckpointError, read_checkpoint
+    from ..runtime.nodes.predictor_node import resolve_checkpoint
 
     try:
         profile = get_profile(args.profile)
     except KeyError as err:
         parser.error(str(err.args[0]))
-
     try:
+        args.checkpoint = resolve_checkpoint(args.checkpoint)  # a file or a shipped name, as the node takes
         checkpoint = read_checkpoint(args.checkpoint)
     except CheckpointError as err:
         print(f"demo: {err}", file=sys.stderr)
