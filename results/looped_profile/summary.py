@@ -42,6 +42,18 @@ def main() -> None:
         lines.append(f"| {SPLITS[split]} | {start} | {label} | {seeds} | {mean['es_mm']:.2f} | "
                      f"{mean['floor_es_mm']:.2f} | {mean['es_mm'] / mean['floor_es_mm']:.2f} | "
                      f"{mean['spread_ratio']:.2f} | {mean['s90_pct']:.1f} % |")
+    lines += ["", "Looped dev, the mean of the three starts' figures (the source-scale rule's score, "
+              "source_scale_rule.md):", "", "| checkpoint | evaluation seeds | 5-s ES (mm) | D | S90 |",
+              "|---|---|---:|---:|---:|"]
+    for label in sorted({label for (split, _, label) in cells if split == "looped_dev"}):
+        rows = [cells.get(("looped_dev", start, label), []) for start in (30, 210, 390)]
+        if not all(rows):
+            continue
+        mean = {k: float(np.mean([np.mean([r[k] for r in cell]) for cell in rows]))
+                for k in ("es_mm", "spread_ratio", "s90_pct")}
+        seeds = ",".join(str(s) for s in sorted(r["seed"] for r in rows[0]))
+        lines.append(f"| {label} | {seeds} | {mean['es_mm']:.2f} | {mean['spread_ratio']:.2f} | "
+                     f"{mean['s90_pct']:.1f} % |")
     (HERE / "summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
