@@ -1,13 +1,15 @@
 """The looped-profile trial's table (rule.md): per checkpoint label, split and rollout start, the mean over
 evaluation seeds of the 5-s ES, the split's floor, their ratio, D and S90, from the metrics.json of
-scores.sh's folders (<label>_<split>_start<index>_eval<seed>/). Writes summary.md here.
+scores.sh's folders (<label>_<split>_start<index>_eval<seed>/). Writes summary.md beside them.
 
-    .venv/bin/python results/looped_profile/summary.py
+    .venv/bin/python results/looped_profile/summary.py [SCENARIO]   (friction_variation: this folder;
+        another: its subfolder, as SCENARIO=... scores.sh writes it)
 """
 from __future__ import annotations
 
 import json
 import re
+import sys
 from collections import defaultdict
 from pathlib import Path
 
@@ -19,17 +21,18 @@ FOLDER = re.compile(r"(?P<label>.+?)_(?P<split>looped_dev|looped_heldout|select)
 SPLITS = {"looped_dev": "looped dev (16)", "select": "third split (32)", "looped_heldout": "held-out looped (32)"}
 
 
-def main() -> None:
+def main(scenario: str = "friction_variation") -> None:
+    folder = HERE if scenario == "friction_variation" else HERE / scenario
     cells: dict[tuple[str, str, int], list[dict]] = defaultdict(list)
-    for metrics in sorted(HERE.glob("*/metrics.json")):
+    for metrics in sorted(folder.glob("*/metrics.json")):
         match = FOLDER.match(metrics.parent.name)
         if match is None:
             continue
         five = json.loads(metrics.read_text())["mean"]["5s"]
         cells[(match["split"], int(match["start"]), match["label"])].append(five | {"seed": int(match["seed"])})
     if not cells:
-        raise SystemExit(f"no scores in {HERE} (run scores.sh first)")
-    lines = ["# The friction file against its recipe trained on looped executions (summary.py)", "",
+        raise SystemExit(f"no scores in {folder} (run scores.sh first)")
+    lines = [f"# {scenario}: the online file against its recipe trained on looped executions (summary.py)", "",
              "5-s figures, mean over the evaluation seeds (test protocol, K = 64, Euler 2 at each file's own "
              "sampling). Rollout start 30 = 0.5 s (the paper's window, first run), 210 = 3.5 s (the restart 2.5 s "
              "into the horizon), 390 = 6.5 s (the restart in the history, the horizon the second run).", "",
@@ -54,9 +57,9 @@ def main() -> None:
         seeds = ",".join(str(s) for s in sorted(r["seed"] for r in rows[0]))
         lines.append(f"| {label} | {seeds} | {mean['es_mm']:.2f} | {mean['spread_ratio']:.2f} | "
                      f"{mean['s90_pct']:.1f} % |")
-    (HERE / "summary.md").write_text("\n".join(lines) + "\n")
+    (folder / "summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
 
 if __name__ == "__main__":
-    main()
+    main(*sys.argv[1:2])
