@@ -45,8 +45,8 @@ def main(scenario: str = "friction_variation") -> None:
         lines.append(f"| {SPLITS[split]} | {start} | {label} | {seeds} | {mean['es_mm']:.2f} | "
                      f"{mean['floor_es_mm']:.2f} | {mean['es_mm'] / mean['floor_es_mm']:.2f} | "
                      f"{mean['spread_ratio']:.2f} | {mean['s90_pct']:.1f} % |")
-    lines += ["", "Looped dev, the mean of the three starts' figures (the source-scale rule's score, "
-              "source_scale_rule.md):", "", "| checkpoint | evaluation seeds | 5-s ES (mm) | D | S90 |",
+    lines += ["", "Looped dev, the mean of the three starts' figures (what source_scale_rule.md decides by):", "",
+              "| checkpoint | evaluation seeds | 5-s ES (mm) | D | S90 |",
               "|---|---|---:|---:|---:|"]
     for label in sorted({label for (split, _, label) in cells if split == "looped_dev"}):
         rows = [cells.get(("looped_dev", start, label), []) for start in (30, 210, 390)]

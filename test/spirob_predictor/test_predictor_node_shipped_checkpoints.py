@@ -25,7 +25,7 @@ from spirob_predictor.runtime.nodes.predictor_node import (CHECKPOINT_CORRELATIO
 NODE = "/spirob/predictor_node"
 PARAMS = {"K": 4, "horizon_s": 0.5, "period": 0.2, "diagnostics_period_s": 0.2, "threads": 1, "autostart": False}
 ONLINE = ("flow_online_friction_variation", "flow_online_actuation_disturbance",
-          "flow_online_friction_variation_looped")
+          "flow_online_friction_variation_looped", "flow_online_actuation_disturbance_looped")
 
 
 def predictor_status(diagnostics: list) -> DiagnosticStatus | None:
