@@ -3,7 +3,7 @@
 # Sampling speed and ES per solver setting: README.md, "Sampling speed".
 /**/predictor_node:
   ros__parameters:
-    checkpoint: ""             # checkpoint file or shipped name (flow_online_actuation_disturbance, flow_online_friction_variation_looped); "" = flow_online_friction_variation
+    checkpoint: ""             # checkpoint file or shipped name (flow_online_actuation_disturbance; flow_online_<scenario>_looped for looped commands); "" = flow_online_friction_variation
     K: 64                      # sampled trajectories per ensemble
     horizon_s: 5.0             # prediction horizon (s): round(horizon_s / dt) steps of the checkpoint
     steps: 0                   # ODE steps per transition; 0 = the checkpoint's sampling config (shipped: 2)

@@ -167,8 +167,8 @@ class PredictorNodeConfig:
     CONFIGURE ones are read at configure (set them while unconfigured), STARTUP ones once."""
 
     checkpoint: str = param("", "checkpoint file, or the name of one shipped in the package (e.g. "
-                            "flow_online_actuation_disturbance, or flow_online_friction_variation_looped for looped "
-                            "commands); '' = the shipped flow_online_friction_variation", when=CONFIGURE)
+                            "flow_online_actuation_disturbance; flow_online_<scenario>_looped for looped commands); "
+                            "'' = the shipped flow_online_friction_variation", when=CONFIGURE)
     horizon_s: float = param(5.0, "prediction horizon (s)", range=(0.0, 60.0), when=CONFIGURE)
     K: int = param(64, "sampled trajectories per ensemble", range=(2, 4096), when=LIVE)
     max_gap_s: float = param(0.0, "a longer pause between joint states resets the history (s); "
