@@ -268,6 +268,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CheckpointError as err:
         print(f"demo: {err}", file=sys.stderr)
         return 2
+    history_s = float(checkpoint["history_length"]) * float(checkpoint["dt"])  # what its instants condition on
+    del checkpoint  # the node loads its own copy
     refusal = clear_bag(args.out / "bag", args.replace)
     if refusal:
         parser.error(refusal)
@@ -279,7 +281,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     start = time.monotonic()
     try:
         diagnostics = run_nodes(args, args.out)
-        history_s = float(checkpoint["history_length"]) * float(checkpoint["dt"])
         scores, restarts_s = score(args.out, profile, history_s)
     except (DemoError, KeyboardInterrupt) as err:
         print(f"demo: {err or 'interrupted'}", file=sys.stderr)
