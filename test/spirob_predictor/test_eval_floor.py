@@ -37,6 +37,19 @@ def test_floor_is_each_repeat_against_the_others_by_brute_force():
     assert got["full"] == pytest.approx(np.mean([energy_score_mm(np.delete(m, i, 0), m[i:i + 1]) for i in range(5)]))
 
 
+def test_floor_of_complete_repeats_equals_the_masked_score_of_each_against_the_others():
+    """The pairwise-matrix form used without a mask agrees with N separate energy_score_mm calls
+    (the masked path, every point valid) on bodies far from the origin, as a curled arm is."""
+    rng = np.random.default_rng(3)
+    m = 0.25 + _bodies(rng, 40, h=30) + 0.002 * rng.standard_normal((40, 1, 1, 2))
+    steps = {"1": 1, "short": 7, "full": 30}
+    fast = F.leave_one_out_es_mm(m, steps)
+    masked = F.leave_one_out_es_mm(m, steps, np.ones(m.shape[:3], bool))
+    for name in steps:
+        assert fast[name] == pytest.approx(masked[name], rel=1e-9, abs=1e-9)
+    assert math.isnan(F.leave_one_out_es_mm(m[:2], steps)["full"])
+
+
 def test_floor_needs_three_repeats_and_a_valid_window():
     rng = np.random.default_rng(1)
     assert math.isnan(F.leave_one_out_es_mm(_bodies(rng, 2), {"5s": 6})["5s"])

@@ -49,8 +49,33 @@ def leave_one_out_es_mm(measured, steps: Mapping[str, int], valid=None) -> dict[
     ``valid`` [N, H, J] (marker observations: occluded or unmatched markers are False): repeat
     i is scored on its points that every other repeat observed too (the ensemble of the others
     must be complete where it is scored); invalid entries of ``measured`` may be NaN. A repeat
-    with no such point is left out; NaN if fewer than ``MIN_REPEATS`` remain."""
+    with no such point is left out; NaN if fewer than ``MIN_REPEATS`` remain.
+
+    Without ``valid`` every repeat is scored on the whole window, and the N leave-one-out scores
+    come from one matrix of pairwise distances (``_leave_one_out_es_complete``): O(N^2) instead of
+    the O(N^3) of N separate scores (a 256-repeat split: 0.5 s instead of 10 min)."""
+    if valid is None:
+        m = _checked_window(measured, None)[0]
+        return {name: _leave_one_out_es_complete(m[:, :_steps(name, n_steps, m)]) for name, n_steps in steps.items()}
     return _leave_one_out(measured, steps, valid, energy_score_mm)
+
+
+def _leave_one_out_es_complete(window: np.ndarray) -> float:
+    """The mean leave-one-out fair Energy Score (mm) of repeats [N, h, J, 2] all valid: with d the
+    RMS body distance (``energy_score_mm``'s), r_i = sum_j d_ij and S = sum_i r_i, repeat i's score
+    against the other N - 1 is r_i / (N - 1) - (S - 2 r_i) / (2 (N - 1) (N - 2))."""
+    n = window.shape[0]
+    if n < MIN_REPEATS:
+        return math.nan
+    flat = window.reshape(n, -1)
+    flat = flat - flat.mean(0)  # centred: the Gram form below then loses no digits to the arm's offset
+    norms = np.einsum("np,np->n", flat, flat)
+    sq = np.maximum(norms[:, None] + norms[None] - 2.0 * flat @ flat.T, 0.0) / (flat.shape[1] // 2)
+    d = np.sqrt(sq)
+    np.fill_diagonal(d, 0.0)
+    r = d.sum(1)
+    scores = r / (n - 1) - (r.sum() - 2.0 * r) / (2.0 * (n - 1) * (n - 2))
+    return float(scores.mean() * 1e3)
 
 
 def leave_one_out_s90_pct(measured, steps: Mapping[str, int], valid=None,
@@ -68,9 +93,9 @@ def leave_one_out_floors(measured, steps: Mapping[str, int], valid=None, cov_reg
             leave_one_out_s90_pct(measured, steps, valid, cov_reg_mm))
 
 
-def _leave_one_out(measured, steps: Mapping[str, int], valid, score: Callable[..., float]) -> dict[str, float]:
-    """``score(others [N-1, h, J, 2], repeat [1, h, J, 2], valid [1, h, J] | None)`` averaged over
-    the repeats, per horizon of ``steps``."""
+def _checked_window(measured, valid) -> tuple[np.ndarray, np.ndarray]:
+    """measured as float64 [N, H, J, 2] and its validity mask (all True without ``valid``); a clear
+    error for a wrong shape, a mask that is not one, or a non-finite value at a valid point."""
     m = np.asarray(measured, np.float64)
     if m.ndim != 4 or m.shape[-1] != 2:
         raise ValueError(f"measured must have shape [N, H, J, 2], got {m.shape}")
@@ -79,11 +104,24 @@ def _leave_one_out(measured, steps: Mapping[str, int], valid, score: Callable[..
         raise ValueError(f"valid must be a bool mask of shape {m.shape[:3]}, got {v.dtype} {v.shape}")
     if not np.all(np.isfinite(m[v])):
         raise ValueError("measured holds NaN or inf at a valid point")
+    return m, v
+
+
+def _steps(name: str, n_steps, m: np.ndarray) -> int:
+    """A horizon's leading steps, refused unless the window holds them."""
+    if not 1 <= int(n_steps) <= m.shape[1]:
+        raise ValueError(f"horizon {name!r}: {n_steps} steps, the window holds {m.shape[1]}")
+    return int(n_steps)
+
+
+def _leave_one_out(measured, steps: Mapping[str, int], valid, score: Callable[..., float]) -> dict[str, float]:
+    """``score(others [N-1, h, J, 2], repeat [1, h, J, 2], valid [1, h, J] | None)`` averaged over
+    the repeats, per horizon of ``steps``."""
+    m, v = _checked_window(measured, valid)
     out: dict[str, float] = {}
     for name, n_steps in steps.items():
-        if not 1 <= int(n_steps) <= m.shape[1]:
-            raise ValueError(f"horizon {name!r}: {n_steps} steps, the window holds {m.shape[1]}")
-        window, ok = m[:, :int(n_steps)], v[:, :int(n_steps)]
+        n_steps = _steps(name, n_steps, m)
+        window, ok = m[:, :n_steps], v[:, :n_steps]
         scores = []
         for i in range(m.shape[0]) if m.shape[0] >= MIN_REPEATS else ():
             others = np.delete(np.arange(m.shape[0]), i)
