@@ -53,7 +53,7 @@ def leave_one_out_es_mm(measured, steps: Mapping[str, int], valid=None) -> dict[
 
     Without ``valid`` every repeat is scored on the whole window, and the N leave-one-out scores
     come from one matrix of pairwise distances (``_leave_one_out_es_complete``): O(N^2) instead of
-    the O(N^3) of N separate scores (a 256-repeat split: 0.5 s instead of 10 min)."""
+    the O(N^3) of N separate scores (128 repeats: 0.03 s instead of 86 s; bench/bench_floor.py)."""
     if valid is None:
         m = _checked_window(measured, None)[0]
         return {name: _leave_one_out_es_complete(m[:, :_steps(name, n_steps, m)]) for name, n_steps in steps.items()}
