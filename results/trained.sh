@@ -48,6 +48,24 @@ score_selection() {
     score_protocol ${stem}_${split}_euler2 "$ckpt" "$data" "$@" || return
   done
 }
+# two_at_a_time CMD [ARGS...]: CMD (a command or one of these functions) in the background, two at
+# once on the 2-core hosts: each second call waits for its pair. two_at_a_time_wait waits for the
+# rest and returns 1 if any of them failed since the last wait.
+_pair_pids=() _pair_failed=0
+two_at_a_time() {
+  local pid
+  "$@" &
+  _pair_pids+=($!)
+  (( ${#_pair_pids[@]} == 2 )) || return 0
+  for pid in "${_pair_pids[@]}"; do wait "$pid" || _pair_failed=1; done
+  _pair_pids=()
+}
+two_at_a_time_wait() {
+  local pid failed
+  for pid in "${_pair_pids[@]}"; do wait "$pid" || _pair_failed=1; done
+  failed=$_pair_failed _pair_pids=() _pair_failed=0
+  return $failed
+}
 # score_variants OUT SC VARIANT...: sampling variants of shipped files on scenario SC, two runs at a
 # time. Each VARIANT is one string "NAME CKPT [ARGS...]" (ARGS to spirob-evaluate, e.g. --source-scale
 # 0.8). By default the selection protocol (score_selection) at evaluation seeds 0-2 into
@@ -56,8 +74,8 @@ score_selection() {
 # float32 (--no-bf16, as a host without AVX512-BF16 does) into folders ending _fp32. selection_es.py's
 # variant_table reads both.
 score_variants() {
-  local out=$1 sc=$2 variant name ckpt k pid rc=0 tag=${FP32:+_fp32}
-  local -a words args pids=() fp32=(${FP32:+--no-bf16})
+  local out=$1 sc=$2 variant name ckpt k rc=0 tag=${FP32:+_fp32}
+  local -a words args fp32=(${FP32:+--no-bf16})
   shift 2
   if [[ -n ${FP32:-} && ${SPLITS:-select} != heldout ]]; then
     echo "score_variants: FP32=1 is for the held-out report (SPLITS=heldout); selection scores use the files' own precision" >&2
@@ -71,15 +89,14 @@ score_variants() {
     name=${words[0]} ckpt=${words[1]} args=("${words[@]:2}")
     for k in "${seeds[@]}"; do
       if [[ ${SPLITS:-select} == heldout ]]; then
-        score_protocol "$out/${sc}_${name}_eval${k}_heldout_euler2$tag" "$ckpt" "bags/heldout_$sc/test" --seed $k \
-            "${args[@]}" "${fp32[@]}" &
+        two_at_a_time score_protocol "$out/${sc}_${name}_eval${k}_heldout_euler2$tag" "$ckpt" \
+            "bags/heldout_$sc/test" --seed $k "${args[@]}" "${fp32[@]}"
       else
-        score_selection "$out/${sc}_${name}_eval${k}" "$ckpt" "$sc" --seed $k "${args[@]}" &
+        two_at_a_time score_selection "$out/${sc}_${name}_eval${k}" "$ckpt" "$sc" --seed $k "${args[@]}"
       fi
-      pids+=($!); (( ${#pids[@]} % 2 )) || for pid in "${pids[@]: -2}"; do wait "$pid" || rc=1; done
     done
   done
-  (( ${#pids[@]} % 2 == 0 )) || wait "${pids[-1]}" || rc=1
+  two_at_a_time_wait || rc=1
   (( rc == 0 )) || echo "score_variants: a score failed (its message above); no table from a partial grid" >&2
   return $rc
 }

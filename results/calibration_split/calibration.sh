@@ -32,17 +32,14 @@ else
     for s in 0.9 1 1.1; do candidates+=("w${w//,/}_s$s $bundle --source-scale $s"); done
   done
 fi
-pids=() rc=0
 for c in "${candidates[@]}"; do
   read -ra words <<< "$c"
   name=${words[0]}
   if [[ -n ${CANDIDATES:-} ]]; then [[ " $CANDIDATES " == *" $name "* ]] || continue; fi
   for k in 0 1 2 3 4 5; do
     out=$here/scores/${sc}_${name}_eval${k}_$split
-    score_protocol "$out" "${words[1]}" "$data" --seed $k "${words[@]:2}" &
-    pids+=($!); (( ${#pids[@]} % 2 )) || for pid in "${pids[@]: -2}"; do wait "$pid" || rc=1; done
+    two_at_a_time score_protocol "$out" "${words[1]}" "$data" --seed $k "${words[@]:2}"
   done
 done
-(( ${#pids[@]} % 2 == 0 )) || wait "${pids[-1]}" || rc=1
-(( rc == 0 )) || { echo "calibration.sh: a score failed (its message above)" >&2; exit 1; }
+two_at_a_time_wait || { echo "calibration.sh: a score failed (its message above)" >&2; exit 1; }
 .venv/bin/python $here/summary.py "$sc"

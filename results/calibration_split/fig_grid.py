@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from summary import FILE, HERE, five_s, row
+from summary import FILE, HERE, five_s, five_s_mean
 
 GRIDS = {  # scenario: (row label, rows, column label, columns, candidate name)
     "actuation_disturbance": ("source correlation", ["0", "0.3", "0.5"], "source scale", ["0.8", "0.9", "1", "1.1", "1.2"],
@@ -25,7 +25,7 @@ GRIDS = {  # scenario: (row label, rows, column label, columns, candidate name)
 def main() -> None:
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), gridspec_kw={"width_ratios": [5, 3.4]})
     for ax, (sc, (row_label, rows, col_label, cols, name)) in zip(axes, GRIDS.items()):
-        cells = [[row(five_s(sc, name(r, c), "calibration")) for c in cols] for r in rows]
+        cells = [[five_s_mean(five_s(sc, name(r, c), "calibration")) for c in cols] for r in rows]
         es = np.array([[cell["es_mm"] for cell in line] for line in cells])
         image = ax.imshow(es, cmap="viridis_r", aspect="auto")
         for i, r in enumerate(rows):

@@ -10,15 +10,12 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; hous
 source results/trained.sh
 here=results/calibration_split data=bags/calibration_actuation_disturbance/test
 declare -A scale=([flow_ema_from_reference_select64_datalimits]=1.1 [diffusion_v_ema_from_reference_datalimits]=1.2)
-pids=() rc=0
 for model in flow_ema_from_reference_select64_datalimits diffusion_v_ema_from_reference_datalimits; do
   for s in 0 1 2; do for k in 0 1 2; do
-    score_protocol "$here/scores/paper_${model}_s${s}_eval$k" \
+    two_at_a_time score_protocol "$here/scores/paper_${model}_s${s}_eval$k" \
         bags/checkpoints/seeds/${model}_s${s}_actuation_disturbance.pt "$data" --steps 40 \
-        --source-scale "${scale[$model]}" --seed $k &
-    pids+=($!); (( ${#pids[@]} % 2 )) || for pid in "${pids[@]: -2}"; do wait "$pid" || rc=1; done
+        --source-scale "${scale[$model]}" --seed $k
   done; done
 done
-(( ${#pids[@]} % 2 == 0 )) || wait "${pids[-1]}" || rc=1
-(( rc == 0 )) || { echo "paper_size.sh: a score failed (its message above)" >&2; exit 1; }
+two_at_a_time_wait || { echo "paper_size.sh: a score failed (its message above)" >&2; exit 1; }
 .venv/bin/python $here/paper_size.py

@@ -13,6 +13,9 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "heldout_seeds_flow_online"))
+from selection_es import five_s_mean  # noqa: E402  (the mean 5-s figures over evaluation seeds)
+
 SEEDS = range(6)
 FILE = {"actuation_disturbance": "s0.8_rho0.3", "friction_variation": "w331_s1"}
 SPLITS = {"calibration": "calibration split (seed 982451653)", "confirm": "confirmation split (seed 2038074743)",
@@ -30,12 +33,6 @@ def five_s(sc: str, name: str, split: str) -> list[dict] | None:
 def candidates(sc: str) -> list[str]:
     names = {p.name.removeprefix(f"{sc}_").rsplit("_eval", 1)[0] for p in (HERE / "scores").glob(f"{sc}_*_eval0_*")}
     return sorted(names)
-
-
-def row(figures: list[dict]) -> dict[str, float]:
-    mean = {key: statistics.fmean(f[key] for f in figures) for key in ("es_mm", "floor_es_mm", "spread_ratio", "s90_pct")}
-    mean["ratio"] = mean["es_mm"] / mean["floor_es_mm"]
-    return mean
 
 
 def main() -> None:
@@ -56,7 +53,7 @@ def main() -> None:
             continue
         diffs = [f["es_mm"] - b["es_mm"] for f, b in zip(figures, base)]
         se2 = 2 * statistics.stdev(diffs) / len(diffs) ** 0.5 if name != own else 0.0
-        ranked.append((row(figures), name, statistics.fmean(diffs), se2))
+        ranked.append((five_s_mean(figures), name, statistics.fmean(diffs), se2))
     ranked.sort(key=lambda r: r[0]["es_mm"])
     for m, name, diff, se2 in ranked:
         label = f"**{name}** (the file)" if name == own else name
@@ -68,7 +65,7 @@ def main() -> None:
                                           if taken else "Not lower than the file's by more than 2 SE: the file stays.")]
     for split in ("confirm", "heldout"):
         rows = [(n, five_s(sc, n, split)) for n in candidates(sc)]
-        rows = [(n, row(f)) for n, f in rows if f is not None]
+        rows = [(n, five_s_mean(f)) for n, f in rows if f is not None]
         if rows:
             lines += ["", f"{SPLITS[split]}, read after the decision:", "",
                       "| candidate | 5-s ES (mm) | ES / floor | D | S90 |", "|---|---:|---:|---:|---:|"]

@@ -42,7 +42,12 @@ def heldout_mean(paths: list[Path]) -> dict | None:
     evaluation seeds; None while any is missing."""
     if not all(p.is_file() for p in paths):
         return None
-    five = [json.loads(p.read_text())["mean"]["5s"] for p in paths]
+    return five_s_mean([json.loads(p.read_text())["mean"]["5s"] for p in paths])
+
+
+def five_s_mean(five: list[dict]) -> dict:
+    """The mean of metrics.json 5-s cells over evaluation seeds ('es_mm', 'floor_es_mm', 'spread_ratio',
+    's90_pct') and 'ratio', the mean ES over the mean floor."""
     out = {key: statistics.fmean(f[key] for f in five) for key in ("es_mm", "floor_es_mm", "spread_ratio", "s90_pct")}
     out["ratio"] = out["es_mm"] / out["floor_es_mm"]
     return out
