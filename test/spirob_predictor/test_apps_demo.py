@@ -46,3 +46,17 @@ def test_restarts_of_a_looped_profile_are_found_and_the_chirp_is_not_one():
     summary = restart_summary([inside, crossing, after])
     assert summary["no_restart"] == {"instants": 1, "mean_es_mm": 10.0, "mean_tip_coverage": 0.9}
     assert summary["sees_restart"]["instants"] == 2 and summary["sees_restart"]["mean_es_mm"] == 25.0
+
+
+def test_the_demo_defaults_to_the_checkpoint_trained_on_looped_commands():
+    """The demo loops its profile, so its default is the shipped file trained across restarts;
+    '' still gives the node's own default (trained on single runs)."""
+    from spirob_predictor.apps.demo import build_parser
+    from spirob_predictor.checkpoint import read_checkpoint
+    from spirob_predictor.runtime.nodes.predictor_node import resolve_checkpoint, shipped_checkpoint
+
+    default = resolve_checkpoint(build_parser().parse_args([]).checkpoint)
+    assert default != shipped_checkpoint()
+    members = read_checkpoint(default)["train"]["members"]
+    assert members and all(m["config"].endswith("_looped") for m in members)
+    assert resolve_checkpoint(build_parser().parse_args(["--checkpoint", ""]).checkpoint) == shipped_checkpoint()

@@ -79,3 +79,36 @@ def test_bad_tensions_raise_clear_errors(bad, message):
         sim.step(bad)
     with pytest.raises(ValueError, match="joint limits"):
         sim.reset(q0=np.full(sim.robot.n_joints, 1.0))
+
+
+def test_a_joint_state_set_mid_execution_is_where_the_robot_goes_on_from():
+    """set_joint_state: the hinges jump to q (rates qdot), the rest of the state stays, and the
+    robot moves on from there as it would from that state; the same state twice, the same future;
+    a state past the limits is refused."""
+    scenario = load_scenario("friction_variation")
+    profile = get_profile("curl")
+    u = profile(np.arange(120) * scenario.dt_s)
+
+    def run(q_set=None):
+        sim = Simulator(scenario, 5)
+        sim.reset(settle_tensions=u[0])
+        for k in range(60):
+            sim.step(u[k])
+        if q_set is not None:
+            state = sim.set_joint_state(q_set, np.zeros(sim.robot.n_joints))
+            np.testing.assert_array_equal(state.q, q_set)
+            assert state.t_s == pytest.approx(60 * scenario.dt_s)  # the clock stays
+        return np.stack([sim.step(u[k]).q for k in range(60, 120)])
+
+    natural = run()
+    q_set = np.zeros(23)  # straight again, half-way into a curl
+    moved = run(q_set)
+    np.testing.assert_array_equal(moved, run(q_set))
+    assert np.abs(moved[0] - q_set).max() < 0.05  # it goes on from where it was put
+    assert np.abs(moved[4] - natural[4]).max() > 0.1  # and not from where it had been
+    assert np.abs(moved[-1] - natural[-1]).max() < 0.05  # the curl takes it back within 1 s
+    sim = Simulator(scenario, 5)
+    with pytest.raises(ValueError, match="past the joint limits"):
+        sim.set_joint_state(np.full(23, 2.0), np.zeros(23))
+    with pytest.raises(ValueError, match="finite"):
+        sim.set_joint_state(np.full(23, np.nan), np.zeros(23))

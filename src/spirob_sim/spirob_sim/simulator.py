@@ -142,6 +142,24 @@ class Simulator:
         self._check_finite()
         return self.state
 
+    def set_joint_state(self, q, qdot, limit_tolerance_rad: float = 0.01) -> SimState:
+        """Place the robot mid-execution at joint angles ``q`` with rates ``qdot`` (23 each): the
+        hinges jump there, every other coordinate (the links' lift off the floor), the time, the
+        command and the disturbance stay. What the robot then does from a state no recording
+        holds (a forecaster's own rollout state) is the simulator's answer. ``q`` may lie past a
+        joint limit by ``limit_tolerance_rad`` (the simulated limits are soft), not farther."""
+        n = self.robot.n_joints
+        q, qdot = self._check_vector(q, n, "q"), self._check_vector(qdot, n, "qdot")
+        outside = (q < self.robot.lower - limit_tolerance_rad) | (q > self.robot.upper + limit_tolerance_rad)
+        if outside.any():
+            raise ValueError(f"q lies past the joint limits by more than {limit_tolerance_rad} rad at joints "
+                             f"{np.flatnonzero(outside).tolist()}: {np.round(q[outside], 4).tolist()}")
+        self.data.qpos[self._hinge_q] = q
+        self.data.qvel[self._hinge_v] = qdot
+        mujoco.mj_forward(self.model, self.data)
+        self._check_finite()
+        return self.state
+
     # --- stepping ---------------------------------------------------------------------
     @staticmethod
     def _check_vector(values, size: int, what: str) -> np.ndarray:

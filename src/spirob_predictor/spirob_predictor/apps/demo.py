@@ -3,8 +3,9 @@
     python -m spirob_predictor.apps.demo --out demo_out
 
 Brings up, as subprocesses in a ROS domain of its own on loopback (no ROS CLI needed),
-recorder_node, predictor_node (the shipped checkpoint), sim_node (friction_variation scenario,
-real time) and command_player (a profile the checkpoint was trained on, looped), lets the
+recorder_node, predictor_node (by default the shipped checkpoint trained on looped commands,
+since the demo loops its command), sim_node (friction_variation scenario, real time) and
+command_player (a profile the checkpoint was trained on, looped), lets the
 robot run for `--duration` s of robot time, and shuts every node down (SIGINT, recorder
 last, so the bag is complete), also on error or Ctrl-C. Then, from the recorded bag, for
 every ensemble whose 5-s horizon the recording covers: one PNG with the predicted fan (tip
@@ -15,6 +16,10 @@ the predicted Gaussian 90 % ellipse) per instant and averaged (also in metrics.j
 drops the tensions of a curled arm back to the profile's start at once, which no training
 execution (each one run of the profile from rest) holds, so the instants that see one (in
 the checkpoint's history or in their horizon) are summarised apart from those inside one run.
+The default checkpoint, `flow_online_friction_variation_looped`, was trained on executions that
+play their profile twice, restart included; the node's own default
+(`--checkpoint flow_online_friction_variation`) is better inside one run and fails across a
+restart (src/spirob_predictor/spirob_predictor/data/README.md).
 The predictor's own latency and publish rate come from its diagnostics.
 """
 from __future__ import annotations
@@ -35,6 +40,7 @@ from .bringup import BringupError, NodeGroup, Watcher, bad_exit_codes, interrupt
 
 RECORDED = ["joint_states", "tendon_command", "tendon_command_plan", "prediction/ensemble"]
 ENSEMBLE_TOPIC = "/spirob/prediction/ensemble"
+LOOPED_CHECKPOINT = "flow_online_friction_variation_looped"  # the command player loops the profile
 DemoError = BringupError  # something the user can fix (missing checkpoint, a node that failed to start)
 
 
@@ -228,14 +234,13 @@ def clear_bag(bag: Path, replace: bool) -> str | None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from ..runtime.nodes.predictor_node import shipped_checkpoint
-
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("demo_out"), help="output folder (bag, PNGs, logs)")
     parser.add_argument("--duration", type=float, default=30.0, help="robot time to run (s)")
-    parser.add_argument("--checkpoint", default=shipped_checkpoint(),
-                        help="predictor checkpoint: a file or a shipped name (flow_online_friction_variation_looped); "
-                             "default: the node's")
+    parser.add_argument("--checkpoint", default=LOOPED_CHECKPOINT,
+                        help="predictor checkpoint: a file or a shipped name; default: the shipped one trained on "
+                             "looped commands, as the demo plays its profile looped ('' is the node's default, "
+                             "flow_online_friction_variation, trained on single runs)")
     parser.add_argument("--profile", default="curl_chirp", help="command profile (one the checkpoint was trained on)")
     parser.add_argument("--K", type=int, default=64, help="samples per ensemble")
     parser.add_argument("--horizon", type=float, default=5.0, help="prediction horizon (s)")
