@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# rule.md's scores: the test protocol (score_protocol in results/trained.sh: K = 64, mean history, Euler 2, one
+# thread) into results/own_states/scores/<candidate>_eval<k>_<split>, two at a time; then summary.py's table.
+#   results/own_states/scores.sh 1   step 1: the file's members 0 and 1 (seeds 0, 2; spirob-ensemble --member)
+#                                    and the own-states seeds 0 and 2, evaluation seeds 0-2, calibration split
+#   results/own_states/scores.sh 2   step 2 (after a go): own-states seed 6 (seeds 0-2) and the 3,3,1 bundle of
+#                                    seeds 0, 2, 6 (seeds 0-5; the file's own scores are calibration_split's)
+#   SPLIT=confirm|heldout results/own_states/scores.sh 2   the bundle's report after the decision
+# A score already written is kept.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   # nothing here starts ROS; house rule
+source results/trained.sh
+here=results/own_states step=${1:?step 1 or 2} split=${SPLIT:-calibration}
+data=bags/${split}_friction_variation/test
+[[ $split != heldout ]] || data=bags/heldout_friction_variation/test
+[[ -d $data ]] || { echo "scores.sh: $data missing" >&2; exit 2; }
+ck=bags/checkpoints/heldout_seeds/flow_online_reach_w32_geo1_own_states
+members=bags/own_states_members
+file=src/spirob_predictor/spirob_predictor/data/flow_online_friction_variation.pt   # its own scores: calibration_split/scores
+mkdir -p "$here/scores" "$members"
+candidates=()   # "NAME CKPT SEEDS"
+if [[ $step == 1 ]]; then
+  for i in 0 1; do
+    [[ -f $members/file_member$i.pt ]] || .venv/bin/spirob-ensemble --member $i --out $members/file_member$i.pt "$file"
+    candidates+=("file_member$i $members/file_member$i.pt 0,1,2")
+  done
+  candidates+=("own_s0 ${ck}_s0_friction_variation.pt 0,1,2" "own_s2 ${ck}_s2_friction_variation.pt 0,1,2")
+else
+  bundle=$members/own_states_bundle.pt
+  [[ -f $bundle ]] || .venv/bin/spirob-ensemble --bf16 --weights 3,3,1 --out "$bundle" \
+      ${ck}_s{0,2,6}_friction_variation.pt
+  [[ $split != calibration ]] || candidates+=("own_s6 ${ck}_s6_friction_variation.pt 0,1,2")
+  candidates+=("own_bundle $bundle 0,1,2,3,4,5")
+fi
+for c in "${candidates[@]}"; do
+  read -r name ckpt seeds <<< "$c"
+  for k in ${seeds//,/ }; do
+    two_at_a_time score_protocol "$here/scores/${name}_eval${k}_$split" "$ckpt" "$data" --seed $k
+  done
+done
+two_at_a_time_wait || { echo "scores.sh: a score failed (its message above)" >&2; exit 1; }
+.venv/bin/python $here/summary.py
