@@ -6,13 +6,16 @@ farthest of K rollout samples at the junction continued by the simulator of that
         --data bags/friction_variation --out bags/friction_variation_own_states \\
         bags/checkpoints/heldout_seeds/flow_online_reach_w32_geo1_s{0,2,6}_friction_variation.pt
 
+The new executions go to ``<out>/<--split>``: own_states (the default; trained with
+``data.extra_train_split: own_states``, so they fit neither the reference nor the normalizer,
+rule_fit_recorded.md), or train beside the recorded ones (rule.md's first trial, ``--split train``).
 Each new execution is the sample's last L + 1 states up to the junction (its own history; the
 trainer's first target is the transition after them, so no model step is a target), then the
 simulator set to the junction state (`Simulator.set_joint_state`) and stepped ``--continue-steps``
 transitions under the recorded command. The simulator is first replayed to the junction and must
 reproduce the bag there (the hidden parameters are the execution's own). Writes
-``<out>/train`` (the recorded executions linked, the new ones as bags with an execution.yaml
-saying where each comes from), ``<out>/dev`` (linked), robot.yaml, dataset.yaml, and
+``<out>/train`` (the recorded executions linked), the new ones as bags with an execution.yaml
+saying where each comes from, ``<out>/dev`` (linked), robot.yaml, dataset.yaml, and
 ``fig_own_states.png`` here (total bend of a few of them against the record)."""
 from __future__ import annotations
 
@@ -78,6 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--junctions-s", type=float, nargs="+", default=[1.0, 2.5], help="s into the rollout")
     p.add_argument("--continue-steps", type=int, default=45)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--split", default="own_states", help="the split folder of the new executions")
     args = p.parse_args(argv)
     if args.out.exists():
         print(f"{args.out} exists: remove it first", file=sys.stderr)
@@ -103,6 +107,8 @@ def main(argv: list[str] | None = None) -> int:
     link(args.data / "dev", args.out / "dev")
     for e in executions:
         link(args.data / "train" / e.name, train / e.name)
+    answers = args.out / args.split
+    answers.mkdir(exist_ok=True)
     generator = torch.Generator().manual_seed(args.seed)
     cases, figure_cases = [], []
     for e in tqdm(executions, desc="own states", unit="execution"):
@@ -122,8 +128,8 @@ def main(argv: list[str] | None = None) -> int:
                 t, q, qdot, u = own_state_execution(sim, sidecar, trajs[k], e.u, e.t, junction, L,
                                                     args.continue_steps, e.q)
                 name = f"own_{e.name}_m{m}_j{j_s:g}s"
-                write_execution_bag(train / name, t, q, u, qdot=qdot, names=fc0.robot.joint_names)
-                (train / name / "execution.yaml").write_text(yaml.safe_dump({
+                write_execution_bag(answers / name, t, q, u, qdot=qdot, names=fc0.robot.joint_names)
+                (answers / name / "execution.yaml").write_text(yaml.safe_dump({
                     "own_state_of": e.name, "member": args.members[m], "sample": k, "junction_s": j_s,
                     "junction_index": junction, "rms_from_record_rad": float(dist[k]), "seed": sidecar["seed"],
                     "history_from_rollout": L + 1, "simulated_steps": args.continue_steps}, sort_keys=False))
@@ -131,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
                 figure_cases.append((float(dist[k]), name, e.t, e.q, t, q, junction - L))
         sim.close()
     d = np.array(cases)
-    print(f"{len(d)} own-state executions in {train}; the kept sample's RMS joint distance from the record at its "
+    print(f"{len(d)} own-state executions in {answers}; the kept sample's RMS joint distance from the record at its "
           f"junction: median {np.median(d) * 1e3:.1f} mrad, 90th percentile {np.quantile(d, 0.9) * 1e3:.1f}, "
           f"max {d.max() * 1e3:.1f}")
     draw(sorted(figure_cases, key=lambda c: -c[0])[:6], L, HERE / "fig_own_states.png")

@@ -6,6 +6,7 @@
 #   results/own_states/scores.sh 2   step 2 (after a go): own-states seed 6 (seeds 0-2) and the 3,3,1 bundle of
 #                                    seeds 0, 2, 6 (seeds 0-5; the file's own scores are calibration_split's)
 #   SPLIT=confirm|heldout results/own_states/scores.sh 2   the bundle's report after the decision
+#   TRIAL=fit_recorded ...   rule_fit_recorded.md's config instead of rule.md's (candidates own_fit_recorded_*)
 # A score already written is kept.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -15,7 +16,8 @@ here=results/own_states step=${1:?step 1 or 2} split=${SPLIT:-calibration}
 data=bags/${split}_friction_variation/test
 [[ $split != heldout ]] || data=bags/heldout_friction_variation/test
 [[ -d $data ]] || { echo "scores.sh: $data missing" >&2; exit 2; }
-ck=bags/checkpoints/heldout_seeds/flow_online_reach_w32_geo1_own_states
+trial=${TRIAL:+_$TRIAL}   # '' (rule.md) or _fit_recorded (rule_fit_recorded.md)
+ck=bags/checkpoints/heldout_seeds/flow_online_reach_w32_geo1_own_states$trial
 members=bags/own_states_members
 file=src/spirob_predictor/spirob_predictor/data/flow_online_friction_variation.pt   # its own scores: calibration_split/scores
 mkdir -p "$here/scores" "$members"
@@ -25,13 +27,13 @@ if [[ $step == 1 ]]; then
     [[ -f $members/file_member$i.pt ]] || .venv/bin/spirob-ensemble --member $i --out $members/file_member$i.pt "$file"
     candidates+=("file_member$i $members/file_member$i.pt 0,1,2")
   done
-  candidates+=("own_s0 ${ck}_s0_friction_variation.pt 0,1,2" "own_s2 ${ck}_s2_friction_variation.pt 0,1,2")
+  candidates+=("own${trial}_s0 ${ck}_s0_friction_variation.pt 0,1,2" "own${trial}_s2 ${ck}_s2_friction_variation.pt 0,1,2")
 else
-  bundle=$members/own_states_bundle.pt
+  bundle=$members/own_states${trial}_bundle.pt
   [[ -f $bundle ]] || .venv/bin/spirob-ensemble --bf16 --weights 3,3,1 --out "$bundle" \
       ${ck}_s{0,2,6}_friction_variation.pt
-  [[ $split != calibration ]] || candidates+=("own_s6 ${ck}_s6_friction_variation.pt 0,1,2")
-  candidates+=("own_bundle $bundle 0,1,2,3,4,5")
+  [[ $split != calibration ]] || candidates+=("own${trial}_s6 ${ck}_s6_friction_variation.pt 0,1,2")
+  candidates+=("own${trial}_bundle $bundle 0,1,2,3,4,5")
 fi
 for c in "${candidates[@]}"; do
   read -r name ckpt seeds <<< "$c"
@@ -40,4 +42,4 @@ for c in "${candidates[@]}"; do
   done
 done
 two_at_a_time_wait || { echo "scores.sh: a score failed (its message above)" >&2; exit 1; }
-.venv/bin/python $here/summary.py
+.venv/bin/python $here/summary.py ${TRIAL:-}

@@ -2,9 +2,10 @@
 file's members 0 and 1 (seeds 0, 2) on the calibration split (mean 5-s ES over evaluation seeds 0-2, per
 command too); step 2, the own-states bundle against the file (its scores in calibration_split/scores),
 evaluation seeds 0-5, the paired difference with twice its standard error; then the report splits where
-scored. Writes summary.md beside this file.
+scored. Writes summary.md beside this file, or with a trial name (fit_recorded: rule_fit_recorded.md's
+candidates own_fit_recorded_*) summary_<trial>.md.
 
-    .venv/bin/python results/own_states/summary.py
+    .venv/bin/python results/own_states/summary.py [fit_recorded]
 """
 from __future__ import annotations
 
@@ -41,13 +42,16 @@ HEADER = ["| model | 5-s ES (mm) | ES / floor | D | S90 | curl: ES (ratio, D) | 
 
 
 def main() -> None:
-    lines = ["# The own-states (DAgger) trial (rule.md)", "",
+    trial = sys.argv[1] if len(sys.argv) > 1 else ""
+    own = f"own_{trial}" if trial else "own"
+    rule = f"rule_{trial}.md" if trial else "rule.md"
+    lines = [f"# The own-states (DAgger) trial ({rule})", "",
              "Test protocol (K = 64, mean history, Euler 2, one thread), each model at its own sampling. Written by "
              "summary.py from scores.sh's scores.", "",
              "## Step 1: singles on the calibration split, evaluation seeds 0-2", ""] + HEADER
     pairs = {}
     for label, names in (("the file's members 0, 1 (seeds 0, 2)", ("file_member0", "file_member1")),
-                         ("own-states seeds 0, 2", ("own_s0", "own_s2"))):
+                         ("own-states seeds 0, 2", (f"{own}_s0", f"{own}_s2"))):
         runs = [metrics(n, "calibration", range(3)) for n in names]
         if any(r is None for r in runs):
             continue
@@ -59,25 +63,25 @@ def main() -> None:
     if len(pairs) == 2:
         old, new = pairs.values()
         lines.append(f"\nStep 1: {'go' if new < old else 'no go'} ({new:.2f} against {old:.2f} mm).")
-    bundle, file = metrics("own_bundle", "calibration", range(6)), metrics("file", "calibration", range(6))
-    six = metrics("own_s6", "calibration", range(3))
+    bundle, file = metrics(f"{own}_bundle", "calibration", range(6)), metrics("file", "calibration", range(6))
+    six = metrics(f"{own}_s6", "calibration", range(3))
     if bundle and file:
         diffs = [b["mean"]["5s"]["es_mm"] - f["mean"]["5s"]["es_mm"] for b, f in zip(bundle, file)]
         diff, se2 = statistics.fmean(diffs), 2 * statistics.stdev(diffs) / len(diffs) ** 0.5
         lines += ["", "## Step 2: the bundle (seeds 0, 2, 6, weights 3,3,1, bf16) against the file, evaluation "
                   "seeds 0-5", ""] + HEADER
         if six:
-            lines.append(row("own_s6 (single, seeds 0-2)", six))
+            lines.append(row(f"{own}_s6 (single, seeds 0-2)", six))
         lines += [row("the file", file), row("own-states bundle", bundle), "",
                   f"Difference {diff:+.2f} mm, 2 SE {se2:.2f}: " +
                   ("lower by more than 2 SE: it replaces the file." if -diff > se2 else "the file stays.")]
         for split in ("confirm", "heldout"):
-            b, f = metrics("own_bundle", split, range(6)), metrics("file", split, range(6))
+            b, f = metrics(f"{own}_bundle", split, range(6)), metrics("file", split, range(6))
             if b and f:
                 lines += ["", f"{SPLITS[split]}, read after the decision, evaluation seeds 0-5:", ""] + HEADER
                 lines += [row("the file", f), row("own-states bundle", b)]
     text = "\n".join(lines)
-    (HERE / "summary.md").write_text(text + "\n")
+    (HERE / (f"summary_{trial}.md" if trial else "summary.md")).write_text(text + "\n")
     print(text)
 
 

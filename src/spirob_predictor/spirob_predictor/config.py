@@ -52,12 +52,19 @@ class DataConfig:
             after aligning their command onsets, equal within this many newtons, as
             spirob-evaluate --align-commands groups the test split; None: exact equality
             (simulated datasets).
+        extra_train_split: a split folder of the dataset whose executions train the model beside
+            train's but fit neither the physics reference, the normalizer nor the data projection
+            limits, which stay those of the recorded executions. For executions no robot recorded
+            as a whole, such as the simulator's answers from a model's own rollout states
+            (results/own_states/): their histories hold the model's motion, and their
+            snap-backs are not the robot's increment statistics. None: train only.
     """
 
     history_s: float = 0.5
     history_steps: int | None = None
     rate_tolerance: float = 0.05
     align_commands_n: float | None = None
+    extra_train_split: str | None = None
 
     def __post_init__(self) -> None:
         _check(self.history_s > 0, f"data.history_s must be > 0, got {self.history_s}")
@@ -66,6 +73,10 @@ class DataConfig:
         _check(0 < self.rate_tolerance < 0.5, f"data.rate_tolerance must be in (0, 0.5), got {self.rate_tolerance}")
         _check(self.align_commands_n is None or (math.isfinite(self.align_commands_n) and self.align_commands_n > 0),
                f"data.align_commands_n must be a positive tension tolerance (N) or null, got {self.align_commands_n}")
+        _check(self.extra_train_split is None or (isinstance(self.extra_train_split, str) and self.extra_train_split
+                                                  and self.extra_train_split not in ("train", "dev", "test")),
+               f"data.extra_train_split must name a split folder other than train, dev and test, or be null; "
+               f"got {self.extra_train_split!r}")
 
     def history_length(self, dt: float) -> int:
         if self.history_steps is not None:

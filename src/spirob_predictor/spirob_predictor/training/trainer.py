@@ -83,10 +83,15 @@ class Trainer:
         if self.dist.active:
             torch.set_num_threads(max(1, torch.get_num_threads() // self.dist.world))
         tc = cfg.train
-        dataset = load_dataset(data_root, ("train", "dev"), cfg.data.rate_tolerance)
+        extra = cfg.data.extra_train_split
+        dataset = load_dataset(data_root, ("train", "dev") + ((extra,) if extra else ()), cfg.data.rate_tolerance)
         self.robot, self.dt = dataset.robot, dataset.dt
         self.history_length = cfg.data.history_length(self.dt)
-        self.train_set = TransitionSet(dataset.splits["train"], self.history_length, "train")
+        # fit_set: the recorded training executions, which alone fit the reference, the normalizer and the data
+        # limits; train_set: those first, then data.extra_train_split's, so the two share their first rows.
+        self.fit_set = TransitionSet(dataset.splits["train"], self.history_length, "train")
+        self.train_set = (TransitionSet(dataset.splits["train"] + dataset.splits[extra], self.history_length,
+                                        f"train + {extra}") if extra else self.fit_set)
         self.dev_set = TransitionSet(dataset.splits["dev"], self.history_length, "dev")
         self.dev_groups = protocol.group_by_command(  # the test protocol's grouping (spirob-evaluate)
             [protocol.Execution(e.name, e.t, e.q, e.u) for e in dataset.splits["dev"]],
@@ -97,7 +102,8 @@ class Trainer:
         self.phases = self._phases()
         self.resume_state = self._read_state() if resume else None
         self.fit_report = self._fit_physics()
-        self.log(f"data: {len(dataset.splits['train'])} train / {len(dataset.splits['dev'])} dev executions, "
+        extra_note = f" + {len(dataset.splits[extra])} {extra} (train only, no fit)" if extra else ""
+        self.log(f"data: {len(dataset.splits['train'])} train{extra_note} / {len(dataset.splits['dev'])} dev executions, "
                  f"{len(self.train_set.samples)} train transitions, dt {self.dt * 1e3:.3f} ms, L {self.history_length}")
         self.model: TransitionModel | None = None
         if cfg.model.type == "physics":
@@ -107,7 +113,7 @@ class Trainer:
         lower, upper = torch.as_tensor(self.robot.lower), torch.as_tensor(self.robot.upper)
         if cfg.model.projection_limits == "data":
             nominal = (lower, upper)
-            lower, upper = limits_covering(lower, upper, self.train_set.q)
+            lower, upper = limits_covering(lower, upper, self.fit_set.q)
             past = max(float((nominal[0] - lower).max()), float((upper - nominal[1]).max()))
             self.log(f"projection limits: the training split's joint range, up to {past * 1e3:.2f} mrad past the nominal")
         self.model = TransitionModel(cfg.model, self._fit_normalizer(), lower, upper)
@@ -144,7 +150,7 @@ class Trainer:
         if self.resume_state is not None:
             self.physics.params = PhysicsParams.from_dict(self.resume_state["physics_params"])
             return self.resume_state["fit"]
-        ts, pc = self.train_set, self.cfg.physics
+        ts, pc = self.fit_set, self.cfg.physics
         starts = ts.window_starts(pc.fit_window_steps)
         if len(starts) == 0:
             raise ConfigError(f"physics.fit_window_steps {pc.fit_window_steps} is longer than the training executions")
@@ -163,8 +169,8 @@ class Trainer:
         return report.to_dict()
 
     def _fit_normalizer(self) -> Normalizer:
-        ts = self.train_set
-        t = ts.samples
+        ts = self.fit_set
+        t = ts.samples  # also rows of train_set (fit_set is its first part), which q_phys_train is indexed by
         q, q_next, q_prev = ts.q[t], ts.q[t + 1], ts.q[t - 1]
         pos = forward_kinematics(q, self.robot)
         vel = (pos - forward_kinematics(q_prev, self.robot)) / self.dt
