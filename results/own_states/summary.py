@@ -23,10 +23,11 @@ SPLITS = {"calibration": "calibration split (generator seed 982451653, 256 execu
           "confirm": "confirmation split (seed 2038074743, 32 executions)", "heldout": "held-out split (seed 7919, 32)"}
 
 
-def metrics(name: str, split: str, seeds) -> list[dict] | None:
-    """metrics.json of one candidate at each evaluation seed; None unless all exist."""
+def metrics(name: str, split: str, seeds, folder: Path = HERE / "scores") -> list[dict] | None:
+    """metrics.json of one candidate (in ``folder``; "file": the friction file's, calibration_split's) at each
+    evaluation seed; None unless all exist."""
     paths = [(FILE_SCORES / f"friction_variation_w331_s1_eval{k}_{split}" if name == "file"
-              else HERE / "scores" / f"{name}_eval{k}_{split}") / "metrics.json" for k in seeds]
+              else folder / f"{name}_eval{k}_{split}") / "metrics.json" for k in seeds]
     return [json.loads(p.read_text()) for p in paths] if all(p.is_file() for p in paths) else None
 
 
