@@ -17,9 +17,9 @@ mkdir -p "$here/scores" bags/wider_bundles "$m"
 for i in 0 1 2; do [[ -f $m/file_member$i.pt ]] || .venv/bin/spirob-ensemble --member $i --out $m/file_member$i.pt "$file"; done
 [[ -f bags/wider_bundles/c1.pt ]] || .venv/bin/spirob-ensemble --across-configs --bf16 --weights 3,3,1,3,3 \
     --out bags/wider_bundles/c1.pt $m/file_member{0,1,2}.pt $ck/flow_online_reach_w32_geo1_own_states_fit_recorded_s{0,2}_friction_variation.pt
-# seeds 8 and 9 only once trained (run.sh writes the record at the end; the trainer writes its best epoch as it goes)
-records=results/heldout_seeds_flow_online/flow_online_reach_w32_geo1_s
-[[ -f bags/wider_bundles/c2.pt ]] || { [[ -f ${records}8_friction_variation_train.json && -f ${records}9_friction_variation_train.json ]] && \
+# seeds 8 and 9 only once trained (`trained`: the trainer writes its best epoch as it goes)
+[[ -f bags/wider_bundles/c2.pt ]] || { trained $ck/flow_online_reach_w32_geo1_s8_friction_variation.pt && \
+    trained $ck/flow_online_reach_w32_geo1_s9_friction_variation.pt && \
     .venv/bin/spirob-ensemble --bf16 --weights 3,3,1,3,3 --out bags/wider_bundles/c2.pt \
         $m/file_member{0,1,2}.pt $ck/flow_online_reach_w32_geo1_s{8,9}_friction_variation.pt; } || true
 for c in ${@:-c1 c2}; do
