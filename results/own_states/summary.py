@@ -81,6 +81,19 @@ def main() -> None:
             if b and f:
                 lines += ["", f"{SPLITS[split]}, read after the decision, evaluation seeds 0-5:", ""] + HEADER
                 lines += [row("the file", f), row("own-states bundle", b)]
+    start = [(n, metrics(f"{n}_ownstart", "calibration", range(3))) for n in
+             ("file", "file_member0", "file_member1", f"{own}_s0", f"{own}_s2", f"{own}_bundle2")]
+    start = [(n, r) for n, r in start if r is not None]
+    if trial and start:
+        lines += ["", "## Report, after both decisions: from each repeat's own history (the node's start)", "",
+                  "`scores.sh own_start`: `--initial-history own`, K = 128 (one sample per repeat's history), "
+                  "evaluation seeds 0-2, calibration split. Not a selection: the rule's start is the mean history.",
+                  ""] + HEADER + [row(n, r) for n, r in start]
+        pair, file3 = metrics(f"{own}_bundle2", "calibration", range(3)), metrics("file", "calibration", range(3))
+        if pair and file3:
+            lines += ["", f"From the mean history (the rule's start), evaluation seeds 0-2: the file and {own}_bundle2 "
+                      "(seeds 0 and 2, equal weights, bf16).", ""] + HEADER + [row("the file", file3),
+                                                                             row(f"{own}_bundle2", pair)]
     text = "\n".join(lines)
     (HERE / (f"summary_{trial}.md" if trial else "summary.md")).write_text(text + "\n")
     print(text)
