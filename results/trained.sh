@@ -48,6 +48,11 @@ score_selection() {
     score_protocol ${stem}_${split}_euler2 "$ckpt" "$data" "$@" || return
   done
 }
+# file_member BUNDLE I OUT: member I of the seed ensemble BUNDLE as a checkpoint of its own at OUT
+# (spirob-ensemble --member), unless OUT is there already.
+file_member() {
+  [[ -f $3 ]] || .venv/bin/spirob-ensemble --member "$2" --out "$3" "$1"
+}
 # two_at_a_time CMD [ARGS...]: CMD (a command or one of these functions) in the background, two at
 # once on the 2-core hosts: each second call waits for its pair. two_at_a_time_wait waits for the
 # rest and returns 1 if any of them failed since the last wait.

@@ -120,9 +120,9 @@ def main(argv: list[str] | None = None) -> int:
         for m, fc in enumerate(forecasters):
             with torch.no_grad():
                 pred = fc.rollout(q_hist, u_hist, u_future, args.samples, generator=generator).numpy()
+            trajs = np.concatenate([np.broadcast_to(e.q[:start + 1], (args.samples, start + 1, e.q.shape[1])),
+                                    pred.astype(np.float64)], axis=1)  # [K, T, n] on the execution's indices
             for j_s, junction in zip(args.junctions_s, junctions):
-                trajs = np.concatenate([np.broadcast_to(e.q[:start + 1], (args.samples, start + 1, e.q.shape[1])),
-                                        pred.astype(np.float64)], axis=1)
                 dist = np.sqrt(((trajs[:, junction] - e.q[junction]) ** 2).mean(-1))
                 k = int(np.argmax(dist))
                 t, q, qdot, u = own_state_execution(sim, sidecar, trajs[k], e.u, e.t, junction, L,
@@ -134,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
                     "junction_index": junction, "rms_from_record_rad": float(dist[k]), "seed": sidecar["seed"],
                     "history_from_rollout": L + 1, "simulated_steps": args.continue_steps}, sort_keys=False))
                 cases.append(float(dist[k]))
-                figure_cases.append((float(dist[k]), name, e.t, e.q, t, q, junction - L))
+                figure_cases.append((float(dist[k]), name, e.t, e.q, t, q))
         sim.close()
     d = np.array(cases)
     print(f"{len(d)} own-state executions in {answers}; the kept sample's RMS joint distance from the record at its "
@@ -150,7 +150,7 @@ def draw(cases, history_length: int, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, 3, figsize=(13, 7), sharey=True)
-    for ax, (dist, name, t_rec, q_rec, t, q, first) in zip(axes.flat, cases):
+    for ax, (dist, name, t_rec, q_rec, t, q) in zip(axes.flat, cases):
         ax.plot(t_rec, q_rec.sum(-1), color="0.6", label="the record")
         ax.plot(t[:history_length + 1], q[:history_length + 1].sum(-1), color="tab:red", label="the model's own history")
         ax.plot(t[history_length:], q[history_length:].sum(-1), color="tab:blue", label="the simulator from there")

@@ -7,10 +7,10 @@
 #                                    seeds 0, 2, 6 (seeds 0-5; the file's own scores are calibration_split's)
 #   SPLIT=confirm|heldout results/own_states/scores.sh 2   the bundle's report after the decision
 #   TRIAL=fit_recorded ...   rule_fit_recorded.md's config instead of rule.md's (candidates own_fit_recorded_*)
-#   results/own_states/scores.sh own_start   a report after both decisions: the file, its members 0 and 1 and the
-#       fit_recorded seeds 0 and 2 from each repeat's own history (the node's start; --initial-history own, K = 128,
-#       one sample per repeat's history), evaluation seeds 0-2, calibration split: candidates <name>_ownstart;
-#       also the fit_recorded seeds 0 and 2 bundled (equal weights, bf16) from both starts
+#   TRIAL=fit_recorded results/own_states/scores.sh own_start   a report after both decisions: the file, its
+#       members 0 and 1, the trial's seeds 0 and 2 and those two bundled (equal weights, bf16) from each repeat's own
+#       history (the node's start; --initial-history own, K = 128, one sample per repeat's history), evaluation
+#       seeds 0-2, calibration split: candidates <name>_ownstart; the bundle from the mean history too
 # A score already written is kept.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -25,26 +25,22 @@ ck=bags/checkpoints/heldout_seeds/flow_online_reach_w32_geo1_own_states$trial
 members=bags/own_states_members
 file=src/spirob_predictor/spirob_predictor/data/flow_online_friction_variation.pt   # its own scores: calibration_split/scores
 mkdir -p "$here/scores" "$members"
-candidates=() own_start=()   # "NAME CKPT SEEDS"
+for i in 0 1; do file_member "$file" $i $members/file_member$i.pt; done
+candidates=()   # "NAME CKPT SEEDS [spirob-evaluate ARGS...]"
 if [[ $step == 1 ]]; then
-  for i in 0 1; do
-    [[ -f $members/file_member$i.pt ]] || .venv/bin/spirob-ensemble --member $i --out $members/file_member$i.pt "$file"
-    candidates+=("file_member$i $members/file_member$i.pt 0,1,2")
-  done
+  for i in 0 1; do candidates+=("file_member$i $members/file_member$i.pt 0,1,2"); done
   candidates+=("own${trial}_s0 ${ck}_s0_friction_variation.pt 0,1,2" "own${trial}_s2 ${ck}_s2_friction_variation.pt 0,1,2")
 elif [[ $step == own_start ]]; then
-  fr=bags/checkpoints/heldout_seeds/flow_online_reach_w32_geo1_own_states_fit_recorded
-  candidates+=("file_ownstart $file 0,1,2" "file_member0_ownstart $members/file_member0.pt 0,1,2"
-               "file_member1_ownstart $members/file_member1.pt 0,1,2"
-               "own_fit_recorded_s0_ownstart ${fr}_s0_friction_variation.pt 0,1,2"
-               "own_fit_recorded_s2_ownstart ${fr}_s2_friction_variation.pt 0,1,2")
-  pair=$members/own_fit_recorded_bundle2.pt
-  [[ -f $pair ]] || .venv/bin/spirob-ensemble --bf16 --out "$pair" ${fr}_s{0,2}_friction_variation.pt
-  for k in 0 1 2; do   # the pair from the mean history, the rule's start, beside the file's calibration scores
-    two_at_a_time score_protocol "$here/scores/own_fit_recorded_bundle2_eval${k}_$split" "$pair" "$data" --seed $k
+  pair=$members/own${trial}_bundle2.pt
+  [[ -f $pair ]] || .venv/bin/spirob-ensemble --bf16 --out "$pair" ${ck}_s{0,2}_friction_variation.pt
+  candidates+=("own${trial}_bundle2 $pair 0,1,2")   # from the mean history, beside the file's calibration scores
+  own=(--initial-history own --samples 128)
+  for c in "file $file" "file_member0 $members/file_member0.pt" "file_member1 $members/file_member1.pt" \
+           "own${trial}_s0 ${ck}_s0_friction_variation.pt" "own${trial}_s2 ${ck}_s2_friction_variation.pt" \
+           "own${trial}_bundle2 $pair"; do
+    read -r name ckpt <<< "$c"
+    candidates+=("${name}_ownstart $ckpt 0,1,2 ${own[*]}")
   done
-  candidates+=("own_fit_recorded_bundle2_ownstart $pair 0,1,2")
-  own_start=(--initial-history own --samples 128)
 else
   bundle=$members/own_states${trial}_bundle.pt
   [[ -f $bundle ]] || .venv/bin/spirob-ensemble --bf16 --weights 3,3,1 --out "$bundle" \
@@ -53,9 +49,9 @@ else
   candidates+=("own${trial}_bundle $bundle 0,1,2,3,4,5")
 fi
 for c in "${candidates[@]}"; do
-  read -r name ckpt seeds <<< "$c"
-  for k in ${seeds//,/ }; do
-    two_at_a_time score_protocol "$here/scores/${name}_eval${k}_$split" "$ckpt" "$data" --seed $k ${own_start[@]+"${own_start[@]}"}
+  read -ra words <<< "$c"
+  for k in ${words[2]//,/ }; do
+    two_at_a_time score_protocol "$here/scores/${words[0]}_eval${k}_$split" "${words[1]}" "$data" --seed $k "${words[@]:3}"
   done
 done
 two_at_a_time_wait || { echo "scores.sh: a score failed (its message above)" >&2; exit 1; }

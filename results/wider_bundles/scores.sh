@@ -14,7 +14,7 @@ data=bags/${split}_friction_variation/test
 file=src/spirob_predictor/spirob_predictor/data/flow_online_friction_variation.pt
 ck=bags/checkpoints/heldout_seeds m=bags/own_states_members
 mkdir -p "$here/scores" bags/wider_bundles "$m"
-for i in 0 1 2; do [[ -f $m/file_member$i.pt ]] || .venv/bin/spirob-ensemble --member $i --out $m/file_member$i.pt "$file"; done
+for i in 0 1 2; do file_member "$file" $i $m/file_member$i.pt; done
 [[ -f bags/wider_bundles/c1.pt ]] || .venv/bin/spirob-ensemble --across-configs --bf16 --weights 3,3,1,3,3 \
     --out bags/wider_bundles/c1.pt $m/file_member{0,1,2}.pt $ck/flow_online_reach_w32_geo1_own_states_fit_recorded_s{0,2}_friction_variation.pt
 # seeds 8 and 9 only once trained (`trained`: the trainer writes its best epoch as it goes)
